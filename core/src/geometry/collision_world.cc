@@ -1,6 +1,7 @@
 #include "atc/geometry/collision_world.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -13,8 +14,9 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kMaxDepth = 60;
 constexpr int kStackSize = 2 * kMaxDepth + 8;
-constexpr int kLeafSize = 4;
+constexpr int kLeafSize = 8;
 constexpr int kBins = 12;
+constexpr double kCullMarginMm = 1e-7;
 
 struct Aabb {
   Eigen::Vector3d lo{Eigen::Vector3d::Constant(kInf)};
@@ -335,11 +337,30 @@ void CollisionWorld::Build() {
   sorted.reserve(n);
   for (std::int32_t i : order) sorted.push_back(prims_[i]);
   prims_ = std::move(sorted);
+  bounds_.clear();
+  bounds_.reserve(n);
+  for (const Prim& pr : prims_) {
+    const Eigen::Vector3d centre = (pr.a + pr.b + pr.c) / 3.0;
+    PrimBound bound;
+    Eigen::Vector3d centre_f;
+    for (int k = 0; k < 3; ++k) {
+      bound.centre[k] = static_cast<float>(centre[k]);
+      centre_f[k] = bound.centre[k];
+    }
+    // Every vertex lies within this radius of the float centre (the relative
+    // 1e-12 covers the rounding of the norms themselves).
+    double radius = 0.0;
+    for (const Eigen::Vector3d* v : {&pr.a, &pr.b, &pr.c}) {
+      radius = std::max(radius, (*v - centre_f).norm());
+    }
+    bound.radius = RoundUp(radius * (1.0 + 1e-12));
+    bounds_.push_back(bound);
+  }
 }
 
 std::size_t CollisionWorld::memory_bytes() const {
   return triangles_.capacity() * sizeof(Triangle) + prims_.capacity() * sizeof(Prim) +
-         nodes_.capacity() * sizeof(Node);
+         bounds_.capacity() * sizeof(PrimBound) + nodes_.capacity() * sizeof(Node);
 }
 
 void CollisionWorld::SweepSphere(const Eigen::Vector3d& l, const Eigen::Vector3d& p,
@@ -365,6 +386,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   out.penetration_mm = 0.0;
   out.penetrating_triangle = -1;
   out.triangles_tested = 0;
+  out.nodes_visited = 0;
   const double r = radius_mm;
   if (!l.allFinite() || !p.allFinite() || !std::isfinite(r) || !(r > 0.0)) {
     out.status = SweepStatus::kInvalidInput;
@@ -394,54 +416,87 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   };
 
   Eigen::Vector3d inv;
-  for (int k = 0; k < 3; ++k) inv[k] = m[k] != 0.0 ? 1.0 / m[k] : 0.0;
+  Eigen::Array3d m_zero_weight;  // 1 on axes without motion, else 0.
+  Eigen::Array3d m_zero_big;     // +inf on axes without motion: no upper slab limit there.
+  for (int k = 0; k < 3; ++k) {
+    const bool zero = m[k] == 0.0;
+    inv[k] = zero ? 0.0 : 1.0 / m[k];
+    m_zero_weight[k] = zero ? 1.0 : 0.0;
+    m_zero_big[k] = zero ? kInf : 0.0;
+  }
+  const double mm2 = m_len * m_len;
+  const double inv_mm2 = mm2 > 0.0 ? 1.0 / mm2 : 0.0;
+  // Squared distance from q to the piece l + t m, t in [t_lo, t_hi], of the path.
+  auto path_dist2 = [&](const Eigen::Vector3d& q, double t_lo, double t_hi) {
+    const Eigen::Vector3d w = q - l;
+    // Selects rather than std::clamp's branches (they mispredict here).
+    double t = w.dot(m) * inv_mm2;
+    t = t < t_lo ? t_lo : t;
+    t = t > t_hi ? t_hi : t;
+    return (w - t * m).squaredNorm();
+  };
+  // The capsule culls below compare distances computed in double; this margin
+  // keeps their rounding (~1e-14 mm at 100 mm) from ever hiding a contact.
+  const double cull_reach = touch + kCullMarginMm;
+  const double inv_2r = 0.5 / r;
   // Segment against a node box inflated by r: entry factor, or false. Every
   // point the sphere reaches by t_max lies within r + t_max |m| of l, so boxes
   // farther than that from l are skipped too: once a contact at s ~ 0 is known,
   // this shrinks the search from the inflated boxes to the sphere at l.
-  auto enter_box = [&](const Node& nd, double t_max, double* t_enter, double* key) {
-    double d2 = 0.0;
-    for (int k = 0; k < 3; ++k) {
-      const double lo = nd.lo[k], hi = nd.hi[k];
-      const double v = l[k] < lo ? lo - l[k] : (l[k] > hi ? l[k] - hi : 0.0);
-      d2 += v * v;
-    }
+  // Written with min/max rather than early returns: which boxes pass is data
+  // dependent and mispredicted branches cost more than the arithmetic.
+  auto enter_box = [&](const Node& nd, double t_max, double* t_enter, double* key, double* d2_out) {
+    const Eigen::Array3d lo(nd.lo[0], nd.lo[1], nd.lo[2]);
+    const Eigen::Array3d hi(nd.hi[0], nd.hi[1], nd.hi[2]);
+    const Eigen::Array3d below = lo - l.array(), above = l.array() - hi;
+    const Eigen::Array3d v = below.max(above).max(0.0);
+    const double d2 = v.square().sum();
+    // Axes without motion: the inflated slab holds l or nothing (inv = 0 there
+    // makes the slab factors 0 so they do not restrict [t0, t1]).
+    const bool outside_flat = ((v - inflate) * m_zero_weight).maxCoeff() > 0.0;
+    const Eigen::Array3d ta = (below - inflate) * inv.array();
+    const Eigen::Array3d tb = (inflate - above) * inv.array();
+    const double t0 = std::max(0.0, ta.min(tb).maxCoeff());
+    const double t1 = std::min(t_max, (ta.max(tb) + m_zero_big).minCoeff());
     const double reach = inflate + t_max * m_len;
-    if (d2 > reach * reach) return false;
-    double t0 = 0.0, t1 = t_max;
-    for (int k = 0; k < 3; ++k) {
-      const double lo = static_cast<double>(nd.lo[k]) - inflate;
-      const double hi = static_cast<double>(nd.hi[k]) + inflate;
-      if (m[k] == 0.0) {
-        if (l[k] < lo || l[k] > hi) return false;
-        continue;
-      }
-      double ta = (lo - l[k]) * inv[k];
-      double tb = (hi - l[k]) * inv[k];
-      if (ta > tb) std::swap(ta, tb);
-      t0 = std::max(t0, ta);
-      t1 = std::min(t1, tb);
-      if (t0 > t1) return false;
+    if ((d2 > reach * reach) | (t0 > t1) | outside_flat) return false;
+    // The inflated box is loose around a capsule (a long move over a surface
+    // enters every box within r of its path on each axis), so the piece of the
+    // path inside a leaf's box must also come within r of its bounding sphere.
+    // Inner boxes are large against r: there the test rarely pays for itself.
+    if (nd.count > 0) {
+      const Eigen::Vector3d centre = (0.5 * (lo + hi)).matrix();
+      const double reach_c = cull_reach + 0.5 * (hi - lo).matrix().norm();
+      if (path_dist2(centre, t0, t1) > reach_c * reach_c) return false;
     }
     *t_enter = t0;
+    *d2_out = d2;
     // Visit order: nearest along the path first, then nearest to l, so the
     // touching triangles of a start in contact are found early and the limit
-    // shrinks before the neighbours are tested.
-    *key = t0 * m_len + std::sqrt(d2);
+    // shrinks before the neighbours are tested. d2 / 2r grows with the distance
+    // like the distance itself near d = r, without a square root.
+    *key = t0 * m_len + d2 * inv_2r;
     return true;
   };
 
   // Narrow phase of one primitive; returns false when the start penetrates.
-  auto test_prim = [&](const Prim& pr) -> bool {
+  // The caller has culled by bounding sphere (a capsule that misses it can
+  // neither touch nor hit the triangle); a path that stays farther than r from
+  // the plane on one side cannot either.
+  auto test_prim = [&](std::size_t index) -> bool {
+    const double limit = std::min(1.0, s_best + tie_s);
+    const Prim& pr = prims_[index];
+    const double pd = pr.n.dot(l - pr.a);
+    const double pd_end = pd + limit * pr.n.dot(m);
+    if ((std::min(pd, pd_end) > cull_reach) | (std::max(pd, pd_end) < -cull_reach)) return true;
     ++out.triangles_tested;
     // The distance to the triangle changes at most |m| per unit of s, so a
     // triangle farther than r + (travel up to the current limit) from l can be
-    // neither touched nor hit in time: the plane distance bounds it cheaply,
-    // the exact distance before the (costlier) cast.
-    const double reach = touch + std::min(1.0, s_best + tie_s) * m_len;
-    const double pd = pr.n.dot(l - pr.a);
-    if (std::abs(pd) > reach) return true;
-    {
+    // neither touched nor hit in time.
+    const double reach = touch + limit * m_len;
+    // d >= |pd|: a triangle whose plane is beyond touch is neither touched nor
+    // penetrated, and the exact cast below decides it without the closest point.
+    if (std::abs(pd) <= touch) {
       const Closest cl = ClosestOnTriangle(l, pr.a, pr.b, pr.c);
       const Eigen::Vector3d diff = l - cl.point;
       const double d = diff.norm();
@@ -486,46 +541,60 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   };
 
   if (!use_bvh) {
-    for (const Prim& pr : prims_) {
-      if (!test_prim(pr)) return;
+    for (std::size_t i = 0; i < prims_.size(); ++i) {
+      if (!test_prim(i)) return;
     }
   } else {
     struct Entry {
       std::int32_t node;
-      double t;
+      double t;   // Entry factor into the inflated box.
+      double d2;  // Squared distance from l to the box.
     };
     Entry stack[kStackSize];
     int top = 0;
-    double t_root = 0.0, key_root = 0.0;
-    if (!enter_box(nodes_[0], 1.0, &t_root, &key_root)) return;
-    stack[top++] = {0, t_root};
+    double t_root = 0.0, key_root = 0.0, d2_root = 0.0;
+    if (!enter_box(nodes_[0], 1.0, &t_root, &key_root, &d2_root)) return;
+    stack[top++] = {0, t_root, d2_root};
     while (top > 0) {
       const Entry e = stack[--top];
       const double limit = std::min(1.0, s_best + tie_s);
+      // Both tests again with the limit as it is now: a contact found since the
+      // push (above all one at s = 0) shrinks the reach around l.
       if (e.t > limit) continue;
+      const double reach = inflate + limit * m_len;
+      if (e.d2 > reach * reach) continue;
       const Node& nd = nodes_[e.node];
+      ++out.nodes_visited;
       if (nd.count == 0) {
-        double t_left = 0.0, t_right = 0.0, k_left = 0.0, k_right = 0.0;
-        const bool hit_left = enter_box(nodes_[nd.first], limit, &t_left, &k_left);
-        const bool hit_right = enter_box(nodes_[nd.first + 1], limit, &t_right, &k_right);
+        Entry left{nd.first, 0.0, 0.0}, right{nd.first + 1, 0.0, 0.0};
+        double key_left = 0.0, key_right = 0.0;
+        const bool hit_left = enter_box(nodes_[nd.first], limit, &left.t, &key_left, &left.d2);
+        const bool hit_right =
+            enter_box(nodes_[nd.first + 1], limit, &right.t, &key_right, &right.d2);
         // Push the farther child first so the nearer is processed first.
-        if (hit_left && hit_right) {
-          if (k_left <= k_right) {
-            stack[top++] = {nd.first + 1, t_right};
-            stack[top++] = {nd.first, t_left};
-          } else {
-            stack[top++] = {nd.first, t_left};
-            stack[top++] = {nd.first + 1, t_right};
-          }
-        } else if (hit_left) {
-          stack[top++] = {nd.first, t_left};
-        } else if (hit_right) {
-          stack[top++] = {nd.first + 1, t_right};
-        }
+        if (hit_left && hit_right && key_left > key_right) std::swap(left, right);
+        if (hit_right) stack[top++] = right;
+        if (hit_left) stack[top++] = left;
         continue;
       }
-      for (std::int32_t i = nd.first; i < nd.first + nd.count; ++i) {
-        if (!test_prim(prims_[i])) return;
+      // The bounding-sphere cull of a whole leaf first, without branches, then
+      // the narrow phase of the survivors (a bit mask, in order).
+      for (std::int32_t chunk = nd.first; chunk < nd.first + nd.count; chunk += 32) {
+        const int n = std::min<std::int32_t>(32, nd.first + nd.count - chunk);
+        const double lim = std::min(1.0, s_best + tie_s);
+        std::uint32_t mask = 0;
+        for (int j = 0; j < n; ++j) {
+          const PrimBound& bound = bounds_[static_cast<std::size_t>(chunk + j)];
+          const double reach_c = cull_reach + bound.radius;
+          const Eigen::Vector3d centre(bound.centre[0], bound.centre[1], bound.centre[2]);
+          mask |= static_cast<std::uint32_t>(path_dist2(centre, 0.0, lim) <= reach_c * reach_c)
+                  << j;
+        }
+        while (mask != 0) {
+          const int j = std::countr_zero(mask);
+          mask &= mask - 1;
+          if (!test_prim(static_cast<std::size_t>(chunk + j))) return;
+        }
       }
     }
   }

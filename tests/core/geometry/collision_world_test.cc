@@ -1,5 +1,6 @@
 #include "atc/geometry/collision_world.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -174,6 +175,62 @@ TEST(SweepSphereProperty, MatchesBruteForceOnRandomSoups) {
     }
     EXPECT_GT(hits, 20);
   }
+}
+
+// Property: the capsule culls of the hierarchy (bounding spheres of leaves and
+// triangles, the plane test) never change the answer where they work hardest:
+// a burr sliding over a finely tessellated terrain, starting in contact or a
+// hair above it, with moves from 1 um to 8 mm. Compared with the same narrow
+// phase without the hierarchy (status, s and the set of contacts), and with the
+// independent brute force for the first contact.
+TEST(SweepSphereProperty, CapsuleCullsKeepEveryContactWhenSliding) {
+  auto terrain = [](double x, double y) {
+    return 1.5 * std::sin(0.4 * x) * std::cos(0.3 * y) + 0.2 * std::sin(2.3 * x + 1.1 * y);
+  };
+  const TriangleMesh mesh = MakeHeightField(-10, 10, -10, 10, 70, terrain);
+  const std::vector<Triangle> tris = Tris(mesh);
+  const CollisionWorld world(tris);
+  const atc::testing::BruteForce brute(tris);
+  auto rng = atc::testing::MakeRng(11);
+  std::uniform_real_distribution<double> u(-6, 6);
+  std::uniform_real_distribution<double> unit(0, 1);
+  SweepResult r, all;
+  int hits = 0, checked = 0, starts_in_contact = 0;
+  for (int q = 0; q < 1000; ++q) {
+    const double radius = q % 2 == 0 ? 2.5 : 0.5 + 2.0 * unit(rng);
+    const double x = u(rng), y = u(rng);
+    // Drop the sphere from above onto the terrain, then lift it by 0..2 um.
+    Vector3d l(x, y, terrain(x, y) + radius + 3.0);
+    world.SweepSphere(l, l - Vector3d(0, 0, 10), radius, &r);
+    if (r.status != SweepStatus::kHit) continue;
+    l = l + r.s * Vector3d(0, 0, -10) + Vector3d(0, 0, q % 3 == 0 ? 0.0 : 2e-3 * unit(rng));
+    const double length = std::pow(10.0, -3.0 + 3.9 * unit(rng));  // 1 um .. 8 mm.
+    const Vector3d dir = Vector3d(u(rng), u(rng), 0.5 * u(rng)).normalized();
+    const Vector3d p = l + length * dir;
+    world.SweepSphere(l, p, radius, &r);
+    world.SweepSphereBruteForce(l, p, radius, &all);
+    ASSERT_EQ(r.status, all.status) << q;
+    ASSERT_EQ(r.s, all.s) << q;
+    ASSERT_EQ(r.num_contacts, all.num_contacts) << q;
+    std::vector<int> ids, ids_all;
+    for (int i = 0; i < r.num_contacts; ++i) {
+      ids.push_back(r.contacts[i].triangle);
+      ids_all.push_back(all.contacts[i].triangle);
+    }
+    std::sort(ids.begin(), ids.end());
+    std::sort(ids_all.begin(), ids_all.end());
+    EXPECT_EQ(ids, ids_all) << q;
+    if (r.status == SweepStatus::kHit && r.s == 0.0) ++starts_in_contact;
+    if (r.status != SweepStatus::kHit || r.s == 0.0) continue;
+    ++hits;
+    // The independent first contact is defined from a start clear of contact.
+    if (q % 4 != 1 || brute.Distance(l) <= radius + 1e-6) continue;
+    ++checked;
+    EXPECT_NEAR(r.s * length, brute.FirstContact(l, p, radius) * length, 1e-9) << q;
+  }
+  EXPECT_GT(hits, 100);
+  EXPECT_GT(checked, 20);
+  EXPECT_GT(starts_in_contact, 50);
 }
 
 TEST(Distance, MatchesBruteForce) {

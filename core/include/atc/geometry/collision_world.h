@@ -74,6 +74,7 @@ struct SweepResult {
   double penetration_mm{0.0};  ///< r - distance, when kPenetrating.
   std::int32_t penetrating_triangle{-1};
   int triangles_tested{0};  ///< Narrow-phase tests run (statistics).
+  int nodes_visited{0};     ///< Hierarchy nodes whose children were tested (statistics).
 };
 
 /// A static set of triangles in the constraint frame K with a BVH.
@@ -120,12 +121,19 @@ class CollisionWorld {
     Eigen::Vector3d n;  ///< Unit normal (b - a) x (c - a).
     std::int32_t id;
   };
+  /// A bounding sphere per primitive (same order), kept apart from Prim so the
+  /// cheapest cull reads 16 bytes per triangle instead of a whole Prim.
+  struct PrimBound {
+    float centre[3];
+    float radius;  ///< Rounded up to cover the float centre's rounding.
+  };
   void Build();
   void SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& p, double radius_mm,
                  SweepResult* result, const SweepOptions& options, bool use_bvh) const noexcept;
 
   std::vector<Triangle> triangles_;
   std::vector<Prim> prims_;
+  std::vector<PrimBound> bounds_;
   std::vector<Node> nodes_;
 };
 
