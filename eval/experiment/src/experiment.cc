@@ -167,7 +167,13 @@ void ExperimentConfig::Validate() const {
       "experiment: field 'camera_latency_s' = " << camera_latency_s << " out of [0, 1)");
   ATC_THROW_UNLESS(min_points >= 10 && max_points >= min_points,
                    "experiment: fields 'min_points'/'max_points' must satisfy 10 <= min <= max");
-  for (const auto& name : operators) (void)eval::MakeOperatorProfile(name);
+  for (std::size_t i = 0; i < operators.size(); ++i) {
+    try {
+      operators[i].Validate();
+    } catch (const std::exception& e) {
+      ATC_THROW_UNLESS(false, "experiment: field 'operators[" << i << "]': " << e.what());
+    }
+  }
 }
 
 ExperimentConfig LoadExperimentConfig(const std::filesystem::path& path) {
@@ -223,7 +229,37 @@ ExperimentConfig LoadExperimentConfig(const std::filesystem::path& path) {
       }
     }
   }
-  Get(j, "operators", &c.operators, src);
+  if (const auto it = j.find("operators"); it != j.end()) {
+    ATC_THROW_UNLESS(it->is_array(), src << ": field 'operators': must be an array");
+    c.operators.clear();
+    for (std::size_t i = 0; i < it->size(); ++i) {
+      const json& entry = (*it)[i];
+      const std::string where = src + ": field 'operators[" + std::to_string(i) + "]'";
+      if (entry.is_object()) {
+        c.operators.push_back(eval::ParseOperatorProfileJson(entry.dump(), where));
+        continue;
+      }
+      ATC_THROW_UNLESS(entry.is_string(),
+                       where << ": must be a profile name, a JSON object or a file path");
+      const std::string text = entry.get<std::string>();
+      const std::filesystem::path file(text);
+      if (file.extension() == ".json") {
+        const std::filesystem::path resolved =
+            file.is_absolute() ? file : path.parent_path() / file;
+        try {
+          c.operators.push_back(eval::LoadOperatorProfile(resolved));
+        } catch (const std::exception& e) {
+          ATC_THROW_UNLESS(false, where << ": " << e.what());
+        }
+        continue;
+      }
+      try {
+        c.operators.push_back(eval::MakeOperatorProfile(text));
+      } catch (const std::exception& e) {
+        ATC_THROW_UNLESS(false, where << ": " << e.what());
+      }
+    }
+  }
   Get(j, "trials", &c.trials, src);
   Get(j, "seed", &c.seed, src);
   Get(j, "burr_radius_mm", &c.burr_radius_mm, src);
@@ -258,7 +294,11 @@ std::string ExperimentConfigToJson(const ExperimentConfig& c) {
   std::vector<std::string> modes;
   for (auto m : c.modes) modes.emplace_back(control::ToString(m));
   j["modes"] = modes;
-  j["operators"] = c.operators;
+  // Whole profiles, so that results.json alone reproduces the run.
+  j["operators"] = json::array();
+  for (const auto& profile : c.operators) {
+    j["operators"].push_back(json::parse(eval::OperatorProfileToJson(profile)));
+  }
   j["trials"] = c.trials;
   j["seed"] = c.seed;
   j["burr_radius_mm"] = c.burr_radius_mm;
@@ -288,14 +328,15 @@ TrialResult RunTrial(const ExperimentConfig& config, const std::string& geometry
   res.geometry = geometry;
   res.mode = std::string(control::ToString(mode));
   res.trial = trial;
-  res.operator_name = config.operators[(trial - 1) % config.operators.size()];
+  const eval::OperatorProfile& profile =
+      config.operators[static_cast<std::size_t>(trial - 1) % config.operators.size()];
+  res.operator_name = profile.name;
   res.seed = TrialSeed(config, geometry, trial);
   const double r = config.burr_radius_mm;
   const double dt = 1.0 / config.rate_hz;
 
   // Operator.
   std::mt19937_64 rng(res.seed);
-  const eval::OperatorProfile profile = eval::MakeOperatorProfile(res.operator_name);
   eval::MillingTaskOptions task;
   task.geometry =
       geometry == "cuboid" ? eval::TaskGeometry::kCuboidPocket : eval::TaskGeometry::kHalfSphere;
@@ -522,7 +563,25 @@ std::vector<TrialResult> RunExperiment(const ExperimentConfig& config,
   }
   std::vector<TrialResult> done;
   if (resume && std::filesystem::exists(out_dir / "results.json")) {
-    const json old = json::parse(ReadFileToString(out_dir / "results.json"));
+    const std::filesystem::path old_path = out_dir / "results.json";
+    json old;
+    try {
+      old = json::parse(ReadFileToString(old_path));
+    } catch (const json::parse_error& e) {
+      ATC_THROW_UNLESS(false, old_path.string() << ": cannot resume, invalid JSON: " << e.what());
+    }
+    ATC_THROW_UNLESS(old.is_object() && old.contains("trials") && old["trials"].is_array(),
+                     old_path.string() << ": cannot resume, no 'trials' array");
+    // Trials of another configuration must not be mixed into this one.
+    if (old.contains("config")) {
+      const json now = json::parse(ExperimentConfigToJson(config));
+      for (const auto& [key, value] : now.items()) {
+        ATC_THROW_UNLESS(old["config"].contains(key) && old["config"][key] == value,
+                         old_path.string()
+                             << ": cannot resume, it was written with another config (field '"
+                             << key << "' differs); use another --out or drop --resume");
+      }
+    }
     for (const auto& t : old.at("trials")) {
       TrialResult r;
       r.geometry = t.at("geometry").get<std::string>();

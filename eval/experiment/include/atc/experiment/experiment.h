@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "atc/control/modes.h"
+#include "atc/eval/operator/operator_profile.h"
 
 namespace atc::experiment {
 
@@ -33,8 +34,13 @@ struct ExperimentConfig {
   std::string name{"paper"};
   std::vector<std::string> geometries{"cuboid", "half_sphere"};
   std::vector<control::Mode> modes{control::Mode::kPcm, control::Mode::kEm, control::Mode::kSm};
-  /// Operator profile of trial i (1-based) is operators[(i - 1) % size].
-  std::vector<std::string> operators{"experienced", "novice_a", "novice_b"};
+  /// Operator profile of trial i (1-based) is operators[(i - 1) % size]. In the
+  /// config file each entry is a built-in profile name ("experienced"), a JSON
+  /// object read by eval::ParseOperatorProfileJson ({"base": "novice_b",
+  /// "push_mm": 0.6}) or the path of such a file (relative to the config file).
+  std::vector<eval::OperatorProfile> operators{eval::MakeOperatorProfile("experienced"),
+                                               eval::MakeOperatorProfile("novice_a"),
+                                               eval::MakeOperatorProfile("novice_b")};
   int trials{3};
   std::uint64_t seed{1};
   double burr_radius_mm{2.5};  ///< 5 mm burr.

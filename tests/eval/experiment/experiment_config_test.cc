@@ -1,0 +1,118 @@
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "atc/common/error.h"
+#include "atc/experiment/experiment.h"
+
+namespace atc::experiment {
+namespace {
+
+namespace fs = std::filesystem;
+
+class ExperimentConfigTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("atc_experiment_config_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path Write(const std::string& name, const std::string& text) {
+    const fs::path p = dir_ / name;
+    std::ofstream(p) << text;
+    return p;
+  }
+  std::string ErrorOf(const fs::path& config) {
+    try {
+      LoadExperimentConfig(config);
+    } catch (const atc::Error& e) {
+      return e.what();
+    }
+    return "";
+  }
+  fs::path dir_;
+};
+
+TEST_F(ExperimentConfigTest, OperatorsAreNamesObjectsOrFiles) {
+  Write("heavy.json", R"({"base": "novice_b", "name": "heavy", "push_mm": 1.0})");
+  const auto config = LoadExperimentConfig(Write("c.json", R"({
+    "operators": ["experienced", {"base": "novice_a", "name": "slow", "speed_mm_per_s": 8},
+                  "heavy.json"]})"));
+  ASSERT_EQ(config.operators.size(), 3u);
+  EXPECT_EQ(config.operators[0], eval::MakeOperatorProfile("experienced"));
+  EXPECT_EQ(config.operators[1].name, "slow");
+  EXPECT_EQ(config.operators[1].speed_mm_per_s, 8.0);
+  EXPECT_EQ(config.operators[1].push_mm, eval::MakeOperatorProfile("novice_a").push_mm);
+  EXPECT_EQ(config.operators[2].name, "heavy");
+  EXPECT_EQ(config.operators[2].push_mm, 1.0);
+  EXPECT_EQ(config.operators[2].speed_mm_per_s,
+            eval::MakeOperatorProfile("novice_b").speed_mm_per_s);
+}
+
+TEST_F(ExperimentConfigTest, ConfigJsonRoundTripsWithWholeProfiles) {
+  const auto config = LoadExperimentConfig(Write("c.json", R"({
+    "seed": 9, "operators": [{"base": "novice_b", "name": "x", "tremor_across_rms_mm": 0.31}]})"));
+  const auto again = LoadExperimentConfig(Write("again.json", ExperimentConfigToJson(config)));
+  EXPECT_EQ(ExperimentConfigToJson(again), ExperimentConfigToJson(config));
+  ASSERT_EQ(again.operators.size(), 1u);
+  EXPECT_EQ(again.operators[0], config.operators[0]);
+}
+
+TEST_F(ExperimentConfigTest, BadOperatorEntriesNameTheEntry) {
+  EXPECT_NE(ErrorOf(Write("a.json", R"({"operators": ["surgeon"]})")).find("operators[0]"),
+            std::string::npos);
+  const std::string unknown_field =
+      ErrorOf(Write("b.json", R"({"operators": ["experienced", {"push": 1}]})"));
+  EXPECT_NE(unknown_field.find("operators[1]"), std::string::npos) << unknown_field;
+  EXPECT_NE(unknown_field.find("'push'"), std::string::npos) << unknown_field;
+  const std::string bad_value =
+      ErrorOf(Write("c.json", R"({"operators": [{"speed_mm_per_s": -1}]})"));
+  EXPECT_NE(bad_value.find("speed_mm_per_s"), std::string::npos) << bad_value;
+  const std::string missing = ErrorOf(Write("d.json", R"({"operators": ["nowhere.json"]})"));
+  EXPECT_NE(missing.find("nowhere.json"), std::string::npos) << missing;
+  EXPECT_NE(ErrorOf(Write("e.json", R"({"operators": [3]})")).find("operators[0]"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(Write("f.json", R"({"operators": []})")).find("operators"), std::string::npos);
+}
+
+TEST_F(ExperimentConfigTest, ResumeRefusesResultsOfAnotherConfig) {
+  ExperimentConfig config;
+  config.geometries = {"cuboid"};
+  const fs::path out = dir_ / "out";
+  fs::create_directories(out);
+  ExperimentConfig other = config;
+  other.operators[0].push_mm = 0.9;
+  std::ofstream(out / "results.json")
+      << R"({"trials": [], "config": )" << ExperimentConfigToJson(other) << "}";
+  try {
+    RunExperiment(config, out, /*resume=*/true, {}, nullptr);
+    FAIL() << "resumed over another config";
+  } catch (const atc::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'operators'"), std::string::npos) << e.what();
+  }
+  // The file is left as it was: nothing is lost.
+  std::ifstream in(out / "results.json");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("0.9"), std::string::npos);
+}
+
+TEST_F(ExperimentConfigTest, ResumeRejectsACorruptResultsFile) {
+  ExperimentConfig config;
+  const fs::path out = dir_ / "out";
+  fs::create_directories(out);
+  std::ofstream(out / "results.json") << "{\"trials\": [";
+  try {
+    RunExperiment(config, out, /*resume=*/true, {}, nullptr);
+    FAIL() << "resumed from a corrupt file";
+  } catch (const atc::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("results.json"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace atc::experiment
