@@ -74,8 +74,8 @@ OperatorProfile Experienced() {
   OperatorProfile p;
   p.name = "experienced";
   p.speed_mm_per_s = 15.0;
-  p.stroke_spacing_mm = 4.0;
-  p.tremor_across_rms_mm = 0.17;
+  p.stroke_spacing_mm = 4.25;
+  p.tremor_across_rms_mm = 0.20;
   p.tremor_along_rms_mm = 0.04;
   p.drift_across_rms_mm = 0.40;
   p.drift_along_rms_mm = 0.08;
@@ -87,19 +87,22 @@ OperatorProfile NoviceA() {
   OperatorProfile p;
   p.name = "novice_a";
   p.speed_mm_per_s = 12.0;
+  p.stroke_spacing_mm = 4.75;
+  p.tremor_across_rms_mm = 0.25;
+  p.push_mm = 0.45;
   return p;
 }
 
 OperatorProfile NoviceB() {
   OperatorProfile p;
   p.name = "novice_b";
-  p.speed_mm_per_s = 18.0;
-  p.stroke_spacing_mm = 5.0;
-  p.tremor_across_rms_mm = 0.27;
+  p.speed_mm_per_s = 17.0;
+  p.stroke_spacing_mm = 4.5;
+  p.tremor_across_rms_mm = 0.30;
   p.tremor_along_rms_mm = 0.06;
   p.drift_across_rms_mm = 0.60;
   p.drift_along_rms_mm = 0.12;
-  p.push_mm = 0.65;
+  p.push_mm = 0.50;
   return p;
 }
 

@@ -1,5 +1,6 @@
 #include "atc/eval/operator/operator_profile.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <limits>
 #include <string>
@@ -80,26 +81,35 @@ TEST(OperatorProfile, UsersDifferInSpeedTremorDriftAndPush) {
   }
 }
 
-TEST(OperatorProfile, UsersAverageToTheNominalFit) {
+// The users bracket the one parameter set of the feasibility fit.
+TEST(OperatorProfile, UsersBracketTheNominalFit) {
   const OperatorProfile nominal;
-  double speed = 0, stroke = 0, tremor = 0, tremor_z = 0, drift = 0, drift_z = 0, push = 0;
-  for (const char* name : {"experienced", "novice_a", "novice_b"}) {
-    const OperatorProfile p = MakeOperatorProfile(name);
-    speed += p.speed_mm_per_s / 3;
-    stroke += p.stroke_spacing_mm / 3;
-    tremor += p.tremor_across_rms_mm / 3;
-    tremor_z += p.tremor_along_rms_mm / 3;
-    drift += p.drift_across_rms_mm / 3;
-    drift_z += p.drift_along_rms_mm / 3;
-    push += p.push_mm / 3;
+  const OperatorProfile users[3] = {MakeOperatorProfile("experienced"),
+                                    MakeOperatorProfile("novice_a"),
+                                    MakeOperatorProfile("novice_b")};
+  const std::pair<const char*, double OperatorProfile::*> fields[] = {
+      {"speed", &OperatorProfile::speed_mm_per_s},
+      {"stroke", &OperatorProfile::stroke_spacing_mm},
+      {"tremor across", &OperatorProfile::tremor_across_rms_mm},
+      {"tremor along", &OperatorProfile::tremor_along_rms_mm},
+      {"drift across", &OperatorProfile::drift_across_rms_mm},
+      {"drift along", &OperatorProfile::drift_along_rms_mm},
+      {"push", &OperatorProfile::push_mm}};
+  for (const auto& [name, member] : fields) {
+    double lo = users[0].*member, hi = users[0].*member;
+    for (const OperatorProfile& u : users) {
+      lo = std::min(lo, u.*member);
+      hi = std::max(hi, u.*member);
+    }
+    EXPECT_LE(lo, nominal.*member) << name;
+    EXPECT_GE(hi, nominal.*member) << name;
   }
-  EXPECT_NEAR(speed, nominal.speed_mm_per_s, 1e-12);
-  EXPECT_NEAR(stroke, nominal.stroke_spacing_mm, 1e-12);
-  EXPECT_NEAR(tremor, nominal.tremor_across_rms_mm, 1e-12);
-  EXPECT_NEAR(tremor_z, nominal.tremor_along_rms_mm, 1e-12);
-  EXPECT_NEAR(drift, nominal.drift_across_rms_mm, 1e-12);
-  EXPECT_NEAR(drift_z, nominal.drift_along_rms_mm, 1e-12);
-  EXPECT_NEAR(push, nominal.push_mm, 1e-12);
+  // What the users share with the nominal set.
+  for (const OperatorProfile& u : users) {
+    EXPECT_EQ(u.stock_mm, nominal.stock_mm) << u.name;
+    EXPECT_EQ(u.return_speed_mm_per_s, nominal.return_speed_mm_per_s) << u.name;
+    EXPECT_EQ(u.shaft_normal_blend, nominal.shaft_normal_blend) << u.name;
+  }
 }
 
 TEST(OperatorProfile, UnknownNameListsTheKnownOnes) {

@@ -14,37 +14,43 @@
 ///
 /// Named profiles (MakeOperatorProfile). The paper (Sec. 2.8.1) had one
 /// experienced and two first-time users; it does not say which trial row belongs
-/// to whom. "nominal" is the one parameter set of the feasibility fit, which
-/// reproduces the *means* of Tables 1 and 2 (15 mm/s, stroke 4.5 mm, stock 1.2 mm,
-/// drift 0.5 / 0.1 mm, tremor 0.22 / 0.05 mm, push 0.5 mm, return 20 mm/s). The
-/// three users bracket it so that their average is the nominal set:
+/// to whom. "nominal" is the one parameter set of the feasibility fit (15 mm/s,
+/// stroke 4.5 mm, stock 1.2 mm, drift 0.5 / 0.1 mm, tremor 0.22 / 0.05 mm, push
+/// 0.5 mm, return 20 mm/s, vertical shaft). The three users bracket it:
 ///
 /// | field                  | experienced | novice_a (cautious) | novice_b (hasty) |
 /// |------------------------|-------------|---------------------|------------------|
-/// | speed_mm_per_s         | 15          | 12                  | 18               |
-/// | stroke_spacing_mm      | 4.0         | 4.5                 | 5.0              |
-/// | tremor across / along  | 0.17 / 0.04 | 0.22 / 0.05         | 0.27 / 0.06      |
+/// | speed_mm_per_s         | 15          | 12                  | 17               |
+/// | stroke_spacing_mm      | 4.25        | 4.75                | 4.5              |
+/// | tremor across / along  | 0.20 / 0.04 | 0.25 / 0.05         | 0.30 / 0.06      |
 /// | drift across / along   | 0.40 / 0.08 | 0.50 / 0.10         | 0.60 / 0.12      |
-/// | push_mm                | 0.35        | 0.50                | 0.65             |
+/// | push_mm                | 0.35        | 0.45                | 0.50             |
 ///
-/// Justification (judgement, not measurement; the fit cannot separate users):
+/// Everything else (stock, depth of cut, return speed, spiral, shaft) is the
+/// nominal value for all three. These are the values with which the shipped
+/// paper experiment (datasets/experiments/paper.json, seed 1) reproduces the
+/// mean delta_rms of Tables 1 and 2 within 0.05 mm, in the real pipeline (not
+/// the note's projection model); docs/experiment.md lists the scans behind them.
+/// Justification (judgement, not measurement; six means cannot separate users):
 ///  - tremor: physiological hand tremor has its peak between 6 and 12 Hz (Lakie
 ///    et al., J Physiol 593:4411, 2015); 0.1-0.5 mm at a hand-held tool tip is the
 ///    range the feasibility note calls plausible. Bracing lowers it (PMC3032442
-///    Fig. 4, braced instrument); an experienced user braces, a first-time user
-///    often does not, hence +-0.05 mm around the fitted 0.22 mm. The 4:1
-///    across/along ratio is forced by the fit (cuboid SM) and kept for everyone.
-///  - stroke spacing, the strongest lever of the fit (4.0 / 5.0 mm give sphere EM
-///    0.37 / 0.47 mm): an experienced user overlaps strokes more; a hasty novice
-///    steps over by almost the burr diameter (5 mm).
+///    Fig. 4, braced instrument): an experienced user braces, a first-time user
+///    often does not. Across-shaft tremor drives the sphere's EM and SM errors
+///    (the wall normal is mostly across a vertical shaft), the along/across ratio
+///    of about 1:5 keeps cuboid SM low (isotropic tremor gives 0.34 mm there).
+///  - stroke spacing, the strongest lever on the floor: the ridges between
+///    strokes are what SM's oscillation sweeps away. A cautious first-time user
+///    steps over widely (few, slow strokes); the experienced user overlaps more.
 ///  - push: an experienced user has learnt where the virtual wall is and leans on
-///    it less; the fit accepts 0.5-0.75 mm.
-///  - speed: the fit used 15 mm/s; the cautious novice is slower, the hasty one
-///    faster (hand speed 10 / 25 mm/s moves cuboid PCM 0.45 / 0.61 mm).
-///  - depth of cut, stock, return speed, spiral and shaft tilt: same for all.
+///    it less; PCM's error grows with it (the burr is never deflected there).
+///  - speed: the cautious novice is slower, the hasty one faster.
+///  - shaft: vertical (shaft_normal_blend 0) for everyone. A shaft tilted toward
+///    the sphere's normal (0.3) aligns the tremor with the wall and makes sphere
+///    SM far better than the paper's (0.31 instead of 0.40 mm).
 ///    Spread between the three profiles is deliberate: the note found simulated
-///    trial-to-trial spread (<= 0.04 mm) far below the paper's user-to-user spread
-///    (sphere EM 0.29-0.58 mm).
+///    trial-to-trial spread far below the paper's user-to-user spread (sphere EM
+///    0.29-0.58 mm).
 
 #include <filesystem>
 #include <string>
@@ -75,9 +81,10 @@ struct OperatorProfile {
   double push_mm{0.5};
   /// Half sphere only: the shaft is normalize((1 - b) z_K + b n), n the inward
   /// surface normal (from the burr centre toward the sphere centre), b this
-  /// factor in [0, 1). 0 = vertical shaft (the feasibility model); 0.3 tilts it by
-  /// 23 deg at the rim, the paper's "the shaft does not point perpendicular".
-  double shaft_normal_blend{0.3};
+  /// factor in [0, 1). 0 = vertical shaft (the feasibility model; on the wall the
+  /// shaft is then far from the normal, the paper's "the shaft does not point
+  /// perpendicular"); 0.3 tilts it by 23 deg toward the normal at the rim.
+  double shaft_normal_blend{0.0};
   /// Half sphere only: spiral from the pole outward to the rim instead of from
   /// the rim down to the pole (the feasibility model).
   bool spiral_from_pole{false};
