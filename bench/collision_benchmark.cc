@@ -77,6 +77,46 @@ Scene& GetScene(int n, bool jumps = true) {
   return s;
 }
 
+// Inside an icosphere of radius 15 mm (the half-sphere pocket, closed) of n
+// triangles (20 * 4^k): a hand that spirals over the lower half at 30 mm/s
+// pressing 1 mm past the wall, with 10 Hz tremor. The sphere is convex from
+// inside, so every contact is a concave corner of the tessellation.
+Scene& GetSphereScene(int n) {
+  static std::map<int, std::unique_ptr<Scene>> cache;
+  auto& slot = cache[n];
+  if (slot) return *slot;
+  slot = std::make_unique<Scene>();
+  Scene& s = *slot;
+  int k = 0;
+  while (20 * (1 << (2 * k)) < n) ++k;
+  constexpr double kSphereR = 15.0;
+  s.mesh = atc::geometry::MakeIcosphere(Vector3d::Zero(), kSphereR, k);
+  const auto t0 = std::chrono::steady_clock::now();
+  s.world = std::make_unique<atc::geometry::CollisionWorld>(s.mesh);
+  s.build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::mt19937_64 rng(43);
+  std::normal_distribution<double> g(0, 1);
+  const double reach = kSphereR - kRadius + 1.0;
+  double azimuth = 0.0;
+  for (int i = 0; i < kSteps; ++i) {
+    const double t = i * 1e-3;
+    const double polar = (10.0 + 70.0 * t / (kSteps * 1e-3)) * M_PI / 180.0;  // From the pole.
+    azimuth += 30.0e-3 / std::max(1.0, reach * std::sin(polar));  // 30 mm/s along the wall.
+    const Vector3d u(std::sin(polar) * std::cos(azimuth), std::sin(polar) * std::sin(azimuth),
+                     -std::cos(polar));
+    const Vector3d tremor(0.2 * std::sin(2 * M_PI * 10 * t) + 0.05 * g(rng), 0.05 * g(rng),
+                          0.05 * g(rng));
+    s.homes.push_back(reach * u + tremor);
+  }
+  atc::control::PositionController ctrl(s.world.get(), {});
+  ctrl.Step(Vector3d::Zero());
+  for (const auto& home : s.homes) {
+    s.sweeps.emplace_back(ctrl.last_valid(), home);
+    ctrl.Step(home);
+  }
+  return s;
+}
+
 void ReportPercentiles(benchmark::State& state, std::vector<double>& us) {
   if (us.empty()) return;
   std::sort(us.begin(), us.end());
@@ -111,6 +151,24 @@ void BM_Sweep_Atc(benchmark::State& state) {
   });
 }
 
+void BM_Sweep_Atc_Sphere(benchmark::State& state) {
+  const Scene& scene = GetSphereScene(static_cast<int>(state.range(0)));
+  atc::geometry::SweepResult r;
+  TimedQueries(state, scene, [&](const Vector3d& l, const Vector3d& p) {
+    scene.world->SweepSphere(l, p, kRadius, &r);
+    benchmark::DoNotOptimize(r.s);
+  });
+}
+
+void BM_Sweep_Brute_Sphere(benchmark::State& state) {
+  const Scene& scene = GetSphereScene(static_cast<int>(state.range(0)));
+  atc::geometry::SweepResult r;
+  TimedQueries(state, scene, [&](const Vector3d& l, const Vector3d& p) {
+    scene.world->SweepSphereBruteForce(l, p, kRadius, &r);
+    benchmark::DoNotOptimize(r.s);
+  });
+}
+
 void BM_Sweep_Brute(benchmark::State& state) {
   const Scene& scene = GetScene(static_cast<int>(state.range(0)));
   atc::geometry::SweepResult r;
@@ -120,10 +178,9 @@ void BM_Sweep_Brute(benchmark::State& state) {
   });
 }
 
-void ControllerIteration(benchmark::State& state, bool jumps) {
-  const Scene& scene = GetScene(static_cast<int>(state.range(0)), jumps);
+void ControllerIteration(benchmark::State& state, const Scene& scene) {
   atc::control::PositionController ctrl(scene.world.get(), {});
-  ctrl.Step(scene.homes.front() + Vector3d(0, 0, 10));
+  ctrl.Step(scene.sweeps.front().first);  // Where the recording started: free.
   std::vector<double> us;
   us.reserve(1 << 16);
   std::size_t i = 0;
@@ -142,9 +199,17 @@ void ControllerIteration(benchmark::State& state, bool jumps) {
 }
 
 // With the 6 mm jumps of the sweep queries.
-void BM_ControllerIteration(benchmark::State& state) { ControllerIteration(state, true); }
+void BM_ControllerIteration(benchmark::State& state) {
+  ControllerIteration(state, GetScene(static_cast<int>(state.range(0)), true));
+}
 // The same hand without jumps: sliding and turning only (30 mm/s, tremor).
-void BM_ControllerIteration_Slide(benchmark::State& state) { ControllerIteration(state, false); }
+void BM_ControllerIteration_Slide(benchmark::State& state) {
+  ControllerIteration(state, GetScene(static_cast<int>(state.range(0)), false));
+}
+// Inside the tessellated sphere (concave contacts, up to three planes).
+void BM_ControllerIteration_Sphere(benchmark::State& state) {
+  ControllerIteration(state, GetSphereScene(static_cast<int>(state.range(0))));
+}
 
 // The same iterations as BM_ControllerIteration, each timed as the best of three
 // runs from the same controller state: what the algorithm costs without the
@@ -218,11 +283,10 @@ struct BulletScene {
   std::unique_ptr<btSphereShape> sphere;
 };
 
-BulletScene& GetBullet(int n) {
-  static std::map<int, std::unique_ptr<BulletScene>> cache;
-  auto& slot = cache[n];
+BulletScene& GetBullet(const Scene& scene) {
+  static std::map<const Scene*, std::unique_ptr<BulletScene>> cache;
+  auto& slot = cache[&scene];
   if (slot) return *slot;
-  const Scene& scene = GetScene(n);
   slot = std::make_unique<BulletScene>();
   BulletScene& b = *slot;
   b.tri_mesh =
@@ -248,10 +312,8 @@ BulletScene& GetBullet(int n) {
   return b;
 }
 
-void BM_Sweep_Bullet(benchmark::State& state) {
-  const int n = static_cast<int>(state.range(0));
-  const Scene& scene = GetScene(n);
-  BulletScene& b = GetBullet(n);
+void BulletSweeps(benchmark::State& state, const Scene& scene) {
+  BulletScene& b = GetBullet(scene);
   TimedQueries(state, scene, [&](const Vector3d& l, const Vector3d& p) {
     const btVector3 from(l.x(), l.y(), l.z()), to(p.x(), p.y(), p.z());
     btCollisionWorld::ClosestConvexResultCallback cb(from, to);
@@ -264,6 +326,20 @@ void BM_Sweep_Bullet(benchmark::State& state) {
     benchmark::DoNotOptimize(cb.m_closestHitFraction);
   });
 }
+
+void BM_Sweep_Bullet(benchmark::State& state) {
+  BulletSweeps(state, GetScene(static_cast<int>(state.range(0))));
+}
+void BM_Sweep_Bullet_Sphere(benchmark::State& state) {
+  BulletSweeps(state, GetSphereScene(static_cast<int>(state.range(0))));
+}
+// Icospheres of 20 * 4^k triangles: k = 3, 5, 6, 8.
+BENCHMARK(BM_Sweep_Bullet_Sphere)
+    ->Arg(1280)
+    ->Arg(20480)
+    ->Arg(81920)
+    ->Arg(1310720)
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Sweep_Bullet)
     ->Arg(1000)
     ->Arg(10000)
@@ -277,6 +353,19 @@ BENCHMARK(BM_Sweep_Atc)
     ->Arg(10000)
     ->Arg(100000)
     ->Arg(1000000)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Sweep_Atc_Sphere)
+    ->Arg(1280)
+    ->Arg(20480)
+    ->Arg(81920)
+    ->Arg(1310720)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Sweep_Brute_Sphere)->Arg(1280)->Arg(20480)->Arg(81920)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ControllerIteration_Sphere)
+    ->Arg(1280)
+    ->Arg(20480)
+    ->Arg(81920)
+    ->Arg(1310720)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Sweep_Brute)
     ->Arg(1000)

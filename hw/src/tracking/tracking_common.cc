@@ -11,8 +11,6 @@ double ReadClock(clockid_t id) noexcept {
 }
 }  // namespace
 
-double MonotonicSeconds() noexcept { return ReadClock(CLOCK_MONOTONIC); }
-
 double RealtimeSeconds() noexcept { return ReadClock(CLOCK_REALTIME); }
 
 std::string_view TrackedBodyName(pipeline::TrackedBody body) noexcept {

@@ -5,13 +5,14 @@
 #include <string_view>
 
 #include "atc/pipeline/hardware.h"
+#include "atc/pipeline/loop_runner.h"
 
 namespace atc::hw {
 
-/// CLOCK_MONOTONIC in seconds: the loop clock of the hardware pipeline. Every
-/// TrackedPose::stamp_s a hardware source produces is on this clock unless the
-/// source is given another one.
-double MonotonicSeconds() noexcept;
+/// CLOCK_MONOTONIC in seconds, the loop clock of the pipeline (core's, one
+/// definition for both modules). Every TrackedPose::stamp_s a hardware source
+/// produces is on this clock unless the source is given another one.
+using pipeline::MonotonicSeconds;
 
 /// CLOCK_REALTIME in seconds since 1970 UTC: the clock OpenIGTLink time stamps
 /// are expressed in (comparable with a sender's stamps only when both hosts
