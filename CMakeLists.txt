@@ -9,7 +9,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(ATC_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(ATC_BUILD_BENCHMARKS "Build atc_bench (Google Benchmark)" ON)
-option(ATC_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+option(ATC_BUILD_FUZZERS "Build the libFuzzer targets of tests/fuzz (needs clang; `fuzz` preset)" OFF)
 set(ATC_SANITIZE "" CACHE STRING "Semicolon list of sanitizers, e.g. address;undefined")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
@@ -27,7 +27,9 @@ endforeach()
 
 if(ATC_BUILD_TESTS)
   enable_testing()
-  add_subdirectory(tests)
+  add_subdirectory(tests)  # Includes tests/fuzz (replay test, and the fuzzers if enabled).
+elseif(ATC_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()
 if(ATC_BUILD_BENCHMARKS)
   add_subdirectory(bench)

@@ -16,6 +16,7 @@
 #include "atc/control/position_controller.h"
 #include "atc/geometry/collision_world.h"
 #include "atc/geometry/triangle_mesh.h"
+#include "atc/pipeline/home_trajectory.h"
 
 #include "command.h"
 
@@ -69,29 +70,25 @@ void RunReplay(const ReplayArgs& args) {
   options.radius_mm = args.radius_mm;
   control::PositionController controller(&world, options);
 
-  const NumericTable table =
-      ReadNumericTable(args.input, {.required_columns = {"t_s", "x_mm", "y_mm", "z_mm"}});
-  const std::size_t ct = *table.FindColumn("t_s"), cx = *table.FindColumn("x_mm"),
-                    cy = *table.FindColumn("y_mm"), cz = *table.FindColumn("z_mm");
-  ATC_THROW_UNLESS(table.rows() > 0, args.input << ": no rows");
+  const pipeline::HomeTrajectory input = pipeline::ReadHomeTrajectory(args.input);
 
   std::string out =
       "t_s,home_x_mm,home_y_mm,home_z_mm,target_x_mm,target_y_mm,target_z_mm,status,"
       "phases,contacts\n";
-  out.reserve(out.size() + table.rows() * 120);
+  out.reserve(out.size() + input.size() * 120);
   std::vector<double> iteration_us;
-  iteration_us.reserve(table.rows());
+  iteration_us.reserve(input.size());
   int counts[5] = {};
   char line[512];
-  for (std::size_t i = 0; i < table.rows(); ++i) {
-    const Eigen::Vector3d home(table.at(i, cx), table.at(i, cy), table.at(i, cz));
+  for (std::size_t i = 0; i < input.size(); ++i) {
+    const Eigen::Vector3d& home = input.home_K_mm[i];
     const auto t0 = std::chrono::steady_clock::now();
     const control::ControlOutput& o = controller.Step(home);
     const auto t1 = std::chrono::steady_clock::now();
     iteration_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     ++counts[static_cast<int>(o.status)];
     std::snprintf(line, sizeof(line), "%s,%s,%s,%s,%s,%s,%s,%s,%d,%d\n",
-                  FormatDouble(table.at(i, ct)).c_str(), FormatDouble(home.x()).c_str(),
+                  FormatDouble(input.t_s[i]).c_str(), FormatDouble(home.x()).c_str(),
                   FormatDouble(home.y()).c_str(), FormatDouble(home.z()).c_str(),
                   FormatDouble(o.target.x()).c_str(), FormatDouble(o.target.y()).c_str(),
                   FormatDouble(o.target.z()).c_str(), control::ToString(o.status), o.phases,
@@ -109,7 +106,7 @@ void RunReplay(const ReplayArgs& args) {
       "status: free %d, contact %d, stuck %d, penetrating %d, invalid %d\n"
       "iteration time: median %.2f us, p99 %.2f us, max %.2f us\n"
       "wrote %s\n",
-      table.rows(), world.num_triangles(), dropped, args.radius_mm, counts[0], counts[1], counts[2],
+      input.size(), world.num_triangles(), dropped, args.radius_mm, counts[0], counts[1], counts[2],
       counts[3], counts[4], pct(0.5), pct(0.99), iteration_us.back(), args.output.c_str());
 }
 

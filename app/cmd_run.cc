@@ -16,8 +16,8 @@
 #include <nlohmann/json.hpp>
 
 #include "atc/calibration/calibration_file.h"
-#include "atc/common/csv.h"
 #include "atc/common/error.h"
+#include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
 #include "atc/control/modes.h"
 #include "atc/geometry/collision_world.h"
@@ -28,6 +28,7 @@
 #include "atc/hw/tracking/simulated_camera.h"
 #include "atc/kinematics/xyz_stage.h"
 #include "atc/pipeline/atc_pipeline.h"
+#include "atc/pipeline/home_trajectory.h"
 #include "atc/pipeline/loop_runner.h"
 #include "atc/pipeline/telemetry.h"
 
@@ -67,16 +68,10 @@ double Num(const json& j, const char* key, double def, const std::string& src) {
 class ScriptedHand {
  public:
   explicit ScriptedHand(const fs::path& path) {
-    const NumericTable t =
-        ReadNumericTable(path, {.required_columns = {"t_s", "x_mm", "y_mm", "z_mm"}});
-    ATC_THROW_UNLESS(t.rows() >= 2, path.string() << ": need at least 2 rows");
-    const std::size_t ct = *t.FindColumn("t_s"), cx = *t.FindColumn("x_mm");
-    for (std::size_t i = 0; i < t.rows(); ++i) {
-      times_.push_back(t.at(i, ct));
-      points_.emplace_back(t.at(i, cx), t.at(i, cx + 1), t.at(i, cx + 2));
-      ATC_THROW_UNLESS(i == 0 || times_[i] > times_[i - 1],
-                       path.string() << ":" << t.line_numbers[i] << ": t_s must increase");
-    }
+    pipeline::HomeTrajectory t =
+        pipeline::ReadHomeTrajectory(path, {.min_rows = 2, .strictly_increasing_time = true});
+    times_ = std::move(t.t_s);
+    points_ = std::move(t.home_K_mm);
   }
   Eigen::Vector3d At(double t) const {
     const double span = times_.back() - times_.front();
@@ -94,12 +89,7 @@ class ScriptedHand {
 
 void Run(const RunArgs& args) {
   const std::string src = args.config;
-  json cfg;
-  try {
-    cfg = json::parse(ReadFileToString(args.config));
-  } catch (const json::parse_error& e) {
-    ATC_THROW_UNLESS(false, src << ": invalid JSON: " << e.what());
-  }
+  json cfg = ParseExternalJson<json>(ReadFileToString(args.config), src);
   ATC_THROW_UNLESS(cfg.is_object(), src << ": expected a JSON object");
   const fs::path base = fs::path(args.config).parent_path();
   auto rel = [&](const std::string& p) {

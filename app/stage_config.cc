@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "atc/common/error.h"
+#include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
 
 namespace atc::app {
@@ -33,12 +34,7 @@ void CheckKeys(const json& object, const std::set<std::string>& allowed, const s
 }  // namespace
 
 StageConfig ParseStageConfig(const std::string& text, const std::string& source) {
-  json root;
-  try {
-    root = json::parse(text);
-  } catch (const json::parse_error& e) {
-    ATC_THROW_UNLESS(false, source << ": not valid JSON: " << e.what());
-  }
+  const json root = ParseExternalJson<json>(text, source, "not valid JSON");
   CheckKeys(root,
             {"can_interface", "node_ids", "sync_period_ms", "bitrate_kbps", "bus_load_limit",
              "max_speed_mm_per_s", "heartbeat_period_ms", "heartbeat_timeout_ms", "sdo_timeout_ms",

@@ -12,8 +12,9 @@ endif()
 # Project warnings, PRIVATE to each target (never global flags).
 function(atc_target_warnings target)
   # -Wrestrict is off: GCC 12 at -O3 reports false positives inside
-  # std::string concatenation (GCC bug 105329).
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror -Wno-restrict)
+  # std::string concatenation (GCC bug 105329). Clang has no such warning.
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror
+                                           $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
   target_compile_features(${target} PUBLIC cxx_std_20)
 endfunction()
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package ATC needs (only the missing ones), then
 # configures and builds one CMake preset. Idempotent: a second run only rebuilds.
-#   usage: scripts/setup.sh [release|asan]   (default: release)
+#   usage: scripts/setup.sh [release|asan|fuzz]   (default: release)
 set -euo pipefail
 preset=${1:-release}
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)

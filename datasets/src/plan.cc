@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "atc/common/error.h"
+#include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
 #include "atc/common/version.h"
 #include "atc/datasets/planning_primitives.h"
@@ -521,12 +522,7 @@ std::string FormatMm(double v) {
 }  // namespace
 
 Plan ParsePlan(std::string_view json_text, const std::string& source_name) {
-  json doc;
-  try {
-    doc = json::parse(json_text.begin(), json_text.end());
-  } catch (const json::parse_error& e) {
-    ATC_THROW_UNLESS(false, source_name << ": malformed JSON: " << e.what());
-  }
+  const json doc = ParseExternalJson<json>(json_text, source_name, "malformed JSON");
   const Where top{source_name};
   if (!doc.is_object()) Fail(source_name, "expected a JSON object at the top level");
   CheckKeys(doc, top,

@@ -239,7 +239,10 @@ TriangleMesh MakePlanarRegion(const PlanarRegion& region) {
                                            << " is too small for an outline of " << extent
                                            << " mm (at most 4000 edges across)");
   }
-  const auto [U, V] = Frame(region.normal, region.u_axis);
+  // Named references, not a structured binding: clang 14 cannot capture those.
+  const auto frame = Frame(region.normal, region.u_axis);
+  const Eigen::Vector3d& U = frame.first;
+  const Eigen::Vector3d& V = frame.second;
   auto to3d = [&](const Eigen::Vector2d& uv) {
     return Eigen::Vector3d(region.point_mm + U * uv.x() + V * uv.y());
   };

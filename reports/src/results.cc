@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "atc/common/error.h"
+#include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
 
 namespace atc::reports {
@@ -139,12 +140,7 @@ std::vector<const TrialResult*> RunResults::Trials(std::string_view geometry) co
 }
 
 RunResults ParseRunResults(std::string_view json_text, const std::string& source_name) {
-  json doc;
-  try {
-    doc = json::parse(json_text.begin(), json_text.end());
-  } catch (const json::parse_error& e) {
-    Fail(source_name, std::string("malformed JSON: ") + e.what());
-  }
+  const json doc = ParseExternalJson<json>(json_text, source_name, "malformed JSON");
   if (!doc.is_object()) Fail(source_name, "expected a JSON object at the top level");
   RunResults run;
   run.source = source_name;

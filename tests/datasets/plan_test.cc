@@ -140,6 +140,8 @@ TEST(PlanTest, ErrorsNameFilePrimitiveAndField) {
            "primitives": [{"type": "box", "min_mm": [0, 0, 0], "max_mm": [1, 1, 1]}]})",
        {"my.json: missing field 'protected'"}},
       {"{\"name\": \"t\",\n \"title\": }", {"my.json: malformed JSON", "line 2"}},
+      {"{\"name\": \"t\", \"weld_mm\": 1e400}", {"my.json: malformed JSON", "1e400"}},
+      {std::string(300, '[') + std::string(300, ']'), {"my.json: malformed JSON: nesting deeper"}},
   };
   for (const auto& c : cases) {
     try {

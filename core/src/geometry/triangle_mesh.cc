@@ -16,6 +16,8 @@
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
 
+#include "geometry/mesh_readers.h"
+
 namespace atc::geometry {
 namespace {
 
@@ -70,27 +72,43 @@ LoadedMesh LoadMesh(const std::filesystem::path& path, const MeshLoadOptions& op
   ATC_THROW_UNLESS(options.scale_to_mm > 0 && std::isfinite(options.scale_to_mm),
                    name << ": scale_to_mm must be positive");
 
-  std::vector<Kernel::Point_3> points;
-  std::vector<std::vector<std::size_t>> polygons;
-  bool ok = false;
-  try {
-    ok = CGAL::IO::read_polygon_soup(name, points, polygons, CGAL::parameters::verbose(false));
-  } catch (const std::exception& e) {
-    ATC_THROW_UNLESS(false, name << ": cannot read mesh: " << e.what());
+  internal::PolygonSoup soup;
+  if (ext == ".off") {
+    soup = internal::ReadOffSoup(ReadFileToString(path), name);
+  } else if (ext == ".ply") {
+    soup = internal::ReadPlySoup(ReadFileToString(path), name);
+  } else {
+    // STL and OBJ through CGAL; its OFF and PLY readers are not robust
+    // against malformed files (geometry/mesh_readers.h).
+    std::vector<Kernel::Point_3> points;
+    bool ok = false;
+    try {
+      ok = CGAL::IO::read_polygon_soup(name, points, soup.polygons,
+                                       CGAL::parameters::verbose(false));
+    } catch (const std::exception& e) {
+      ATC_THROW_UNLESS(false, name << ": cannot read mesh: " << e.what());
+    }
+    ATC_THROW_UNLESS(ok, name << ": cannot read mesh (malformed or unreadable " << ext << " file)");
+    soup.points.reserve(points.size());
+    for (const auto& p : points) soup.points.emplace_back(p.x(), p.y(), p.z());
   }
-  ATC_THROW_UNLESS(ok, name << ": cannot read mesh (malformed or unreadable " << ext << " file)");
+  const auto& polygons = soup.polygons;
   ATC_THROW_UNLESS(!polygons.empty(), name << ": empty mesh (no faces)");
+  // Indices are 32-bit in TriangleMesh.
+  ATC_THROW_UNLESS(soup.points.size() <= 0x7fffffffu,
+                   name << ": " << soup.points.size() << " vertices, more than 2^31 - 1");
 
   LoadedMesh out;
   out.report.polygons_read = polygons.size();
   auto& mesh = out.mesh;
-  mesh.vertices.reserve(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const Eigen::Vector3d v(points[i].x(), points[i].y(), points[i].z());
+  mesh.vertices.reserve(soup.points.size());
+  for (std::size_t i = 0; i < soup.points.size(); ++i) {
+    // Checked after scaling: 1e308 m is finite, 1e311 mm is not.
+    const Eigen::Vector3d v = soup.points[i] * options.scale_to_mm;
     ATC_THROW_UNLESS(v.allFinite(), name << ": vertex " << i << " has a NaN or Inf coordinate");
-    mesh.vertices.push_back(v * options.scale_to_mm);
+    mesh.vertices.push_back(v);
   }
-  const std::size_t nv = points.size();
+  const std::size_t nv = soup.points.size();
   for (std::size_t f = 0; f < polygons.size(); ++f) {
     const auto& poly = polygons[f];
     ATC_THROW_UNLESS(poly.size() >= 3,

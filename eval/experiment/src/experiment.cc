@@ -6,14 +6,17 @@
 #include <deque>
 #include <fstream>
 #include <future>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <random>
 #include <thread>
+#include <type_traits>
 
 #include <nlohmann/json.hpp>
 
 #include "atc/common/error.h"
+#include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
 #include "atc/common/version.h"
 #include "atc/eval/cloud_io.h"
@@ -82,6 +85,7 @@ std::uint64_t TrialSeed(const ExperimentConfig& c, const std::string& geometry, 
          (geometry == "cuboid" ? 0ull : 7ull);
 }
 
+// Strings and string lists (nlohmann reports a type mismatch by exception).
 template <typename T>
 void Get(const json& j, const char* key, T* out, const std::string& src) {
   if (!j.contains(key)) return;
@@ -90,6 +94,47 @@ void Get(const json& j, const char* key, T* out, const std::string& src) {
   } catch (const std::exception&) {
     ATC_THROW_UNLESS(false, src << ": field '" << key << "' has the wrong type");
   }
+}
+
+// Numbers only: nlohmann's get<double>() would also take true as 1.
+void GetNumber(const json& j, const char* key, double* out, const std::string& src) {
+  if (!j.contains(key)) return;
+  const json& v = j.at(key);
+  ATC_THROW_UNLESS(v.is_number(), src << ": field '" << key << "' has the wrong type");
+  *out = v.get<double>();
+}
+
+// Integers, checked against T's range: nlohmann's get<int>() truncates 3.5 to 3
+// and converts 1e300 with an out-of-range (undefined) cast. An integral float
+// such as 3.0 is accepted.
+template <typename T>
+void GetInteger(const json& j, const char* key, T* out, const std::string& src) {
+  static_assert(std::is_integral_v<T>);
+  if (!j.contains(key)) return;
+  const json& v = j.at(key);
+  ATC_THROW_UNLESS(v.is_number(), src << ": field '" << key << "' has the wrong type");
+  using Limits = std::numeric_limits<T>;
+  bool ok = false;
+  if (v.is_number_unsigned()) {
+    const auto u = v.get<std::uint64_t>();
+    ok = u <= static_cast<std::uint64_t>(Limits::max());
+    if (ok) *out = static_cast<T>(u);
+  } else if (v.is_number_integer()) {
+    const auto i = v.get<std::int64_t>();
+    ok = (i >= 0 || Limits::is_signed) &&
+         (i < 0 || static_cast<std::uint64_t>(i) <= static_cast<std::uint64_t>(Limits::max())) &&
+         (i >= 0 || i >= static_cast<std::int64_t>(Limits::min()));
+    if (ok) *out = static_cast<T>(i);
+  } else {
+    // [min, 2^digits) holds exactly the integers of T; both bounds are exact doubles.
+    const double d = v.get<double>();
+    const double lo = static_cast<double>(Limits::min());
+    const double hi = std::ldexp(1.0, Limits::digits);
+    ok = std::isfinite(d) && d == std::floor(d) && d >= lo && d < hi;
+    if (ok) *out = static_cast<T>(d);
+  }
+  ATC_THROW_UNLESS(ok, src << ": field '" << key << "' = " << v.dump() << " is not an integer in ["
+                           << +Limits::min() << ", " << +Limits::max() << "]");
 }
 
 // Pose history of the hand for the camera (which asks for past acquisition
@@ -171,13 +216,12 @@ void ExperimentConfig::Validate() const {
 }
 
 ExperimentConfig LoadExperimentConfig(const std::filesystem::path& path) {
-  const std::string src = path.string();
-  json j;
-  try {
-    j = json::parse(ReadFileToString(path));
-  } catch (const json::parse_error& e) {
-    ATC_THROW_UNLESS(false, src << ": invalid JSON: " << e.what());
-  }
+  return ParseExperimentConfig(ReadFileToString(path), path.string());
+}
+
+ExperimentConfig ParseExperimentConfig(std::string_view text, const std::string& source_name) {
+  const std::string& src = source_name;
+  const json j = ParseExternalJson<json>(text, src);
   ATC_THROW_UNLESS(j.is_object(), src << ": expected a JSON object");
   static const char* kKnown[] = {"name",
                                  "geometries",
@@ -203,7 +247,8 @@ ExperimentConfig LoadExperimentConfig(const std::filesystem::path& path) {
                                  "floor_margin_mm",
                                  "settle_s",
                                  "comment"};
-  for (const auto& [key, value] : j.items()) {
+  for (const auto& item : j.items()) {
+    const std::string& key = item.key();  // Not a structured binding: clang 14 cannot capture it.
     ATC_THROW_UNLESS(std::find_if(std::begin(kKnown), std::end(kKnown),
                                   [&](const char* k) { return key == k; }) != std::end(kKnown),
                      src << ": unknown field '" << key << "'");
@@ -224,25 +269,25 @@ ExperimentConfig LoadExperimentConfig(const std::filesystem::path& path) {
     }
   }
   Get(j, "operators", &c.operators, src);
-  Get(j, "trials", &c.trials, src);
-  Get(j, "seed", &c.seed, src);
-  Get(j, "burr_radius_mm", &c.burr_radius_mm, src);
-  Get(j, "rate_hz", &c.rate_hz, src);
-  Get(j, "camera_rate_hz", &c.camera_rate_hz, src);
-  Get(j, "camera_latency_s", &c.camera_latency_s, src);
-  Get(j, "camera_noise_mm", &c.camera_noise_mm, src);
-  Get(j, "spin_up_s", &c.spin_up_s, src);
-  Get(j, "spin_down_s", &c.spin_down_s, src);
-  Get(j, "dead_time_s", &c.dead_time_s, src);
-  Get(j, "stage_time_constant_s", &c.stage_time_constant_s, src);
-  Get(j, "stage_max_accel_mm_per_s2", &c.stage_max_accel_mm_per_s2, src);
-  Get(j, "resolution_mm", &c.resolution_mm, src);
-  Get(j, "min_points", &c.min_points, src);
-  Get(j, "max_points", &c.max_points, src);
-  Get(j, "pointer_sigma_mm", &c.pointer_sigma_mm, src);
-  Get(j, "half_sphere_max_polar_deg", &c.half_sphere_max_polar_deg, src);
-  Get(j, "floor_margin_mm", &c.floor_margin_mm, src);
-  Get(j, "settle_s", &c.settle_s, src);
+  GetInteger(j, "trials", &c.trials, src);
+  GetInteger(j, "seed", &c.seed, src);
+  GetNumber(j, "burr_radius_mm", &c.burr_radius_mm, src);
+  GetNumber(j, "rate_hz", &c.rate_hz, src);
+  GetNumber(j, "camera_rate_hz", &c.camera_rate_hz, src);
+  GetNumber(j, "camera_latency_s", &c.camera_latency_s, src);
+  GetNumber(j, "camera_noise_mm", &c.camera_noise_mm, src);
+  GetNumber(j, "spin_up_s", &c.spin_up_s, src);
+  GetNumber(j, "spin_down_s", &c.spin_down_s, src);
+  GetNumber(j, "dead_time_s", &c.dead_time_s, src);
+  GetNumber(j, "stage_time_constant_s", &c.stage_time_constant_s, src);
+  GetNumber(j, "stage_max_accel_mm_per_s2", &c.stage_max_accel_mm_per_s2, src);
+  GetNumber(j, "resolution_mm", &c.resolution_mm, src);
+  GetInteger(j, "min_points", &c.min_points, src);
+  GetInteger(j, "max_points", &c.max_points, src);
+  GetNumber(j, "pointer_sigma_mm", &c.pointer_sigma_mm, src);
+  GetNumber(j, "half_sphere_max_polar_deg", &c.half_sphere_max_polar_deg, src);
+  GetNumber(j, "floor_margin_mm", &c.floor_margin_mm, src);
+  GetNumber(j, "settle_s", &c.settle_s, src);
   try {
     c.Validate();
   } catch (const std::exception& e) {
@@ -522,32 +567,43 @@ std::vector<TrialResult> RunExperiment(const ExperimentConfig& config,
   }
   std::vector<TrialResult> done;
   if (resume && std::filesystem::exists(out_dir / "results.json")) {
-    const json old = json::parse(ReadFileToString(out_dir / "results.json"));
-    for (const auto& t : old.at("trials")) {
-      TrialResult r;
-      r.geometry = t.at("geometry").get<std::string>();
-      r.mode = t.at("mode").get<std::string>();
-      r.trial = t.at("trial").get<int>();
-      r.seed = t.at("seed").get<std::uint64_t>();
-      if (r.seed != TrialSeed(config, r.geometry, r.trial)) continue;  // Other config.
-      r.operator_name = t.value("operator", "");
-      r.n = t.at("n").get<std::size_t>();
-      r.rms_mm = t.at("rms_mm");
-      r.var_mm2 = t.at("var_mm2");
-      r.min_mm = t.at("min_mm");
-      r.max_mm = t.at("max_mm");
-      r.mean_mm = t.value("mean_mm", 0.0);
-      r.pv_mm = t.value("pv_mm", 0.0);
-      r.pv_minzone_mm = t.value("pv_minzone_mm", 0.0);
-      r.model_json = t.at("model").dump();
-      r.milling_time_s = t.value("milling_time_s", 0.0);
-      r.wall_time_s = t.value("wall_time_s", 0.0);
-      r.ticks = t.value("ticks", 0);
-      r.powered_ticks = t.value("powered_ticks", 0);
-      r.safe_ticks = t.value("safe_ticks", 0);
-      r.overflows = t.value("interval_overflows", 0);
-      r.dir = "trials/" + r.geometry + "_" + r.mode + "_" + std::to_string(r.trial);
-      done.push_back(r);
+    const std::filesystem::path path = out_dir / "results.json";
+    const std::string src = path.string();
+    const json old = ParseExternalJson<json>(ReadFileToString(path), src, "cannot resume");
+    try {
+      for (const auto& t : old.at("trials")) {
+        TrialResult r;
+        r.geometry = t.at("geometry").get<std::string>();
+        r.mode = t.at("mode").get<std::string>();
+        // Checked integers: get<int>() of a float out of range is undefined.
+        ATC_THROW_UNLESS(t.contains("trial") && t.contains("seed") && t.contains("n"),
+                         src << ": cannot resume: a trial lacks 'trial', 'seed' or 'n'");
+        GetInteger(t, "trial", &r.trial, src);
+        GetInteger(t, "seed", &r.seed, src);
+        GetInteger(t, "n", &r.n, src);
+        if (r.seed != TrialSeed(config, r.geometry, r.trial)) continue;  // Other config.
+        r.operator_name = t.value("operator", "");
+        r.rms_mm = t.at("rms_mm");
+        r.var_mm2 = t.at("var_mm2");
+        r.min_mm = t.at("min_mm");
+        r.max_mm = t.at("max_mm");
+        r.mean_mm = t.value("mean_mm", 0.0);
+        r.pv_mm = t.value("pv_mm", 0.0);
+        r.pv_minzone_mm = t.value("pv_minzone_mm", 0.0);
+        r.model_json = t.at("model").dump();
+        r.milling_time_s = t.value("milling_time_s", 0.0);
+        r.wall_time_s = t.value("wall_time_s", 0.0);
+        GetInteger(t, "ticks", &r.ticks, src);
+        GetInteger(t, "powered_ticks", &r.powered_ticks, src);
+        GetInteger(t, "safe_ticks", &r.safe_ticks, src);
+        GetInteger(t, "interval_overflows", &r.overflows, src);
+        r.dir = "trials/" + r.geometry + "_" + r.mode + "_" + std::to_string(r.trial);
+        done.push_back(r);
+      }
+    } catch (const json::exception& e) {
+      // A results.json that is not what WriteResults writes (edited, or from
+      // another version): a missing field or a wrong type.
+      ATC_THROW_UNLESS(false, src << ": cannot resume: " << e.what());
     }
   }
   auto is_done = [&](const Job& j) {

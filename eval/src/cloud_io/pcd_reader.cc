@@ -1,8 +1,13 @@
 // PCD through PCL (ascii, binary, binary_compressed), with x, y, z of any
 // PCL datatype decoded to double.
+#include <charconv>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <optional>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/console/print.h>
@@ -95,80 +100,216 @@ class QuietPcl {
   pcl::console::VERBOSITY_LEVEL level_;
 };
 
-// For DATA ascii: the 1-based line of the first data line, and the data.
-struct AsciiBody {
-  int first_line{0};
-  std::string_view text;
+// What the header of a PCD file promises, checked by CheckPcdHeader before
+// PCL sees the file. PCL 1.13's PCDReader trusts its input: an empty file
+// dereferences a null pointer (tests/fuzz/regressions/cloud_pcd), and the
+// header's POINTS x SIZE x COUNT is allocated before any data is read.
+struct PcdHeader {
+  enum class Data { kAscii, kBinary, kBinaryCompressed };
+  std::size_t num_fields{0};
+  std::size_t values_per_point{0};  ///< Sum of COUNT (values per ascii line).
+  std::size_t point_step{0};        ///< Sum of SIZE x COUNT, bytes.
+  std::uint64_t points{0};
+  Data data{Data::kAscii};
+  int body_first_line{0};  ///< 1-based line of the first data line.
+  std::string_view body;   ///< Everything after the DATA line.
 };
 
-// Finds "DATA <kind>" in the header. Returns false for non-ascii data.
-bool FindAsciiBody(std::string_view bytes, AsciiBody* body) {
+// Bounds that no real cloud reaches but that keep every product below in range.
+constexpr std::size_t kMaxPcdFields = 4096;
+constexpr std::uint64_t kMaxPcdCount = 1u << 20;
+constexpr std::size_t kMaxPcdPointStep = 1u << 24;
+constexpr std::uint64_t kMaxPcdPoints = 0x7fffffff;  // PCL counts points in an int.
+// LZF emits at most 264 bytes per 3 input bytes (a long back reference).
+constexpr std::uint64_t kMaxLzfExpansion = 88;
+
+std::vector<std::string_view> SplitBlanks(std::string_view line) {
+  std::vector<std::string_view> out;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
+    if (i >= line.size()) break;
+    std::size_t j = i;
+    while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != '\r') ++j;
+    out.push_back(line.substr(i, j - i));
+    i = j;
+  }
+  return out;
+}
+
+bool ParseUnsigned(std::string_view token, std::uint64_t* value) {
+  const auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), *value);
+  return ec == std::errc() && ptr == token.data() + token.size();
+}
+
+// Validates the header lines (VERSION, FIELDS, SIZE, TYPE, COUNT, WIDTH,
+// HEIGHT, VIEWPOINT, POINTS, DATA; '#' comments) and that the data section
+// can hold POINTS points.
+PcdHeader CheckPcdHeader(std::string_view bytes, const std::string& path) {
+  PcdHeader h;
+  std::vector<std::uint64_t> sizes, counts;
+  std::vector<char> types;
+  std::optional<std::uint64_t> width, height, points;
+  bool have_fields = false, have_data = false;
   std::size_t pos = 0;
   int line_no = 0;
-  while (pos < bytes.size()) {
+  while (pos < bytes.size() && !have_data) {
     std::size_t eol = bytes.find('\n', pos);
     if (eol == std::string_view::npos) eol = bytes.size();
-    std::string_view line = bytes.substr(pos, eol - pos);
-    ++line_no;
+    const std::string_view line = bytes.substr(pos, eol - pos);
     pos = eol + 1;
-    if (line.substr(0, 4) == "DATA") {
-      if (line.find("ascii") == std::string_view::npos) return false;
-      body->first_line = line_no + 1;
-      body->text = pos < bytes.size() ? bytes.substr(pos) : std::string_view{};
-      return true;
+    ++line_no;
+    const std::vector<std::string_view> tok = SplitBlanks(line);
+    if (tok.empty() || tok[0].front() == '#') continue;
+    const std::string_view key = tok[0];
+    const std::size_t n = tok.size() - 1;
+    const std::string at = path + ":" + std::to_string(line_no) + ": ";
+    const auto list = [&](std::vector<std::uint64_t>* out) {
+      ATC_THROW_UNLESS(have_fields, at << key << " before FIELDS");
+      ATC_THROW_UNLESS(out->empty(), at << "a second " << key << " line");
+      ATC_THROW_UNLESS(n == h.num_fields,
+                       at << key << " has " << n << " values for " << h.num_fields << " FIELDS");
+      for (std::size_t i = 1; i <= n; ++i) {
+        std::uint64_t v = 0;
+        ATC_THROW_UNLESS(ParseUnsigned(tok[i], &v),
+                         at << key << " value '" << tok[i] << "' is not a non-negative integer");
+        out->push_back(v);
+      }
+    };
+    const auto number = [&](std::optional<std::uint64_t>* out) {
+      ATC_THROW_UNLESS(!out->has_value(), at << "a second " << key << " line");
+      std::uint64_t v = 0;
+      ATC_THROW_UNLESS(n == 1 && ParseUnsigned(tok[1], &v),
+                       at << key << " needs one non-negative integer");
+      *out = v;
+    };
+    if (key == "VERSION") {
+      continue;
+    } else if (key == "FIELDS") {
+      ATC_THROW_UNLESS(!have_fields, at << "a second FIELDS line");
+      ATC_THROW_UNLESS(n >= 1 && n <= kMaxPcdFields,
+                       at << "FIELDS needs 1 to " << kMaxPcdFields << " names");
+      have_fields = true;
+      h.num_fields = n;
+    } else if (key == "SIZE") {
+      list(&sizes);
+    } else if (key == "TYPE") {
+      ATC_THROW_UNLESS(have_fields && !sizes.empty(), at << "TYPE before FIELDS and SIZE");
+      ATC_THROW_UNLESS(types.empty(), at << "a second TYPE line");
+      ATC_THROW_UNLESS(n == h.num_fields,
+                       at << "TYPE has " << n << " values for " << h.num_fields << " FIELDS");
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::string_view t = tok[i + 1];
+        const char c = t.size() == 1 ? t[0] : '?';
+        const std::uint64_t z = sizes[i];
+        const bool ok = (c == 'F' && (z == 4 || z == 8)) ||
+                        ((c == 'I' || c == 'U') && (z == 1 || z == 2 || z == 4 || z == 8)) ||
+                        (c == 'B' && z == 1);
+        ATC_THROW_UNLESS(ok, at << "field " << (i + 1) << ": TYPE '" << t << "' with SIZE " << z
+                                << " (expected F 4|8, I or U 1|2|4|8, B 1)");
+        types.push_back(c);
+      }
+    } else if (key == "COUNT") {
+      list(&counts);
+      for (std::uint64_t c : counts) {
+        ATC_THROW_UNLESS(c >= 1 && c <= kMaxPcdCount,
+                         at << "COUNT " << c << " out of range [1, " << kMaxPcdCount << "]");
+      }
+    } else if (key == "WIDTH") {
+      number(&width);
+    } else if (key == "HEIGHT") {
+      number(&height);
+    } else if (key == "POINTS") {
+      number(&points);
+    } else if (key == "VIEWPOINT") {
+      ATC_THROW_UNLESS(n == 7, at << "VIEWPOINT needs 7 numbers (tx ty tz qw qx qy qz)");
+      for (std::size_t i = 1; i <= n; ++i) {
+        double v = 0;
+        ATC_THROW_UNLESS(ParseDoubleToken(tok[i], &v) && std::isfinite(v),
+                         at << "VIEWPOINT value '" << tok[i] << "' is not a finite number");
+      }
+    } else if (key == "DATA") {
+      ATC_THROW_UNLESS(n == 1, at << "DATA needs one of ascii, binary, binary_compressed");
+      if (tok[1] == "ascii") {
+        h.data = PcdHeader::Data::kAscii;
+      } else if (tok[1] == "binary") {
+        h.data = PcdHeader::Data::kBinary;
+      } else if (tok[1] == "binary_compressed") {
+        h.data = PcdHeader::Data::kBinaryCompressed;
+      } else {
+        ATC_THROW_UNLESS(false, at << "unknown DATA '" << tok[1]
+                                   << "' (expected ascii, binary, binary_compressed)");
+      }
+      have_data = true;
+      h.body_first_line = line_no + 1;
+      h.body = pos < bytes.size() ? bytes.substr(pos) : std::string_view{};
+    } else {
+      ATC_THROW_UNLESS(
+          false, at << "unknown PCD header keyword '" << std::string(key.substr(0, 40)) << "'");
     }
   }
-  return false;
+  ATC_THROW_UNLESS(have_data, path << ": not a PCD file (no DATA line)");
+  ATC_THROW_UNLESS(have_fields && !sizes.empty() && !types.empty(),
+                   path << ": PCD header lacks FIELDS, SIZE or TYPE");
+  ATC_THROW_UNLESS(width.has_value() && points.has_value(),
+                   path << ": PCD header lacks WIDTH or POINTS");
+  if (counts.empty()) counts.assign(h.num_fields, 1);
+  for (std::size_t i = 0; i < h.num_fields; ++i) {
+    h.values_per_point += counts[i];
+    h.point_step += sizes[i] * counts[i];
+    ATC_THROW_UNLESS(h.point_step <= kMaxPcdPointStep,
+                     path << ": PCD point larger than " << kMaxPcdPointStep << " bytes");
+  }
+  const std::uint64_t w = *width;
+  const std::uint64_t ht = height.value_or(1);
+  h.points = *points;
+  ATC_THROW_UNLESS(h.points >= 1 && h.points <= kMaxPcdPoints,
+                   path << ": POINTS " << h.points << " out of range [1, " << kMaxPcdPoints << "]");
+  ATC_THROW_UNLESS(w >= 1 && ht >= 1 && w <= h.points && ht <= h.points && w * ht == h.points,
+                   path << ": WIDTH " << w << " x HEIGHT " << ht << " != POINTS " << h.points);
+  const std::uint64_t data_bytes = h.points * h.point_step;  // < 2^31 * 2^24: no overflow.
+  if (h.data == PcdHeader::Data::kBinary) {
+    ATC_THROW_UNLESS(h.body.size() >= data_bytes, path << ": binary data of " << h.body.size()
+                                                       << " bytes, the header needs " << data_bytes
+                                                       << " (POINTS x point size)");
+  } else if (h.data == PcdHeader::Data::kBinaryCompressed) {
+    ATC_THROW_UNLESS(h.body.size() >= 8, path << ": binary_compressed data lacks its sizes");
+    std::uint32_t sz[2];
+    std::memcpy(sz, h.body.data(), sizeof(sz));
+    const std::uint64_t compressed = sz[0], uncompressed = sz[1];
+    ATC_THROW_UNLESS(compressed <= h.body.size() - 8,
+                     path << ": binary_compressed size " << compressed << " exceeds the "
+                          << (h.body.size() - 8) << " bytes in the file");
+    ATC_THROW_UNLESS(uncompressed == data_bytes,
+                     path << ": binary_compressed uncompressed size " << uncompressed
+                          << " != POINTS x point size = " << data_bytes);
+    ATC_THROW_UNLESS(uncompressed <= kMaxLzfExpansion * compressed,
+                     path << ": binary_compressed size " << compressed << " cannot decompress to "
+                          << uncompressed << " bytes");
+  }
+  return h;
 }
 
 }  // namespace
 
 PointCloud ReadPcdCloud(const std::string& path, const CloudReadOptions& options) {
   const std::string bytes = ReadFileToString(path);
-  pcl::PCLPointCloud2 blob;
-  int rc = 0;
-  {
-    QuietPcl quiet;
-    pcl::PCDReader reader;
-    rc = reader.read(path, blob);
-  }
-  ATC_THROW_UNLESS(rc == 0, path << ": PCL could not read the PCD file (code " << rc
-                                 << "): malformed header, or fewer data than POINTS says");
-  const std::size_t n = static_cast<std::size_t>(blob.width) * blob.height;
-
-  int xyz[3] = {-1, -1, -1};
-  std::size_t columns = 0;  // Values per ascii line: the sum of COUNTs.
-  for (std::size_t k = 0; k < blob.fields.size(); ++k) {
-    const auto& f = blob.fields[k];
-    columns += f.count;
-    for (int a = 0; a < 3; ++a) {
-      if (f.name == std::string(1, static_cast<char>('x' + a))) xyz[a] = static_cast<int>(k);
-    }
-  }
-  ATC_THROW_UNLESS(xyz[0] >= 0 && xyz[1] >= 0 && xyz[2] >= 0,
-                   path << ": PCD has no x, y and z fields");
-  for (int a : xyz) {
-    const auto& f = blob.fields[a];
-    ATC_THROW_UNLESS(FieldSize(f.datatype) > 0 && f.count == 1,
-                     path << ": PCD field '" << f.name << "' has an unsupported type or count");
-    ATC_THROW_UNLESS(f.offset + FieldSize(f.datatype) <= blob.point_step,
-                     path << ": PCD field '" << f.name << "' lies outside the point");
-  }
-  ATC_THROW_UNLESS(blob.data.size() >= n * blob.point_step,
-                   path << ": PCD data shorter than WIDTH x HEIGHT points");
+  const PcdHeader header = CheckPcdHeader(bytes, path);
+  const std::size_t n = static_cast<std::size_t>(header.points);
 
   // PCL maps a malformed ascii number to 0 and pads short lines with zeros
-  // (warning only), so the ascii body is checked strictly here. Prefixing
-  // the header's line count keeps ParseNumericTable's line numbers true.
+  // (warning only), so the ascii body is checked strictly here, before PCL
+  // allocates POINTS points. Prefixing the header's line count keeps
+  // ParseNumericTable's line numbers true.
   std::vector<int> point_lines;
-  AsciiBody body;
-  if (FindAsciiBody(bytes, &body)) {
-    std::string text(static_cast<std::size_t>(body.first_line - 1), '\n');
-    text.append(body.text);
+  if (header.data == PcdHeader::Data::kAscii) {
+    std::string text(static_cast<std::size_t>(header.body_first_line - 1), '\n');
+    text.append(header.body);
     const NumericTable table = ParseNumericTable(text, path, {.skip_non_finite_rows = true});
-    ATC_THROW_UNLESS(table.num_columns == columns,
-                     path << ":" << body.first_line << ": expected " << columns
-                          << " values per point (FIELDS x COUNT), found " << table.num_columns);
+    ATC_THROW_UNLESS(table.num_columns == header.values_per_point,
+                     path << ":" << header.body_first_line << ": expected "
+                          << header.values_per_point << " values per point (FIELDS x COUNT), found "
+                          << table.num_columns);
     ATC_THROW_UNLESS(table.rows() + table.skipped_lines.size() == n,
                      path << ": " << (table.rows() + table.skipped_lines.size())
                           << " data lines, the header says " << n << " points");
@@ -184,6 +325,38 @@ PointCloud ReadPcdCloud(const std::string& path, const CloudReadOptions& options
       }
     }
   }
+
+  pcl::PCLPointCloud2 blob;
+  int rc = 0;
+  {
+    QuietPcl quiet;
+    pcl::PCDReader reader;
+    rc = reader.read(path, blob);
+  }
+  ATC_THROW_UNLESS(rc == 0, path << ": PCL could not read the PCD file (code " << rc
+                                 << "): malformed header, or fewer data than POINTS says");
+  ATC_THROW_UNLESS(static_cast<std::size_t>(blob.width) * blob.height == n,
+                   path << ": PCL read " << blob.width << " x " << blob.height
+                        << " points, the header says " << n);
+
+  int xyz[3] = {-1, -1, -1};
+  for (std::size_t k = 0; k < blob.fields.size(); ++k) {
+    const auto& f = blob.fields[k];
+    for (int a = 0; a < 3; ++a) {
+      if (f.name == std::string(1, static_cast<char>('x' + a))) xyz[a] = static_cast<int>(k);
+    }
+  }
+  ATC_THROW_UNLESS(xyz[0] >= 0 && xyz[1] >= 0 && xyz[2] >= 0,
+                   path << ": PCD has no x, y and z fields");
+  for (int a : xyz) {
+    const auto& f = blob.fields[a];
+    ATC_THROW_UNLESS(FieldSize(f.datatype) > 0 && f.count == 1,
+                     path << ": PCD field '" << f.name << "' has an unsupported type or count");
+    ATC_THROW_UNLESS(static_cast<std::size_t>(f.offset) + FieldSize(f.datatype) <= blob.point_step,
+                     path << ": PCD field '" << f.name << "' lies outside the point");
+  }
+  ATC_THROW_UNLESS(blob.point_step > 0 && blob.data.size() / blob.point_step >= n,
+                   path << ": PCD data shorter than WIDTH x HEIGHT points");
 
   PointCloud cloud;
   cloud.format = "pcd";

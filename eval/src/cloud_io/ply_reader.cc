@@ -1,6 +1,7 @@
 // PLY reader: ascii, binary_little_endian and binary_big_endian, x/y/z of
 // any scalar type. Written because PCL 1.13 reads double coordinates as
 // zeros (cloud_io.h).
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -187,6 +188,10 @@ PointCloud ParsePlyCloud(std::string_view bytes, const std::string& source_name,
         const auto it = ParsePlyType(tok[3]);
         ATC_THROW_UNLESS(ct && it, src << ":" << line_no << ": unknown list types '" << tok[2]
                                        << " " << tok[3] << "'");
+        // A float length would reach a float-to-integer cast out of range.
+        ATC_THROW_UNLESS(*ct != PlyType::kFloat32 && *ct != PlyType::kFloat64,
+                         src << ":" << line_no << ": list length type '" << tok[2]
+                             << "' is not an integer type");
         prop = PlyProperty{std::string(tok[4]), *it, true, *ct};
       } else {
         ATC_THROW_UNLESS(tok.size() == 3, src << ":" << line_no << ": malformed property line");
@@ -230,7 +235,15 @@ PointCloud ParsePlyCloud(std::string_view bytes, const std::string& source_name,
                  : *format == PlyFormat::kBinaryLittle ? "ply binary_little_endian"
                                                        : "ply binary_big_endian";
   const double scale = internal::UnitScale(options.unit);
-  cloud.points_mm.resize(3, static_cast<Eigen::Index>(vertex.count));
+  // The header's count is only a claim: no more vertices can follow than the
+  // data bytes hold (a binary record takes at least one byte per property, an
+  // ascii record at least "x y z"), so that bounds the allocation; a short
+  // file then fails with the "data end" errors below.
+  const std::size_t data_left = bytes.size() - std::min(pos, bytes.size());
+  const std::size_t max_vertices =
+      *format == PlyFormat::kAscii ? data_left / 2 + 1 : data_left / vertex.properties.size();
+  cloud.points_mm.resize(
+      3, static_cast<Eigen::Index>(std::min<std::size_t>(vertex.count, max_vertices)));
   Eigen::Index kept = 0;
   std::vector<double> values;
   // `line` > 0 for ascii data, else the record's byte offset is named.
@@ -248,6 +261,7 @@ PointCloud ParsePlyCloud(std::string_view bytes, const std::string& source_name,
                                        : "point " + std::to_string(record));
       return;
     }
+    ATC_DEMAND(kept < cloud.points_mm.cols());
     cloud.points_mm.col(kept++) = scale * p;
   };
 
@@ -301,6 +315,9 @@ PointCloud ParsePlyCloud(std::string_view bytes, const std::string& source_name,
     };
     for (std::size_t e = 0; e <= vertex_index; ++e) {
       const PlyElement& el = elements[e];
+      // Records of no bytes: nothing to read (a count of 4e9 would otherwise
+      // take a minute to walk).
+      if (el.properties.empty()) continue;
       for (std::size_t r = 0; r < el.count; ++r) {
         values.clear();
         const std::size_t record_offset = offset;

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "atc/common/error.h"
+#include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
 
 namespace atc::eval {
@@ -127,14 +128,7 @@ OperatorProfile MakeOperatorProfile(std::string_view name) {
 }
 
 OperatorProfile ParseOperatorProfileJson(std::string_view text, std::string_view source) {
-  Json json;
-  try {
-    json = Json::parse(text.begin(), text.end());
-  } catch (const Json::parse_error& e) {
-    // The one catch: nlohmann reports syntax errors only by exception; turn it
-    // into the toolkit's error with the source name.
-    ATC_THROW_UNLESS(false, source << ": invalid JSON at byte " << e.byte << ": " << e.what());
-  }
+  const Json json = ParseExternalJson<Json>(text, std::string(source));
   ATC_THROW_UNLESS(json.is_object(), source << ": an operator profile must be a JSON object, not "
                                             << json.type_name());
 

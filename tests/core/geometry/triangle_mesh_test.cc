@@ -1,4 +1,4 @@
-// Mesh IO through CGAL (STL ascii/binary, OBJ, OFF, PLY), validation errors
+// Mesh IO (STL ascii/binary and OBJ through CGAL, OFF and PLY by the toolkit), validation errors
 // naming the file and element, degenerate triangles, analysis, primitives.
 #include "atc/geometry/triangle_mesh.h"
 
@@ -110,6 +110,102 @@ TEST_F(MeshIo, BadInputNamesTheFileAndElement) {
     EXPECT_THAT(e.what(), HasSubstr("face 1"));
   }
   EXPECT_THROW(SaveMesh(MakeQuadPatch({0, 0, 0}, {1, 0, 0}, {0, 1, 0}), dir_ / "x.xyz"), Error);
+}
+
+// OFF is read by the toolkit (CGAL 5.5's scanner overflowed a buffer and cast
+// out-of-range floats on malformed files; tests/fuzz/regressions/mesh_off).
+TEST_F(MeshIo, OffVariantsReadAndErrorsNameTheLine) {
+  const std::string tet = "0 0 0\n1 0 0\n0 1 0\n0 0 1\n";
+  EXPECT_EQ(
+      LoadMesh(Write("a.off", "OFF 4 2 0\n" + tet + "3 0 1 2\n3 0 1 3\n")).mesh.num_triangles(),
+      2u);
+  EXPECT_EQ(
+      LoadMesh(Write("b.off", "# no keyword\n4 1\n" + tet + "3 0 2 3\n")).mesh.num_triangles(), 1u);
+  const LoadedMesh coff = LoadMesh(Write(
+      "c.off",
+      "COFF\n4 1 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n0 0 1 9 9 9 255\n"
+      "4 0 1 3 2 0.5 0.5 0.5 1  # a quad with a colour\n"));
+  EXPECT_EQ(coff.mesh.num_triangles(), 2u);
+  EXPECT_EQ(coff.report.polygons_triangulated, 1u);
+  EXPECT_EQ(
+      LoadMesh(Write("n.off", "NOFF\n3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n"))
+          .mesh.num_triangles(),
+      1u);
+
+  EXPECT_THAT(ErrorOf(Write("bin.off", "OFF BINARY\n")), HasSubstr("binary OFF is not supported"));
+  EXPECT_THAT(ErrorOf(Write("4d.off", "4OFF\n")), HasSubstr("4d.off:1: '4OFF': only 3D"));
+  EXPECT_THAT(ErrorOf(Write("i.off", "OFF\n4 1 0\n" + tet + "3 0 1 7\n")),
+              HasSubstr("i.off:7: face 0: index '7' out of range [0, 4)"));
+  EXPECT_THAT(ErrorOf(Write("neg.off", "OFF\n4 1 0\n" + tet + "3 0 -1 2\n")),
+              HasSubstr("neg.off:7: face 0: index '-1' out of range"));
+  EXPECT_THAT(ErrorOf(Write("two.off", "OFF\n4 1 0\n" + tet + "2 0 1\n")),
+              HasSubstr("two.off:7: face 0 has 2 corners (need >= 3)"));
+  EXPECT_THAT(ErrorOf(Write("col.off", "OFF\n4 1 0\n" + tet + "3 0 1 2 1 2 3 4 5\n")),
+              HasSubstr("col.off:7: face 0: 3 corners need 3 indices (and at most 4 colour"));
+  // The heap overflow in File_scanner_OFF::scan_color: a vertex line with a
+  // stray byte among its colour values.
+  EXPECT_THAT(ErrorOf(Write("scan.off", "COFF\n4 1 0\n0 0 \xb8 255 0 0 255\n" + tet + "3 0 1 2\n")),
+              HasSubstr("scan.off:3: vertex 0: '\xb8' is not a number"));
+  EXPECT_THAT(ErrorOf(Write("nan.off", "OFF\n3 1 0\n0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n")),
+              HasSubstr("nan.off:4: vertex 1 has a NaN or Inf coordinate"));
+  // Counts are claims: reading stops at the data, nothing is reserved for them.
+  EXPECT_THAT(ErrorOf(Write("big.off", "OFF\n2000000000 2000000000 0\n0 0 0\n")),
+              HasSubstr("big.off: data end after 1 of 2000000000 vertices"));
+  EXPECT_THAT(ErrorOf(Write("huge.off", "OFF\n4294967296 1 0\n")), HasSubstr("out of range"));
+}
+
+// PLY meshes are read by the toolkit too (CGAL's PLY_reader called back() on
+// an empty element list; tests/fuzz/regressions/mesh_ply).
+TEST_F(MeshIo, PlyMeshesAsciiAndBinaryAndErrors) {
+  const std::string ascii =
+      "ply\nformat ascii 1.0\ncomment c\nelement camera 1\nproperty float f\n"
+      "element vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+      "property uchar red\nelement face 2\nproperty list uchar int vertex_index\n"
+      "property float quality\nend_header\n7\n0 0 0 1\n1 0 0 1\n0 1 0 1\n0 0 1 1\n"
+      "3 0 1 2 0.5\n4 0 1 3 2 0.5\n";
+  const LoadedMesh a = LoadMesh(Write("a.ply", ascii));
+  EXPECT_EQ(a.mesh.num_triangles(), 3u);
+  EXPECT_EQ(a.report.polygons_triangulated, 1u);
+
+  // Binary big endian, float coordinates, face element before the vertices.
+  auto be = [](std::string* s, const void* p, std::size_t n) {
+    const char* c = static_cast<const char*>(p);
+    for (std::size_t i = 0; i < n; ++i) s->push_back(c[n - 1 - i]);
+  };
+  std::string bin =
+      "ply\nformat binary_big_endian 1.0\nelement face 1\n"
+      "property list uchar uint vertex_indices\nelement vertex 3\nproperty float x\n"
+      "property float y\nproperty float z\nend_header\n";
+  bin.push_back(3);
+  for (std::uint32_t i : {0u, 1u, 2u}) be(&bin, &i, 4);
+  for (float v : {0.f, 0.f, 0.f, 2.f, 0.f, 0.f, 0.f, 2.f, 0.f}) be(&bin, &v, 4);
+  const LoadedMesh b = LoadMesh(Write("b.ply", bin));
+  ASSERT_EQ(b.mesh.num_triangles(), 1u);
+  EXPECT_EQ(b.mesh.vertices[1], Eigen::Vector3d(2, 0, 0));
+
+  const std::string head = "ply\nformat ascii 1.0\n";
+  EXPECT_THAT(ErrorOf(Write("p.ply", head + "property float x\nend_header\n")),
+              HasSubstr("p.ply:3: property before any element"));
+  EXPECT_THAT(
+      ErrorOf(Write("l.ply", head + "element face 1\nproperty list float int vertex_indices\n"
+                                    "end_header\n")),
+      HasSubstr("l.ply:4: list length type 'float' is not an integer type"));
+  EXPECT_THAT(ErrorOf(Write("v.ply", head + "element vertex 3\nproperty float x\nproperty float y\n"
+                                            "property float z\nend_header\n0 0 0\n1 0\n")),
+              HasSubstr("v.ply:9: vertex 1: too few values"));
+  EXPECT_THAT(ErrorOf(Write("nf.ply", head + "element vertex 1\nproperty float x\n"
+                                             "property float y\nproperty float z\n"
+                                             "element face 1\nproperty int n\nend_header\n")),
+              HasSubstr("face element has no vertex_indices list"));
+  // A count of 4e9 faces in a few bytes fails without reserving for it.
+  std::string tall =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty double x\n"
+      "property double y\nproperty double z\nelement face 4000000000\n"
+      "property list uchar int vertex_indices\nend_header\n";
+  tall.append(72, '\0');
+  tall.append("\x03\0\0\0\0\x01\0\0\0\x02\0\0\0", 13);
+  EXPECT_THAT(ErrorOf(Write("tall.ply", tall)),
+              HasSubstr("binary data too short for 4000000000 'face' records"));
 }
 
 TEST(Primitives, AreasOfThePlanningPrimitives) {

@@ -244,6 +244,77 @@ TEST_F(CloudIoTest, PcdAsciiMalformedLineIsAnErrorWithLine) {
   EXPECT_THAT(skipped.skipped, ::testing::ElementsAre("line 13"));
 }
 
+// The PCD header is checked before PCL reads the file: PCL 1.13 dereferences
+// a null pointer on an empty file (tests/fuzz/regressions/cloud_pcd) and
+// allocates POINTS x point size before it reads any data.
+TEST_F(CloudIoTest, PcdHeaderIsCheckedBeforePclReadsTheFile) {
+  const auto header = [](const std::string& points, const std::string& data) {
+    return "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " +
+           points + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + points + "\nDATA " + data +
+           "\n";
+  };
+  const auto error = [&](const std::string& name, const std::string& bytes) {
+    try {
+      ReadPointCloud(Write(name, bytes));
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_THAT(error("empty.pcd", ""), HasSubstr("empty.pcd: not a PCD file (no DATA line)"));
+  EXPECT_THAT(error("size.pcd", "FIELDS x y z\nSIZE 4 4\n"),
+              HasSubstr("size.pcd:2: SIZE has 2 values for 3 FIELDS"));
+  EXPECT_THAT(error("type.pcd", "FIELDS x y z\nSIZE 4 4 2\nTYPE F F F\n"),
+              HasSubstr("type.pcd:3: field 3: TYPE 'F' with SIZE 2"));
+  EXPECT_THAT(error("key.pcd", "FIELDS x y z\nSIZES 4 4 4\n"),
+              HasSubstr("key.pcd:2: unknown PCD header keyword 'SIZES'"));
+  EXPECT_THAT(error("wh.pcd",
+                    "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 3\nHEIGHT 2\n"
+                    "POINTS 5\nDATA ascii\n"),
+              HasSubstr("wh.pcd: WIDTH 3 x HEIGHT 2 != POINTS 5"));
+  // Two billion points claimed by an ascii file of one line.
+  EXPECT_THAT(error("many.pcd", header("2000000000", "ascii") + "1 2 3\n"),
+              HasSubstr("many.pcd: 1 data lines, the header says 2000000000 points"));
+  EXPECT_THAT(error("bin.pcd", header("3", "binary") + std::string(35, '\0')),
+              HasSubstr("bin.pcd: binary data of 35 bytes, the header needs 36"));
+  std::string sizes(8, '\0');
+  const std::uint32_t claimed[2] = {1000, 36};
+  std::memcpy(sizes.data(), claimed, sizeof(claimed));
+  EXPECT_THAT(error("c.pcd", header("3", "binary_compressed") + sizes),
+              HasSubstr("c.pcd: binary_compressed size 1000 exceeds the 0 bytes in the file"));
+  const std::uint32_t expand[2] = {0, 36};
+  std::memcpy(sizes.data(), expand, sizeof(expand));
+  EXPECT_THAT(error("z.pcd", header("3", "binary_compressed") + sizes),
+              HasSubstr("cannot decompress to 36 bytes"));
+}
+
+// PLY counts are claims about the data: a short file fails with the "data
+// end" error instead of allocating for the claim, and elements of no bytes
+// are not walked record by record.
+TEST_F(CloudIoTest, PlyCountsBeyondTheDataFailWithoutAllocating) {
+  const std::string xyz = "property float x\nproperty float y\nproperty float z\n";
+  EXPECT_THAT(
+      [&] {
+        ReadPointCloud(Write("big.ply", "ply\nformat ascii 1.0\nelement vertex 3000000000\n" + xyz +
+                                            "end_header\n1 2 3\n"));
+      },
+      ThrowsMessage<Error>(HasSubstr("data end after 1 of 3000000000 'vertex' records")));
+  EXPECT_THAT(
+      [&] {
+        ReadPointCloud(Write("l.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 1\n" +
+                                          xyz + "property list float uchar n\nend_header\n"));
+      },
+      ThrowsMessage<Error>(HasSubstr("l.ply:7: list length type 'float' is not an integer")));
+  std::string junk =
+      "ply\nformat binary_little_endian 1.0\nelement junk 3999999999\n"
+      "element vertex 1\n" +
+      xyz + "end_header\n";
+  for (float v : {1.f, 2.f, 3.f}) Append(&junk, v, false);
+  const PointCloud c = ReadPointCloud(Write("junk.ply", junk));
+  ASSERT_EQ(c.points_mm.cols(), 1);
+  EXPECT_EQ(c.points_mm.col(0), Eigen::Vector3d(1, 2, 3));
+}
+
 TEST_F(CloudIoTest, CsvWriterRoundTripsExactly) {
   const Eigen::Matrix3Xd p = TestPoints(200);
   std::vector<double> d(200, -0.123456789012345);

@@ -137,6 +137,14 @@ TEST(OperatorProfile, JsonErrorsNameSourceAndField) {
     return ErrorOf([text] { ParseOperatorProfileJson(text, "user.json"); });
   };
   EXPECT_THAT(parse(R"({"push_mm": 0.5,)"), HasSubstr("user.json: invalid JSON"));
+  // nlohmann reports a number beyond double range as out_of_range, not as
+  // parse_error; it escaped as a foreign exception (tests/fuzz/regressions).
+  EXPECT_THAT(parse(R"({"push_mm": 1e400})"), HasSubstr("user.json: invalid JSON"));
+  // nlohmann's dump() recurses per level: printing this value in the error
+  // overflowed the stack. Nesting is now bounded at parse time.
+  const std::string deep =
+      "{\"push_mm\": " + std::string(200000, '[') + std::string(200000, ']') + "}";
+  EXPECT_THAT(parse(deep.c_str()), HasSubstr("user.json: invalid JSON: nesting deeper than 256"));
   EXPECT_THAT(parse(R"([1, 2])"), HasSubstr("must be a JSON object"));
   EXPECT_THAT(parse(R"({"tremor_rms_mm": 0.2})"),
               HasSubstr("user.json: field 'tremor_rms_mm': unknown field"));

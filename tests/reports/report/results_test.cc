@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "atc/common/error.h"
+
 namespace atc::reports {
 namespace {
 
@@ -133,6 +135,9 @@ TEST(ResultsTest, MalformedJsonNamesTheFileAndPosition) {
     EXPECT_THAT(e.what(), HasSubstr("r.json: malformed JSON"));
     EXPECT_THAT(e.what(), HasSubstr("line 3"));
   }
+  // A number beyond double range is nlohmann's out_of_range, not parse_error.
+  EXPECT_THAT([] { ParseRunResults("{\"toolkit_version\": 1e999}", "r.json"); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("r.json: malformed JSON")));
   EXPECT_THROW(ParseRunResults("[1, 2]", "r.json"), std::exception);
 }
 

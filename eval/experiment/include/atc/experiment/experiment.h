@@ -22,6 +22,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "atc/control/modes.h"
@@ -66,6 +67,11 @@ struct ExperimentConfig {
 /// Reads a config (JSON). Unknown fields and bad values are errors naming the
 /// file and the field. @throws atc::Error.
 ExperimentConfig LoadExperimentConfig(const std::filesystem::path& path);
+/// Parses the JSON text of a config. Integer fields (trials, seed, min_points,
+/// max_points) take integral numbers in the range of their type only.
+/// @param source_name used in error messages (usually the file path).
+/// @throws atc::Error "<source>: ..." naming the field.
+ExperimentConfig ParseExperimentConfig(std::string_view text, const std::string& source_name);
 /// The config as JSON text (stored in results.json).
 std::string ExperimentConfigToJson(const ExperimentConfig& config);
 

@@ -1,0 +1,61 @@
+// The experiment config parser (`atc experiment --config`): the paper config,
+// integer fields, types, and what the fuzzer found (tests/fuzz).
+#include <filesystem>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "atc/common/error.h"
+#include "atc/common/file_io.h"
+#include "atc/experiment/experiment.h"
+
+namespace atc::experiment {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::ThrowsMessage;
+
+TEST(ExperimentConfig, PaperConfigParsesAndRoundTrips) {
+  const ExperimentConfig c = LoadExperimentConfig("datasets/experiments/paper.json");
+  EXPECT_EQ(c.name, "paper");
+  EXPECT_EQ(c.trials, 3);
+  EXPECT_EQ(c.min_points, 1200);
+  EXPECT_EQ(c.modes.size(), 3u);
+  const std::string json = ExperimentConfigToJson(c);
+  EXPECT_EQ(ExperimentConfigToJson(ParseExperimentConfig(json, "results.json")), json);
+}
+
+TEST(ExperimentConfig, IntegerFieldsTakeIntegersInRange) {
+  const ExperimentConfig c = ParseExperimentConfig(
+      R"({"trials": 2.0, "seed": 18446744073709551615, "min_points": 10, "max_points": 1e4})",
+      "c.json");
+  EXPECT_EQ(c.trials, 2);
+  EXPECT_EQ(c.seed, 18446744073709551615ull);
+  EXPECT_EQ(c.max_points, 10000);
+  // get<int>() used to truncate 2.5 and to cast 1e300 out of range (undefined).
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"trials": 2.5})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("c.json: field 'trials' = 2.5 is not an integer")));
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"min_points": 1e300})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("field 'min_points' = 1e+300 is not an integer")));
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"seed": -1})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("field 'seed' = -1 is not an integer in [0, ")));
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"max_points": 2147483648})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("field 'max_points'")));
+}
+
+TEST(ExperimentConfig, TypesAndJsonErrorsNameTheFile) {
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"rate_hz": true})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("c.json: field 'rate_hz' has the wrong type")));
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"trails": 3})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("c.json: unknown field 'trails'")));
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"modes": ["XM"]})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("c.json: field 'modes'")));
+  // nlohmann's out_of_range for 1e400 escaped as a foreign exception.
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"rate_hz": 1e400})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("c.json: invalid JSON")));
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"trials": 0})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("c.json: experiment: field 'trials' = 0")));
+}
+
+}  // namespace
+}  // namespace atc::experiment
