@@ -43,9 +43,11 @@ geometry::TriangleMesh LoadPlacedMesh(const std::string& spec, std::size_t* drop
       try {
         std::size_t used = 0;
         v.push_back(std::stod(item, &used));
-        ATC_THROW_UNLESS(used == item.size(), "");
+        // stod also reads "inf" and "nan", which would place the mesh nowhere.
+        ATC_THROW_UNLESS(used == item.size() && std::isfinite(v.back()), "");
       } catch (const std::exception&) {
-        ATC_THROW_UNLESS(false, "--constraint " << spec << ": '" << item << "' is not a number");
+        ATC_THROW_UNLESS(false,
+                         "--constraint " << spec << ": '" << item << "' is not a finite number");
       }
     }
     ATC_THROW_UNLESS(

@@ -12,7 +12,7 @@
 # belongs in tests/fuzz/regressions/<target>/ once the bug is fixed.
 set -euo pipefail
 seconds=${1:-${ATC_FUZZ_SECONDS:-30}}
-jobs=${ATC_FUZZ_JOBS:-1}
+parallel=${ATC_FUZZ_JOBS:-1}
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
 
@@ -59,7 +59,7 @@ run_start=$SECONDS
 for t in "${targets[@]}"; do
   [[ -x $bin/${t}_fuzzer ]] || { echo "fuzz: no fuzzer named '$t'" >&2; exit 2; }
   run_one "$t" &
-  while (($(jobs -rp | wc -l) >= jobs)); do wait -n || true; done
+  while (($(jobs -rp | wc -l) >= parallel)); do wait -n || true; done
 done
 wait
 

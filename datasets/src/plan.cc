@@ -325,7 +325,51 @@ TriangleMesh Build(const Where& w, F&& f) {
   }
 }
 
-TriangleMesh BuildPlane(const json& p, const Where& w, const Scope& scope) {
+// PlanOptions::max_triangles. Each primitive is charged, before it is built,
+// an upper bound of its triangles from its parameters (times the meshes it
+// goes into), so that a file of a few hundred bytes cannot ask for gigabytes.
+class TriangleBudget {
+ public:
+  explicit TriangleBudget(std::size_t max) : max_(static_cast<double>(max)) {}
+  void set_copies(std::size_t copies) { copies_ = static_cast<double>(copies); }
+  void Charge(double estimate, const Where& w) {
+    const double need = estimate * copies_;
+    if (!(used_ + need <= max_)) {
+      char buf[160];
+      std::snprintf(buf, sizeof(buf),
+                    "about %.3g triangles, more than the %.0f left of the plan's budget of %.0f",
+                    need, max_ - used_, max_);
+      Fail(w.text, std::string(buf) + " (fewer segments, rings or cells, or a larger max_edge_mm)");
+    }
+    used_ += need;
+  }
+
+ private:
+  double max_;
+  double used_{0};
+  double copies_{1};
+};
+
+// Upper bound of MakePlanarRegion's triangles: a lattice of max_edge_mm over
+// the outline's extent plus the circle samples. Nullopt where the builder
+// itself refuses the region (more than 4000 edges across), so that its
+// message stays the one the user sees.
+std::optional<double> PlaneTriangles(const PlanarRegion& region) {
+  const auto extent = [](const PlanarShape& shape) {
+    return shape.kind == PlanarShape::Kind::kCircle
+               ? Eigen::Vector2d(2 * shape.radius_mm, 2 * shape.radius_mm)
+               : Eigen::Vector2d(shape.size_mm);
+  };
+  const Eigen::Vector2d across = extent(region.outline) / region.max_edge_mm;
+  if (!across.allFinite() || across.maxCoeff() > 4000.0) return std::nullopt;
+  double n = 2.0 * (across.x() + 2) * (across.y() + 2);
+  for (const PlanarShape* shape : {&region.outline, region.hole ? &*region.hole : nullptr}) {
+    if (shape && shape->kind == PlanarShape::Kind::kCircle) n += 2.0 * shape->segments;
+  }
+  return n;
+}
+
+TriangleMesh BuildPlane(const json& p, const Where& w, const Scope& scope, TriangleBudget* budget) {
   CheckKeys(p, w,
             {"type", "name", "in", "transform", "point_mm", "normal", "u_axis", "size_mm",
              "radius_mm", "segments", "hole", "max_edge_mm"});
@@ -349,10 +393,11 @@ TriangleMesh BuildPlane(const json& p, const Where& w, const Scope& scope) {
                             : region.outline.size_mm.minCoeff();
   region.max_edge_mm = NumberOr(p, w, "max_edge_mm", extent / 8.0);
   if (!(region.max_edge_mm > 0)) Fail(w.Field("max_edge_mm"), "must be > 0");
+  if (const auto n = PlaneTriangles(region)) budget->Charge(*n, w);
   return Build(w, [&] { return MakePlanarRegion(region); });
 }
 
-TriangleMesh BuildBox(const json& p, const Where& w, const Scope& scope) {
+TriangleMesh BuildBox(const json& p, const Where& w, const Scope& scope, TriangleBudget* budget) {
   CheckKeys(p, w,
             {"type", "name", "in", "transform", "min_mm", "max_mm", "open", "cells", "normals"});
   const Eigen::Vector3d lo = Position(Require(p, w, "min_mm"), w.Field("min_mm"), scope);
@@ -361,10 +406,12 @@ TriangleMesh BuildBox(const json& p, const Where& w, const Scope& scope) {
   const int cells = IntegerOr(p, w, "cells", 1, 1, 1000);
   const unsigned open = ParseOpenFaces(p, w);
   const Facing facing = ParseFacing(p, w);
+  budget->Charge(12.0 * cells * cells, w);
   return Build(w, [&] { return MakeBoxSurface(lo, hi, cells, open, facing); });
 }
 
-TriangleMesh BuildSphere(const json& p, const Where& w, const Scope& scope) {
+TriangleMesh BuildSphere(const json& p, const Where& w, const Scope& scope,
+                         TriangleBudget* budget) {
   CheckKeys(p, w,
             {"type", "name", "in", "transform", "centre_mm", "radius_mm", "cap", "rings",
              "segments", "subdivisions", "u_axis", "normals"});
@@ -382,6 +429,7 @@ TriangleMesh BuildSphere(const json& p, const Where& w, const Scope& scope) {
     const int rings = IntegerOr(p, w, "rings", 16, 1, 10000);
     const int segments = IntegerOr(p, w, "segments", 64, 3, 100000);
     const Eigen::Vector3d u = DirectionOr(p, w, "u_axis", scope, Eigen::Vector3d::Zero());
+    budget->Charge(2.0 * rings * segments, w);
     return Build(w, [&] {
       return MakeSphereCapAbout(c, r, axis, deg * M_PI / 180.0, rings, segments, facing, u);
     });
@@ -390,6 +438,7 @@ TriangleMesh BuildSphere(const json& p, const Where& w, const Scope& scope) {
     if (Find(p, key)) Fail(w.Field(key), "applies to caps only (full spheres use subdivisions)");
   }
   const int subdivisions = IntegerOr(p, w, "subdivisions", 3, 0, 7);
+  budget->Charge(20.0 * std::pow(4.0, subdivisions), w);
   TriangleMesh mesh = Build(w, [&] { return geometry::MakeIcosphere(c, r, subdivisions); });
   if (facing == Facing::kInward) {
     for (auto& f : mesh.faces) std::swap(f[1], f[2]);
@@ -397,7 +446,8 @@ TriangleMesh BuildSphere(const json& p, const Where& w, const Scope& scope) {
   return mesh;
 }
 
-TriangleMesh BuildCylinder(const json& p, const Where& w, const Scope& scope) {
+TriangleMesh BuildCylinder(const json& p, const Where& w, const Scope& scope,
+                           TriangleBudget* budget) {
   CheckKeys(p, w,
             {"type", "name", "in", "transform", "base_mm", "axis", "radius_mm", "top_radius_mm",
              "height_mm", "segments", "rings", "caps", "u_axis", "normals"});
@@ -412,6 +462,7 @@ TriangleMesh BuildCylinder(const json& p, const Where& w, const Scope& scope) {
   const int rings = IntegerOr(p, w, "rings", 1, 1, 10000);
   const Eigen::Vector3d u_hint = DirectionOr(p, w, "u_axis", scope, Eigen::Vector3d::Zero());
   const Facing facing = ParseFacing(p, w);
+  budget->Charge(2.0 * rings * segments, w);
   TriangleMesh mesh =
       Build(w, [&] { return MakeFrustum(base, axis, r0, r1, h, segments, rings, facing, u_hint); });
   if (const json* caps = Find(p, "caps")) {
@@ -435,6 +486,7 @@ TriangleMesh BuildCylinder(const json& p, const Where& w, const Scope& scope) {
       disk.outline.radius_mm = r;
       disk.outline.segments = segments;
       disk.max_edge_mm = std::max(2.0 * M_PI * r / segments, 1e-3);
+      if (const auto n = PlaneTriangles(disk)) budget->Charge(*n, Where{where});
       mesh.Append(Build(Where{where}, [&] { return MakePlanarRegion(disk); }));
     }
   }
@@ -443,7 +495,7 @@ TriangleMesh BuildCylinder(const json& p, const Where& w, const Scope& scope) {
 
 TriangleMesh BuildRevolution(const json& p, const Where& w, Scope* scope,
                              const std::optional<RigidTransform>& own_transform,
-                             const std::string& name) {
+                             const std::string& name, TriangleBudget* budget) {
   CheckKeys(p, w,
             {"type", "name", "in", "transform", "base_mm", "axis", "u_axis", "profile", "blend_mm",
              "s_range_mm", "exclude_s_mm", "segments", "max_edge_mm", "normals"});
@@ -456,6 +508,9 @@ TriangleMesh BuildRevolution(const json& p, const Where& w, Scope* scope,
     Fail(w.Field("profile"), "expected a non-empty array of sphere/cone pieces");
   }
   std::vector<ProfilePiece> pieces;
+  // Bounds the profile's arc length for the triangle budget: r(s) rises to
+  // and falls from each piece's largest radius at most twice.
+  double radius_variation = 0;
   for (std::size_t i = 0; i < profile.size(); ++i) {
     const Where pw{w.Field("profile") + "[" + std::to_string(i) + "]"};
     const json& piece = profile[i];
@@ -480,6 +535,9 @@ TriangleMesh BuildRevolution(const json& p, const Where& w, Scope* scope,
     } else {
       Fail(pw.Field("type"), "unknown profile piece '" + type + "' (expected sphere or cone)");
     }
+    radius_variation += 4 * (out.kind == ProfilePiece::Kind::kSphere
+                                 ? out.radius_mm
+                                 : std::max(std::abs(out.r0_mm), std::abs(out.r1_mm)));
     pieces.push_back(out);
   }
   const double blend = NumberOr(p, w, "blend_mm", 0.0);
@@ -504,6 +562,11 @@ TriangleMesh BuildRevolution(const json& p, const Where& w, Scope* scope,
   rev.max_edge_mm = NumberOr(p, w, "max_edge_mm", 2.0);
   if (!(rev.max_edge_mm > 0)) Fail(w.Field("max_edge_mm"), "must be > 0");
   rev.facing = ParseFacing(p, w);
+  const double arc_bound = (rev.s_to_mm - rev.s_from_mm) + radius_variation;
+  budget->Charge(
+      2.0 * rev.segments *
+          (arc_bound / rev.max_edge_mm + static_cast<double>(rev.exclude_s_mm.size()) + 2),
+      w);
   TriangleMesh mesh = Build(w, [&] { return MakeRevolution(rev, rp); });
   if (!name.empty()) {
     const RigidTransform X = own_transform.value_or(RigidTransform());
@@ -521,7 +584,8 @@ std::string FormatMm(double v) {
 
 }  // namespace
 
-Plan ParsePlan(std::string_view json_text, const std::string& source_name) {
+Plan ParsePlan(std::string_view json_text, const std::string& source_name,
+               const PlanOptions& options) {
   const json doc = ParseExternalJson<json>(json_text, source_name, "malformed JSON");
   const Where top{source_name};
   if (!doc.is_object()) Fail(source_name, "expected a JSON object at the top level");
@@ -579,6 +643,7 @@ Plan ParsePlan(std::string_view json_text, const std::string& source_name) {
     Fail(top.Field("primitives"), "expected a non-empty array of primitives");
   }
   Scope scope;
+  TriangleBudget budget(options.max_triangles);
   for (std::size_t i = 0; i < primitives.size(); ++i) {
     const json& p = primitives[i];
     const std::string index = source_name + ": primitives[" + std::to_string(i) + "]";
@@ -653,16 +718,17 @@ Plan ParsePlan(std::string_view json_text, const std::string& source_name) {
     if (const json* t = Find(p, "transform")) own = ParseTransform(*t, w.Field("transform"));
 
     TriangleMesh mesh;
+    budget.set_copies(targets.size());
     if (type == "plane") {
-      mesh = BuildPlane(p, w, scope);
+      mesh = BuildPlane(p, w, scope, &budget);
     } else if (type == "box") {
-      mesh = BuildBox(p, w, scope);
+      mesh = BuildBox(p, w, scope, &budget);
     } else if (type == "sphere") {
-      mesh = BuildSphere(p, w, scope);
+      mesh = BuildSphere(p, w, scope, &budget);
     } else if (type == "cylinder") {
-      mesh = BuildCylinder(p, w, scope);
+      mesh = BuildCylinder(p, w, scope, &budget);
     } else if (type == "revolution") {
-      mesh = BuildRevolution(p, w, &scope, own, name);
+      mesh = BuildRevolution(p, w, &scope, own, name, &budget);
     } else {
       Fail(w.Field("type"), "unknown primitive type '" + type +
                                 "' (expected point, line, plane, box, sphere, cylinder, "

@@ -518,7 +518,13 @@ TriangleMesh MakeRevolution(const Revolution& rev, const RevolutionProfile& prof
       if (k > 0) arc[k] = arc[k - 1] + std::hypot(ss[k] - ss[k - 1], r - r_prev);
       r_prev = r;
     }
-    const int m = std::max(1, static_cast<int>(std::ceil(arc.back() / rev.max_edge_mm - 1e-9)));
+    // Checked before the cast: max_edge_mm = 1e-300 made it overflow int.
+    const double rings = std::ceil(arc.back() / rev.max_edge_mm - 1e-9);
+    ATC_THROW_UNLESS(rings <= 100000 && rings * rev.segments <= 1e7,
+                     "revolution: max_edge_mm " << rev.max_edge_mm
+                                                << " is too small for a profile of " << arc.back()
+                                                << " mm (rings x segments must not exceed 1e7)");
+    const int m = std::max(1, static_cast<int>(rings));
     std::vector<std::int32_t> previous;
     for (int i = 0; i <= m; ++i) {
       double s;

@@ -93,6 +93,17 @@ TEST_F(CliTest, ReplayMalformedRowNamesTheLine) {
   EXPECT_FALSE(fs::exists(dir_ / "o.csv"));
 }
 
+TEST_F(CliTest, ReplayRejectsANonFinitePlacement) {
+  // std::stod reads "inf": the mesh would have been moved to infinity.
+  const auto r =
+      Run("replay --constraint datasets/replay/cuboid_pocket.obj@0,inf,0 --radius-mm 2.5 "
+          "--input datasets/replay/home.csv --output " +
+          (dir_ / "o.csv").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("'inf' is not a finite number"));
+  EXPECT_FALSE(fs::exists(dir_ / "o.csv"));
+}
+
 TEST_F(CliTest, ReplayBadUsageExitsTwo) {
   EXPECT_EQ(Run("replay --radius-mm 2.5").code, 2);
   EXPECT_EQ(Run("--version").code, 0);

@@ -6,6 +6,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "atc/common/error.h"
+#include "atc/common/file_io.h"
 #include "atc/datasets/planning_primitives.h"
 
 namespace atc::datasets {
@@ -151,6 +153,49 @@ TEST(PlanTest, ErrorsNameFilePrimitiveAndField) {
       for (const auto& s : c.expected) EXPECT_THAT(e.what(), HasSubstr(s)) << c.text;
     }
   }
+}
+
+// A plan of a few hundred bytes could ask for 1e7 triangles per primitive;
+// the budget refuses it before building, naming the primitive.
+TEST(PlanTest, TriangleBudgetIsChargedBeforeBuilding) {
+  std::size_t shipped = 0;
+  for (const char* f : {"datasets/plans/cuboid_pocket.json", "datasets/plans/half_sphere.json",
+                        "datasets/plans/femoral_neck_osteotomy.json"}) {
+    // The fuzz target's budget (tests/fuzz/plan_fuzzer.cc) admits every shipped plan.
+    const Plan plan = ParsePlan(ReadFileToString(f), f, {.max_triangles = 50000});
+    for (const auto& m : plan.meshes) shipped += m.mesh.num_triangles();
+  }
+  EXPECT_LT(shipped, 50000u);
+  const std::string big = PlanWith(
+      R"({"type": "cylinder", "base_mm": [0, 0, 0], "axis": "+z", "radius_mm": 5,
+          "height_mm": 10, "segments": 10000, "rings": 1000})");
+  EXPECT_THAT([&] { ParsePlan(big, "big.json", {.max_triangles = 1000000}); },
+              ::testing::ThrowsMessage<Error>(HasSubstr(
+                  "big.json: primitives[0] (cylinder): about 2e+07 triangles, more than the "
+                  "1000000 left of the plan's budget of 1000000")));
+  // A box in two meshes counts twice: 2 x 12 x 10^2.
+  const std::string twice = R"({"name": "t", "title": "T", "frame": "F", "protected": "P",
+      "meshes": {"constraint": "c", "cad": "d"},
+      "primitives": [{"type": "box", "in": ["constraint", "cad"], "min_mm": [0, 0, 0],
+                      "max_mm": [1, 1, 1], "cells": 10}]})";
+  EXPECT_NO_THROW(ParsePlan(twice, "t.json", {.max_triangles = 2400}));
+  EXPECT_THROW(ParsePlan(twice, "t.json", {.max_triangles = 2399}), Error);
+}
+
+// max_edge_mm = 1e-300 used to overflow the int ring count (undefined).
+TEST(PlanTest, RevolutionRingCountIsBoundedBeforeTheCast) {
+  const std::string rev = PlanWith(
+      R"({"type": "revolution", "base_mm": [0, 0, 0], "axis": "+z", "segments": 8,
+          "profile": [{"type": "cone", "s0_mm": 0, "r0_mm": 1, "s1_mm": 5, "r1_mm": 2}],
+          "max_edge_mm": 1e-300})");
+  EXPECT_THAT([&] { ParsePlan(rev, "r.json"); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("r.json: primitives[0] (revolution)")));
+  const std::string fine = PlanWith(
+      R"({"type": "revolution", "base_mm": [0, 0, 0], "axis": "+z", "segments": 3,
+          "profile": [{"type": "cone", "s0_mm": 0, "r0_mm": 1, "s1_mm": 5, "r1_mm": 2}],
+          "max_edge_mm": 4e-5})");
+  EXPECT_THAT([&] { ParsePlan(fine, "r.json"); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("rings x segments must not exceed 1e7")));
 }
 
 TEST(PlanTest, ReferencesTransformsAndMeshMembership) {

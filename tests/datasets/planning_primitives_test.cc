@@ -6,6 +6,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "atc/common/error.h"
+
 #include "utils/test_meshes.h"
 
 namespace atc::datasets {
@@ -325,6 +327,12 @@ TEST(PlanningPrimitivesTest, RevolutionVerticesLieOnTheProfileOutsideExclusions)
   bad.exclude_s_mm = {};
   bad.s_from_mm = -50;  // The profile is undefined below -35.
   EXPECT_THROW(MakeRevolution(bad, profile), std::exception);
+  // The ring count is checked before its cast to int (1e-300 overflowed it).
+  bad.s_from_mm = -35;
+  bad.max_edge_mm = 1e-300;
+  EXPECT_THAT(
+      [&] { MakeRevolution(bad, profile); },
+      ::testing::ThrowsMessage<Error>(::testing::HasSubstr("max_edge_mm 1e-300 is too small")));
 }
 
 TEST(PlanningPrimitivesTest, WeldMergesOnlyWithinTolerance) {

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,9 @@ const Target kTargets[] = {
 #include "fuzz_targets.inc"
 #undef ATC_FUZZ_TARGET
 };
+
+// Names the parameter in test listings (instead of its bytes).
+void PrintTo(const Target& target, std::ostream* os) { *os << target.name; }
 
 std::vector<fs::path> FilesIn(const fs::path& dir) {
   std::vector<fs::path> files;

@@ -196,22 +196,34 @@ void ExperimentConfig::Validate() const {
   ATC_THROW_UNLESS(!operators.empty(), "experiment: field 'operators' is empty");
   ATC_THROW_UNLESS(trials >= 1 && trials <= 1000,
                    "experiment: field 'trials' = " << trials << " out of [1, 1000]");
-  auto positive = [](const char* name, double v) {
-    ATC_THROW_UNLESS(std::isfinite(v) && v > 0,
-                     "experiment: field '" << name << "' = " << v << " must be > 0");
+  // Bounds far outside any real run but inside what RunTrial can compute:
+  // settle_s * rate_hz and the operator's steps are cast to int64, and the
+  // dexel grid is (block size / resolution_mm)^2 columns.
+  auto range = [](const char* name, double v, double lo, bool lo_open, double hi) {
+    ATC_THROW_UNLESS(std::isfinite(v) && (lo_open ? v > lo : v >= lo) && v <= hi,
+                     "experiment: field '" << name << "' = " << v << " out of "
+                                           << (lo_open ? "(" : "[") << lo << ", " << hi << "]");
   };
-  positive("burr_radius_mm", burr_radius_mm);
-  positive("rate_hz", rate_hz);
-  positive("camera_rate_hz", camera_rate_hz);
-  positive("resolution_mm", resolution_mm);
-  positive("pointer_sigma_mm", pointer_sigma_mm);
-  positive("stage_time_constant_s", stage_time_constant_s);
-  positive("stage_max_accel_mm_per_s2", stage_max_accel_mm_per_s2);
+  range("burr_radius_mm", burr_radius_mm, 0, true, 10);
+  range("rate_hz", rate_hz, 0, true, 1e5);
+  range("camera_rate_hz", camera_rate_hz, 0, true, 1e4);
+  range("camera_noise_mm", camera_noise_mm, 0, false, 10);
+  range("spin_up_s", spin_up_s, 0, false, 10);
+  range("spin_down_s", spin_down_s, 0, false, 10);
+  range("dead_time_s", dead_time_s, 0, false, 10);
+  range("stage_time_constant_s", stage_time_constant_s, 0, true, 10);
+  range("stage_max_accel_mm_per_s2", stage_max_accel_mm_per_s2, 0, true, 1e9);
+  range("resolution_mm", resolution_mm, 0.005, false, 5);
+  range("pointer_sigma_mm", pointer_sigma_mm, 0, true, 10);
+  range("half_sphere_max_polar_deg", half_sphere_max_polar_deg, 0, true, 90);
+  range("floor_margin_mm", floor_margin_mm, 0, false, 10);
+  range("settle_s", settle_s, 0, false, 3600);
   ATC_THROW_UNLESS(
       camera_latency_s >= 0 && camera_latency_s < 1,
       "experiment: field 'camera_latency_s' = " << camera_latency_s << " out of [0, 1)");
-  ATC_THROW_UNLESS(min_points >= 10 && max_points >= min_points,
-                   "experiment: fields 'min_points'/'max_points' must satisfy 10 <= min <= max");
+  ATC_THROW_UNLESS(min_points >= 10 && max_points >= min_points && max_points <= 10000000,
+                   "experiment: fields 'min_points'/'max_points' must satisfy 10 <= min <= max "
+                   "<= 1e7");
   for (const auto& name : operators) (void)eval::MakeOperatorProfile(name);
 }
 

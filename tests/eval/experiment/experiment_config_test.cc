@@ -53,6 +53,11 @@ TEST(ExperimentConfig, TypesAndJsonErrorsNameTheFile) {
   // nlohmann's out_of_range for 1e400 escaped as a foreign exception.
   EXPECT_THAT([] { ParseExperimentConfig(R"({"rate_hz": 1e400})", "c.json"); },
               ThrowsMessage<Error>(HasSubstr("c.json: invalid JSON")));
+  // settle_s * rate_hz is cast to int64 when a trial runs: bounded here.
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"settle_s": 1e300})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("field 'settle_s' = 1e+300 out of [0, 3600]")));
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"rate_hz": 1e9})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("field 'rate_hz' = 1e+09 out of (0, 100000]")));
   EXPECT_THAT([] { ParseExperimentConfig(R"({"trials": 0})", "c.json"); },
               ThrowsMessage<Error>(HasSubstr("c.json: experiment: field 'trials' = 0")));
 }

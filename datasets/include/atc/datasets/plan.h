@@ -7,6 +7,7 @@
 /// `constraint` mesh the burr must not cross and the `cad` mesh of the nominal
 /// target surface). The schema is documented in datasets/README.md.
 
+#include <cstddef>
 #include <filesystem>
 #include <string>
 #include <string_view>
@@ -36,14 +37,25 @@ struct Plan {
   std::vector<PlanMesh> meshes{};
 };
 
+/// Options of ParsePlan.
+struct PlanOptions {
+  /// Triangles the plan may assemble in all (a primitive placed in two meshes
+  /// counts twice). Each primitive is charged an upper bound of its triangles
+  /// from its parameters before it is built, so a small file cannot ask for
+  /// gigabytes; the shipped plans need about 20000.
+  std::size_t max_triangles{20'000'000};
+};
+
 /// Parses a plan and assembles its meshes.
 /// @param source_name names the file in every error message.
 /// @throws atc::Error "<source>: <where>: <field>: <what>", where is
 ///         "primitives[<index>] (<type> '<name>')" for primitive errors, on
 ///         malformed JSON (with line and column), a missing or mistyped field, an
 ///         unknown field or type, an unknown or forward reference to a point or
-///         line, invalid geometry, or a mesh that receives no triangles.
-Plan ParsePlan(std::string_view json_text, const std::string& source_name);
+///         line, invalid geometry, a mesh that receives no triangles, or more
+///         triangles than options.max_triangles.
+Plan ParsePlan(std::string_view json_text, const std::string& source_name,
+               const PlanOptions& options = {});
 
 /// Reads and parses a plan file. @throws atc::Error as ParsePlan, or naming the path.
 Plan LoadPlan(const std::filesystem::path& path);
