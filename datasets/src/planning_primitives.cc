@@ -239,7 +239,10 @@ TriangleMesh MakePlanarRegion(const PlanarRegion& region) {
                                            << " is too small for an outline of " << extent
                                            << " mm (at most 4000 edges across)");
   }
-  const auto [U, V] = Frame(region.normal, region.u_axis);
+  // Named references, not a structured binding: clang 14 cannot capture those.
+  const auto frame = Frame(region.normal, region.u_axis);
+  const Eigen::Vector3d& U = frame.first;
+  const Eigen::Vector3d& V = frame.second;
   auto to3d = [&](const Eigen::Vector2d& uv) {
     return Eigen::Vector3d(region.point_mm + U * uv.x() + V * uv.y());
   };
@@ -515,7 +518,13 @@ TriangleMesh MakeRevolution(const Revolution& rev, const RevolutionProfile& prof
       if (k > 0) arc[k] = arc[k - 1] + std::hypot(ss[k] - ss[k - 1], r - r_prev);
       r_prev = r;
     }
-    const int m = std::max(1, static_cast<int>(std::ceil(arc.back() / rev.max_edge_mm - 1e-9)));
+    // Checked before the cast: max_edge_mm = 1e-300 made it overflow int.
+    const double rings = std::ceil(arc.back() / rev.max_edge_mm - 1e-9);
+    ATC_THROW_UNLESS(rings <= 100000 && rings * rev.segments <= 1e7,
+                     "revolution: max_edge_mm " << rev.max_edge_mm
+                                                << " is too small for a profile of " << arc.back()
+                                                << " mm (rings x segments must not exceed 1e7)");
+    const int m = std::max(1, static_cast<int>(rings));
     std::vector<std::int32_t> previous;
     for (int i = 0; i <= m; ++i) {
       double s;

@@ -280,7 +280,9 @@ TEST(IgtlTrackerSource, AssumedLatencyAndPreviousFrame) {
   const TrackedPose f2 = WaitForFrame(c.source, TrackedBody::kDevice, 2);
   IgtlPoseSample sample;
   ASSERT_EQ(c.source.LatestSample(TrackedBody::kDevice, 1e300, &sample), HwStatus::kOk);
-  EXPECT_NEAR(sample.receive_time_s - sample.pose.stamp_s, 0.03, 1e-12);
+  // Both stamps are monotonic seconds since boot (~1e4-1e6 s): one ulp there is
+  // up to 1e-10 s, so 1 ns is the meaningful tolerance of their difference.
+  EXPECT_NEAR(sample.receive_time_s - sample.pose.stamp_s, 0.03, 1e-9);
   EXPECT_EQ(sample.sender_time_s, 0.0);  // sender put no stamp
   // A caller whose clock read precedes the newest stamp gets the one before.
   TrackedPose pose;
