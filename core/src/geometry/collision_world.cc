@@ -459,7 +459,11 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
     const double t0 = std::max(0.0, ta.min(tb).maxCoeff());
     const double t1 = std::min(t_max, (ta.max(tb) + m_zero_big).minCoeff());
     const double reach = inflate + t_max * m_len;
-    if ((d2 > reach * reach) | (t0 > t1) | outside_flat) return false;
+    // int, not bool, operands: no short circuit (one branch), no clang warning.
+    if (static_cast<int>(d2 > reach * reach) | static_cast<int>(t0 > t1) |
+        static_cast<int>(outside_flat)) {
+      return false;
+    }
     // The inflated box is loose around a capsule (a long move over a surface
     // enters every box within r of its path on each axis), so the piece of the
     // path inside a leaf's box must also come within r of its bounding sphere.
@@ -488,7 +492,10 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
     const Prim& pr = prims_[index];
     const double pd = pr.n.dot(l - pr.a);
     const double pd_end = pd + limit * pr.n.dot(m);
-    if ((std::min(pd, pd_end) > cull_reach) | (std::max(pd, pd_end) < -cull_reach)) return true;
+    if (static_cast<int>(std::min(pd, pd_end) > cull_reach) |
+        static_cast<int>(std::max(pd, pd_end) < -cull_reach)) {
+      return true;
+    }
     ++out.triangles_tested;
     // The distance to the triangle changes at most |m| per unit of s, so a
     // triangle farther than r + (travel up to the current limit) from l can be
