@@ -7,6 +7,8 @@
 #   usage: scripts/fuzz.sh [seconds per target]     (default 30, or $ATC_FUZZ_SECONDS)
 #   env:   ATC_FUZZ_TARGETS="json plan"  run only these targets
 #          ATC_FUZZ_JOBS=2               run this many targets at once (default 1)
+# Per target, tests/fuzz/<target>.dict and tests/fuzz/<target>.options (one
+# libFuzzer flag per line, e.g. -max_len=2048; later flags win) are used when present.
 # Work files (corpus copies, logs, crash artifacts) go to build/fuzz/run/;
 # nothing is written into the source tree. A reproducer that found a real bug
 # belongs in tests/fuzz/regressions/<target>/ once the bug is fixed.

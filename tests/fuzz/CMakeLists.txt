@@ -61,6 +61,7 @@ atc_add_fuzz_target(cloud_pcd atc::eval)
 atc_add_fuzz_target(operator_profile atc::eval)
 atc_add_fuzz_target(experiment_config atc::experiment)
 atc_add_fuzz_target(plan atc::datasets)
+atc_add_fuzz_target(reference_table atc::datasets)
 atc_add_fuzz_target(stage_config atc_fuzz_stage_config)
 atc_add_fuzz_target(run_results atc::reports)
 

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <random>
 #include <string>
 #include <thread>
@@ -280,7 +281,10 @@ TEST(IgtlTrackerSource, AssumedLatencyAndPreviousFrame) {
   const TrackedPose f2 = WaitForFrame(c.source, TrackedBody::kDevice, 2);
   IgtlPoseSample sample;
   ASSERT_EQ(c.source.LatestSample(TrackedBody::kDevice, 1e300, &sample), HwStatus::kOk);
-  EXPECT_NEAR(sample.receive_time_s - sample.pose.stamp_s, 0.03, 1e-12);
+  // Both times are steady-clock seconds since boot: after a few hours one ulp
+  // of them exceeds 1e-12, so the tolerance follows their magnitude.
+  EXPECT_NEAR(sample.receive_time_s - sample.pose.stamp_s, 0.03,
+              1e-12 + 4 * std::numeric_limits<double>::epsilon() * sample.receive_time_s);
   EXPECT_EQ(sample.sender_time_s, 0.0);  // sender put no stamp
   // A caller whose clock read precedes the newest stamp gets the one before.
   TrackedPose pose;
