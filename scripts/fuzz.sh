@@ -73,7 +73,8 @@ echo "fuzz: ${#targets[@]} targets, ${seconds} s each; build ${build_s} s, runs 
 if ((${#failed[@]})); then
   for t in "${failed[@]}"; do
     echo "fuzz: FAILED $t (log $run/$t/log.txt)"
-    grep -m3 -E '^(==[0-9]+==ERROR|SUMMARY|.*FUZZ_CHECK failed|.*ALARM|.*out-of-memory)' "$run/$t/log.txt" | sed 's/^/    /' || true
+    grep -m3 -E '^(==[0-9]+==ERROR|SUMMARY|.*FUZZ_CHECK failed|.*ALARM|.*out-of-memory)' "$run/$t/log.txt" |
+      sed 's/^/    /' || tail -n 3 "$run/$t/log.txt" | sed 's/^/    /'  # e.g. a bad flag or dictionary
     for a in "$run/$t"/artifacts/*; do
       [[ -e $a ]] && echo "    reproducer: $a  (rerun: $bin/${t}_fuzzer $a)"
     done
