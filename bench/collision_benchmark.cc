@@ -178,13 +178,14 @@ void BM_Sweep_Brute(benchmark::State& state) {
   });
 }
 
-void ControllerIteration(benchmark::State& state, const Scene& scene) {
-  atc::control::PositionController ctrl(scene.world.get(), {});
+void ControllerIteration(benchmark::State& state, const Scene& scene,
+                         const atc::control::PositionControllerOptions& options = {}) {
+  atc::control::PositionController ctrl(scene.world.get(), options);
   ctrl.Step(scene.sweeps.front().first);  // Where the recording started: free.
   std::vector<double> us;
   us.reserve(1 << 16);
   std::size_t i = 0;
-  double sweeps = 0;
+  double sweeps = 0, cached = 0, gathers = 0;
   for (auto _ : state) {
     const Vector3d& home = scene.homes[i++ % scene.homes.size()];
     const auto t0 = std::chrono::steady_clock::now();
@@ -192,15 +193,27 @@ void ControllerIteration(benchmark::State& state, const Scene& scene) {
     const auto t1 = std::chrono::steady_clock::now();
     benchmark::DoNotOptimize(o.target);
     sweeps += o.sweeps;
+    cached += o.cached_sweeps;
+    gathers += o.gathered;
     us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
   }
   ReportPercentiles(state, us);
-  state.counters["sweeps_per_iteration"] = sweeps / std::max<double>(1.0, us.size());
+  const double n = std::max<double>(1.0, us.size());
+  state.counters["sweeps_per_iteration"] = sweeps / n;
+  state.counters["cached_sweep_fraction"] = sweeps > 0 ? cached / sweeps : 0.0;
+  state.counters["gathers_per_iteration"] = gathers / n;
 }
 
 // With the 6 mm jumps of the sweep queries.
 void BM_ControllerIteration(benchmark::State& state) {
   ControllerIteration(state, GetScene(static_cast<int>(state.range(0)), true));
+}
+// The same iterations without the sweep cache (every sweep descends the
+// hierarchy): the baseline of BM_ControllerIteration in the same run.
+void BM_ControllerIteration_NoCache(benchmark::State& state) {
+  atc::control::PositionControllerOptions options;
+  options.cache_margin_mm = 0.0;
+  ControllerIteration(state, GetScene(static_cast<int>(state.range(0)), true), options);
 }
 // The same hand without jumps: sliding and turning only (30 mm/s, tremor).
 void BM_ControllerIteration_Slide(benchmark::State& state) {
@@ -209,6 +222,11 @@ void BM_ControllerIteration_Slide(benchmark::State& state) {
 // Inside the tessellated sphere (concave contacts, up to three planes).
 void BM_ControllerIteration_Sphere(benchmark::State& state) {
   ControllerIteration(state, GetSphereScene(static_cast<int>(state.range(0))));
+}
+void BM_ControllerIteration_Sphere_NoCache(benchmark::State& state) {
+  atc::control::PositionControllerOptions options;
+  options.cache_margin_mm = 0.0;
+  ControllerIteration(state, GetSphereScene(static_cast<int>(state.range(0))), options);
 }
 
 // The same iterations as BM_ControllerIteration, each timed as the best of three
@@ -367,6 +385,12 @@ BENCHMARK(BM_ControllerIteration_Sphere)
     ->Arg(81920)
     ->Arg(1310720)
     ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ControllerIteration_Sphere_NoCache)
+    ->Arg(1280)
+    ->Arg(20480)
+    ->Arg(81920)
+    ->Arg(1310720)
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Sweep_Brute)
     ->Arg(1000)
     ->Arg(10000)
@@ -379,10 +403,16 @@ BENCHMARK(BM_ControllerIteration)
     ->Arg(100000)
     ->Arg(1000000)
     ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ControllerIteration_NoCache)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Arg(1000000)
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ControllerIteration_Slide)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ControllerIteration_Best3)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMicrosecond);
-// Chains of 1,000 and 2,000 square roots: about 6 and 12 us here.
-BENCHMARK(BM_TimerNoise)->Arg(1000)->Arg(2000)->Unit(benchmark::kMicrosecond);
+// Chains of 250 to 2,000 square roots: about 2.2 to 17 us here.
+BENCHMARK(BM_TimerNoise)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_BvhBuild)
     ->Arg(1000)
     ->Arg(10000)

@@ -6,3 +6,7 @@ atc_add_library(core DEPS Eigen3::Eigen PRIVATE_DEPS CGAL::CGAL)
 target_include_directories(atc_core PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
 find_package(Threads REQUIRED)
 target_link_libraries(atc_core PUBLIC Threads::Threads)
+# The per-iteration geometry takes square roots in its inner loops and never
+# reads errno: without this GCC guards every std::sqrt with a branch to the
+# libm call that would set it.
+target_compile_options(atc_core PRIVATE -fno-math-errno)

@@ -1,5 +1,6 @@
 #include "atc/control/position_controller.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/Geometry>
@@ -16,6 +17,14 @@ using RestrictionMatrix = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMaj
 // Normals closer than ~1.4e-7 rad are the same normal (coplanar neighbours);
 // anything wider stays distinct so the special cases can see it.
 constexpr double kSameNormalCos = 1.0 - 1e-14;
+// Below this the sweep cache would be refilled in nearly every iteration.
+constexpr double kMinCacheMarginMm = 1e-3;
+
+// Validates before the cache allocates its capacity.
+int ValidatedCacheCapacity(const PositionControllerOptions& options) {
+  options.Validate();
+  return options.cache_capacity;
+}
 
 }  // namespace
 
@@ -49,14 +58,23 @@ void PositionControllerOptions::Validate() const {
   ATC_THROW_UNLESS(
       std::isfinite(min_move_mm) && min_move_mm >= 0.0,
       "PositionControllerOptions: field 'min_move_mm' = " << min_move_mm << " must be >= 0");
+  ATC_THROW_UNLESS(
+      std::isfinite(cache_margin_mm) && cache_margin_mm >= 0.0 && cache_margin_mm <= 100.0,
+      "PositionControllerOptions: field 'cache_margin_mm' = " << cache_margin_mm
+                                                              << " must be in [0, 100]");
+  ATC_THROW_UNLESS(cache_capacity > 0 && cache_capacity <= (1 << 24),
+                   "PositionControllerOptions: field 'cache_capacity' = "
+                       << cache_capacity << " must be in [1, 16777216]");
   sweep.Validate();
 }
 
 PositionController::PositionController(const geometry::CollisionWorld* world,
                                        const PositionControllerOptions& options)
-    : world_(world), options_(options) {
+    : world_(world),
+      options_(options),
+      cache_(ValidatedCacheCapacity(options)),
+      cache_margin_mm_(options.cache_margin_mm) {
   ATC_THROW_UNLESS(world_ != nullptr, "PositionController: no collision world");
-  options_.Validate();
 }
 
 bool PositionController::ResetAt(const Eigen::Vector3d& p) noexcept {
@@ -80,6 +98,8 @@ const ControlOutput& PositionController::Step(const Eigen::Vector3d& home) noexc
   out.phases = 0;
   out.rank = 0;
   out.sweeps = 0;
+  out.cached_sweeps = 0;
+  out.gathered = false;
   out.special_case = false;
   out.num_normals = 0;
   out.penetration_mm = 0.0;
@@ -113,6 +133,37 @@ const ControlOutput& PositionController::Step(const Eigen::Vector3d& home) noexc
   Eigen::Vector3d l = last_valid_;
   Eigen::Vector3d m = home - l;
 
+  // Refill the sweep cache once l has moved half its margin from the gather.
+  const geometry::SweepCache* cache = nullptr;
+  if (options_.cache_margin_mm > 0.0) {
+    const double touch = radius + sweep_options.contact_tolerance_mm;
+    const double margin = cache_.radius_mm() - touch;
+    if (!cache_.valid() || (l - cache_.centre()).norm() > 0.5 * margin) {
+      out.gathered = true;
+      // The margin adapts to the density of the triangles near l: halved when a
+      // gather overflows, doubled back (up to the option) when one fills less
+      // than a quarter of the capacity, so a dense mesh does not pay for a
+      // failed gather in every refill. At the smallest margin one attempt per
+      // iteration is made (the hierarchy answers meanwhile).
+      while (true) {
+        if (world_->Gather(l, touch + cache_margin_mm_, &cache_)) {
+          if (4 * cache_.size() < cache_.capacity()) {
+            cache_margin_mm_ = std::min(options_.cache_margin_mm, 2.0 * cache_margin_mm_);
+          }
+          break;
+        }
+        if (cache_margin_mm_ <= kMinCacheMarginMm) break;
+        cache_margin_mm_ = std::max(kMinCacheMarginMm, 0.5 * cache_margin_mm_);
+      }
+    }
+    if (cache_.valid()) cache = &cache_;
+  }
+  auto sweep = [&](const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
+    world_->SweepSphere(from, to, radius, cache, &sweep_, sweep_options);
+    ++out.sweeps;
+    out.cached_sweeps += sweep_.from_cache ? 1 : 0;
+  };
+
   // Adds a distinct move plane normal; returns false when full.
   auto add_normal = [&](const Eigen::Vector3d& eta) {
     for (int i = 0; i < out.num_normals; ++i) {
@@ -137,8 +188,7 @@ const ControlOutput& PositionController::Step(const Eigen::Vector3d& home) noexc
       standard_s = 1.0;
       break;
     }
-    world_->SweepSphere(l, r_k, radius, &sweep_, sweep_options);
-    ++out.sweeps;
+    sweep(l, r_k);
     ++out.phases;
     if (sweep_.status == SweepStatus::kPenetrating || sweep_.status == SweepStatus::kInvalidInput) {
       // l was valid when it was set; this happens only if the constraints moved
@@ -221,8 +271,7 @@ const ControlOutput& PositionController::Step(const Eigen::Vector3d& home) noexc
       for (int j = 0; j < n; ++j) {
         if (d.dot(out.normals[j]) < -sweep_options.inward_tolerance_mm) return;
       }
-      world_->SweepSphere(l, l + d, radius, &sweep_, sweep_options);
-      ++out.sweeps;
+      sweep(l, l + d);
       if (sweep_.status == SweepStatus::kPenetrating ||
           sweep_.status == SweepStatus::kInvalidInput) {
         return;

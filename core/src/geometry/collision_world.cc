@@ -17,6 +17,9 @@ constexpr int kStackSize = 2 * kMaxDepth + 8;
 constexpr int kLeafSize = 8;
 constexpr int kBins = 12;
 constexpr double kCullMarginMm = 1e-7;
+// Travel searched by a sweep's first pass (see SweepImpl): most controller
+// sweeps find their first contact within a few micrometres of l.
+constexpr double kPrefixTravelMm = 0.02;
 
 struct Aabb {
   Eigen::Vector3d lo{Eigen::Vector3d::Constant(kInf)};
@@ -175,7 +178,30 @@ Cast CastShell(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::
   return best;
 }
 
+// A lower bound of the distance from q to the triangle abc (bounding radius
+// `radius` around its centroid, `pd` the signed distance of q from its plane)
+// without the closest point: q's foot on the plane is at least
+// |foot - centroid| - radius from every point of the triangle. Returned
+// squared. Both terms are shrunk by kCullMarginMm: the in-plane distance comes
+// from a difference of squares, whose rounding only matters when it is small
+// against |q - centroid|, i.e. when q is far from the plane and |pd| dominates.
+double DistanceLowerBound2(const Eigen::Vector3d& q, const Eigen::Vector3d& a,
+                           const Eigen::Vector3d& b, const Eigen::Vector3d& c, double radius,
+                           double pd) {
+  const Eigen::Vector3d w = q - (a + b + c) * (1.0 / 3.0);
+  const double in_plane = std::sqrt(std::max(0.0, w.squaredNorm() - pd * pd));
+  const double gap = std::max(0.0, in_plane - radius - kCullMarginMm);
+  const double along = std::max(0.0, std::abs(pd) - kCullMarginMm);
+  return along * along + gap * gap;
+}
+
 }  // namespace
+
+SweepCache::SweepCache(int capacity) {
+  ATC_THROW_UNLESS(capacity > 0, "SweepCache: capacity " << capacity << " must be > 0");
+  entries_.resize(static_cast<std::size_t>(capacity));
+  scratch_.resize(static_cast<std::size_t>(capacity));
+}
 
 void SweepOptions::Validate() const {
   const std::pair<const char*, double> fields[] = {
@@ -217,7 +243,11 @@ void CollisionWorld::Build() {
     // Zero-area triangles have no interior to protect; their edges belong to
     // neighbours in any sane mesh. LoadMesh already drops them with a count.
     if (!(len > 0.0)) continue;
-    prims_.push_back({t.a, t.b, t.c, cr / len, static_cast<std::int32_t>(i)});
+    const Eigen::Vector3d centroid = (t.a + t.b + t.c) * (1.0 / 3.0);
+    const double radius =
+        std::max({(t.a - centroid).norm(), (t.b - centroid).norm(), (t.c - centroid).norm()});
+    prims_.push_back(
+        {t.a, t.b, t.c, cr / len, radius * (1.0 + 1e-12) + 1e-12, static_cast<std::int32_t>(i)});
   }
   nodes_.clear();
   if (prims_.empty()) return;
@@ -366,18 +396,123 @@ std::size_t CollisionWorld::memory_bytes() const {
 void CollisionWorld::SweepSphere(const Eigen::Vector3d& l, const Eigen::Vector3d& p,
                                  double radius_mm, SweepResult* result,
                                  const SweepOptions& options) const noexcept {
-  SweepImpl(l, p, radius_mm, result, options, /*use_bvh=*/true);
+  SweepImpl(l, p, radius_mm, result, options, /*use_bvh=*/true, /*cache=*/nullptr);
+}
+
+void CollisionWorld::SweepSphere(const Eigen::Vector3d& l, const Eigen::Vector3d& p,
+                                 double radius_mm, const SweepCache* cache, SweepResult* result,
+                                 const SweepOptions& options) const noexcept {
+  SweepImpl(l, p, radius_mm, result, options, /*use_bvh=*/true, cache);
+}
+
+bool CollisionWorld::Gather(const Eigen::Vector3d& centre, double radius_mm,
+                            SweepCache* cache) const noexcept {
+  SweepCache& out = *cache;
+  out.valid_ = false;
+  out.size_ = 0;
+  out.world_ = this;
+  if (!centre.allFinite() || !std::isfinite(radius_mm) || !(radius_mm > 0.0)) return false;
+  out.centre_ = centre;
+  out.radius_mm_ = radius_mm;
+  if (nodes_.empty()) {
+    out.valid_ = true;
+    return true;
+  }
+  const double reach = radius_mm + kCullMarginMm;
+  const double reach2 = reach * reach;
+  auto box_dist2 = [&](const Node& nd) {
+    const Eigen::Array3d lo(nd.lo[0], nd.lo[1], nd.lo[2]);
+    const Eigen::Array3d hi(nd.hi[0], nd.hi[1], nd.hi[2]);
+    return (lo - centre.array()).max(centre.array() - hi).max(0.0).square().sum();
+  };
+  const int capacity = out.capacity();
+  SweepCache::Entry* gathered = out.scratch_.data();
+  int size = 0;
+  double d_min = kInf;
+  std::int32_t stack[kStackSize];
+  int top = 0;
+  if (box_dist2(nodes_[0]) > reach2) {
+    out.valid_ = true;
+    return true;
+  }
+  stack[top++] = 0;
+  // Written with conditional increments rather than branches where the
+  // outcome is data dependent (see SweepImpl).
+  while (top > 0) {
+    const Node& nd = nodes_[stack[--top]];
+    if (nd.count == 0) {
+      const int hit_right = box_dist2(nodes_[nd.first + 1]) <= reach2;
+      const int hit_left = box_dist2(nodes_[nd.first]) <= reach2;
+      stack[top] = nd.first + 1;
+      top += hit_right;
+      stack[top] = nd.first;
+      top += hit_left;
+      continue;
+    }
+    for (std::int32_t chunk = nd.first; chunk < nd.first + nd.count; chunk += 32) {
+      const int n = std::min<std::int32_t>(32, nd.first + nd.count - chunk);
+      std::uint32_t mask = 0;
+      for (int j = 0; j < n; ++j) {
+        const PrimBound& bound = bounds_[static_cast<std::size_t>(chunk + j)];
+        const Eigen::Vector3d c(bound.centre[0], bound.centre[1], bound.centre[2]);
+        const double reach_c = reach + bound.radius;
+        mask |= static_cast<std::uint32_t>((c - centre).squaredNorm() <= reach_c * reach_c) << j;
+      }
+      while (mask != 0) {
+        const std::int32_t i = chunk + std::countr_zero(mask);
+        mask &= mask - 1;
+        const Prim& pr = prims_[static_cast<std::size_t>(i)];
+        const double pd = pr.n.dot(centre - pr.a);
+        const double lb2 = DistanceLowerBound2(centre, pr.a, pr.b, pr.c, pr.radius, pd);
+        const bool keep = lb2 <= reach2;
+        if (keep && size >= capacity) return false;
+        const double d = std::sqrt(lb2);
+        gathered[std::min(size, capacity - 1)] = {d, i, pr.id};
+        size += keep;
+        d_min = std::min(d_min, keep ? d : kInf);
+      }
+    }
+  }
+  // Nearest first, so that a sweep from near the centre meets its touching
+  // triangles first and stops reading at the first entry too far to matter.
+  // A bucket sort without comparisons (a comparison sort mispredicts about
+  // every other comparison); each entry then carries its bucket's smallest
+  // distance, a lower bound of its own that never decreases along the array
+  // (the bucket index is a non-decreasing function of the distance).
+  constexpr int kBuckets = 64;
+  int count[kBuckets + 1] = {};
+  double bucket_min[kBuckets];
+  std::fill(bucket_min, bucket_min + kBuckets, kInf);
+  const double scale = kBuckets / std::max(reach - d_min, 1e-9);
+  auto bucket_of = [&](double d) {
+    // Clamped before the conversion: an out-of-range double-to-int is undefined.
+    return static_cast<int>(std::clamp((d - d_min) * scale, 0.0, kBuckets - 1.0));
+  };
+  for (int k = 0; k < size; ++k) {
+    const int b = bucket_of(gathered[k].distance_mm);
+    ++count[b + 1];
+    bucket_min[b] = std::min(bucket_min[b], gathered[k].distance_mm);
+  }
+  for (int b = 0; b < kBuckets; ++b) count[b + 1] += count[b];
+  SweepCache::Entry* sorted = out.entries_.data();
+  for (int k = 0; k < size; ++k) {
+    const int b = bucket_of(gathered[k].distance_mm);
+    sorted[count[b]++] = {bucket_min[b], gathered[k].prim, gathered[k].id};
+  }
+  out.size_ = size;
+  out.valid_ = true;
+  return true;
 }
 
 void CollisionWorld::SweepSphereBruteForce(const Eigen::Vector3d& l, const Eigen::Vector3d& p,
                                            double radius_mm, SweepResult* result,
                                            const SweepOptions& options) const noexcept {
-  SweepImpl(l, p, radius_mm, result, options, /*use_bvh=*/false);
+  SweepImpl(l, p, radius_mm, result, options, /*use_bvh=*/false, /*cache=*/nullptr);
 }
 
 void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& p, double radius_mm,
-                               SweepResult* result, const SweepOptions& options,
-                               bool use_bvh) const noexcept {
+                               SweepResult* result, const SweepOptions& options, bool use_bvh,
+                               const SweepCache* cache) const noexcept {
   SweepResult& out = *result;
   out.status = SweepStatus::kFree;
   out.s = 1.0;
@@ -387,6 +522,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   out.penetrating_triangle = -1;
   out.triangles_tested = 0;
   out.nodes_visited = 0;
+  out.from_cache = false;
   const double r = radius_mm;
   if (!l.allFinite() || !p.allFinite() || !std::isfinite(r) || !(r > 0.0)) {
     out.status = SweepStatus::kInvalidInput;
@@ -401,6 +537,8 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   const double inflate = touch;
 
   double s_best = kInf;
+  // Upper end of the factors the current pass searches (see the prefix pass below).
+  double s_cap = 1.0;
   auto add_contact = [&](double s, const Eigen::Vector3d& eta, const Eigen::Vector3d& point,
                          std::int32_t id, ContactFeature feature) {
     if (s < s_best - tie_s) {
@@ -430,9 +568,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   auto path_dist2 = [&](const Eigen::Vector3d& q, double t_lo, double t_hi) {
     const Eigen::Vector3d w = q - l;
     // Selects rather than std::clamp's branches (they mispredict here).
-    double t = w.dot(m) * inv_mm2;
-    t = t < t_lo ? t_lo : t;
-    t = t > t_hi ? t_hi : t;
+    const double t = std::min(std::max(w.dot(m) * inv_mm2, t_lo), t_hi);
     return (w - t * m).squaredNorm();
   };
   // The capsule culls below compare distances computed in double; this margin
@@ -488,7 +624,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   // neither touch nor hit the triangle); a path that stays farther than r from
   // the plane on one side cannot either.
   auto test_prim = [&](std::size_t index) -> bool {
-    const double limit = std::min(1.0, s_best + tie_s);
+    const double limit = std::min(s_cap, s_best + tie_s);
     const Prim& pr = prims_[index];
     const double pd = pr.n.dot(l - pr.a);
     const double pd_end = pd + limit * pr.n.dot(m);
@@ -496,11 +632,17 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
         static_cast<int>(std::max(pd, pd_end) < -cull_reach)) {
       return true;
     }
-    ++out.triangles_tested;
     // The distance to the triangle changes at most |m| per unit of s, so a
     // triangle farther than r + (travel up to the current limit) from l can be
     // neither touched nor hit in time.
     const double reach = touch + limit * m_len;
+    // A lower bound of that distance without the closest point: l's foot on the
+    // plane is at least (|foot - centroid| - radius) from every point of the
+    // triangle. Near a flat or gently curved surface this drops the many
+    // neighbours that the bounding sphere keeps (it admits lateral offsets up
+    // to about sqrt(2 r radius)).
+    if (DistanceLowerBound2(l, pr.a, pr.b, pr.c, pr.radius, pd) > reach * reach) return true;
+    ++out.triangles_tested;
     // d >= |pd|: a triangle whose plane is beyond touch is neither touched nor
     // penetrated, and the exact cast below decides it without the closest point.
     if (std::abs(pd) <= touch) {
@@ -532,7 +674,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
     if (m_len == 0.0) return true;
     const Cast cast = CastShell(pr.a, pr.b, pr.c, pr.n, l, m, r, options.inward_tolerance_mm,
                                 options.contact_tolerance_mm);
-    if (cast.t > std::min(1.0, s_best + tie_s)) return true;
+    if (cast.t > std::min(s_cap, s_best + tie_s)) return true;
     const Eigen::Vector3d centre = l + cast.t * m;
     Eigen::Vector3d eta;
     if (cast.feature == ContactFeature::kFace) {
@@ -547,7 +689,66 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
     return true;
   };
 
-  if (!use_bvh) {
+  // The cached triangles are all those within R of the cache centre c, so no
+  // other triangle is within touch of the centre l + s m while
+  // |l + s m - c| <= R - touch: up to that factor (s_in) the cache alone gives
+  // the exact answer, and a first contact with its whole tie window before
+  // s_in is the answer of the whole move.
+  if (cache != nullptr && cache->valid_ && cache->world_ == this && use_bvh) {
+    const double rho = cache->radius_mm_ - touch - kCullMarginMm;
+    const Eigen::Vector3d w = l - cache->centre_;
+    const double ww = w.squaredNorm();
+    if (rho > 0.0 && ww <= rho * rho) {
+      double s_in = 1.0;
+      if ((w + m).squaredNorm() > rho * rho) {
+        // Exit root of |w + s m|^2 = rho^2 (l is inside, p outside, so |m| > 0);
+        // the margin in rho covers its rounding.
+        const double b = w.dot(m);
+        s_in = (-b + std::sqrt(std::max(0.0, b * b - mm2 * (ww - rho * rho)))) * inv_mm2;
+        s_in = std::clamp(s_in, 0.0, 1.0);
+      }
+      s_cap = s_in;
+      // A triangle is at least (its distance from c) - |l - c| from l.
+      const double offset = std::sqrt(ww) + kCullMarginMm;
+      const SweepCache::Entry* entries = cache->entries_.data();
+      for (int chunk = 0; chunk < cache->size_; chunk += 32) {
+        const double lim = std::min(s_cap, s_best + tie_s);
+        const double reach_c_far = touch + lim * m_len + offset;
+        // Sorted: every later entry is at least as far.
+        if (entries[chunk].distance_mm > reach_c_far) break;
+        const int n = std::min(32, cache->size_ - chunk);
+        std::uint32_t mask = 0;
+        for (int j = 0; j < n; ++j) {
+          const SweepCache::Entry& entry = entries[chunk + j];
+          const PrimBound& bound = bounds_[static_cast<std::size_t>(entry.prim)];
+          const double reach_c = cull_reach + bound.radius;
+          const Eigen::Vector3d centre(bound.centre[0], bound.centre[1], bound.centre[2]);
+          const int near = entry.distance_mm <= reach_c_far;
+          const int on_path = path_dist2(centre, 0.0, lim) <= reach_c * reach_c;
+          mask |= static_cast<std::uint32_t>(near & on_path) << j;
+        }
+        while (mask != 0) {
+          const int j = std::countr_zero(mask);
+          mask &= mask - 1;
+          if (!test_prim(static_cast<std::size_t>(entries[chunk + j].prim))) {
+            out.from_cache = true;
+            return;
+          }
+        }
+      }
+      if (s_cap == 1.0 || s_best + tie_s <= s_cap) {
+        out.from_cache = true;
+      } else {
+        s_best = kInf;
+        out.num_contacts = 0;
+        out.contacts_truncated = false;
+      }
+      s_cap = 1.0;
+    }
+  }
+  if (out.from_cache) {
+    // Answered: the hierarchy is not needed.
+  } else if (!use_bvh) {
     for (std::size_t i = 0; i < prims_.size(); ++i) {
       if (!test_prim(i)) return;
     }
@@ -557,53 +758,75 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
       double t;   // Entry factor into the inflated box.
       double d2;  // Squared distance from l to the box.
     };
-    Entry stack[kStackSize];
-    int top = 0;
-    double t_root = 0.0, key_root = 0.0, d2_root = 0.0;
-    if (!enter_box(nodes_[0], 1.0, &t_root, &key_root, &d2_root)) return;
-    stack[top++] = {0, t_root, d2_root};
-    while (top > 0) {
-      const Entry e = stack[--top];
-      const double limit = std::min(1.0, s_best + tie_s);
-      // Both tests again with the limit as it is now: a contact found since the
-      // push (above all one at s = 0) shrinks the reach around l.
-      if (e.t > limit) continue;
-      const double reach = inflate + limit * m_len;
-      if (e.d2 > reach * reach) continue;
-      const Node& nd = nodes_[e.node];
-      ++out.nodes_visited;
-      if (nd.count == 0) {
-        Entry left{nd.first, 0.0, 0.0}, right{nd.first + 1, 0.0, 0.0};
-        double key_left = 0.0, key_right = 0.0;
-        const bool hit_left = enter_box(nodes_[nd.first], limit, &left.t, &key_left, &left.d2);
-        const bool hit_right =
-            enter_box(nodes_[nd.first + 1], limit, &right.t, &key_right, &right.d2);
-        // Push the farther child first so the nearer is processed first.
-        if (hit_left && hit_right && key_left > key_right) std::swap(left, right);
-        if (hit_right) stack[top++] = right;
-        if (hit_left) stack[top++] = left;
-        continue;
+    // Searches factors up to s_cap; false when the start penetrates.
+    auto traverse = [&]() -> bool {
+      Entry stack[kStackSize];
+      int top = 0;
+      double t_root = 0.0, key_root = 0.0, d2_root = 0.0;
+      if (!enter_box(nodes_[0], s_cap, &t_root, &key_root, &d2_root)) return true;
+      stack[top++] = {0, t_root, d2_root};
+      while (top > 0) {
+        const Entry e = stack[--top];
+        const double limit = std::min(s_cap, s_best + tie_s);
+        // Both tests again with the limit as it is now: a contact found since the
+        // push (above all one at s = 0) shrinks the reach around l.
+        if (e.t > limit) continue;
+        const double reach = inflate + limit * m_len;
+        if (e.d2 > reach * reach) continue;
+        const Node& nd = nodes_[e.node];
+        ++out.nodes_visited;
+        if (nd.count == 0) {
+          Entry left{nd.first, 0.0, 0.0}, right{nd.first + 1, 0.0, 0.0};
+          double key_left = 0.0, key_right = 0.0;
+          const bool hit_left = enter_box(nodes_[nd.first], limit, &left.t, &key_left, &left.d2);
+          const bool hit_right =
+              enter_box(nodes_[nd.first + 1], limit, &right.t, &key_right, &right.d2);
+          // Push the farther child first so the nearer is processed first.
+          if (hit_left && hit_right && key_left > key_right) std::swap(left, right);
+          if (hit_right) stack[top++] = right;
+          if (hit_left) stack[top++] = left;
+          continue;
+        }
+        // The bounding-sphere cull of a whole leaf first, without branches, then
+        // the narrow phase of the survivors (a bit mask, in order).
+        for (std::int32_t chunk = nd.first; chunk < nd.first + nd.count; chunk += 32) {
+          const int n = std::min<std::int32_t>(32, nd.first + nd.count - chunk);
+          const double lim = std::min(s_cap, s_best + tie_s);
+          std::uint32_t mask = 0;
+          for (int j = 0; j < n; ++j) {
+            const PrimBound& bound = bounds_[static_cast<std::size_t>(chunk + j)];
+            const double reach_c = cull_reach + bound.radius;
+            const Eigen::Vector3d centre(bound.centre[0], bound.centre[1], bound.centre[2]);
+            mask |= static_cast<std::uint32_t>(path_dist2(centre, 0.0, lim) <= reach_c * reach_c)
+                    << j;
+          }
+          while (mask != 0) {
+            const int j = std::countr_zero(mask);
+            mask &= mask - 1;
+            if (!test_prim(static_cast<std::size_t>(chunk + j))) return false;
+          }
+        }
       }
-      // The bounding-sphere cull of a whole leaf first, without branches, then
-      // the narrow phase of the survivors (a bit mask, in order).
-      for (std::int32_t chunk = nd.first; chunk < nd.first + nd.count; chunk += 32) {
-        const int n = std::min<std::int32_t>(32, nd.first + nd.count - chunk);
-        const double lim = std::min(1.0, s_best + tie_s);
-        std::uint32_t mask = 0;
-        for (int j = 0; j < n; ++j) {
-          const PrimBound& bound = bounds_[static_cast<std::size_t>(chunk + j)];
-          const double reach_c = cull_reach + bound.radius;
-          const Eigen::Vector3d centre(bound.centre[0], bound.centre[1], bound.centre[2]);
-          mask |= static_cast<std::uint32_t>(path_dist2(centre, 0.0, lim) <= reach_c * reach_c)
-                  << j;
-        }
-        while (mask != 0) {
-          const int j = std::countr_zero(mask);
-          mask &= mask - 1;
-          if (!test_prim(static_cast<std::size_t>(chunk + j))) return;
-        }
+      return true;
+    };
+    // Prefix pass. The burr mostly starts in contact, or a few micrometres from
+    // its next contact, and until a first contact is known every triangle near
+    // the whole capsule is a candidate. So the first pass searches only the
+    // first kPrefixTravelMm of the move: a contact found there, with its whole
+    // tie window inside the prefix, is the exact answer (every triangle that
+    // could touch the sphere earlier was searched); otherwise the full move is
+    // searched from scratch.
+    if (m_len > 2.0 * kPrefixTravelMm) {
+      s_cap = kPrefixTravelMm / m_len;
+      if (!traverse()) return;
+      if (!(s_best + tie_s <= s_cap)) {
+        s_best = kInf;
+        out.num_contacts = 0;
+        out.contacts_truncated = false;
+        s_cap = 1.0;
       }
     }
+    if (s_cap == 1.0 && !traverse()) return;
   }
   if (s_best == kInf) return;
   // Drop contacts that a later, slightly smaller s pushed out of the tie window.

@@ -26,6 +26,7 @@ constexpr int kScale = 1;
 
 struct Stats {
   long iterations = 0, contacts = 0, free = 0, specials = 0, stuck = 0;
+  long sweeps = 0, cached_sweeps = 0, gathers = 0;
 };
 
 std::vector<geometry::Triangle> Tris(const TriangleMesh& m) {
@@ -92,6 +93,9 @@ void RunRandomHand(const TriangleMesh& mesh, double radius, const Vector3d& star
     }
     stats->specials += o.special_case;
     stats->stuck += o.status == ControlStatus::kStuck;
+    stats->sweeps += o.sweeps;
+    stats->cached_sweeps += o.cached_sweeps;
+    stats->gathers += o.gathered;
   }
 }
 
@@ -130,6 +134,60 @@ TEST(PositionControllerProperty, TerrainsSlidingAndJumping) {
                   400 + scene, &stats);
   }
   EXPECT_GT(stats.contacts, stats.iterations / 3);
+  // The invariants above held for sweeps answered from the cache as well as
+  // for its gathers and fall-backs.
+  EXPECT_GT(stats.cached_sweeps, stats.sweeps / 2);
+  EXPECT_GT(stats.sweeps - stats.cached_sweeps, 100);
+  EXPECT_GT(stats.gathers, 100);
+}
+
+// The sweep cache changes only the speed: from the same l and home, an
+// iteration with the cache and one without it give the same output. Each step
+// re-seeds the cache-free controller at the cached one's l, so that the two
+// never drift apart by the order in which equal contacts were found.
+TEST(PositionControllerProperty, SweepCacheDoesNotChangeTheIteration) {
+  const TriangleMesh mesh = geometry::MakeHeightField(-15, 15, -15, 15, 90, [](double x, double y) {
+    return 2.0 * std::sin(0.4 * x) * std::cos(0.3 * y) + 0.15 * std::sin(3.1 * x + 2.7 * y);
+  });
+  const geometry::CollisionWorld world(mesh);
+  PositionControllerOptions uncached_options;
+  uncached_options.cache_margin_mm = 0.0;
+  PositionController cached(&world, {});
+  PositionController uncached(&world, uncached_options);
+  auto rng = atc::testing::MakeRng(700);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  Vector3d home(-10, 0, 8);
+  ASSERT_EQ(cached.Step(home).status, ControlStatus::kFree);
+  long compared = 0, contacts = 0, from_cache = 0, far = 0;
+  for (int i = 0; i < 20000 / kScale; ++i) {
+    // A hand rastering along x at 15 um per step, pressing 0..1.5 mm into the
+    // terrain, with tremor and occasional jumps of up to 6 mm.
+    const double x = -10 + std::fmod(0.015 * i, 20.0);
+    const double y = 6.0 * std::sin(0.0007 * i) + 0.1 * gauss(rng);
+    const double z = 2.0 * std::sin(0.4 * x) * std::cos(0.3 * y) + 2.5 - 1.5 * uni(rng);
+    home = Vector3d(x, y, z);
+    if (uni(rng) < 0.02) home += 6.0 * uni(rng) * atc::testing::RandomUnitVector(rng);
+    uncached.Reset();
+    ASSERT_TRUE(uncached.ResetAt(cached.last_valid())) << i;
+    const ControlOutput a = cached.Step(home);
+    const ControlOutput& b = uncached.Step(home);
+    ASSERT_EQ(a.status, b.status) << i;
+    EXPECT_EQ(a.phases, b.phases) << i;
+    EXPECT_EQ(a.sweeps, b.sweeps) << i;
+    EXPECT_EQ(a.num_normals, b.num_normals) << i;
+    EXPECT_EQ(b.cached_sweeps, 0) << i;
+    // Equal contacts may come in another order (hence other rounding in the SVD).
+    const double diff = (a.target - b.target).norm();
+    EXPECT_LE(diff, 1e-12) << i;
+    far += diff > 0.0;
+    ++compared;
+    contacts += a.status != ControlStatus::kFree;
+    from_cache += a.cached_sweeps;
+  }
+  EXPECT_GT(contacts, compared / 2);
+  EXPECT_GT(from_cache, compared / 2);
+  RecordProperty("targets_not_bitwise_equal", static_cast<int>(far));
 }
 
 TEST(PositionControllerProperty, ConcavePocketCornersAndWalls) {

@@ -355,6 +355,40 @@ TEST(PositionController, RejectsBadOptions) {
   o = {};
   o.rank_tolerance = 0;
   EXPECT_THROW(PositionController(&world, o), std::exception);
+  o = {};
+  o.cache_margin_mm = -0.1;
+  EXPECT_THROW(PositionController(&world, o), std::exception);
+  o.cache_margin_mm = NAN;
+  EXPECT_THROW(PositionController(&world, o), std::exception);
+  o = {};
+  o.cache_capacity = 0;
+  EXPECT_THROW(PositionController(&world, o), std::exception);
+  o = {};
+  o.cache_margin_mm = 0.0;  // Disabled: valid.
+  EXPECT_NO_THROW(PositionController(&world, o));
+}
+
+// A cache too small for the triangles near l (every gather overflows, also
+// with the halved margins) leaves the hierarchy to answer: same outputs.
+TEST(PositionController, OverflowingCacheFallsBackToTheHierarchy) {
+  const TriangleMesh plate =
+      geometry::MakeHeightField(-10, 10, -10, 10, 80, [](double, double) { return 0.0; });
+  const CollisionWorld world(plate);
+  PositionControllerOptions tiny;
+  tiny.cache_capacity = 2;
+  PositionControllerOptions none;
+  none.cache_margin_mm = 0.0;
+  PositionController a(&world, tiny), b(&world, none);
+  a.Step({0, 0, 5});
+  b.Step({0, 0, 5});
+  for (int i = 0; i < 200; ++i) {
+    const Vector3d home(0.02 * i, 0.01 * i, 1.5);
+    const ControlOutput& oa = a.Step(home);
+    const ControlOutput& ob = b.Step(home);
+    ASSERT_EQ(oa.status, ob.status) << i;
+    EXPECT_EQ(oa.cached_sweeps, 0) << i;
+    EXPECT_TRUE(atc::testing::CompareMatrices(oa.target, ob.target, 1e-12)) << i;
+  }
 }
 
 TEST(PositionController, IterationNoAlloc) {

@@ -256,6 +256,199 @@ TEST(SweepSphere, NoAllocPerQuery) {
   EXPECT_EQ(counter.count(), 0u);
 }
 
+// --- SweepCache ---------------------------------------------------------------
+
+std::vector<std::pair<int, int>> ContactSet(const SweepResult& r) {
+  std::vector<std::pair<int, int>> set;
+  for (int i = 0; i < r.num_contacts; ++i) {
+    set.emplace_back(r.contacts[i].triangle, static_cast<int>(r.contacts[i].feature));
+  }
+  std::sort(set.begin(), set.end());
+  return set;
+}
+
+// The gather holds every triangle within its radius (checked against the
+// independent point-triangle distance), whatever the centre and radius.
+TEST(SweepCache, GatherHoldsEveryTriangleWithinItsRadius) {
+  const TriangleMesh mesh = MakeHeightField(
+      -10, 10, -10, 10, 60, [](double x, double y) { return std::sin(0.5 * x) + 0.3 * y; });
+  const std::vector<Triangle> tris = Tris(mesh);
+  const CollisionWorld world(tris);
+  auto rng = atc::testing::MakeRng(21);
+  std::uniform_real_distribution<double> u(-8, 8);
+  std::uniform_real_distribution<double> radius(0.05, 4.0);
+  SweepCache cache(4096);
+  for (int q = 0; q < 200; ++q) {
+    const Vector3d c(u(rng), u(rng), u(rng));
+    const double rad = radius(rng);
+    ASSERT_TRUE(world.Gather(c, rad, &cache)) << q;
+    ASSERT_TRUE(cache.valid());
+    std::vector<int> held;
+    for (int k = 0; k < cache.size(); ++k) held.push_back(cache.triangle(k));
+    std::sort(held.begin(), held.end());
+    for (std::size_t i = 0; i < tris.size(); ++i) {
+      if (atc::testing::PointTriangleDistance(c, tris[i]) > rad) continue;
+      EXPECT_TRUE(std::binary_search(held.begin(), held.end(), static_cast<int>(i)))
+          << "query " << q << " triangle " << i;
+    }
+  }
+}
+
+// Property: a sweep answered from a cache equals the hierarchy's sweep (status,
+// s to the bit, the set of contacts and their features; a penetrating start),
+// for burrs starting in contact, above or inside the terrain, anywhere in or
+// out of the gathered ball, with moves from 1 um to 8 mm. Both the cached
+// answers and the fall-backs to the hierarchy must occur.
+TEST(SweepCacheProperty, CachedSweepEqualsTheHierarchysSweep) {
+  auto terrain = [](double x, double y) {
+    return 1.5 * std::sin(0.4 * x) * std::cos(0.3 * y) + 0.2 * std::sin(2.3 * x + 1.1 * y);
+  };
+  TriangleMesh mesh = MakeHeightField(-10, 10, -10, 10, 80, terrain);
+  mesh.Append(MakeIcosphere({2, -3, 4}, 1.5, 2));  // A second, closed component above.
+  const CollisionWorld world(mesh);
+  auto rng = atc::testing::MakeRng(23);
+  std::uniform_real_distribution<double> u(-6, 6);
+  std::uniform_real_distribution<double> unit(0, 1);
+  SweepCache cache(2048);
+  SweepResult cached, plain;
+  int from_cache = 0, fell_back = 0, in_contact = 0, penetrating = 0;
+  for (int q = 0; q < 3000; ++q) {
+    const double radius = q % 2 == 0 ? 2.5 : 0.3 + 2.5 * unit(rng);
+    const double x = u(rng), y = u(rng);
+    Vector3d l(x, y, terrain(x, y) + radius + 3.0);
+    world.SweepSphere(l, l - Vector3d(0, 0, 10), radius, &plain);
+    if (plain.status != SweepStatus::kHit) continue;
+    // On the terrain, a hair above it, or (rarely) 1 um inside it.
+    const int kind = q % 7;
+    const double lift = kind < 3 ? 0.0 : (kind < 6 ? 2e-3 * unit(rng) : -1e-3);
+    l = l + plain.s * Vector3d(0, 0, -10) + Vector3d(0, 0, lift);
+    const double margin = std::pow(10.0, -2.0 + 2.2 * unit(rng));  // 0.01 .. 1.6 mm.
+    const Vector3d centre = l + 0.6 * margin * atc::testing::RandomUnitVector(rng) * unit(rng);
+    if (!world.Gather(centre, radius + margin, &cache)) continue;
+    const double length = std::pow(10.0, -3.0 + 3.9 * unit(rng));  // 1 um .. 8 mm.
+    const Vector3d dir = Vector3d(u(rng), u(rng), 0.7 * u(rng)).normalized();
+    const Vector3d p = l + length * dir;
+    world.SweepSphere(l, p, radius, &cache, &cached);
+    world.SweepSphere(l, p, radius, &plain);
+    ASSERT_EQ(cached.status, plain.status) << q;
+    ASSERT_EQ(cached.s, plain.s) << q;
+    if (cached.status == SweepStatus::kPenetrating) {
+      // Either search may stop at another penetrating triangle: each must be one.
+      for (const SweepResult* res : {&cached, &plain}) {
+        EXPECT_GT(res->penetration_mm, 0.0) << q;
+        EXPECT_NEAR(
+            atc::testing::PointTriangleDistance(l, world.triangle(res->penetrating_triangle)),
+            radius - res->penetration_mm, 1e-9)
+            << q;
+      }
+    }
+    EXPECT_EQ(cached.contacts_truncated, plain.contacts_truncated) << q;
+    EXPECT_EQ(ContactSet(cached), ContactSet(plain)) << q;
+    (cached.from_cache ? from_cache : fell_back) += 1;
+    in_contact += cached.status == SweepStatus::kHit && cached.s == 0.0;
+    penetrating += cached.status == SweepStatus::kPenetrating;
+  }
+  EXPECT_GT(from_cache, 800);
+  EXPECT_GT(fell_back, 200);
+  EXPECT_GT(in_contact, 300);
+  EXPECT_GT(penetrating, 50);
+}
+
+// The hardest case for the cache's bound: the first contact is with a triangle
+// just outside the gathered ball while cached neighbours are hit a little
+// later. The cached sweep must still find the first one (by falling back).
+TEST(SweepCacheProperty, FirstContactJustOutsideTheBallIsNotMissed) {
+  auto terrain = [](double x, double y) {
+    return 1.5 * std::sin(0.4 * x) * std::cos(0.3 * y) + 0.2 * std::sin(2.3 * x + 1.1 * y);
+  };
+  const TriangleMesh mesh = MakeHeightField(-10, 10, -10, 10, 80, terrain);
+  const CollisionWorld world(mesh);
+  auto rng = atc::testing::MakeRng(29);
+  std::uniform_real_distribution<double> u(-6, 6);
+  std::uniform_real_distribution<double> unit(0, 1);
+  SweepCache cache(4096);
+  SweepResult cached, plain;
+  int checked = 0;
+  for (int q = 0; q < 3000; ++q) {
+    const double radius = 0.5 + 2.5 * unit(rng);
+    const double x = u(rng), y = u(rng);
+    // Above the terrain by 1 um .. 1 mm, moving down and sideways into it.
+    const Vector3d l(x, y, terrain(x, y) + radius + std::pow(10.0, -3.0 + 3.0 * unit(rng)));
+    if (world.Distance(l, 10.0) <= radius + 1e-6) continue;
+    const Vector3d p = l + Vector3d(2.0 * u(rng) / 6.0, 2.0 * u(rng) / 6.0, -1.5);
+    world.SweepSphere(l, p, radius, &plain);
+    if (plain.status != SweepStatus::kHit || plain.s == 0.0) continue;
+    const double d_first =
+        atc::testing::PointTriangleDistance(l, world.triangle(plain.contacts[0].triangle));
+    ASSERT_TRUE(world.Gather(l, d_first - 1e-6, &cache));
+    world.SweepSphere(l, p, radius, &cache, &cached);
+    ASSERT_EQ(cached.status, plain.status) << q;
+    ASSERT_EQ(cached.s, plain.s) << q;
+    EXPECT_EQ(ContactSet(cached), ContactSet(plain)) << q;
+    ++checked;
+  }
+  EXPECT_GT(checked, 700);
+}
+
+TEST(SweepCache, OverflowLeavesItInvalidAndSweepsFallBack) {
+  const CollisionWorld world(MakeIcosphere({0, 0, 0}, 10, 4));
+  SweepCache cache(8);
+  EXPECT_FALSE(world.Gather({0, 0, -7.5}, 3.0, &cache));
+  EXPECT_FALSE(cache.valid());
+  SweepResult cached, plain;
+  world.SweepSphere({0, 0, -7.4}, {0, 0, -9}, 2.5, &cache, &cached);
+  world.SweepSphere({0, 0, -7.4}, {0, 0, -9}, 2.5, &plain);
+  EXPECT_FALSE(cached.from_cache);
+  EXPECT_EQ(cached.status, SweepStatus::kHit);
+  EXPECT_EQ(cached.s, plain.s);
+}
+
+TEST(SweepCache, AnotherWorldsCacheIsNotUsed) {
+  const CollisionWorld a(MakeIcosphere({0, 0, 0}, 10, 3));
+  const CollisionWorld b(MakeIcosphere({0, 0, 0}, 10, 4));
+  SweepCache cache;
+  ASSERT_TRUE(a.Gather({0, 0, -7.5}, 3.0, &cache));
+  SweepResult r;
+  b.SweepSphere({0, 0, -7.4}, {0, 0, -9}, 2.5, &cache, &r);
+  EXPECT_FALSE(r.from_cache);
+  a.SweepSphere({0, 0, -7.4}, {0, 0, -9}, 2.5, &cache, &r);
+  EXPECT_TRUE(r.from_cache);
+}
+
+TEST(SweepCache, RejectsBadInput) {
+  EXPECT_THROW(SweepCache(0), std::exception);
+  const CollisionWorld world(MakeIcosphere({0, 0, 0}, 10, 2));
+  SweepCache cache;
+  EXPECT_FALSE(world.Gather({NAN, 0, 0}, 3.0, &cache));
+  EXPECT_FALSE(world.Gather({0, 0, 0}, -1.0, &cache));
+  EXPECT_FALSE(world.Gather({0, 0, 0}, INFINITY, &cache));
+  EXPECT_FALSE(cache.valid());
+}
+
+TEST(SweepCache, EmptyBallAnswersFreeMoves) {
+  const CollisionWorld world(MakeIcosphere({0, 0, 0}, 10, 3));
+  SweepCache cache;
+  ASSERT_TRUE(world.Gather({0, 0, 0}, 4.0, &cache));
+  EXPECT_EQ(cache.size(), 0);
+  SweepResult r;
+  world.SweepSphere({0, 0, 0}, {0.5, 0, 0}, 2.5, &cache, &r);
+  EXPECT_TRUE(r.from_cache);
+  EXPECT_EQ(r.status, SweepStatus::kFree);
+}
+
+TEST(SweepCache, GatherAndCachedSweepsNoAlloc) {
+  const CollisionWorld world(MakeIcosphere({0, 0, 0}, 10, 5));
+  SweepCache cache;
+  SweepResult r;
+  atc::testing::AllocationCounter counter;
+  for (int i = 0; i < 100; ++i) {
+    const Vector3d l(0.01 * i, 0, -7.4);
+    world.Gather(l, 2.8, &cache);
+    world.SweepSphere(l, l + Vector3d(0.05, 0.02, -1.0), kR, &cache, &r);
+  }
+  EXPECT_EQ(counter.count(), 0u);
+}
+
 TEST(CollisionWorld, RejectsNonFinite) {
   EXPECT_THROW(CollisionWorld(std::vector<Triangle>{{{0, 0, NAN}, {1, 0, 0}, {0, 1, 0}}}),
                std::exception);

@@ -61,7 +61,17 @@ struct PositionControllerOptions {
   /// onto a slightly tilted edge normal) slides on instead of stalling for an
   /// iteration. Every resulting move is still swept.
   double near_contact_mm{1e-7};
-  bool special_cases{true};        ///< Sec. 2.5.4 projections.
+  bool special_cases{true};  ///< Sec. 2.5.4 projections.
+  /// The controller gathers the triangles within r + cache_margin_mm of l into a
+  /// geometry::SweepCache and answers its sweeps from it while l stays within
+  /// half the margin of the gather (0 disables). Only speed depends on it: a
+  /// cached sweep returns what the hierarchy returns. A larger margin gathers
+  /// less often but reads more triangles per sweep. When a gather exceeds
+  /// `cache_capacity` the margin is halved (down to 1 um) and kept smaller
+  /// while the triangles near l are dense; the hierarchy answers what the
+  /// cache cannot.
+  double cache_margin_mm{0.25};
+  int cache_capacity{4096};        ///< Triangles one gather may hold.
   geometry::SweepOptions sweep{};  ///< Contact tolerances of every sweep.
   /// @throws atc::Error naming the field, its value and the rule.
   void Validate() const;
@@ -76,6 +86,8 @@ struct ControlOutput {
   int phases{0};             ///< Phases of the standard path that ran a sweep (0..3).
   int rank{0};               ///< W of the last phase (0 when no contact at s = 0).
   int sweeps{0};             ///< Sweeps run in this iteration (standard path and special cases).
+  int cached_sweeps{0};      ///< Of those, answered from the sweep cache (statistics).
+  bool gathered{false};      ///< The sweep cache was refilled in this iteration (statistics).
   bool special_case{false};  ///< The chosen move came from Sec. 2.5.4.
   int num_normals{0};        ///< Distinct move plane normals touched at s = 0.
   std::array<Eigen::Vector3d, kMaxNormals> normals{};
@@ -86,7 +98,7 @@ struct ControlOutput {
 class PositionController {
  public:
   /// @param world constraint triangles; must outlive the controller.
-  /// @throws atc::Error when the options are invalid.
+  /// @throws atc::Error when the options are invalid. Allocates the sweep cache.
   PositionController(const geometry::CollisionWorld* world,
                      const PositionControllerOptions& options);
 
@@ -117,6 +129,8 @@ class PositionController {
   Eigen::Vector3d last_valid_{Eigen::Vector3d::Zero()};
   ControlOutput out_{};
   geometry::SweepResult sweep_{};
+  geometry::SweepCache cache_;
+  double cache_margin_mm_;  ///< Current margin (see cache_margin_mm).
 };
 
 }  // namespace atc::control

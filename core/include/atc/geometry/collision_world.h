@@ -75,6 +75,49 @@ struct SweepResult {
   std::int32_t penetrating_triangle{-1};
   int triangles_tested{0};  ///< Narrow-phase tests run (statistics).
   int nodes_visited{0};     ///< Hierarchy nodes whose children were tested (statistics).
+  bool from_cache{false};   ///< Answered from a SweepCache without the hierarchy (statistics).
+};
+
+class CollisionWorld;
+
+/// The triangles of one CollisionWorld within a ball, gathered once and reused
+/// by the sweeps that stay inside the ball (CollisionWorld::Gather). The burr
+/// moves micrometres per iteration, so one gather serves several iterations and
+/// each of their sweeps reads tens of triangles instead of descending the
+/// hierarchy. A cached sweep returns exactly what SweepSphere returns (the same
+/// narrow phase on every triangle that can be reached first); a sweep that may
+/// leave the ball before its first contact falls back to the hierarchy.
+/// The storage is allocated once, here; nothing allocates afterwards.
+class SweepCache {
+ public:
+  /// @param capacity the most triangles one gather may hold (> 0).
+  /// @throws atc::Error when capacity is not positive.
+  explicit SweepCache(int capacity = 4096);
+
+  /// False until a gather succeeds, after Invalidate() and after an overflow.
+  bool valid() const { return valid_; }
+  const Eigen::Vector3d& centre() const { return centre_; }
+  double radius_mm() const { return radius_mm_; }
+  int size() const { return size_; }
+  int capacity() const { return static_cast<int>(entries_.size()); }
+  /// Index (into the world's triangles) of the k-th gathered triangle, k < size().
+  std::int32_t triangle(int k) const { return entries_[static_cast<std::size_t>(k)].id; }
+  void Invalidate() noexcept { valid_ = false; }
+
+ private:
+  friend class CollisionWorld;
+  const CollisionWorld* world_{nullptr};
+  Eigen::Vector3d centre_{Eigen::Vector3d::Zero()};
+  double radius_mm_{0.0};
+  bool valid_{false};
+  int size_{0};
+  struct Entry {
+    double distance_mm;  ///< Lower bound of the triangle's distance from centre_.
+    std::int32_t prim;   ///< Index into the world's sorted primitives.
+    std::int32_t id;     ///< Index into the world's triangles.
+  };
+  std::vector<Entry> entries_;  ///< Nearest first (by bucket, see Gather).
+  std::vector<Entry> scratch_;  ///< Gather's unsorted entries.
 };
 
 /// A static set of triangles in the constraint frame K with a BVH.
@@ -91,6 +134,20 @@ class CollisionWorld {
   /// noexcept and allocation-free.
   void SweepSphere(const Eigen::Vector3d& l, const Eigen::Vector3d& p, double radius_mm,
                    SweepResult* result, const SweepOptions& options = {}) const noexcept;
+
+  /// The same query, answered from `cache` when the cache was gathered by this
+  /// world and holds every triangle the move can touch before its first
+  /// contact; otherwise from the hierarchy. `cache` may be null.
+  /// noexcept and allocation-free.
+  void SweepSphere(const Eigen::Vector3d& l, const Eigen::Vector3d& p, double radius_mm,
+                   const SweepCache* cache, SweepResult* result,
+                   const SweepOptions& options = {}) const noexcept;
+
+  /// Fills `cache` with every triangle that has a point within `radius_mm` of
+  /// `centre` (conservatively: a few more may come along). Returns false and
+  /// leaves the cache invalid when they exceed its capacity or the input is
+  /// not finite. noexcept and allocation-free.
+  bool Gather(const Eigen::Vector3d& centre, double radius_mm, SweepCache* cache) const noexcept;
 
   /// The same query without the hierarchy: every triangle runs the narrow
   /// phase. A baseline for benchmarks and a cross-check for tests.
@@ -119,6 +176,8 @@ class CollisionWorld {
   struct Prim {
     Eigen::Vector3d a, b, c;
     Eigen::Vector3d n;  ///< Unit normal (b - a) x (c - a).
+    /// Covers every vertex around the centroid (a + b + c) / 3, rounded up.
+    double radius;
     std::int32_t id;
   };
   /// A bounding sphere per primitive (same order), kept apart from Prim so the
@@ -129,7 +188,8 @@ class CollisionWorld {
   };
   void Build();
   void SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& p, double radius_mm,
-                 SweepResult* result, const SweepOptions& options, bool use_bvh) const noexcept;
+                 SweepResult* result, const SweepOptions& options, bool use_bvh,
+                 const SweepCache* cache) const noexcept;
 
   std::vector<Triangle> triangles_;
   std::vector<Prim> prims_;
