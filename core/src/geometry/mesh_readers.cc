@@ -10,31 +10,10 @@
 #include <utility>
 
 #include "atc/common/error.h"
+#include "atc/common/text_tokens.h"
 
 namespace atc::geometry::internal {
 namespace {
-
-// Tokens separated by blanks (space, tab, carriage return).
-std::vector<std::string_view> SplitBlanks(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
-    if (i >= line.size()) break;
-    std::size_t j = i;
-    while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != '\r') ++j;
-    out.push_back(line.substr(i, j - i));
-    i = j;
-  }
-  return out;
-}
-
-// The whole token as a double ("nan" and "inf" included; a leading '+' allowed).
-bool ParseDouble(std::string_view token, double* value) {
-  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
-  const auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), *value);
-  return !token.empty() && ec == std::errc() && ptr == token.data() + token.size();
-}
 
 // The whole token as a decimal integer.
 bool ParseInteger(std::string_view token, std::int64_t* value) {
@@ -147,7 +126,7 @@ PolygonSoup ReadOffSoup(std::string_view text, const std::string& name) {
     Eigen::Vector3d p;
     for (std::size_t k = 0; k < tok.size(); ++k) {
       double v = 0;
-      ATC_THROW_UNLESS(ParseDouble(tok[k], &v),
+      ATC_THROW_UNLESS(ParseDoubleToken(tok[k], &v),
                        where << ": '" << tok[k].substr(0, 40) << "' is not a number");
       if (k < 3) p[static_cast<Eigen::Index>(k)] = v;
     }
@@ -179,7 +158,7 @@ PolygonSoup ReadOffSoup(std::string_view text, const std::string& name) {
     }
     for (std::size_t k = corners + 1; k < tok.size(); ++k) {
       double v = 0;
-      ATC_THROW_UNLESS(ParseDouble(tok[k], &v),
+      ATC_THROW_UNLESS(ParseDoubleToken(tok[k], &v),
                        where << ": colour value '" << tok[k].substr(0, 40) << "' is not a number");
     }
     soup.polygons.push_back(std::move(poly));
@@ -413,9 +392,9 @@ PolygonSoup ReadPlySoup(std::string_view bytes, const std::string& name) {
           const PlyProperty& prop = el.properties[k];
           ATC_THROW_UNLESS(t < tok.size(), where << "too few values");
           if (!prop.is_list) {
-            ATC_THROW_UNLESS(ParseDouble(tok[t], &values[k]), where << "property '" << prop.name
-                                                                    << "' is not a number: '"
-                                                                    << tok[t].substr(0, 40) << "'");
+            ATC_THROW_UNLESS(ParseDoubleToken(tok[t], &values[k]),
+                             where << "property '" << prop.name << "' is not a number: '"
+                                   << tok[t].substr(0, 40) << "'");
             ++t;
             continue;
           }
@@ -436,9 +415,9 @@ PolygonSoup ReadPlySoup(std::string_view bytes, const std::string& name) {
               poly.push_back(static_cast<std::size_t>(idx));
             } else {
               double v = 0;
-              ATC_THROW_UNLESS(ParseDouble(tok[t], &v), where << "list '" << prop.name
-                                                              << "' holds a non-number: '"
-                                                              << tok[t].substr(0, 40) << "'");
+              ATC_THROW_UNLESS(ParseDoubleToken(tok[t], &v), where << "list '" << prop.name
+                                                                   << "' holds a non-number: '"
+                                                                   << tok[t].substr(0, 40) << "'");
             }
           }
           if (indices) soup.polygons.push_back(poly);

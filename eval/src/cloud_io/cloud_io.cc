@@ -14,19 +14,6 @@
 #include "cloud_io/cloud_io_internal.h"
 
 namespace atc::eval {
-namespace internal {
-
-bool ParseDoubleToken(std::string_view token, double* value) {
-  if (token.empty()) return false;
-  const char* begin = token.data();
-  const char* end = token.data() + token.size();
-  if (*begin == '+') ++begin;
-  const auto [ptr, ec] = std::from_chars(begin, end, *value);
-  return ec == std::errc() && ptr == end;
-}
-
-}  // namespace internal
-
 namespace {
 
 std::string Lower(std::string_view s) {

@@ -11,10 +11,6 @@ namespace atc::eval::internal {
 /// Millimetres per file unit.
 inline double UnitScale(LengthUnit unit) { return unit == LengthUnit::kMetre ? 1000.0 : 1.0; }
 
-/// Parses a whole token as a double (also "nan", "inf"; a leading '+' is
-/// accepted). Returns false if any character is left over.
-bool ParseDoubleToken(std::string_view token, double* value);
-
 /// Reads a PCD file through PCL (see cloud_io.h for the ASCII validation).
 PointCloud ReadPcdCloud(const std::string& path, const CloudReadOptions& options);
 

@@ -16,6 +16,7 @@
 #include "atc/common/csv.h"
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
+#include "atc/common/text_tokens.h"
 
 #include "cloud_io/cloud_io_internal.h"
 
@@ -122,20 +123,6 @@ constexpr std::size_t kMaxPcdPointStep = 1u << 24;
 constexpr std::uint64_t kMaxPcdPoints = 0x7fffffff;  // PCL counts points in an int.
 // LZF emits at most 264 bytes per 3 input bytes (a long back reference).
 constexpr std::uint64_t kMaxLzfExpansion = 88;
-
-std::vector<std::string_view> SplitBlanks(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
-    if (i >= line.size()) break;
-    std::size_t j = i;
-    while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != '\r') ++j;
-    out.push_back(line.substr(i, j - i));
-    i = j;
-  }
-  return out;
-}
 
 bool ParseUnsigned(std::string_view token, std::uint64_t* value) {
   const auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), *value);

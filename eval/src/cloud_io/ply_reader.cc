@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "atc/common/error.h"
+#include "atc/common/text_tokens.h"
 #include "atc/eval/cloud_io.h"
 
 #include "cloud_io/cloud_io_internal.h"
@@ -63,20 +64,6 @@ struct PlyElement {
 };
 
 enum class PlyFormat { kAscii, kBinaryLittle, kBinaryBig };
-
-std::vector<std::string_view> SplitBlanks(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
-    if (i >= line.size()) break;
-    std::size_t j = i;
-    while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != '\r') ++j;
-    out.push_back(line.substr(i, j - i));
-    i = j;
-  }
-  return out;
-}
 
 // Reads one binary scalar, swapping bytes when the file's order differs.
 double ReadBinary(const char* p, PlyType t, bool swap) {
@@ -176,7 +163,7 @@ PointCloud ParsePlyCloud(std::string_view bytes, const std::string& source_name,
     } else if (key == "element") {
       ATC_THROW_UNLESS(tok.size() == 3, src << ":" << line_no << ": malformed element line");
       double count = 0;
-      ATC_THROW_UNLESS(internal::ParseDoubleToken(tok[2], &count) && count >= 0 &&
+      ATC_THROW_UNLESS(ParseDoubleToken(tok[2], &count) && count >= 0 &&
                            count == std::floor(count) && count < 4e9,
                        src << ":" << line_no << ": bad element count '" << tok[2] << "'");
       elements.push_back(PlyElement{std::string(tok[1]), static_cast<std::size_t>(count), {}});
@@ -282,7 +269,7 @@ PointCloud ParsePlyCloud(std::string_view bytes, const std::string& source_name,
           ATC_THROW_UNLESS(t < tok.size(), src << ":" << line_no << ": " << el.name << " " << r
                                                << ": too few values");
           double v = 0;
-          ATC_THROW_UNLESS(internal::ParseDoubleToken(tok[t], &v),
+          ATC_THROW_UNLESS(ParseDoubleToken(tok[t], &v),
                            src << ":" << line_no << ": " << el.name << " " << r << ": property '"
                                << prop.name << "' is not a number: '"
                                << std::string(tok[t].substr(0, 40)) << "'");
