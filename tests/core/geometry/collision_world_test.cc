@@ -18,6 +18,11 @@ namespace {
 using Eigen::Vector3d;
 constexpr double kR = 2.5;
 
+// A smooth terrain with a short ripple (the sliding scenes of the property tests).
+double Terrain(double x, double y) {
+  return 1.5 * std::sin(0.4 * x) * std::cos(0.3 * y) + 0.2 * std::sin(2.3 * x + 1.1 * y);
+}
+
 std::vector<Triangle> Tris(const TriangleMesh& m) {
   std::vector<Triangle> t;
   for (std::size_t i = 0; i < m.num_triangles(); ++i) t.push_back(m.triangle(i));
@@ -184,10 +189,7 @@ TEST(SweepSphereProperty, MatchesBruteForceOnRandomSoups) {
 // phase without the hierarchy (status, s and the set of contacts), and with the
 // independent brute force for the first contact.
 TEST(SweepSphereProperty, CapsuleCullsKeepEveryContactWhenSliding) {
-  auto terrain = [](double x, double y) {
-    return 1.5 * std::sin(0.4 * x) * std::cos(0.3 * y) + 0.2 * std::sin(2.3 * x + 1.1 * y);
-  };
-  const TriangleMesh mesh = MakeHeightField(-10, 10, -10, 10, 70, terrain);
+  const TriangleMesh mesh = MakeHeightField(-10, 10, -10, 10, 70, Terrain);
   const std::vector<Triangle> tris = Tris(mesh);
   const CollisionWorld world(tris);
   const atc::testing::BruteForce brute(tris);
@@ -200,7 +202,7 @@ TEST(SweepSphereProperty, CapsuleCullsKeepEveryContactWhenSliding) {
     const double radius = q % 2 == 0 ? 2.5 : 0.5 + 2.0 * unit(rng);
     const double x = u(rng), y = u(rng);
     // Drop the sphere from above onto the terrain, then lift it by 0..2 um.
-    Vector3d l(x, y, terrain(x, y) + radius + 3.0);
+    Vector3d l(x, y, Terrain(x, y) + radius + 3.0);
     world.SweepSphere(l, l - Vector3d(0, 0, 10), radius, &r);
     if (r.status != SweepStatus::kHit) continue;
     l = l + r.s * Vector3d(0, 0, -10) + Vector3d(0, 0, q % 3 == 0 ? 0.0 : 2e-3 * unit(rng));
@@ -300,10 +302,7 @@ TEST(SweepCache, GatherHoldsEveryTriangleWithinItsRadius) {
 // out of the gathered ball, with moves from 1 um to 8 mm. Both the cached
 // answers and the fall-backs to the hierarchy must occur.
 TEST(SweepCacheProperty, CachedSweepEqualsTheHierarchysSweep) {
-  auto terrain = [](double x, double y) {
-    return 1.5 * std::sin(0.4 * x) * std::cos(0.3 * y) + 0.2 * std::sin(2.3 * x + 1.1 * y);
-  };
-  TriangleMesh mesh = MakeHeightField(-10, 10, -10, 10, 80, terrain);
+  TriangleMesh mesh = MakeHeightField(-10, 10, -10, 10, 80, Terrain);
   mesh.Append(MakeIcosphere({2, -3, 4}, 1.5, 2));  // A second, closed component above.
   const CollisionWorld world(mesh);
   auto rng = atc::testing::MakeRng(23);
@@ -315,7 +314,7 @@ TEST(SweepCacheProperty, CachedSweepEqualsTheHierarchysSweep) {
   for (int q = 0; q < 3000; ++q) {
     const double radius = q % 2 == 0 ? 2.5 : 0.3 + 2.5 * unit(rng);
     const double x = u(rng), y = u(rng);
-    Vector3d l(x, y, terrain(x, y) + radius + 3.0);
+    Vector3d l(x, y, Terrain(x, y) + radius + 3.0);
     world.SweepSphere(l, l - Vector3d(0, 0, 10), radius, &plain);
     if (plain.status != SweepStatus::kHit) continue;
     // On the terrain, a hair above it, or (rarely) 1 um inside it.
@@ -358,10 +357,7 @@ TEST(SweepCacheProperty, CachedSweepEqualsTheHierarchysSweep) {
 // just outside the gathered ball while cached neighbours are hit a little
 // later. The cached sweep must still find the first one (by falling back).
 TEST(SweepCacheProperty, FirstContactJustOutsideTheBallIsNotMissed) {
-  auto terrain = [](double x, double y) {
-    return 1.5 * std::sin(0.4 * x) * std::cos(0.3 * y) + 0.2 * std::sin(2.3 * x + 1.1 * y);
-  };
-  const TriangleMesh mesh = MakeHeightField(-10, 10, -10, 10, 80, terrain);
+  const TriangleMesh mesh = MakeHeightField(-10, 10, -10, 10, 80, Terrain);
   const CollisionWorld world(mesh);
   auto rng = atc::testing::MakeRng(29);
   std::uniform_real_distribution<double> u(-6, 6);
@@ -373,7 +369,7 @@ TEST(SweepCacheProperty, FirstContactJustOutsideTheBallIsNotMissed) {
     const double radius = 0.5 + 2.5 * unit(rng);
     const double x = u(rng), y = u(rng);
     // Above the terrain by 1 um .. 1 mm, moving down and sideways into it.
-    const Vector3d l(x, y, terrain(x, y) + radius + std::pow(10.0, -3.0 + 3.0 * unit(rng)));
+    const Vector3d l(x, y, Terrain(x, y) + radius + std::pow(10.0, -3.0 + 3.0 * unit(rng)));
     if (world.Distance(l, 10.0) <= radius + 1e-6) continue;
     const Vector3d p = l + Vector3d(2.0 * u(rng) / 6.0, 2.0 * u(rng) / 6.0, -1.5);
     world.SweepSphere(l, p, radius, &plain);
