@@ -397,12 +397,40 @@ void CollisionWorld::SweepSphere(const Eigen::Vector3d& l, const Eigen::Vector3d
                                  double radius_mm, SweepResult* result,
                                  const SweepOptions& options) const noexcept {
   SweepImpl(l, p, radius_mm, result, options, /*use_bvh=*/true, /*cache=*/nullptr);
+  if (result->status == SweepStatus::kPenetrating) DeepestPenetration(l, radius_mm, true, result);
 }
 
 void CollisionWorld::SweepSphere(const Eigen::Vector3d& l, const Eigen::Vector3d& p,
                                  double radius_mm, const SweepCache* cache, SweepResult* result,
                                  const SweepOptions& options) const noexcept {
   SweepImpl(l, p, radius_mm, result, options, /*use_bvh=*/true, cache);
+  if (result->status == SweepStatus::kPenetrating) DeepestPenetration(l, radius_mm, true, result);
+}
+
+// The sweep stops at the first penetrating triangle it meets, which depends on
+// the traversal; the report names the deepest one, so that the depth a user
+// sees (and the controller logs before powering off) does not depend on the
+// search order. A rare path: one nearest-point query.
+void CollisionWorld::DeepestPenetration(const Eigen::Vector3d& l, double radius_mm, bool use_bvh,
+                                        SweepResult* result) const noexcept {
+  double d = radius_mm;
+  std::int32_t nearest = -1;
+  if (use_bvh) {
+    d = Distance(l, radius_mm, &nearest);
+  } else {
+    for (const Prim& pr : prims_) {
+      const double di = (l - ClosestOnTriangle(l, pr.a, pr.b, pr.c).point).norm();
+      if (di < d) {
+        d = di;
+        nearest = pr.id;
+      }
+    }
+  }
+  // The sweep found a triangle nearer than r, so the query finds one too.
+  if (nearest >= 0 && radius_mm - d >= result->penetration_mm) {
+    result->penetration_mm = radius_mm - d;
+    result->penetrating_triangle = nearest;
+  }
 }
 
 bool CollisionWorld::Gather(const Eigen::Vector3d& centre, double radius_mm,
@@ -508,6 +536,7 @@ void CollisionWorld::SweepSphereBruteForce(const Eigen::Vector3d& l, const Eigen
                                            double radius_mm, SweepResult* result,
                                            const SweepOptions& options) const noexcept {
   SweepImpl(l, p, radius_mm, result, options, /*use_bvh=*/false, /*cache=*/nullptr);
+  if (result->status == SweepStatus::kPenetrating) DeepestPenetration(l, radius_mm, false, result);
 }
 
 void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& p, double radius_mm,

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -100,6 +101,33 @@ TEST(SweepSphere, PenetratingStartIsItsOwnStatus) {
   EXPECT_NEAR(r.penetration_mm, 0.5, 1e-12);
   world.SweepSphere({0, 0, kR - 2e-6}, {0, 0, 10}, kR, &r);
   EXPECT_EQ(r.status, SweepStatus::kPenetrating);
+}
+
+// The report names the deepest penetration whatever the triangle order, for the
+// hierarchy, the cache and the brute force alike.
+TEST(SweepSphere, PenetrationIsTheDeepest) {
+  const std::vector<Triangle> shallow = Tris(MakeQuadPatch({-10, -10, 0}, {20, 0, 0}, {0, 20, 0}));
+  const std::vector<Triangle> deep = Tris(MakeQuadPatch({-10, -10, 3}, {20, 0, 0}, {0, 20, 0}));
+  const Vector3d l(0.3, 0.2, 2.0);  // 2.0 above one plane (0.5 deep), 1.0 below the other (1.5).
+  for (const bool deep_first : {false, true}) {
+    std::vector<Triangle> tris = deep_first ? deep : shallow;
+    const std::vector<Triangle>& second = deep_first ? shallow : deep;
+    tris.insert(tris.end(), second.begin(), second.end());
+    const CollisionWorld world(tris);
+    SweepCache cache;
+    ASSERT_TRUE(world.Gather(l, kR + 0.5, &cache));
+    SweepResult plain, cached, brute;
+    world.SweepSphere(l, l + Vector3d(1, 0, 0), kR, &plain);
+    world.SweepSphere(l, l + Vector3d(1, 0, 0), kR, &cache, &cached);
+    world.SweepSphereBruteForce(l, l + Vector3d(1, 0, 0), kR, &brute);
+    for (const SweepResult* r : {&plain, &cached, &brute}) {
+      ASSERT_EQ(r->status, SweepStatus::kPenetrating) << deep_first;
+      EXPECT_NEAR(r->penetration_mm, 1.5, 1e-12) << deep_first;
+      ASSERT_GE(r->penetrating_triangle, 0);
+      EXPECT_NEAR(world.triangle(static_cast<std::size_t>(r->penetrating_triangle)).a.z(), 3.0, 0)
+          << deep_first;
+    }
+  }
 }
 
 TEST(SweepSphere, InvalidInput) {
@@ -332,12 +360,16 @@ TEST(SweepCacheProperty, CachedSweepEqualsTheHierarchysSweep) {
     ASSERT_EQ(cached.status, plain.status) << q;
     ASSERT_EQ(cached.s, plain.s) << q;
     if (cached.status == SweepStatus::kPenetrating) {
-      // Either search may stop at another penetrating triangle: each must be one.
+      // Both name the deepest penetration, checked against every triangle.
+      double nearest = std::numeric_limits<double>::infinity();
+      for (std::size_t t = 0; t < world.num_triangles(); ++t) {
+        nearest = std::min(nearest, atc::testing::PointTriangleDistance(l, world.triangle(t)));
+      }
       for (const SweepResult* res : {&cached, &plain}) {
-        EXPECT_GT(res->penetration_mm, 0.0) << q;
+        EXPECT_NEAR(res->penetration_mm, radius - nearest, 1e-9) << q;
         EXPECT_NEAR(
             atc::testing::PointTriangleDistance(l, world.triangle(res->penetrating_triangle)),
-            radius - res->penetration_mm, 1e-9)
+            nearest, 1e-9)
             << q;
       }
     }

@@ -71,7 +71,9 @@ struct SweepResult {
   int num_contacts{0};
   bool contacts_truncated{false};  ///< More than kMaxContacts ties (s is still exact).
   std::array<SweepContact, kMaxContacts> contacts{};
-  double penetration_mm{0.0};  ///< r - distance, when kPenetrating.
+  /// When kPenetrating: r minus the distance from l to the nearest triangle
+  /// (the deepest penetration), and that triangle's index.
+  double penetration_mm{0.0};
   std::int32_t penetrating_triangle{-1};
   int triangles_tested{0};  ///< Narrow-phase tests run (statistics).
   int nodes_visited{0};     ///< Hierarchy nodes whose children were tested (statistics).
@@ -190,6 +192,8 @@ class CollisionWorld {
   void SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& p, double radius_mm,
                  SweepResult* result, const SweepOptions& options, bool use_bvh,
                  const SweepCache* cache) const noexcept;
+  void DeepestPenetration(const Eigen::Vector3d& l, double radius_mm, bool use_bvh,
+                          SweepResult* result) const noexcept;
 
   std::vector<Triangle> triangles_;
   std::vector<Prim> prims_;
