@@ -3,13 +3,18 @@
 // count; p99 as the user counter p99_us). Every sweep family runs the identical
 // queries: the phase-0 sweeps (l -> home) of a recorded controller run of a
 // hand sliding, pushing into the surface, turning and jumping over a terrain.
+// The _Dataset families run the shipped constraint meshes of the paper's
+// geometries (datasets/geometries) with the simulated operator's hand.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <exception>
 #include <limits>
 #include <map>
 #include <memory>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -17,6 +22,11 @@
 #include "atc/control/position_controller.h"
 #include "atc/geometry/collision_world.h"
 #include "atc/geometry/primitives.h"
+#include "atc/geometry/triangle_mesh.h"
+
+#ifdef ATC_HAVE_EVAL
+#include "atc/eval/operator/operator.h"
+#endif
 
 #ifdef ATC_HAVE_BULLET
 #include <btBulletCollisionCommon.h>
@@ -117,6 +127,56 @@ Scene& GetSphereScene(int n) {
   return s;
 }
 
+#ifdef ATC_HAVE_EVAL
+constexpr const char* kDatasetNames[] = {"cuboid_pocket", "half_sphere"};
+
+// The committed constraint mesh of a paper geometry and the nominal operator's
+// free hand over the whole milling path at 1 kHz: what the behaviour controller
+// receives in EM (the hand follows its intent; the controller keeps the burr
+// out of the walls, the floor and their corners).
+Scene& GetDatasetScene(int which) {
+  static std::map<int, std::unique_ptr<Scene>> cache;
+  auto& slot = cache[which];
+  if (slot) return *slot;
+  auto scene = std::make_unique<Scene>();
+  Scene& s = *scene;
+  // The source tree's datasets/, or $ATC_DATASETS_DIR for a relocated binary.
+  const char* env = std::getenv("ATC_DATASETS_DIR");
+  const std::string dir = env != nullptr && *env != '\0' ? env : ATC_DATASETS_DIR;
+  s.mesh =
+      atc::geometry::LoadMesh(dir + "/geometries/" + kDatasetNames[which] + "/constraint.stl").mesh;
+  const auto t0 = std::chrono::steady_clock::now();
+  s.world = std::make_unique<atc::geometry::CollisionWorld>(s.mesh);
+  s.build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  atc::eval::MillingTaskOptions task;
+  task.geometry =
+      which == 0 ? atc::eval::TaskGeometry::kCuboidPocket : atc::eval::TaskGeometry::kHalfSphere;
+  const atc::eval::OperatorProfile profile = atc::eval::MakeOperatorProfile("nominal");
+  std::mt19937_64 rng(44);
+  const atc::eval::Operator op(atc::eval::PlanMillingPath(task, profile), profile, rng);
+  for (const auto& pose : atc::eval::SampleFreeHand(op, 1000.0)) s.homes.push_back(pose.home_K());
+  atc::control::PositionController ctrl(s.world.get(), {});
+  ctrl.Step(s.homes.front());
+  for (const auto& home : s.homes) {
+    s.sweeps.emplace_back(ctrl.last_valid(), home);
+    ctrl.Step(home);
+  }
+  slot = std::move(scene);
+  return *slot;
+}
+
+// The scene, or null with the benchmark skipped and the reason (e.g. the
+// mesh file not found) in its error.
+const Scene* DatasetSceneOrSkip(benchmark::State& state, int which) {
+  try {
+    return &GetDatasetScene(which);
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+    return nullptr;
+  }
+}
+#endif
+
 void ReportPercentiles(benchmark::State& state, std::vector<double>& us) {
   if (us.empty()) return;
   std::sort(us.begin(), us.end());
@@ -185,7 +245,7 @@ void ControllerIteration(benchmark::State& state, const Scene& scene,
   std::vector<double> us;
   us.reserve(1 << 16);
   std::size_t i = 0;
-  double sweeps = 0, cached = 0, gathers = 0;
+  double sweeps = 0, cached = 0, gathers = 0, contact = 0, special = 0;
   for (auto _ : state) {
     const Vector3d& home = scene.homes[i++ % scene.homes.size()];
     const auto t0 = std::chrono::steady_clock::now();
@@ -195,6 +255,8 @@ void ControllerIteration(benchmark::State& state, const Scene& scene,
     sweeps += o.sweeps;
     cached += o.cached_sweeps;
     gathers += o.gathered;
+    contact += o.status != atc::control::ControlStatus::kFree;
+    special += o.special_case;
     us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
   }
   ReportPercentiles(state, us);
@@ -202,6 +264,10 @@ void ControllerIteration(benchmark::State& state, const Scene& scene,
   state.counters["sweeps_per_iteration"] = sweeps / n;
   state.counters["cached_sweep_fraction"] = sweeps > 0 ? cached / sweeps : 0.0;
   state.counters["gathers_per_iteration"] = gathers / n;
+  // What the trajectory asks of the controller: iterations not simply free,
+  // and those whose move came from the special cases of Sec. 2.5.4.
+  state.counters["contact_fraction"] = contact / n;
+  state.counters["special_case_fraction"] = special / n;
 }
 
 // With the 6 mm jumps of the sweep queries.
@@ -410,6 +476,50 @@ BENCHMARK(BM_ControllerIteration_NoCache)
     ->Arg(1000000)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ControllerIteration_Slide)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMicrosecond);
+
+#ifdef ATC_HAVE_EVAL
+// BM_{ControllerIteration,Sweep_Atc,Sweep_Brute,Sweep_Bullet}_Dataset/<geometry>,
+// geometry one of kDatasetNames; the sweep families run the phase-0 queries of
+// the recorded controller run, as on the terrain.
+const bool kDatasetBenchmarksRegistered = [] {
+  for (int g = 0; g < 2; ++g) {
+    const std::string suffix = std::string("_Dataset/") + kDatasetNames[g];
+    benchmark::RegisterBenchmark(("BM_ControllerIteration" + suffix).c_str(), [g](benchmark::State&
+                                                                                      st) {
+      const Scene* scene = DatasetSceneOrSkip(st, g);
+      if (scene == nullptr) return;
+      ControllerIteration(st, *scene);
+      st.counters["triangles"] = static_cast<double>(scene->mesh.num_triangles());
+      st.counters["path_steps"] = static_cast<double>(scene->homes.size());
+    })->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("BM_Sweep_Atc" + suffix).c_str(), [g](benchmark::State& st) {
+      const Scene* scene = DatasetSceneOrSkip(st, g);
+      if (scene == nullptr) return;
+      atc::geometry::SweepResult r;
+      TimedQueries(st, *scene, [&](const Vector3d& l, const Vector3d& p) {
+        scene->world->SweepSphere(l, p, kRadius, &r);
+        benchmark::DoNotOptimize(r.s);
+      });
+    })->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark(("BM_Sweep_Brute" + suffix).c_str(), [g](benchmark::State& st) {
+      const Scene* scene = DatasetSceneOrSkip(st, g);
+      if (scene == nullptr) return;
+      atc::geometry::SweepResult r;
+      TimedQueries(st, *scene, [&](const Vector3d& l, const Vector3d& p) {
+        scene->world->SweepSphereBruteForce(l, p, kRadius, &r);
+        benchmark::DoNotOptimize(r.s);
+      });
+    })->Unit(benchmark::kMicrosecond);
+#ifdef ATC_HAVE_BULLET
+    benchmark::RegisterBenchmark(("BM_Sweep_Bullet" + suffix).c_str(), [g](benchmark::State& st) {
+      const Scene* scene = DatasetSceneOrSkip(st, g);
+      if (scene != nullptr) BulletSweeps(st, *scene);
+    })->Unit(benchmark::kMicrosecond);
+#endif
+  }
+  return true;
+}();
+#endif
 BENCHMARK(BM_ControllerIteration_Best3)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMicrosecond);
 // Chains of 250 to 2,000 square roots: about 2.2 to 17 us here.
 BENCHMARK(BM_TimerNoise)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Unit(benchmark::kMicrosecond);
