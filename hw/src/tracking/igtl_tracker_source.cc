@@ -19,6 +19,7 @@
 
 #include "atc/common/error.h"
 #include "atc/hw/tracking/igtl_codec.h"
+#include "atc/hw/tracking/igtl_framer.h"
 #include "atc/hw/tracking/latest_value.h"
 #include "atc/hw/tracking/tracking_common.h"
 
@@ -136,7 +137,8 @@ void IgtlTrackerOptions::Validate() const {
 }
 
 struct IgtlTrackerSource::Impl {
-  explicit Impl(IgtlTrackerOptions o) : options(std::move(o)) {}
+  explicit Impl(IgtlTrackerOptions o)
+      : options(std::move(o)), framer(options.max_parsed_body_bytes, options.max_body_bytes) {}
 
   IgtlTrackerOptions options;
   std::array<LatestValue<SlotPayload>, kNumTrackedBodies> slots{};
@@ -153,7 +155,7 @@ struct IgtlTrackerSource::Impl {
   std::array<SlotPayload, kNumTrackedBodies> history{};
   std::array<std::uint64_t, kNumTrackedBodies> sequence{};
   std::array<bool, kNumTrackedBodies> seen_in_tdata{};
-  std::vector<std::uint8_t> buffer{};
+  oigtl::StreamFramer framer;  // reassembles the byte stream; owns the body buffer
 
   mutable std::mutex stats_mutex{};
   IgtlTrackerStats stats{};
@@ -181,8 +183,8 @@ struct IgtlTrackerSource::Impl {
   int Connect();
   bool SendAll(int fd, const std::vector<std::uint8_t>& bytes);
   SessionEnd Serve(int fd, bool* delivered);
-  ReadResult ReadExact(int fd, std::uint8_t* data, std::size_t size, bool at_message_start);
-  ReadResult Discard(int fd, std::uint64_t size);
+  ReadResult ReadSome(int fd, std::span<std::uint8_t> data, bool at_message_start,
+                      std::size_t* received);
   bool HandleMessage(const oigtl::MessageHeader& header, std::span<const std::uint8_t> body);
   bool HandleTransform(const oigtl::MessageHeader& header, const oigtl::BodyView& view,
                        const MessageTiming& timing);
@@ -299,23 +301,24 @@ bool IgtlTrackerSource::Impl::SendAll(int fd, const std::vector<std::uint8_t>& b
   return true;
 }
 
-ReadResult IgtlTrackerSource::Impl::ReadExact(int fd, std::uint8_t* data, std::size_t size,
-                                              bool at_message_start) {
+// Receives at least one and at most data.size() bytes (the framer's
+// ReadBuffer(): never past the current message). at_message_start tells a
+// clean end of stream (kClosed) from one in the middle of a message.
+ReadResult IgtlTrackerSource::Impl::ReadSome(int fd, std::span<std::uint8_t> data,
+                                             bool at_message_start, std::size_t* received) {
   const int idle_ms =
       options.idle_timeout_s > 0.0 ? ToMilliseconds(options.idle_timeout_s) : -1;  // -1: forever
-  std::size_t got = 0;
-  while (got < size) {
-    const ssize_t n = ::recv(fd, data + got, size - got, MSG_DONTWAIT);
+  for (;;) {
+    const ssize_t n = ::recv(fd, data.data(), data.size(), MSG_DONTWAIT);
     if (n > 0) {
-      got += static_cast<std::size_t>(n);
-      continue;
+      *received = static_cast<std::size_t>(n);
+      return ReadResult::kOk;
     }
-    const bool nothing_yet = at_message_start && got == 0;
-    if (n == 0) return nothing_yet ? ReadResult::kClosed : ReadResult::kTruncated;
+    if (n == 0) return at_message_start ? ReadResult::kClosed : ReadResult::kTruncated;
     if (errno == EINTR) continue;
     if (errno != EAGAIN && errno != EWOULDBLOCK) {
       Fail(nullptr, "recv: " + ErrnoText(errno));
-      return nothing_yet ? ReadResult::kError : ReadResult::kTruncated;
+      return at_message_start ? ReadResult::kError : ReadResult::kTruncated;
     }
     switch (Wait(fd, POLLIN, idle_ms)) {
       case WaitResult::kReady:
@@ -329,18 +332,6 @@ ReadResult IgtlTrackerSource::Impl::ReadExact(int fd, std::uint8_t* data, std::s
         return ReadResult::kError;
     }
   }
-  return ReadResult::kOk;
-}
-
-ReadResult IgtlTrackerSource::Impl::Discard(int fd, std::uint64_t size) {
-  while (size > 0) {
-    const std::size_t chunk =
-        static_cast<std::size_t>(std::min<std::uint64_t>(size, buffer.size()));
-    const ReadResult r = ReadExact(fd, buffer.data(), chunk, false);
-    if (r != ReadResult::kOk) return r;
-    size -= chunk;
-  }
-  return ReadResult::kOk;
 }
 
 SessionEnd IgtlTrackerSource::Impl::Serve(int fd, bool* delivered) {
@@ -353,7 +344,7 @@ SessionEnd IgtlTrackerSource::Impl::Serve(int fd, bool* delivered) {
     m.content = content;
     if (!SendAll(fd, oigtl::EncodeMessage(m))) return SessionEnd::kError;
   }
-  std::array<std::uint8_t, oigtl::kHeaderSize> header_bytes{};
+  framer.Reset();
   for (;;) {
     // Returns the session end for a failed read, counting it.
     auto end_of = [&](ReadResult r, bool in_message) {
@@ -379,37 +370,33 @@ SessionEnd IgtlTrackerSource::Impl::Serve(int fd, bool* delivered) {
       }
       return SessionEnd::kError;
     };
-    ReadResult r = ReadExact(fd, header_bytes.data(), header_bytes.size(), true);
-    if (r != ReadResult::kOk) return end_of(r, false);
-    oigtl::MessageHeader header;
-    const oigtl::CodecStatus hs =
-        oigtl::DecodeHeader(header_bytes, options.max_body_bytes, &header);
-    if (hs != oigtl::CodecStatus::kOk) {
-      // Without a trustworthy BODY_SIZE the stream cannot be resynchronised.
-      Fail(&IgtlTrackerStats::malformed_headers,
-           "malformed header (" + std::string(oigtl::ToString(hs)) + "); reconnecting");
-      return SessionEnd::kError;
-    }
-    const bool parsed = header.type == "TRANSFORM" || header.type == "TDATA";
-    if (!parsed || header.body_size > buffer.size()) {
-      r = Discard(fd, header.body_size);
-      if (r != ReadResult::kOk) return end_of(r, true);
-      if (parsed) {
-        Fail(&IgtlTrackerStats::malformed_bodies, std::string(header.type) + " body of " +
-                                                      std::to_string(header.body_size) +
-                                                      " bytes exceeds max_parsed_body_bytes");
-      } else {
+    std::size_t received = 0;
+    const ReadResult r = ReadSome(fd, framer.ReadBuffer(), framer.at_message_start(), &received);
+    // Silence in a partial header is not counted as a truncated message.
+    if (r != ReadResult::kOk) return end_of(r, framer.in_body());
+    const oigtl::FrameEvent event = framer.Commit(received);
+    switch (event.kind) {
+      case oigtl::FrameKind::kIncomplete:
+        break;
+      case oigtl::FrameKind::kBadHeader:
+        // Without a trustworthy BODY_SIZE the stream cannot be resynchronised.
+        Fail(&IgtlTrackerStats::malformed_headers,
+             "malformed header (" + std::string(oigtl::ToString(event.status)) + "); reconnecting");
+        return SessionEnd::kError;
+      case oigtl::FrameKind::kSkipped:
         Count(&IgtlTrackerStats::ignored_messages);
-      }
-      Count(&IgtlTrackerStats::messages);
-      continue;
-    }
-    const std::size_t body_size = static_cast<std::size_t>(header.body_size);
-    r = ReadExact(fd, buffer.data(), body_size, false);
-    if (r != ReadResult::kOk) return end_of(r, true);
-    Count(&IgtlTrackerStats::messages);
-    if (HandleMessage(header, std::span<const std::uint8_t>(buffer.data(), body_size))) {
-      *delivered = true;
+        Count(&IgtlTrackerStats::messages);
+        break;
+      case oigtl::FrameKind::kOversized:
+        Fail(&IgtlTrackerStats::malformed_bodies, std::string(event.header.type) + " body of " +
+                                                      std::to_string(event.header.body_size) +
+                                                      " bytes exceeds max_parsed_body_bytes");
+        Count(&IgtlTrackerStats::messages);
+        break;
+      case oigtl::FrameKind::kMessage:
+        Count(&IgtlTrackerStats::messages);
+        if (HandleMessage(event.header, event.body)) *delivered = true;
+        break;
     }
   }
 }
@@ -650,7 +637,6 @@ void IgtlTrackerSource::Start() {
   for (auto& slot : m.slots) slot.Reset();
   m.history = {};
   m.seen_in_tdata = {};
-  m.buffer.assign(m.options.max_parsed_body_bytes, 0);
   {
     std::lock_guard<std::mutex> lock(m.stats_mutex);
     m.stats = IgtlTrackerStats{};
