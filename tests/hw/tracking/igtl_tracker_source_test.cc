@@ -2,6 +2,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <functional>
 #include <random>
 #include <string>
@@ -21,16 +23,18 @@
 #include "utils/test_meshes.h"
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <openigtlink/igtlClientSocket.h>
 #include <openigtlink/igtlMessageHeader.h>
-#include <openigtlink/igtlServerSocket.h>
+#include <openigtlink/igtlStatusMessage.h>
 #include <openigtlink/igtlTrackingDataMessage.h>
 #include <openigtlink/igtlTransformMessage.h>
+#include <poll.h>
 #include <unistd.h>
 
-// End-to-end tests: a real OpenIGTLink server from libOpenIGTLink 1.11 on
-// 127.0.0.1 (ephemeral port) streams TRANSFORM and TDATA to the client.
-// Waiting is event-driven (poll the client's counters until a deadline); no
-// test asserts on durations.
+// End-to-end tests: a test server on 127.0.0.1 (ephemeral port) streams
+// TRANSFORM and TDATA messages packed by libOpenIGTLink 1.11, the reference
+// implementation, to the client. Waiting is event-driven (poll the client's
+// counters until a deadline); no test asserts on durations.
 
 namespace atc::hw {
 namespace {
@@ -42,62 +46,111 @@ namespace oigtl = openigtlink;
 
 constexpr double kWaitS = 10.0;  // generous: asan builds on a loaded 2-core VM
 
-// igtl::ServerSocket binds INADDR_ANY; this subclass binds 127.0.0.1 instead
-// (and SO_REUSEADDR, to listen again on a port) and hands the descriptor to
-// the library, which then accepts connections as usual.
-class LoopbackServerSocket : public igtl::ServerSocket {
+// An accepted connection, used through libOpenIGTLink's Send/Receive. Closes
+// its descriptor: libOpenIGTLink 1.11's CloseSocket() only shuts it down, which
+// leaks one descriptor per connection (and, past FD_SETSIZE, aborts the
+// library's select() in long --gtest_repeat runs).
+class AcceptedSocket : public igtl::ClientSocket {
  public:
-  using Pointer = igtl::SmartPointer<LoopbackServerSocket>;
-  static Pointer New() {
-    Pointer p = new LoopbackServerSocket;
+  using Pointer = igtl::SmartPointer<AcceptedSocket>;
+  static Pointer Adopt(int fd) {
+    Pointer p = new AcceptedSocket;
     p->UnRegister();
+    p->m_SocketDescriptor = fd;
     return p;
   }
-  /// Listens on 127.0.0.1:port (0 = ephemeral); returns the port, -1 on error.
-  int ListenOnLoopback(int port) {
-    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-    if (fd < 0) return -1;
-    const int one = 1;
-    ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    a.sin_port = htons(static_cast<std::uint16_t>(port));
-    socklen_t size = sizeof(a);
-    if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0 || ::listen(fd, 4) != 0 ||
-        ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &size) != 0) {
-      ::close(fd);
-      return -1;
-    }
-    this->m_SocketDescriptor = fd;
-    return ntohs(a.sin_port);
+  void Close() {
+    const int fd = m_SocketDescriptor;
+    CloseSocket();  // shutdown(), sets the descriptor to -1
+    if (fd >= 0) ::close(fd);
   }
 
  protected:
-  LoopbackServerSocket() = default;
-  ~LoopbackServerSocket() override = default;
+  AcceptedSocket() = default;
+  ~AcceptedSocket() override { Close(); }
 };
 
-// A PLUS-like test server: one listening socket, at most one client.
+// True when the peer of the accepted socket `fd` is a socket of this process,
+// found by its local address among this process's descriptors: the client
+// under test, not one of another process.
+bool PeerIsInThisProcess(int fd) {
+  sockaddr_in peer{};
+  socklen_t size = sizeof(peer);
+  if (::getpeername(fd, reinterpret_cast<sockaddr*>(&peer), &size) != 0) return false;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc/self/fd", ec)) {
+    const std::string name = entry.path().filename().string();
+    const int other = std::atoi(name.c_str());
+    if (other == fd || name != std::to_string(other)) continue;
+    sockaddr_in local{};
+    socklen_t local_size = sizeof(local);
+    if (::getsockname(other, reinterpret_cast<sockaddr*>(&local), &local_size) == 0 &&
+        local_size == sizeof(local) && local.sin_family == AF_INET &&
+        local.sin_port == peer.sin_port && local.sin_addr.s_addr == peer.sin_addr.s_addr) {
+      return true;
+    }
+  }
+  return false;
+}
+
+// A PLUS-like test server on 127.0.0.1: one listening socket, at most one
+// client.
+//
+// Tests run in parallel processes (ctest -j, other worktrees on the same
+// host), all taking ephemeral loopback ports. Two rules keep them apart:
+//  - a port a client is pointed at stays bound by the test for as long as the
+//    client may connect to it (kReserved: bound, not yet listening, so
+//    connects are refused and no other process can bind the port);
+//  - Accept() takes only connections from this process: a client of another
+//    process that was pointed at a port before it was ours is turned away.
 class TestServer {
  public:
-  explicit TestServer(int port = 0) {
-    socket_ = LoopbackServerSocket::New();
-    port_ = socket_->ListenOnLoopback(port);
+  enum class Mode : std::uint8_t {
+    kListening,  ///< Listens at once.
+    kReserved,   ///< Bound only: connects are refused until Listen().
+  };
+  /// Binds 127.0.0.1 at an ephemeral port; port() is -1 on error.
+  explicit TestServer(Mode mode = Mode::kListening) {
+    Bind();
+    if (mode == Mode::kListening) Listen();
   }
   ~TestServer() {
     CloseClient();
-    socket_->CloseSocket();
+    if (fd_ >= 0) ::close(fd_);
   }
+  TestServer(const TestServer&) = delete;
+  TestServer& operator=(const TestServer&) = delete;
   int port() const { return port_; }
 
+  /// Starts listening (a no-op when listening). Returns false on error.
+  bool Listen() {
+    if (port_ < 0) return false;
+    if (!listening_) listening_ = ::listen(fd_, 4) == 0;
+    return listening_;
+  }
+
+  /// Accepts the next connection from this process, waiting up to kWaitS.
   bool Accept() {
     CloseClient();
-    client_ = socket_->WaitForConnection(static_cast<unsigned long>(kWaitS * 1000));
-    return client_.IsNotNull();
+    if (!listening_) return false;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(kWaitS);
+    for (;;) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
+      pollfd p{fd_, POLLIN, 0};
+      if (left.count() <= 0 || ::poll(&p, 1, static_cast<int>(left.count())) != 1) return false;
+      const int fd = ::accept4(fd_, nullptr, nullptr, SOCK_CLOEXEC);
+      if (fd < 0) continue;
+      if (PeerIsInThisProcess(fd)) {
+        client_ = AcceptedSocket::Adopt(fd);
+        return true;
+      }
+      ::close(fd);  // another process's client
+      ++foreign_connections_;
+    }
   }
   void CloseClient() {
-    if (client_.IsNotNull()) client_->CloseSocket();
+    if (client_.IsNotNull()) client_->Close();
     client_ = nullptr;
   }
   bool SendRaw(const std::vector<std::uint8_t>& bytes) {
@@ -108,11 +161,31 @@ class TestServer {
     return client_.IsNotNull() && client_->Send(m->GetPackPointer(), m->GetPackSize()) == 1;
   }
   igtl::ClientSocket* client() { return client_.GetPointer(); }
+  /// Connections Accept() turned away.
+  int foreign_connections() const { return foreign_connections_; }
 
  private:
-  LoopbackServerSocket::Pointer socket_;
-  igtl::ClientSocket::Pointer client_;
+  // Binds 127.0.0.1:<ephemeral> (no SO_REUSEADDR: the port must not be shared).
+  void Bind() {
+    fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    if (fd_ < 0) return;
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = 0;
+    socklen_t size = sizeof(a);
+    if (::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0 ||
+        ::getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &size) != 0) {
+      return;
+    }
+    port_ = ntohs(a.sin_port);
+  }
+
+  int fd_{-1};
   int port_{-1};
+  bool listening_{false};
+  int foreign_connections_{0};
+  AcceptedSocket::Pointer client_;
 };
 
 igtl::Matrix4x4* ToIgtl(const Eigen::Matrix3d& R, const Eigen::Vector3d& p, igtl::Matrix4x4* m) {
@@ -175,6 +248,13 @@ std::vector<std::uint8_t> TransformContent(const Pose& pose) {
   m->Pack();
   const auto* b = static_cast<const std::uint8_t*>(m->GetPackBodyPointer());
   return std::vector<std::uint8_t>(b, b + m->GetPackBodySize());
+}
+
+// A whole packed message.
+std::vector<std::uint8_t> Packed(igtl::MessageBase* m) {
+  m->Pack();
+  const auto* b = static_cast<const std::uint8_t*>(m->GetPackPointer());
+  return std::vector<std::uint8_t>(b, b + m->GetPackSize());
 }
 
 IgtlTrackerOptions Options(int port) {
@@ -280,9 +360,10 @@ TEST(IgtlTrackerSource, AssumedLatencyAndPreviousFrame) {
   const TrackedPose f2 = WaitForFrame(c.source, TrackedBody::kDevice, 2);
   IgtlPoseSample sample;
   ASSERT_EQ(c.source.LatestSample(TrackedBody::kDevice, 1e300, &sample), HwStatus::kOk);
-  // Both stamps are monotonic seconds since boot (~1e4-1e6 s): one ulp there is
-  // up to 1e-10 s, so 1 ns is the meaningful tolerance of their difference.
-  EXPECT_NEAR(sample.receive_time_s - sample.pose.stamp_s, 0.03, 1e-9);
+  // stamp_s = t_rx - assumed_latency_s, exactly (an absolute tolerance on the
+  // difference would fail on hosts up for months, where one ulp of t_rx
+  // exceeds it).
+  EXPECT_EQ(sample.pose.stamp_s, sample.receive_time_s - 0.03);
   EXPECT_EQ(sample.sender_time_s, 0.0);  // sender put no stamp
   // A caller whose clock read precedes the newest stamp gets the one before.
   TrackedPose pose;
@@ -301,22 +382,26 @@ TEST(IgtlTrackerSource, AssumedLatencyAndPreviousFrame) {
 TEST(IgtlTrackerSource, SenderTimeMappedToLoopClock) {
   IgtlTrackerOptions o = Options(0);
   o.stamp_source = IgtlStampSource::kSenderTime;
-  o.sender_stamp_tolerance_s = 0.5;
+  // Wide enough that a stalled test thread (loaded machine) is no mismatch;
+  // the 10 s offset below still is one.
+  o.sender_stamp_tolerance_s = 5.0;
   // An injected loop clock far from CLOCK_MONOTONIC: the mapping must use it.
   o.loop_clock = [] { return MonotonicSeconds() + 1000.0; };
   Connected c(o);
   ASSERT_TRUE(c.accepted);
   std::mt19937_64 rng = testing::MakeRng(3);
   // Acquired 50 ms before sending (a tracker's pipeline delay).
-  ASSERT_TRUE(
-      c.server.Send(TransformMsg("DeviceToTracker", RandomPose(rng), RealtimeSeconds() - 0.05)));
+  const double sent = RealtimeSeconds();
+  ASSERT_TRUE(c.server.Send(TransformMsg("DeviceToTracker", RandomPose(rng), sent - 0.05)));
   WaitForFrame(c.source, TrackedBody::kDevice, 1);
+  const double seen = RealtimeSeconds();
   IgtlPoseSample sample;
   ASSERT_EQ(c.source.LatestSample(TrackedBody::kDevice, 1e300, &sample), HwStatus::kOk);
   EXPECT_GT(sample.receive_time_s, MonotonicSeconds() + 999.0);
+  // age = 0.05 s + the transport delay, which lies within [sent, seen].
   const double age = sample.receive_time_s - sample.pose.stamp_s;
-  EXPECT_GE(age, 0.05 - 1e-4);  // transport delay only adds
-  EXPECT_LT(age, 0.05 + 0.25);
+  EXPECT_GE(age, 0.05 - 1e-4);
+  EXPECT_LE(age, 0.05 + (seen - sent) + 1e-4);
   // A sender clock 10 s off is rejected: receive time is used and counted.
   ASSERT_TRUE(
       c.server.Send(TransformMsg("DeviceToTracker", RandomPose(rng), RealtimeSeconds() - 10.0)));
@@ -474,19 +559,14 @@ TEST(IgtlTrackerSource, ReconnectsAfterServerDropsConnection) {
 }
 
 TEST(IgtlTrackerSource, ConnectsOnceServerComesUp) {
-  int port = -1;
-  {
-    TestServer probe;  // find a free port, then release it
-    port = probe.port();
-  }
-  ASSERT_GT(port, 0);
-  IgtlTrackerSource source(Options(port));
+  TestServer server(TestServer::Mode::kReserved);  // the port is ours, connects are refused
+  ASSERT_GT(server.port(), 0);
+  IgtlTrackerSource source(Options(server.port()));
   source.Start();
   ASSERT_TRUE(WaitFor([&] { return source.stats().connect_failures >= 3; }))
       << source.stats().last_error;
   EXPECT_FALSE(source.stats().connected);
-  TestServer server(port);
-  ASSERT_EQ(server.port(), port);
+  ASSERT_TRUE(server.Listen());
   ASSERT_TRUE(server.Accept());
   std::mt19937_64 rng = testing::MakeRng(8);
   const Pose p = RandomPose(rng);
@@ -503,10 +583,19 @@ TEST(IgtlTrackerSource, IdleConnectionIsDropped) {
   Connected c(o);
   ASSERT_TRUE(c.accepted);
   ASSERT_TRUE(WaitFor([&] { return c.source.stats().idle_timeouts >= 1; }));
-  ASSERT_TRUE(c.server.Accept());  // the client came back
+  // The client came back. It drops this connection too after 0.1 s of
+  // silence, so a test thread stalled that long sends into a dropped
+  // connection: accept and send again until the frame arrives.
   std::mt19937_64 rng = testing::MakeRng(9);
-  ASSERT_TRUE(c.server.Send(TransformMsg("DeviceToTracker", RandomPose(rng))));
-  WaitForFrame(c.source, TrackedBody::kDevice, 1);
+  const auto message = TransformMsg("DeviceToTracker", RandomPose(rng));
+  TrackedPose pose;
+  const bool delivered = WaitFor([&] {
+    return c.server.Accept() && c.server.Send(message) &&
+           WaitFor(
+               [&] { return c.source.Latest(TrackedBody::kDevice, 1e300, &pose) == HwStatus::kOk; },
+               1.0);
+  });
+  EXPECT_TRUE(delivered) << c.source.stats().last_error;
   EXPECT_GE(c.source.stats().connects, 2u);
 }
 
@@ -593,6 +682,49 @@ TEST(IgtlTrackerSource, MalformedInputIsCountedAndSurvived) {
   EXPECT_FALSE(s.last_error.empty());
 }
 
+// TCP does not keep message boundaries: several messages may arrive in one
+// segment and one message in many. Both must give the same poses.
+TEST(IgtlTrackerSource, ReassemblesCoalescedAndSplitMessages) {
+  Connected c(Options(0));
+  ASSERT_TRUE(c.accepted);
+  std::mt19937_64 rng = testing::MakeRng(14);
+  const Pose d1 = RandomPose(rng), d2 = RandomPose(rng), d3 = RandomPose(rng), b1 = RandomPose(rng);
+  auto status = igtl::StatusMessage::New();
+  status->SetCode(igtl::StatusMessage::STATUS_OK);
+  status->SetStatusString("ready");
+  std::vector<std::uint8_t> burst;
+  for (const std::vector<std::uint8_t>& m :
+       {Packed(TransformMsg("DeviceToTracker", d1)), Packed(status),
+        Packed(TdataMsg({{"ReferenceToTracker", b1}, {"DeviceToTracker", d2}})),
+        Packed(TransformMsg("DeviceToTracker", d3))}) {
+    burst.insert(burst.end(), m.begin(), m.end());
+  }
+  ASSERT_TRUE(c.server.SendRaw(burst));  // one send: usually one segment
+  ExpectPose(WaitForFrame(c.source, TrackedBody::kDevice, 3), d3);
+  ExpectPose(WaitForFrame(c.source, TrackedBody::kBone, 1), b1);
+
+  // One message in pieces: a partial header, the rest of it with part of the
+  // body, then single bytes, each send given time to be read alone.
+  const Pose d4 = RandomPose(rng);
+  const std::vector<std::uint8_t> m = Packed(TransformMsg("DeviceToTracker", d4));
+  std::vector<std::size_t> cuts = {1, 30, oigtl::kHeaderSize + 7};
+  for (std::size_t i = cuts.back() + 1; i <= m.size(); ++i) cuts.push_back(i);
+  std::size_t at = 0;
+  for (const std::size_t cut : cuts) {
+    ASSERT_TRUE(c.server.SendRaw(std::vector<std::uint8_t>(m.begin() + at, m.begin() + cut)));
+    at = cut;
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  ExpectPose(WaitForFrame(c.source, TrackedBody::kDevice, 4), d4);
+  const IgtlTrackerStats s = c.source.stats();
+  EXPECT_EQ(s.messages, 5u);
+  EXPECT_EQ(s.transform_messages, 3u);
+  EXPECT_EQ(s.tdata_messages, 1u);
+  EXPECT_EQ(s.ignored_messages, 1u);
+  EXPECT_EQ(s.malformed_total(), 0u);
+  EXPECT_EQ(s.connects, 1u);
+}
+
 // Random bytes streamed at the client: it must survive and reconnect.
 TEST(IgtlTrackerSource, RandomByteStreamsNeverCrash) {
   Connected c(Options(0));
@@ -658,12 +790,9 @@ TEST(IgtlTrackerSource, LatestNoAlloc) {
 }
 
 TEST(IgtlTrackerSource, StopWhileConnectingOrConnectedReturns) {
-  int port = -1;
-  {
-    TestServer probe;
-    port = probe.port();
-  }
-  IgtlTrackerOptions o = Options(port);
+  TestServer server(TestServer::Mode::kReserved);
+  ASSERT_GT(server.port(), 0);
+  IgtlTrackerOptions o = Options(server.port());
   o.reconnect_min_backoff_s = 5.0;  // Stop() must interrupt the backoff sleep
   o.reconnect_max_backoff_s = 5.0;
   IgtlTrackerSource source(o);
@@ -671,7 +800,7 @@ TEST(IgtlTrackerSource, StopWhileConnectingOrConnectedReturns) {
   ASSERT_TRUE(WaitFor([&] { return source.stats().connect_failures >= 1; }));
   source.Stop();
   // Restart against a live server, then stop while connected and idle.
-  TestServer server(port);
+  ASSERT_TRUE(server.Listen());
   source.Start();
   ASSERT_TRUE(server.Accept());
   ASSERT_TRUE(WaitFor([&] { return source.stats().connected; }));
