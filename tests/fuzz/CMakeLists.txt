@@ -64,6 +64,7 @@ atc_add_fuzz_target(plan atc::datasets)
 atc_add_fuzz_target(reference_table atc::datasets)
 atc_add_fuzz_target(stage_config atc_fuzz_stage_config)
 atc_add_fuzz_target(run_results atc::reports)
+atc_add_fuzz_target(igtl atc::hw)
 
 if(ATC_BUILD_FUZZERS)
   # scripts/fuzz.sh runs exactly these.
