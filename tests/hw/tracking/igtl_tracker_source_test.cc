@@ -146,7 +146,6 @@ class TestServer {
         return true;
       }
       ::close(fd);  // another process's client
-      ++foreign_connections_;
     }
   }
   void CloseClient() {
@@ -161,8 +160,6 @@ class TestServer {
     return client_.IsNotNull() && client_->Send(m->GetPackPointer(), m->GetPackSize()) == 1;
   }
   igtl::ClientSocket* client() { return client_.GetPointer(); }
-  /// Connections Accept() turned away.
-  int foreign_connections() const { return foreign_connections_; }
 
  private:
   // Binds 127.0.0.1:<ephemeral> (no SO_REUSEADDR: the port must not be shared).
@@ -184,7 +181,6 @@ class TestServer {
   int fd_{-1};
   int port_{-1};
   bool listening_{false};
-  int foreign_connections_{0};
   AcceptedSocket::Pointer client_;
 };
 
