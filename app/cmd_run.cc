@@ -13,12 +13,8 @@
 #include <string>
 #include <thread>
 
-#include <nlohmann/json.hpp>
-
 #include "atc/calibration/calibration_file.h"
 #include "atc/common/error.h"
-#include "atc/common/external_json.h"
-#include "atc/common/file_io.h"
 #include "atc/control/modes.h"
 #include "atc/geometry/collision_world.h"
 #include "atc/hw/simulated_stage.h"
@@ -33,13 +29,13 @@
 #include "atc/pipeline/telemetry.h"
 
 #include "command.h"
+#include "run_config.h"
 #include "stage_config.h"
 
 namespace atc::app {
 namespace {
 
 namespace fs = std::filesystem;
-using nlohmann::json;
 
 pipeline::LoopRunner* g_runner = nullptr;
 extern "C" void OnRunSignal(int) {
@@ -51,17 +47,6 @@ struct RunArgs {
   double duration_s = 0;
   std::string telemetry;
 };
-
-std::string Str(const json& j, const char* key, const std::string& def, const std::string& src) {
-  if (!j.contains(key)) return def;
-  ATC_THROW_UNLESS(j.at(key).is_string(), src << ": field '" << key << "' must be a string");
-  return j.at(key).get<std::string>();
-}
-double Num(const json& j, const char* key, double def, const std::string& src) {
-  if (!j.contains(key)) return def;
-  ATC_THROW_UNLESS(j.at(key).is_number(), src << ": field '" << key << "' must be a number");
-  return j.at(key).get<double>();
-}
 
 // A scripted hand: home positions (t_s,x_mm,y_mm,z_mm, constraint frame),
 // repeated after its last row, linearly interpolated.
@@ -88,30 +73,24 @@ class ScriptedHand {
 };
 
 void Run(const RunArgs& args) {
-  const std::string src = args.config;
-  json cfg = ParseExternalJson<json>(ReadFileToString(args.config), src);
-  ATC_THROW_UNLESS(cfg.is_object(), src << ": expected a JSON object");
+  // Everything a user can get wrong in the file is rejected here, before any
+  // other file is read or any hardware is opened.
+  const RunConfig cfg = ReadRunConfig(args.config);
   const fs::path base = fs::path(args.config).parent_path();
   auto rel = [&](const std::string& p) {
     return fs::path(p).is_absolute() ? fs::path(p) : base / p;
   };
 
   // Constraints.
-  ATC_THROW_UNLESS(
-      cfg.contains("constraints") && cfg["constraints"].is_array() && !cfg["constraints"].empty(),
-      src << ": field 'constraints' must be a non-empty array of mesh files");
   geometry::TriangleMesh mesh;
-  for (const auto& c : cfg["constraints"]) {
-    ATC_THROW_UNLESS(c.is_string(), src << ": field 'constraints' holds a non-string");
-    mesh.Append(geometry::LoadMesh(rel(c.get<std::string>())).mesh);
-  }
+  for (const std::string& c : cfg.constraints) mesh.Append(geometry::LoadMesh(rel(c)).mesh);
   const geometry::CollisionWorld world(mesh);
 
   // Calibration (optional) and kinematics.
   pipeline::PipelineCalibration calibration;
-  double radius = Num(cfg, "radius_mm", 2.5, src);
-  if (cfg.contains("calibration")) {
-    const auto cal = calibration::ReadCalibrationFile(rel(Str(cfg, "calibration", "", src)));
+  double radius = cfg.radius_mm;
+  if (cfg.calibration) {
+    const auto cal = calibration::ReadCalibrationFile(rel(*cfg.calibration));
     calibration.X_CD = cal.X_CA;
     calibration.p_DH_D = cal.r_A_mm;
     radius = cal.burr_radius_mm;
@@ -121,88 +100,77 @@ void Run(const RunArgs& args) {
   const kinematics::XyzStage model(stage_kin);
 
   // Motors.
-  const std::string motors_spec = Str(cfg, "motors", "sim", src);
   std::unique_ptr<pipeline::MotorBus> motors;
   std::string bus_load = "bus n/a";  // Simulated stage: no CAN traffic.
-  if (motors_spec == "sim") {
-    hw::SimulatedStageOptions o;
-    o.initial_position_mm = model.home_joints();
-    motors = std::make_unique<hw::SimulatedStage>(o);
-  } else if (motors_spec.rfind("socketcan:", 0) == 0) {
-    StageConfig stage = cfg.contains("stage_config")
-                            ? ReadStageConfig(rel(Str(cfg, "stage_config", "", src)))
-                            : StageConfig{};
-    hw::SocketCanOptions so;
-    so.interface = motors_spec.substr(10);
-    auto stage_bus = std::make_unique<hw::TechnosoftStage>(
-        std::make_unique<hw::SocketCanTransport>(so), stage.options);
-    char load[48];
-    std::snprintf(load, sizeof(load), "bus %.1f %%",
-                  100.0 * stage_bus->bus_load().total_load_worst);
-    bus_load = load;
-    motors = std::move(stage_bus);
-  } else {
-    ATC_THROW_UNLESS(false, src << ": field 'motors' = '" << motors_spec
-                                << "' (expected sim or socketcan:IFACE)");
+  switch (cfg.motors) {
+    case MotorBackend::kSim: {
+      hw::SimulatedStageOptions o;
+      o.initial_position_mm = model.home_joints();
+      motors = std::make_unique<hw::SimulatedStage>(o);
+      break;
+    }
+    case MotorBackend::kSocketCan: {
+      const StageConfig stage =
+          cfg.stage_config ? ReadStageConfig(rel(*cfg.stage_config)) : StageConfig{};
+      hw::SocketCanOptions so;
+      so.interface = cfg.can_interface;
+      auto stage_bus = std::make_unique<hw::TechnosoftStage>(
+          std::make_unique<hw::SocketCanTransport>(so), stage.options);
+      char load[48];
+      std::snprintf(load, sizeof(load), "bus %.1f %%",
+                    100.0 * stage_bus->bus_load().total_load_worst);
+      bus_load = load;
+      motors = std::move(stage_bus);
+      break;
+    }
   }
 
   // Tracking.
-  const std::string tracker_spec = Str(cfg, "tracker", "sim", src);
   std::unique_ptr<ScriptedHand> hand;
   std::unique_ptr<pipeline::TrackerSource> tracker;
   const double t0 = pipeline::MonotonicSeconds();
-  if (tracker_spec == "sim") {
-    hand = std::make_unique<ScriptedHand>(rel(Str(cfg, "hand", "", src)));
-    hw::SimulatedCameraOptions co;
-    const json cam = cfg.value("camera", json::object());
-    co.rate_hz = Num(cam, "rate_hz", 60.0, src + ": camera");
-    co.latency_s = Num(cam, "latency_s", 0.01, src + ": camera");
-    co.position_noise_mm = Num(cam, "noise_mm", 0.0, src + ": camera");
-    co.first_frame_s = t0;
-    // With the block marker at the camera origin (K = W) and the stage axes along K's,
-    // the marker orientation is R_KD = R_CD; its position puts the home on the path.
-    const Eigen::Matrix3d R_KD = calibration.X_CD.rotation();
-    const Eigen::Vector3d p_DH = calibration.p_DH_D;
-    ScriptedHand* h = hand.get();
-    tracker = std::make_unique<hw::SimulatedCamera>(
-        co,
-        [h, t0, R_KD, p_DH](pipeline::TrackedBody body,
-                            double t) -> std::optional<geometry::RigidTransform> {
-          if (body == pipeline::TrackedBody::kBone) return geometry::RigidTransform();
-          return geometry::RigidTransform(R_KD, h->At(t - t0) - R_KD * p_DH);
-        });
-  } else if (tracker_spec.rfind("igtl:", 0) == 0) {
-    const std::string hp = tracker_spec.substr(5);
-    const auto colon = hp.rfind(':');
-    ATC_THROW_UNLESS(colon != std::string::npos, src << ": field 'tracker' = '" << tracker_spec
-                                                     << "' (expected igtl:HOST:PORT)");
-    hw::IgtlTrackerOptions io;
-    io.host = hp.substr(0, colon);
-    try {
-      io.port = std::stoi(hp.substr(colon + 1));
-    } catch (const std::exception&) {
-      io.port = -1;
+  switch (cfg.tracker) {
+    case TrackerBackend::kSim: {
+      hand = std::make_unique<ScriptedHand>(rel(cfg.hand));
+      hw::SimulatedCameraOptions co;
+      co.rate_hz = cfg.camera.rate_hz;
+      co.latency_s = cfg.camera.latency_s;
+      co.position_noise_mm = cfg.camera.noise_mm;
+      co.first_frame_s = t0;
+      // With the block marker at the camera origin (K = W) and the stage axes along K's,
+      // the marker orientation is R_KD = R_CD; its position puts the home on the path.
+      const Eigen::Matrix3d R_KD = calibration.X_CD.rotation();
+      const Eigen::Vector3d p_DH = calibration.p_DH_D;
+      ScriptedHand* h = hand.get();
+      tracker = std::make_unique<hw::SimulatedCamera>(
+          co,
+          [h, t0, R_KD, p_DH](pipeline::TrackedBody body,
+                              double t) -> std::optional<geometry::RigidTransform> {
+            if (body == pipeline::TrackedBody::kBone) return geometry::RigidTransform();
+            return geometry::RigidTransform(R_KD, h->At(t - t0) - R_KD * p_DH);
+          });
+      break;
     }
-    ATC_THROW_UNLESS(io.port > 0 && io.port < 65536,
-                     src << ": field 'tracker' = '" << tracker_spec << "': bad port");
-    const json names = cfg.value("igtl_bodies", json::object());
-    io.bodies = {{Str(names, "device", "Tool", src), pipeline::TrackedBody::kDevice},
-                 {Str(names, "bone", "Reference", src), pipeline::TrackedBody::kBone}};
-    io.loop_clock = [] { return pipeline::MonotonicSeconds(); };
-    tracker = std::make_unique<hw::IgtlTrackerSource>(io);
-  } else {
-    ATC_THROW_UNLESS(false, src << ": field 'tracker' = '" << tracker_spec
-                                << "' (expected sim or igtl:HOST:PORT)");
+    case TrackerBackend::kIgtl: {
+      hw::IgtlTrackerOptions io;
+      io.host = cfg.igtl_host;
+      io.port = cfg.igtl_port;
+      io.bodies = {{cfg.igtl_device, pipeline::TrackedBody::kDevice},
+                   {cfg.igtl_bone, pipeline::TrackedBody::kBone}};
+      io.loop_clock = [] { return pipeline::MonotonicSeconds(); };
+      tracker = std::make_unique<hw::IgtlTrackerSource>(io);
+      break;
+    }
   }
 
   pipeline::PipelineOptions po;
-  po.mode = control::ParseMode(Str(cfg, "mode", "EM", src));
+  po.mode = cfg.mode;
   po.radius_mm = radius;
   pipeline::LoopOptions lo;
-  lo.period_s = Num(cfg, "period_s", 1e-3, src);
+  lo.period_s = cfg.period_s;
   lo.duration_s = args.duration_s;
-  const std::string telemetry_path =
-      !args.telemetry.empty() ? args.telemetry : Str(cfg, "telemetry", "run.atctlm", src);
+  // The telemetry path is relative to the working directory, like --telemetry.
+  const std::string telemetry_path = !args.telemetry.empty() ? args.telemetry : cfg.telemetry;
 
   // Everything that can reject the configuration comes before the hardware is enabled.
   pipeline::AtcPipeline atc(&world, &model, motors.get(), tracker.get(), calibration, po);

@@ -1,6 +1,7 @@
 # Command-line tests: each *_test.cc runs the built `atc` binary, whose path
 # comes from a compile definition (atc_add_tests_in_dir's DEPS cannot give
-# it), and may link the libraries to compare against them.
+# it), and may link the libraries to compare against them. The unit tests of
+# the command line's config files (atc_app_config) live here too.
 if(NOT TARGET atc)
   return()
 endif()
@@ -10,7 +11,7 @@ foreach(_file ${_tests})
   get_filename_component(_name ${_file} NAME_WE)
   set(_exe app_${_name})
   add_executable(${_exe} ${_file})
-  target_link_libraries(${_exe} PRIVATE atc_test_utils nlohmann_json::nlohmann_json
+  target_link_libraries(${_exe} PRIVATE atc_app_config atc_test_utils nlohmann_json::nlohmann_json
                                         GTest::gmock GTest::gtest_main)
   foreach(_m hw eval reports experiment)
     if(TARGET atc_${_m})

@@ -12,12 +12,6 @@ if(ATC_BUILD_FUZZERS AND NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "ATC_BUILD_FUZZERS needs clang (use the `fuzz` preset)")
 endif()
 
-# stage_config lives in the `atc` command line; the fuzzers compile it directly.
-add_library(atc_fuzz_stage_config STATIC ${PROJECT_SOURCE_DIR}/app/stage_config.cc)
-target_include_directories(atc_fuzz_stage_config PUBLIC ${PROJECT_SOURCE_DIR}/app)
-target_link_libraries(atc_fuzz_stage_config PUBLIC atc::hw PRIVATE nlohmann_json::nlohmann_json)
-atc_target_warnings(atc_fuzz_stage_config)
-
 set(_fuzz_names "")
 set(_fuzz_deps "")
 # atc_add_fuzz_target(<name> <libraries...>)
@@ -62,7 +56,9 @@ atc_add_fuzz_target(operator_profile atc::eval)
 atc_add_fuzz_target(experiment_config atc::experiment)
 atc_add_fuzz_target(plan atc::datasets)
 atc_add_fuzz_target(reference_table atc::datasets)
-atc_add_fuzz_target(stage_config atc_fuzz_stage_config)
+# The config files of the `atc` command line (app/CMakeLists.txt: atc_app_config).
+atc_add_fuzz_target(stage_config atc_app_config)
+atc_add_fuzz_target(run_config atc_app_config)
 atc_add_fuzz_target(run_results atc::reports)
 
 if(ATC_BUILD_FUZZERS)

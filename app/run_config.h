@@ -1,0 +1,100 @@
+#pragma once
+/// @file
+/// The run configuration of `atc run --config FILE` (JSON), parsed and
+/// validated without touching the hardware or the file system: paths are kept
+/// as written, and the caller resolves the input files (constraints,
+/// calibration, stage_config, hand) against the config file's directory.
+/// Every key but `constraints` is optional; unknown keys are errors.
+///
+///   {
+///     "comment": "free text, ignored",
+///     "constraints": ["pocket.obj"],        // mesh files, at least one
+///     "mode": "EM",                          // PCM | EM | SM (any case)
+///     "radius_mm": 2.5,                      // (0, 50]; a calibration's burr radius wins
+///     "calibration": "cal.json",             // X_CA, r_A, burr radius (optional)
+///     "motors": "sim",                       // sim | socketcan:IFACE
+///     "stage_config": "stage.json",          // socketcan only (app/stage_config.h)
+///     "tracker": "sim",                      // sim | igtl:HOST:PORT
+///     "hand": "home.csv",                    // scripted hand; required by tracker sim
+///     "camera": {"rate_hz": 60, "latency_s": 0.01, "noise_mm": 0.0},  // tracker sim
+///     "igtl_bodies": {"device": "Tool", "bone": "Reference"},         // tracker igtl
+///     "period_s": 0.001,                     // control period, [1e-5, 1]
+///     "telemetry": "run.atctlm"              // relative to the working directory
+///   }
+///
+/// Keys that the chosen backends do not use (e.g. `camera` with an igtl
+/// tracker) are still checked, so switching a backend never brings a broken
+/// value to light later.
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "atc/control/modes.h"
+
+namespace atc::app {
+
+/// Which stage drives the burr.
+enum class MotorBackend { kSim, kSocketCan };
+/// Where the poses come from.
+enum class TrackerBackend { kSim, kIgtl };
+
+/// "camera": the simulated camera of tracker "sim".
+struct RunCameraConfig {
+  double rate_hz{60.0};    ///< Frame rate, (0, 10000] Hz.
+  double latency_s{0.01};  ///< Acquisition to availability, [0, 10) s.
+  double noise_mm{0.0};    ///< Position noise per axis (standard deviation), [0, 100] mm.
+
+  bool operator==(const RunCameraConfig&) const = default;
+};
+
+/// A parsed and validated run configuration (see the file comment); every
+/// field holds its default when the key is absent.
+struct RunConfig {
+  std::string source{"defaults"};  ///< File name the errors named, or "defaults".
+  std::string comment{};           ///< "comment", ignored.
+  /// "constraints": mesh files as written. Required and non-empty in a file.
+  std::vector<std::string> constraints{};
+  control::Mode mode{control::Mode::kEm};  ///< "mode".
+  /// "radius_mm": burr radius, mm; replaced by the calibration's when one is given.
+  double radius_mm{2.5};
+  std::optional<std::string> calibration{};  ///< "calibration" file as written.
+
+  MotorBackend motors{MotorBackend::kSim};    ///< "motors".
+  std::string can_interface{};                ///< IFACE of "socketcan:IFACE" (1..15 characters).
+  std::optional<std::string> stage_config{};  ///< "stage_config" file, read for socketcan only.
+
+  TrackerBackend tracker{TrackerBackend::kSim};  ///< "tracker".
+  std::string igtl_host{};  ///< HOST of "igtl:HOST:PORT" ("[::1]" is given as "::1").
+  int igtl_port{0};         ///< PORT of "igtl:HOST:PORT", 1..65535.
+  /// "hand": scripted hand trajectory (t_s,x_mm,y_mm,z_mm); empty when absent,
+  /// which only an igtl tracker allows.
+  std::string hand{};
+  RunCameraConfig camera{};            ///< "camera".
+  std::string igtl_device{"Tool"};     ///< "igtl_bodies"."device": device marker name.
+  std::string igtl_bone{"Reference"};  ///< "igtl_bodies"."bone": block marker name.
+
+  double period_s{1e-3};                ///< "period_s": control period, [1e-5, 1] s.
+  std::string telemetry{"run.atctlm"};  ///< "telemetry": output file (`--telemetry` overrides).
+
+  bool operator==(const RunConfig&) const = default;
+};
+
+/// Parses and validates JSON text.
+/// @param source names the text in errors (the file name).
+/// @throws atc::Error "<source>: field '<key>' ...: <what>" for a wrong type,
+///         an out-of-range value, an unknown mode or a malformed backend spec,
+///         and "<source>: unknown field '<key>' (expected one of ...)".
+RunConfig ParseRunConfig(std::string_view text, const std::string& source);
+
+/// Reads and parses a file. @throws atc::Error naming the file.
+RunConfig ReadRunConfig(const std::filesystem::path& path);
+
+/// The canonical JSON of `config`: every field, defaults filled in, paths as
+/// written (`source` is not part of it). ParseRunConfig of the result gives
+/// `config` back (with the new source).
+std::string FormatRunConfig(const RunConfig& config);
+
+}  // namespace atc::app

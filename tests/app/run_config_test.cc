@@ -1,0 +1,347 @@
+// The run configuration of `atc run` (app/run_config.h): every field's
+// default and parsed value, every error and its message, the shipped configs
+// and the round trip through the canonical form.
+#include "run_config.h"
+
+#include <filesystem>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "atc/common/error.h"
+
+#include "utils/test_meshes.h"
+
+namespace atc::app {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+// The smallest valid config: a constraint, and the hand the simulated tracker needs.
+const char* kMinimal = R"({"constraints": ["pocket.obj"], "hand": "home.csv")";
+
+// `extra` (", key: value" pairs) added to the minimal config.
+std::string With(const std::string& extra) { return std::string(kMinimal) + extra + "}"; }
+
+std::string ErrorOf(const std::string& text) {
+  try {
+    ParseRunConfig(text, "cfg.json");
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(RunConfig, EveryFieldHasItsDefault) {
+  const RunConfig c = ParseRunConfig(With(""), "cfg.json");
+  EXPECT_EQ(c.source, "cfg.json");
+  EXPECT_EQ(c.comment, "");
+  EXPECT_EQ(c.constraints, std::vector<std::string>{"pocket.obj"});
+  EXPECT_EQ(c.mode, control::Mode::kEm);
+  EXPECT_EQ(c.radius_mm, 2.5);
+  EXPECT_FALSE(c.calibration.has_value());
+  EXPECT_EQ(c.motors, MotorBackend::kSim);
+  EXPECT_EQ(c.can_interface, "");
+  EXPECT_FALSE(c.stage_config.has_value());
+  EXPECT_EQ(c.tracker, TrackerBackend::kSim);
+  EXPECT_EQ(c.igtl_host, "");
+  EXPECT_EQ(c.igtl_port, 0);
+  EXPECT_EQ(c.hand, "home.csv");
+  EXPECT_EQ(c.camera.rate_hz, 60.0);
+  EXPECT_EQ(c.camera.latency_s, 0.01);
+  EXPECT_EQ(c.camera.noise_mm, 0.0);
+  EXPECT_EQ(c.igtl_device, "Tool");
+  EXPECT_EQ(c.igtl_bone, "Reference");
+  EXPECT_EQ(c.period_s, 1e-3);
+  EXPECT_EQ(c.telemetry, "run.atctlm");
+  // The struct's defaults are the file's defaults.
+  RunConfig d;
+  d.source = "cfg.json";
+  d.constraints = {"pocket.obj"};
+  d.hand = "home.csv";
+  EXPECT_EQ(c, d);
+  // Empty nested objects are their defaults too.
+  EXPECT_EQ(ParseRunConfig(With(R"(, "camera": {}, "igtl_bodies": {})"), "cfg.json"), c);
+}
+
+TEST(RunConfig, EveryFieldIsRead) {
+  const RunConfig c = ParseRunConfig(R"({
+      "comment": "all of them",
+      "constraints": ["a.stl", "/abs/b.obj"],
+      "mode": "SM",
+      "radius_mm": 3.25,
+      "calibration": "cal.json",
+      "motors": "socketcan:vcan0",
+      "stage_config": "stage.json",
+      "tracker": "igtl:plus.local:18945",
+      "hand": "h.csv",
+      "camera": {"rate_hz": 300, "latency_s": 0.03, "noise_mm": 0.15},
+      "igtl_bodies": {"device": "Stylus", "bone": "Bone"},
+      "period_s": 0.002,
+      "telemetry": "out/t.atctlm"})",
+                                     "cfg.json");
+  EXPECT_EQ(c.comment, "all of them");
+  EXPECT_EQ(c.constraints, (std::vector<std::string>{"a.stl", "/abs/b.obj"}));
+  EXPECT_EQ(c.mode, control::Mode::kSm);
+  EXPECT_EQ(c.radius_mm, 3.25);
+  EXPECT_EQ(c.calibration, "cal.json");
+  EXPECT_EQ(c.motors, MotorBackend::kSocketCan);
+  EXPECT_EQ(c.can_interface, "vcan0");
+  EXPECT_EQ(c.stage_config, "stage.json");
+  EXPECT_EQ(c.tracker, TrackerBackend::kIgtl);
+  EXPECT_EQ(c.igtl_host, "plus.local");
+  EXPECT_EQ(c.igtl_port, 18945);
+  EXPECT_EQ(c.hand, "h.csv");
+  EXPECT_EQ(c.camera, (RunCameraConfig{.rate_hz = 300, .latency_s = 0.03, .noise_mm = 0.15}));
+  EXPECT_EQ(c.igtl_device, "Stylus");
+  EXPECT_EQ(c.igtl_bone, "Bone");
+  EXPECT_EQ(c.period_s, 0.002);
+  EXPECT_EQ(c.telemetry, "out/t.atctlm");
+}
+
+TEST(RunConfig, ModesAndSpecsInTheirAcceptedForms) {
+  EXPECT_EQ(ParseRunConfig(With(R"(, "mode": "pcm")"), "c").mode, control::Mode::kPcm);
+  EXPECT_EQ(ParseRunConfig(With(R"(, "mode": " Em ")"), "c").mode, control::Mode::kEm);
+  // The hand is only needed by the simulated tracker.
+  const RunConfig igtl =
+      ParseRunConfig(R"({"constraints": ["p.obj"], "tracker": "igtl:127.0.0.1:1"})", "c");
+  EXPECT_EQ(igtl.hand, "");
+  EXPECT_EQ(igtl.igtl_port, 1);
+  // IPv6: the last colon separates the port; brackets are optional.
+  for (const char* spec : {"igtl:::1:65535", "igtl:[::1]:65535"}) {
+    const RunConfig c = ParseRunConfig(With(std::string(R"(, "tracker": ")") + spec + "\""), "c");
+    EXPECT_EQ(c.igtl_host, "::1") << spec;
+    EXPECT_EQ(c.igtl_port, 65535) << spec;
+  }
+  EXPECT_EQ(ParseRunConfig(With(R"(, "tracker": "igtl:h:018944")"), "c").igtl_port, 18944);
+  EXPECT_EQ(ParseRunConfig(With(R"(, "motors": "socketcan:abcdefghijklmno")"), "c").can_interface,
+            "abcdefghijklmno");  // 15 characters, the kernel's limit.
+}
+
+TEST(RunConfig, RangeBoundsAreAccepted) {
+  const RunConfig lo = ParseRunConfig(With(R"(, "radius_mm": 1e-9, "period_s": 1e-5,
+               "camera": {"rate_hz": 1e-9, "latency_s": 0, "noise_mm": 0})"),
+                                      "c");
+  EXPECT_EQ(lo.period_s, 1e-5);
+  EXPECT_EQ(lo.camera.latency_s, 0.0);
+  const RunConfig hi = ParseRunConfig(With(R"(, "radius_mm": 50, "period_s": 1,
+               "camera": {"rate_hz": 10000, "latency_s": 9.999, "noise_mm": 100})"),
+                                      "c");
+  EXPECT_EQ(hi.radius_mm, 50.0);
+  EXPECT_EQ(hi.camera.rate_hz, 10000.0);
+  EXPECT_EQ(hi.camera.noise_mm, 100.0);
+}
+
+struct BadCase {
+  const char* text;     // Whole config, or ", ..." added to the minimal one.
+  const char* message;  // Expected substring after "cfg.json: ".
+};
+
+TEST(RunConfig, EachErrorNamesTheFileAndTheField) {
+  const BadCase cases[] = {
+      // The document.
+      {"{", "invalid JSON"},
+      {"[1]", "expected a JSON object"},
+      {R"({"constraints": ["a"], "hand": "h", "radius_mm": 1e999})", "invalid JSON"},
+      // Unknown keys, at every level, with the accepted ones listed.
+      {R"(, "moters": "sim")",
+       "unknown field 'moters' (expected one of comment, constraints, mode, radius_mm, "
+       "calibration, motors, stage_config, tracker, hand, camera, igtl_bodies, period_s, "
+       "telemetry)"},
+      {R"(, "camera": {"rate": 60})",
+       "unknown field 'camera.rate' (expected one of rate_hz, latency_s, noise_mm)"},
+      {R"(, "igtl_bodies": {"tool": "T"})",
+       "unknown field 'igtl_bodies.tool' (expected one of device, bone)"},
+      {R"(, "radius": 2)", "unknown field 'radius'"},
+      // comment.
+      {R"(, "comment": 1)", "field 'comment' must be a string, got a number"},
+      // constraints.
+      {R"({"hand": "h"})", "field 'constraints' is missing"},
+      {R"({"constraints": [], "hand": "h"})",
+       "field 'constraints' must be a non-empty array of mesh files, got an empty array"},
+      {R"({"constraints": "a.obj", "hand": "h"})",
+       "field 'constraints' must be a non-empty array of mesh files, got a string"},
+      {R"({"constraints": ["a", 3], "hand": "h"})",
+       "field 'constraints'[1] must be a string, got a number"},
+      {R"({"constraints": [""], "hand": "h"})", "field 'constraints'[0] must not be empty"},
+      {R"({"constraints": ["a\u0000b"], "hand": "h"})",
+       "field 'constraints'[0] contains a NUL character"},
+      // mode.
+      {R"(, "mode": "XM")", "field 'mode' = 'XM': expected PCM, EM or SM"},
+      {R"(, "mode": 1)", "field 'mode' must be a string, got a number"},
+      {R"(, "mode": "")", "field 'mode' must not be empty"},
+      // radius_mm.
+      {R"(, "radius_mm": "2.5")", "field 'radius_mm' must be a number, got a string"},
+      {R"(, "radius_mm": true)", "field 'radius_mm' must be a number, got a boolean"},
+      {R"(, "radius_mm": 0)", "field 'radius_mm' = 0: must be in (0, 50] mm"},
+      {R"(, "radius_mm": -1)", "field 'radius_mm' = -1: must be in (0, 50] mm"},
+      {R"(, "radius_mm": 50.5)", "field 'radius_mm' = 50.5: must be in (0, 50] mm"},
+      // calibration, stage_config, hand, telemetry: non-empty strings.
+      {R"(, "calibration": null)", "field 'calibration' must be a string, got null"},
+      {R"(, "calibration": "")", "field 'calibration' must not be empty"},
+      {R"(, "stage_config": {})", "field 'stage_config' must be a string, got an object"},
+      {R"({"constraints": ["a"]})", "field 'hand' is missing: tracker 'sim' moves a scripted hand"},
+      {R"({"constraints": ["a"], "hand": ""})", "field 'hand' must not be empty"},
+      {R"(, "telemetry": "")", "field 'telemetry' must not be empty"},
+      {R"(, "telemetry": ["t"])", "field 'telemetry' must be a string, got an array"},
+      // motors.
+      {R"(, "motors": "can0")", "field 'motors' = 'can0': expected sim or socketcan:IFACE"},
+      {R"(, "motors": "SIM")", "field 'motors' = 'SIM': expected sim or socketcan:IFACE"},
+      {R"(, "motors": "socketcan:")",
+       "field 'motors' = 'socketcan:': the interface name must have 1..15 characters"},
+      {R"(, "motors": "socketcan:abcdefghijklmnop")",
+       "field 'motors' = 'socketcan:abcdefghijklmnop': the interface name must have 1..15"},
+      {R"(, "motors": "socketcan:can 0")",
+       "field 'motors' = 'socketcan:can 0': the interface name must have 1..15 characters"},
+      {R"(, "motors": "socketcan:a/b")",
+       "field 'motors' = 'socketcan:a/b': the interface name must have 1..15 characters"},
+      {R"(, "motors": "socketcan:..")",
+       "field 'motors' = 'socketcan:..': the interface name must have 1..15 characters"},
+      // tracker.
+      {R"(, "tracker": "ndi")", "field 'tracker' = 'ndi': expected sim or igtl:HOST:PORT"},
+      {R"(, "tracker": "igtl:18944")", "field 'tracker' = 'igtl:18944': expected igtl:HOST:PORT"},
+      {R"(, "tracker": "igtl::18944")", "field 'tracker' = 'igtl::18944': bad host"},
+      {R"(, "tracker": "igtl:a b:18944")", "field 'tracker' = 'igtl:a b:18944': bad host"},
+      {R"(, "tracker": "igtl:[]:18944")", "field 'tracker' = 'igtl:[]:18944': bad host"},
+      {R"(, "tracker": "igtl:h:0")",
+       "field 'tracker' = 'igtl:h:0': bad port (expected an integer in 1..65535)"},
+      {R"(, "tracker": "igtl:h:65536")", "field 'tracker' = 'igtl:h:65536': bad port"},
+      {R"(, "tracker": "igtl:h:189x")", "field 'tracker' = 'igtl:h:189x': bad port"},
+      {R"(, "tracker": "igtl:h:+5")", "field 'tracker' = 'igtl:h:+5': bad port"},
+      {R"(, "tracker": "igtl:h:-5")", "field 'tracker' = 'igtl:h:-5': bad port"},
+      {R"(, "tracker": "igtl:h:")", "field 'tracker' = 'igtl:h:': bad port"},
+      {R"(, "tracker": "igtl:h:99999999999999999999")",
+       "field 'tracker' = 'igtl:h:99999999999999999999': bad port"},
+      // camera.
+      {R"(, "camera": 5)", "field 'camera' must be an object, got a number"},
+      {R"(, "camera": {"rate_hz": 0})", "field 'camera.rate_hz' = 0: must be in (0, 10000] Hz"},
+      {R"(, "camera": {"rate_hz": 10001})", "field 'camera.rate_hz' = 10001: must be in"},
+      {R"(, "camera": {"rate_hz": "60"})", "field 'camera.rate_hz' must be a number, got a string"},
+      {R"(, "camera": {"latency_s": -0.001})",
+       "field 'camera.latency_s' = -0.001: must be in [0, 10) s"},
+      {R"(, "camera": {"latency_s": 10})", "field 'camera.latency_s' = 10: must be in [0, 10) s"},
+      {R"(, "camera": {"noise_mm": -1})", "field 'camera.noise_mm' = -1: must be in [0, 100] mm"},
+      {R"(, "camera": {"noise_mm": 100.5})", "field 'camera.noise_mm' = 100.5: must be in"},
+      // igtl_bodies.
+      {R"(, "igtl_bodies": ["Tool"])", "field 'igtl_bodies' must be an object, got an array"},
+      {R"(, "igtl_bodies": {"device": ""})", "field 'igtl_bodies.device' must not be empty"},
+      {R"(, "igtl_bodies": {"bone": 7})",
+       "field 'igtl_bodies.bone' must be a string, got a number"},
+      {R"(, "igtl_bodies": {"device": "Reference"})",
+       "field 'igtl_bodies.bone' = 'Reference': the same name as igtl_bodies.device"},
+      // period_s.
+      {R"(, "period_s": 0)", "field 'period_s' = 0: must be in [1e-5, 1] s"},
+      {R"(, "period_s": 1e-6)", "field 'period_s' = 1e-06: must be in [1e-5, 1] s"},
+      {R"(, "period_s": 1.5)", "field 'period_s' = 1.5: must be in [1e-5, 1] s"},
+  };
+  for (const BadCase& b : cases) {
+    const std::string text = b.text[0] == ',' ? With(b.text) : b.text;
+    EXPECT_THAT(ErrorOf(text), HasSubstr(std::string("cfg.json: ") + b.message)) << text;
+  }
+}
+
+TEST(RunConfig, UserTextInMessagesIsShortened) {
+  const std::string key(500, 'k');
+  const std::string e = ErrorOf(With(", \"" + key + "\": 1"));
+  EXPECT_THAT(e, HasSubstr("unknown field '" + std::string(40, 'k') + "...'"));
+  EXPECT_LT(e.size(), 300u);
+}
+
+TEST(RunConfig, ReadRunConfigNamesAMissingFile) {
+  EXPECT_THROW(
+      {
+        try {
+          ReadRunConfig("no/such/run.json");
+        } catch (const Error& e) {
+          EXPECT_THAT(e.what(), HasSubstr("no/such/run.json"));
+          throw;
+        }
+      },
+      Error);
+}
+
+// The configs shipped in datasets/hw parse to what their comments describe,
+// and each survives the round trip through the canonical form.
+TEST(RunConfig, ShippedConfigsParseAndRoundTrip) {
+  const RunConfig sim = ReadRunConfig("datasets/hw/sim.json");
+  EXPECT_EQ(sim.constraints, std::vector<std::string>{"../replay/cuboid_pocket.obj"});
+  EXPECT_EQ(sim.mode, control::Mode::kEm);
+  EXPECT_EQ(sim.radius_mm, 2.5);
+  EXPECT_EQ(sim.motors, MotorBackend::kSim);
+  EXPECT_EQ(sim.tracker, TrackerBackend::kSim);
+  EXPECT_EQ(sim.hand, "../replay/home.csv");
+  EXPECT_EQ(sim.camera, (RunCameraConfig{.rate_hz = 60, .latency_s = 0.01, .noise_mm = 0}));
+  EXPECT_EQ(sim.period_s, 0.001);
+  EXPECT_EQ(sim.telemetry, "run.atctlm");
+  EXPECT_FALSE(sim.calibration.has_value());
+
+  const RunConfig tt = ReadRunConfig("datasets/hw/table-top.json");
+  EXPECT_EQ(tt.constraints, std::vector<std::string>{"../geometries/cuboid_pocket/constraint.stl"});
+  EXPECT_EQ(tt.motors, MotorBackend::kSocketCan);
+  EXPECT_EQ(tt.can_interface, "can0");
+  EXPECT_EQ(tt.tracker, TrackerBackend::kIgtl);
+  EXPECT_EQ(tt.igtl_host, "127.0.0.1");
+  EXPECT_EQ(tt.igtl_port, 18944);
+  EXPECT_EQ(tt.igtl_device, "Tool");
+  EXPECT_EQ(tt.igtl_bone, "Reference");
+  EXPECT_EQ(tt.calibration, "cal.json");
+  EXPECT_EQ(tt.telemetry, "table-top.atctlm");
+  EXPECT_EQ(tt.hand, "");
+
+  // Every config there, including ones added later.
+  int n = 0;
+  for (const auto& entry : fs::directory_iterator("datasets/hw")) {
+    if (entry.path().extension() != ".json") continue;
+    SCOPED_TRACE(entry.path().string());
+    const RunConfig c = ReadRunConfig(entry.path());
+    const std::string canonical = FormatRunConfig(c);
+    RunConfig back = ParseRunConfig(canonical, c.source);
+    EXPECT_EQ(back, c) << canonical;
+    EXPECT_EQ(FormatRunConfig(back), canonical);
+    ++n;
+  }
+  EXPECT_GE(n, 2);
+}
+
+// Random valid configs survive the canonical form unchanged.
+TEST(RunConfig, RandomConfigsRoundTrip) {
+  std::mt19937_64 rng = atc::testing::MakeRng(20240611);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const auto pick = [&](std::vector<std::string> v) {
+    return v[static_cast<std::size_t>(u(rng) * static_cast<double>(v.size())) % v.size()];
+  };
+  for (int i = 0; i < 300; ++i) {
+    RunConfig c;
+    c.source = "random.json";
+    c.comment = pick({"", "a comment", "\u00e9\u00e8 \"quoted\""});
+    c.constraints.assign(1 + static_cast<std::size_t>(u(rng) * 3), pick({"a.obj", "/m/b.stl"}));
+    c.mode = static_cast<control::Mode>(static_cast<int>(u(rng) * 3) % 3);
+    c.radius_mm = 1e-3 + 49.9 * u(rng);
+    if (u(rng) < 0.5) c.calibration = pick({"cal.json", "../c/cal.json"});
+    if (u(rng) < 0.5) {
+      c.motors = MotorBackend::kSocketCan;
+      c.can_interface = pick({"can0", "vcan12", "x"});
+    }
+    if (u(rng) < 0.5) c.stage_config = "stage.json";
+    if (u(rng) < 0.5) {
+      c.tracker = TrackerBackend::kIgtl;
+      c.igtl_host = pick({"localhost", "10.0.0.2", "fe80::1%eth0"});
+      c.igtl_port = 1 + static_cast<int>(u(rng) * 65534);
+    }
+    if (c.tracker == TrackerBackend::kSim || u(rng) < 0.5) c.hand = "h.csv";
+    c.camera = {.rate_hz = 1 + 999 * u(rng), .latency_s = 0.1 * u(rng), .noise_mm = u(rng)};
+    c.igtl_device = pick({"Tool", "StylusToTracker"});
+    c.igtl_bone = "Reference";
+    c.period_s = 1e-5 + 0.01 * u(rng);
+    c.telemetry = pick({"run.atctlm", "/tmp/x.atctlm"});
+    const std::string canonical = FormatRunConfig(c);
+    EXPECT_EQ(ParseRunConfig(canonical, "random.json"), c) << canonical;
+  }
+}
+
+}  // namespace
+}  // namespace atc::app
