@@ -1,15 +1,13 @@
 #include "geometry/mesh_readers.h"
 
 #include <algorithm>
-#include <bit>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
-#include <optional>
 #include <utility>
 
 #include "atc/common/error.h"
+#include "atc/common/ply_header.h"
 #include "atc/common/text_tokens.h"
 
 namespace atc::geometry::internal {
@@ -26,6 +24,9 @@ bool ParseInteger(std::string_view token, std::int64_t* value) {
 class Lines {
  public:
   explicit Lines(std::string_view text) : text_(text) {}
+  // Starts at byte `pos`, after line `line_no`.
+  Lines(std::string_view text, std::size_t pos, int line_no)
+      : text_(text), pos_(pos), line_no_(line_no) {}
   bool Next(std::string_view* line) {
     if (pos_ >= text_.size()) return false;
     std::size_t eol = text_.find('\n', pos_);
@@ -168,173 +169,9 @@ PolygonSoup ReadOffSoup(std::string_view text, const std::string& name) {
 
 // ------------------------------------------------------------------ PLY
 
-namespace {
-
-enum class PlyType { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, kFloat64 };
-
-std::optional<PlyType> ParsePlyType(std::string_view s) {
-  if (s == "char" || s == "int8") return PlyType::kInt8;
-  if (s == "uchar" || s == "uint8") return PlyType::kUint8;
-  if (s == "short" || s == "int16") return PlyType::kInt16;
-  if (s == "ushort" || s == "uint16") return PlyType::kUint16;
-  if (s == "int" || s == "int32") return PlyType::kInt32;
-  if (s == "uint" || s == "uint32") return PlyType::kUint32;
-  if (s == "float" || s == "float32") return PlyType::kFloat32;
-  if (s == "double" || s == "float64") return PlyType::kFloat64;
-  return std::nullopt;
-}
-
-bool IsInteger(PlyType t) { return t != PlyType::kFloat32 && t != PlyType::kFloat64; }
-
-std::size_t SizeOf(PlyType t) {
-  switch (t) {
-    case PlyType::kInt8:
-    case PlyType::kUint8:
-      return 1;
-    case PlyType::kInt16:
-    case PlyType::kUint16:
-      return 2;
-    case PlyType::kInt32:
-    case PlyType::kUint32:
-    case PlyType::kFloat32:
-      return 4;
-    case PlyType::kFloat64:
-      return 8;
-  }
-  return 1;
-}
-
-// One binary value in the file's byte order. Integers come back exactly
-// (every PLY integer type fits in a double).
-double ReadBinary(const char* p, PlyType t, bool swap) {
-  unsigned char b[8];
-  const std::size_t n = SizeOf(t);
-  std::memcpy(b, p, n);
-  if (swap) std::reverse(b, b + n);
-  switch (t) {
-    case PlyType::kInt8: {
-      std::int8_t v;
-      std::memcpy(&v, b, 1);
-      return v;
-    }
-    case PlyType::kUint8:
-      return b[0];
-    case PlyType::kInt16: {
-      std::int16_t v;
-      std::memcpy(&v, b, 2);
-      return v;
-    }
-    case PlyType::kUint16: {
-      std::uint16_t v;
-      std::memcpy(&v, b, 2);
-      return v;
-    }
-    case PlyType::kInt32: {
-      std::int32_t v;
-      std::memcpy(&v, b, 4);
-      return v;
-    }
-    case PlyType::kUint32: {
-      std::uint32_t v;
-      std::memcpy(&v, b, 4);
-      return v;
-    }
-    case PlyType::kFloat32: {
-      float v;
-      std::memcpy(&v, b, 4);
-      return v;
-    }
-    case PlyType::kFloat64: {
-      double v;
-      std::memcpy(&v, b, 8);
-      return v;
-    }
-  }
-  return 0;
-}
-
-struct PlyProperty {
-  std::string name;
-  PlyType type{PlyType::kFloat32};
-  bool is_list{false};
-  PlyType count_type{PlyType::kUint8};
-};
-
-struct PlyElement {
-  std::string name;
-  std::uint64_t count{0};
-  std::vector<PlyProperty> properties;
-  int line{0};  ///< Header line of the element.
-};
-
-}  // namespace
-
 PolygonSoup ReadPlySoup(std::string_view bytes, const std::string& name) {
-  Lines lines(bytes);
-  std::string_view line;
-  const auto strip_cr = [](std::string_view s) {
-    if (!s.empty() && s.back() == '\r') s.remove_suffix(1);
-    return s;
-  };
-  ATC_THROW_UNLESS(lines.Next(&line) && strip_cr(line) == "ply",
-                   name << ":1: not a PLY file (no 'ply' magic)");
-  enum class Format { kAscii, kBinaryLittle, kBinaryBig };
-  std::optional<Format> format;
-  std::vector<PlyElement> elements;
-  bool ended = false;
-  while (!ended && lines.Next(&line)) {
-    const std::vector<std::string_view> tok = SplitBlanks(line);
-    if (tok.empty()) continue;
-    const std::string at = At(name, lines.line_no());
-    const std::string_view key = tok[0];
-    if (key == "comment" || key == "obj_info") continue;
-    if (key == "end_header") {
-      ended = true;
-    } else if (key == "format") {
-      ATC_THROW_UNLESS(!format, at << "a second format line");
-      ATC_THROW_UNLESS(tok.size() == 3, at << "malformed format line");
-      if (tok[1] == "ascii") {
-        format = Format::kAscii;
-      } else if (tok[1] == "binary_little_endian") {
-        format = Format::kBinaryLittle;
-      } else if (tok[1] == "binary_big_endian") {
-        format = Format::kBinaryBig;
-      } else {
-        ATC_THROW_UNLESS(false, at << "unknown PLY format '" << tok[1].substr(0, 40) << "'");
-      }
-      ATC_THROW_UNLESS(tok[2] == "1.0",
-                       at << "unsupported PLY version '" << tok[2].substr(0, 40) << "'");
-    } else if (key == "element") {
-      std::int64_t count = 0;
-      ATC_THROW_UNLESS(tok.size() == 3 && ParseInteger(tok[2], &count) && count >= 0,
-                       at << "malformed element line (expected 'element <name> <count>')");
-      elements.push_back(
-          PlyElement{std::string(tok[1]), static_cast<std::uint64_t>(count), {}, lines.line_no()});
-    } else if (key == "property") {
-      ATC_THROW_UNLESS(!elements.empty(), at << "property before any element");
-      PlyProperty prop;
-      if (tok.size() == 5 && tok[1] == "list") {
-        const auto ct = ParsePlyType(tok[2]);
-        const auto it = ParsePlyType(tok[3]);
-        ATC_THROW_UNLESS(ct && it, at << "unknown list types '" << tok[2].substr(0, 40) << " "
-                                      << tok[3].substr(0, 40) << "'");
-        ATC_THROW_UNLESS(IsInteger(*ct),
-                         at << "list length type '" << tok[2] << "' is not an integer type");
-        prop = PlyProperty{std::string(tok[4]), *it, true, *ct};
-      } else {
-        ATC_THROW_UNLESS(tok.size() == 3, at << "malformed property line");
-        const auto t = ParsePlyType(tok[1]);
-        ATC_THROW_UNLESS(t, at << "unknown property type '" << tok[1].substr(0, 40) << "'");
-        prop = PlyProperty{std::string(tok[2]), *t, false, PlyType::kUint8};
-      }
-      elements.back().properties.push_back(std::move(prop));
-    } else {
-      ATC_THROW_UNLESS(false,
-                       at << "unknown header keyword '" << std::string(key.substr(0, 40)) << "'");
-    }
-  }
-  ATC_THROW_UNLESS(ended, name << ": PLY header has no end_header");
-  ATC_THROW_UNLESS(format.has_value(), name << ": PLY header has no format line");
+  const PlyHeader header = ParsePlyHeader(bytes, name);
+  const std::vector<PlyElement>& elements = header.elements;
 
   // The vertex element with x, y, z and the face element with its index list.
   std::size_t vertex_el = elements.size(), face_el = elements.size();
@@ -360,7 +197,7 @@ PolygonSoup ReadPlySoup(std::string_view bytes, const std::string& name) {
     for (std::size_t k = 0; k < elements[face_el].properties.size(); ++k) {
       const PlyProperty& p = elements[face_el].properties[k];
       if (p.name == "vertex_indices" || p.name == "vertex_index") {
-        ATC_THROW_UNLESS(p.is_list && IsInteger(p.type),
+        ATC_THROW_UNLESS(p.is_list && IsPlyIntegerType(p.type),
                          name << ": face property '" << p.name << "' must be a list of integers");
         index_list = static_cast<int>(k);
         break;
@@ -373,7 +210,8 @@ PolygonSoup ReadPlySoup(std::string_view bytes, const std::string& name) {
   PolygonSoup soup;
   std::vector<double> values;  // Scalar values of the current record, by property.
   std::vector<std::size_t> poly;
-  if (*format == Format::kAscii) {
+  if (header.format == PlyFormat::kAscii) {
+    Lines lines(bytes, header.data_offset, header.end_header_line);
     std::vector<std::string_view> tok;
     for (std::size_t e = 0; e <= last; ++e) {
       const PlyElement& el = elements[e];
@@ -434,15 +272,15 @@ PolygonSoup ReadPlySoup(std::string_view bytes, const std::string& name) {
     return soup;
   }
 
-  const bool swap = (*format == Format::kBinaryBig) != (std::endian::native == std::endian::big);
-  std::size_t offset = lines.pos();
+  const bool swap = PlyNeedsByteSwap(header.format);
+  std::size_t offset = header.data_offset;
   for (std::size_t e = 0; e <= last; ++e) {
     const PlyElement& el = elements[e];
     if (el.properties.empty()) continue;  // Records of no bytes.
     std::size_t min_record = 0;
     bool fixed = true;
     for (const PlyProperty& p : el.properties) {
-      min_record += p.is_list ? SizeOf(p.count_type) : SizeOf(p.type);
+      min_record += p.is_list ? PlyTypeSize(p.count_type) : PlyTypeSize(p.type);
       fixed = fixed && !p.is_list;
     }
     const std::size_t left = bytes.size() - offset;
@@ -468,25 +306,26 @@ PolygonSoup ReadPlySoup(std::string_view bytes, const std::string& name) {
       for (std::size_t k = 0; k < el.properties.size(); ++k) {
         const PlyProperty& prop = el.properties[k];
         if (!prop.is_list) {
-          need(SizeOf(prop.type), r);
-          values[k] = ReadBinary(bytes.data() + offset, prop.type, swap);
-          offset += SizeOf(prop.type);
+          need(PlyTypeSize(prop.type), r);
+          values[k] = ReadPlyBinaryValue(bytes.data() + offset, prop.type, swap);
+          offset += PlyTypeSize(prop.type);
           continue;
         }
-        need(SizeOf(prop.count_type), r);
-        const double n = ReadBinary(bytes.data() + offset, prop.count_type, swap);
-        offset += SizeOf(prop.count_type);
+        need(PlyTypeSize(prop.count_type), r);
+        const double n = ReadPlyBinaryValue(bytes.data() + offset, prop.count_type, swap);
+        offset += PlyTypeSize(prop.count_type);
         ATC_THROW_UNLESS(n >= 0, name << ": negative list length in '" << el.name << "' record "
                                       << r << " (byte offset " << record_offset << ")");
         const auto items = static_cast<std::size_t>(n);  // Exact: an integer type below 2^32.
-        const std::size_t item_size = SizeOf(prop.type);
+        const std::size_t item_size = PlyTypeSize(prop.type);
         ATC_THROW_UNLESS(items <= (bytes.size() - offset) / item_size,
                          name << ": binary data end inside '" << el.name << "' record " << r
                               << " (list of " << items << " at byte offset " << offset << ")");
         if (e == face_el && static_cast<int>(k) == index_list) {
           poly.clear();
           for (std::size_t i = 0; i < items; ++i) {
-            const double idx = ReadBinary(bytes.data() + offset + i * item_size, prop.type, swap);
+            const double idx =
+                ReadPlyBinaryValue(bytes.data() + offset + i * item_size, prop.type, swap);
             ATC_THROW_UNLESS(idx >= 0, name << ": face " << r << " (byte offset " << record_offset
                                             << "): negative vertex index " << idx);
             poly.push_back(static_cast<std::size_t>(idx));

@@ -37,7 +37,8 @@ PolygonSoup ReadOffSoup(std::string_view text, const std::string& name);
 /// PLY (ascii, binary_little_endian, binary_big_endian): element "vertex"
 /// with scalar x, y, z of any type and element "face" with an integer list
 /// "vertex_indices" (or "vertex_index"); other elements and properties are
-/// skipped. ASCII data hold one record per line.
+/// skipped. The header is atc::ParsePlyHeader's (shared with the point-cloud
+/// reader); ASCII data hold one record per line.
 /// @throws atc::Error naming the file and the header line, data line or
 ///         binary record.
 PolygonSoup ReadPlySoup(std::string_view bytes, const std::string& name);

@@ -197,6 +197,9 @@ TEST_F(MeshIo, PlyMeshesAsciiAndBinaryAndErrors) {
                                              "property float y\nproperty float z\n"
                                              "element face 1\nproperty int n\nend_header\n")),
               HasSubstr("face element has no vertex_indices list"));
+  EXPECT_THAT(ErrorOf(Write("c.ply", head + "element vertex 4294967296\n")),
+              HasSubstr("c.ply:3: bad element count '4294967296' (expected an integer in [0, "
+                        "4294967295])"));
   // A count of 4e9 faces in a few bytes fails without reserving for it.
   std::string tall =
       "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty double x\n"

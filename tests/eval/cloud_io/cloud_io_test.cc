@@ -147,6 +147,13 @@ TEST_F(CloudIoTest, PlyErrorsNameFileAndPlace) {
       ThrowsMessage<Error>(HasSubstr("no end_header")));
   EXPECT_THAT([&] { ReadPointCloud(Write("k.ply", "ply\nformat ascii 1.0\nbogus 1\n")); },
               ThrowsMessage<Error>(HasSubstr("k.ply:3: unknown header keyword 'bogus'")));
+  // The header rules are the mesh reader's (atc::ParsePlyHeader): one format
+  // line, integer counts.
+  EXPECT_THAT([&] { ReadPointCloud(Write("f.ply", "ply\nformat ascii 1.0\nformat ascii 1.0\n")); },
+              ThrowsMessage<Error>(HasSubstr("f.ply:3: a second format line")));
+  EXPECT_THAT(
+      [&] { ReadPointCloud(Write("n.ply", "ply\nformat ascii 1.0\nelement vertex 1.0\n")); },
+      ThrowsMessage<Error>(HasSubstr("n.ply:3: bad element count '1.0'")));
 }
 
 TEST_F(CloudIoTest, PlyNonFiniteIsErrorOrSkippedWithFlag) {

@@ -59,7 +59,8 @@ struct PointCloud {
 ///         missing, or a point is non-finite without skip_non_finite.
 PointCloud ReadPointCloud(const std::filesystem::path& path, const CloudReadOptions& options = {});
 
-/// Parses PLY bytes. `source_name` is used in messages.
+/// Parses PLY bytes: the header with atc::ParsePlyHeader (the mesh reader's
+/// too), then the x, y, z of element "vertex". `source_name` is used in messages.
 /// @throws atc::Error as ReadPointCloud.
 PointCloud ParsePlyCloud(std::string_view bytes, const std::string& source_name,
                          const CloudReadOptions& options = {});
