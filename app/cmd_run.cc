@@ -14,7 +14,6 @@
 #include <thread>
 
 #include "atc/calibration/calibration_file.h"
-#include "atc/common/error.h"
 #include "atc/control/modes.h"
 #include "atc/geometry/collision_world.h"
 #include "atc/hw/simulated_stage.h"

@@ -179,6 +179,12 @@ TEST_F(CliTest, RunSimulatedStageWritesCompleteTelemetry) {
   const auto bad = Run("run --config " + (dir_ / "bad.json").string() + " --duration-s 1");
   EXPECT_EQ(bad.code, 1);
   EXPECT_THAT(bad.err, HasSubstr("constraints"));
+  // A typo is an error naming the key, before any file is read.
+  WriteFileAtomically(dir_ / "typo.json",
+                      R"({"constraints": ["missing.obj"], "hand": "h.csv", "moters": "sim"})");
+  const auto typo = Run("run --config " + (dir_ / "typo.json").string() + " --duration-s 1");
+  EXPECT_EQ(typo.code, 1);
+  EXPECT_THAT(typo.err, HasSubstr("typo.json: unknown field 'moters'"));
 }
 
 }  // namespace
