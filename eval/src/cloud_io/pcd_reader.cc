@@ -1,4 +1,5 @@
-// PCD through PCL (ascii, binary, binary_compressed), with x, y, z of any
+// PCD: binary and binary_compressed through PCL, ascii decoded here (see
+// ReadPcdAscii); the header is checked here first. x, y, z of any
 // PCL datatype decoded to double.
 #include <charconv>
 #include <cmath>
@@ -13,7 +14,6 @@
 #include <pcl/console/print.h>
 #include <pcl/io/pcd_io.h>
 
-#include "atc/common/csv.h"
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
 #include "atc/common/text_tokens.h"
@@ -112,8 +112,10 @@ struct PcdHeader {
   std::size_t point_step{0};        ///< Sum of SIZE x COUNT, bytes.
   std::uint64_t points{0};
   Data data{Data::kAscii};
-  int body_first_line{0};  ///< 1-based line of the first data line.
-  std::string_view body;   ///< Everything after the DATA line.
+  int body_first_line{0};               ///< 1-based line of the first data line.
+  std::string_view body;                ///< Everything after the DATA line.
+  std::vector<std::string_view> names;  ///< FIELDS, as views into the file's bytes.
+  std::vector<std::uint64_t> counts;    ///< COUNT per field (1 when absent).
 };
 
 // Bounds that no real cloud reaches but that keep every product below in range.
@@ -127,6 +129,42 @@ constexpr std::uint64_t kMaxLzfExpansion = 88;
 bool ParseUnsigned(std::string_view token, std::uint64_t* value) {
   const auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), *value);
   return ec == std::errc() && ptr == token.data() + token.size();
+}
+
+// PCL 1.13's PCDReader::readHeader does not stop at DATA: it goes on reading
+// lines, skipping empty ones, and takes every line whose first word starts with
+// '#' or a header keyword as part of the header, until another line. So a data
+// section starting "POINTS 999999999999" made PCL allocate that many points,
+// "FIELDS a b c" renamed the fields, and a bare "DATA" threw
+// std::out_of_range. This finds the first such line after DATA (its 1-based
+// number), or 0; PCL's first word is read by operator>>, so it skips any
+// leading isspace.
+int FirstBodyLineTakenAsHeader(std::string_view body, int first_line) {
+  static constexpr std::string_view kPrefixes[] = {"#",      "VERSION",   "FIELDS", "COLUMNS",
+                                                   "SIZE",   "TYPE",      "COUNT",  "WIDTH",
+                                                   "HEIGHT", "VIEWPOINT", "POINTS", "DATA"};
+  const auto space = [](char c) {
+    return c == ' ' || c == '\t' || c == '\n' || c == '\v' || c == '\f' || c == '\r';
+  };
+  std::size_t pos = 0;
+  int line_no = first_line;
+  while (pos < body.size()) {
+    std::size_t eol = body.find('\n', pos);
+    if (eol == std::string_view::npos) eol = body.size();
+    const std::string_view line = body.substr(pos, eol - pos);
+    pos = eol + 1;
+    if (!line.empty()) {
+      std::size_t i = 0;
+      while (i < line.size() && space(line[i])) ++i;
+      const std::string_view word = line.substr(i);
+      bool header = false;
+      for (std::string_view k : kPrefixes) header = header || word.starts_with(k);
+      if (!header) return 0;
+      if (!word.starts_with("#")) return line_no;
+    }
+    ++line_no;
+  }
+  return 0;
 }
 
 // Validates the header lines (VERSION, FIELDS, SIZE, TYPE, COUNT, WIDTH,
@@ -147,6 +185,11 @@ PcdHeader CheckPcdHeader(std::string_view bytes, const std::string& path) {
     pos = eol + 1;
     ++line_no;
     const std::vector<std::string_view> tok = SplitBlanks(line);
+    // PCL skips empty lines but ends its header at a line of blanks alone,
+    // before the fields it would need (and then dereferences a null pointer).
+    ATC_THROW_UNLESS(line.empty() || !tok.empty(),
+                     path << ":" << line_no
+                          << ": a header line of blanks only (PCL would end the header there)");
     if (tok.empty() || tok[0].front() == '#') continue;
     const std::string_view key = tok[0];
     const std::size_t n = tok.size() - 1;
@@ -178,6 +221,7 @@ PcdHeader CheckPcdHeader(std::string_view bytes, const std::string& path) {
                        at << "FIELDS needs 1 to " << kMaxPcdFields << " names");
       have_fields = true;
       h.num_fields = n;
+      h.names.assign(tok.begin() + 1, tok.end());
     } else if (key == "SIZE") {
       list(&sizes);
     } else if (key == "TYPE") {
@@ -230,6 +274,10 @@ PcdHeader CheckPcdHeader(std::string_view bytes, const std::string& path) {
       have_data = true;
       h.body_first_line = line_no + 1;
       h.body = pos < bytes.size() ? bytes.substr(pos) : std::string_view{};
+      const int taken = FirstBodyLineTakenAsHeader(h.body, h.body_first_line);
+      ATC_THROW_UNLESS(taken == 0, path << ":" << taken
+                                        << ": data line starts with a PCD header keyword (PCL "
+                                           "would read it as part of the header)");
     } else {
       ATC_THROW_UNLESS(
           false, at << "unknown PCD header keyword '" << std::string(key.substr(0, 40)) << "'");
@@ -241,6 +289,7 @@ PcdHeader CheckPcdHeader(std::string_view bytes, const std::string& path) {
   ATC_THROW_UNLESS(width.has_value() && points.has_value(),
                    path << ": PCD header lacks WIDTH or POINTS");
   if (counts.empty()) counts.assign(h.num_fields, 1);
+  h.counts = counts;
   for (std::size_t i = 0; i < h.num_fields; ++i) {
     h.values_per_point += counts[i];
     h.point_step += sizes[i] * counts[i];
@@ -277,6 +326,85 @@ PcdHeader CheckPcdHeader(std::string_view bytes, const std::string& path) {
   return h;
 }
 
+// The ascii data section, decoded here rather than by PCL: PCL 1.13 maps a
+// malformed number to 0, pads a short line with zeros, counts a comment or a
+// line of blanks as a point of zeros (and then drops the last real point),
+// and splits "1,2,3" into one value, all with a warning only. Here every
+// non-empty line up to the POINTS-th is a point of FIELDS x COUNT numbers
+// separated by blanks, or an error naming its line; values are read as
+// written, in double, whatever the field's TYPE.
+PointCloud ReadPcdAscii(const PcdHeader& header, const std::string& path,
+                        const CloudReadOptions& options) {
+  static constexpr std::string_view kAxes[3] = {"x", "y", "z"};
+  std::size_t column[3] = {0, 0, 0};
+  bool found[3] = {false, false, false};
+  std::size_t offset = 0;
+  for (std::size_t k = 0; k < header.num_fields; ++k) {
+    for (int a = 0; a < 3; ++a) {
+      if (header.names[k] != kAxes[a]) continue;
+      ATC_THROW_UNLESS(header.counts[k] == 1, path << ": PCD field '" << header.names[k]
+                                                   << "' has COUNT " << header.counts[k]
+                                                   << " (expected 1)");
+      column[a] = offset;
+      found[a] = true;
+    }
+    offset += header.counts[k];
+  }
+  ATC_THROW_UNLESS(found[0] && found[1] && found[2], path << ": PCD has no x, y and z fields");
+
+  const double scale = UnitScale(options.unit);
+  const std::size_t n = static_cast<std::size_t>(header.points);
+  std::vector<Eigen::Vector3d> points;
+  PointCloud cloud;
+  cloud.format = "pcd";
+  std::size_t read = 0;
+  std::size_t pos = 0;
+  int line_no = header.body_first_line - 1;
+  const std::string_view body = header.body;
+  while (pos < body.size()) {
+    std::size_t eol = body.find('\n', pos);
+    if (eol == std::string_view::npos) eol = body.size();
+    const std::string_view line = body.substr(pos, eol - pos);
+    pos = eol + 1;
+    ++line_no;
+    if (line.empty()) continue;  // PCL skips exactly these.
+    const std::string at = path + ":" + std::to_string(line_no) + ": ";
+    ATC_THROW_UNLESS(read < n, at << "more data lines than the header's " << n << " points");
+    const std::vector<std::string_view> tok = SplitBlanks(line);
+    ATC_THROW_UNLESS(tok.size() == header.values_per_point,
+                     at << "expected " << header.values_per_point
+                        << " values per point (FIELDS x COUNT) separated by blanks, found "
+                        << tok.size());
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    for (std::size_t c = 0; c < tok.size(); ++c) {
+      double v = 0;
+      ATC_THROW_UNLESS(ParseDoubleToken(tok[c], &v), at << "value " << (c + 1) << " '"
+                                                        << std::string(tok[c].substr(0, 40))
+                                                        << "' is not a number");
+      for (int a = 0; a < 3; ++a) {
+        if (c == column[a]) p(a) = v;
+      }
+    }
+    if (!p.allFinite()) {
+      ATC_THROW_UNLESS(options.skip_non_finite,
+                       at << "point " << read
+                          << " has a non-finite coordinate (skip_non_finite / --skip-nan drops "
+                             "such points)");
+      cloud.skipped.push_back("line " + std::to_string(line_no));
+    } else {
+      points.push_back(scale * p);
+    }
+    ++read;
+  }
+  ATC_THROW_UNLESS(read == n,
+                   path << ": " << read << " data lines, the header says " << n << " points");
+  cloud.points_mm.resize(3, static_cast<Eigen::Index>(points.size()));
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    cloud.points_mm.col(static_cast<Eigen::Index>(i)) = points[i];
+  }
+  return cloud;
+}
+
 }  // namespace
 
 PointCloud ReadPcdCloud(const std::string& path, const CloudReadOptions& options) {
@@ -284,34 +412,7 @@ PointCloud ReadPcdCloud(const std::string& path, const CloudReadOptions& options
   const PcdHeader header = CheckPcdHeader(bytes, path);
   const std::size_t n = static_cast<std::size_t>(header.points);
 
-  // PCL maps a malformed ascii number to 0 and pads short lines with zeros
-  // (warning only), so the ascii body is checked strictly here, before PCL
-  // allocates POINTS points. Prefixing the header's line count keeps
-  // ParseNumericTable's line numbers true.
-  std::vector<int> point_lines;
-  if (header.data == PcdHeader::Data::kAscii) {
-    std::string text(static_cast<std::size_t>(header.body_first_line - 1), '\n');
-    text.append(header.body);
-    const NumericTable table = ParseNumericTable(text, path, {.skip_non_finite_rows = true});
-    ATC_THROW_UNLESS(table.num_columns == header.values_per_point,
-                     path << ":" << header.body_first_line << ": expected "
-                          << header.values_per_point << " values per point (FIELDS x COUNT), found "
-                          << table.num_columns);
-    ATC_THROW_UNLESS(table.rows() + table.skipped_lines.size() == n,
-                     path << ": " << (table.rows() + table.skipped_lines.size())
-                          << " data lines, the header says " << n << " points");
-    point_lines.reserve(n);
-    std::size_t a = 0;
-    std::size_t b = 0;
-    while (a < table.line_numbers.size() || b < table.skipped_lines.size()) {
-      if (b >= table.skipped_lines.size() ||
-          (a < table.line_numbers.size() && table.line_numbers[a] < table.skipped_lines[b])) {
-        point_lines.push_back(table.line_numbers[a++]);
-      } else {
-        point_lines.push_back(table.skipped_lines[b++]);
-      }
-    }
-  }
+  if (header.data == PcdHeader::Data::kAscii) return ReadPcdAscii(header, path, options);
 
   pcl::PCLPointCloud2 blob;
   int rc = 0;
@@ -358,14 +459,11 @@ PointCloud ReadPcdCloud(const std::string& path, const CloudReadOptions& options
       p(a) = ReadField(base + f.offset, f.datatype);
     }
     if (!p.allFinite()) {
-      const std::string where = point_lines.empty() ? path + ": point " + std::to_string(i)
-                                                    : path + ":" + std::to_string(point_lines[i]) +
-                                                          ": point " + std::to_string(i);
       ATC_THROW_UNLESS(options.skip_non_finite,
-                       where << " has a non-finite coordinate (skip_non_finite / --skip-nan "
-                                "drops such points)");
-      cloud.skipped.push_back(point_lines.empty() ? "point " + std::to_string(i)
-                                                  : "line " + std::to_string(point_lines[i]));
+                       path << ": point " << i
+                            << " has a non-finite coordinate (skip_non_finite / --skip-nan "
+                               "drops such points)");
+      cloud.skipped.push_back("point " + std::to_string(i));
       continue;
     }
     cloud.points_mm.col(kept++) = scale * p;

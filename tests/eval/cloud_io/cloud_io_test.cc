@@ -249,6 +249,52 @@ TEST_F(CloudIoTest, PcdAsciiMalformedLineIsAnErrorWithLine) {
   const PointCloud skipped = ReadPointCloud(nan, {.skip_non_finite = true});
   EXPECT_EQ(skipped.points_mm.cols(), 2);
   EXPECT_THAT(skipped.skipped, ::testing::ElementsAre("line 13"));
+
+  // PCL 1.13 counts each of these lines as a point of zeros and drops the
+  // last real point (or reads "1,2,3" as one value), with a warning only.
+  const auto error = [&](const std::string& name, const std::string& body) {
+    try {
+      ReadPointCloud(Write(name, header + body));
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_THAT(error("comment.pcd", "1 2 3\n# note\n4 5 6\n7 8 9\n"),
+              HasSubstr("comment.pcd:13: expected 3 values per point"));
+  EXPECT_THAT(error("comment3.pcd", "1 2 3\n# a b\n4 5 6\n7 8 9\n"),
+              HasSubstr("comment3.pcd:13: value 1 '#' is not a number"));
+  EXPECT_THAT(error("blanks.pcd", "1 2 3\n \t\n4 5 6\n7 8 9\n"),
+              HasSubstr("blanks.pcd:13: expected 3 values per point"));
+  EXPECT_THAT(error("crlf.pcd", "1 2 3\r\n\r\n4 5 6\r\n7 8 9\r\n"),
+              HasSubstr("crlf.pcd:13: expected 3 values per point"));
+  EXPECT_THAT(error("commas.pcd", "1,2,3\n4,5,6\n7,8,9\n"),
+              HasSubstr("commas.pcd:12: expected 3 values per point"));
+  EXPECT_THAT(error("names.pcd", "x y z\n1 2 3\n4 5 6\n"),
+              HasSubstr("names.pcd:12: value 1 'x' is not a number"));
+  EXPECT_THAT(error("more.pcd", "1 2 3\n4 5 6\n7 8 9\n1 1 1\n"),
+              HasSubstr("more.pcd:15: more data lines than the header's 3 points"));
+  // Empty lines are skipped (by PCL too), CRLF line ends are fine.
+  const PointCloud gaps = ReadPointCloud(Write("gaps.pcd", header + "1 2 3\n\n4 5 6\r\n7 8 9\n\n"));
+  ASSERT_EQ(gaps.points_mm.cols(), 3);
+  EXPECT_EQ(gaps.points_mm.col(2), Eigen::Vector3d(7, 8, 9));
+}
+
+// x, y, z are found among other fields and COUNTs, as PCL lays them out.
+TEST_F(CloudIoTest, PcdAsciiFindsXyzAmongOtherFields) {
+  const std::string header =
+      "VERSION 0.7\nFIELDS normal z rgb x y\nSIZE 4 4 4 8 4\nTYPE F F U F F\n"
+      "COUNT 3 1 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n";
+  const PointCloud c =
+      ReadPointCloud(Write("fields.pcd", header + "0 0 1 3 255 1 2\nnan 0 0 6 0 4 5\n"));
+  ASSERT_EQ(c.points_mm.cols(), 2);
+  EXPECT_EQ(c.points_mm.col(0), Eigen::Vector3d(1, 2, 3));
+  EXPECT_EQ(c.points_mm.col(1), Eigen::Vector3d(4, 5, 6));  // NaN elsewhere does not matter.
+  const std::string counted =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 2 1\nWIDTH 1\nHEIGHT 1\n"
+      "POINTS 1\nDATA ascii\n1 2 2 3\n";
+  EXPECT_THAT([&] { ReadPointCloud(Write("count.pcd", counted)); },
+              ThrowsMessage<Error>(HasSubstr("count.pcd: PCD field 'y' has COUNT 2")));
 }
 
 // The PCD header is checked before PCL reads the file: PCL 1.13 dereferences
@@ -293,6 +339,51 @@ TEST_F(CloudIoTest, PcdHeaderIsCheckedBeforePclReadsTheFile) {
   std::memcpy(sizes.data(), expand, sizeof(expand));
   EXPECT_THAT(error("z.pcd", header("3", "binary_compressed") + sizes),
               HasSubstr("cannot decompress to 36 bytes"));
+}
+
+// PCL 1.13 keeps reading header lines after DATA (tests/fuzz/regressions/
+// cloud_pcd/points_after_data.pcd): a data section starting with a header
+// keyword would resize, rename or throw inside PCL, so it is refused with the
+// line. A data section that merely starts with blank bytes is still read.
+TEST_F(CloudIoTest, PcdDataThatPclWouldTakeForHeaderIsRefused) {
+  const std::string header =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\n"
+      "POINTS 1\nDATA binary\n";
+  const auto file_error = [&](const std::string& name, const std::string& bytes) {
+    try {
+      ReadPointCloud(Write(name, bytes));
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const auto error = [&](const std::string& name, const std::string& body) {
+    return file_error(name, header + body);
+  };
+  EXPECT_THAT(error("points.pcd", "POINTS 999999999999\n"),
+              HasSubstr("points.pcd:10: data line starts with a PCD header keyword"));
+  EXPECT_THAT(error("fields.pcd", "\n\n \vFIELDS a b c\n"),
+              HasSubstr("fields.pcd:12: data line starts with a PCD header keyword"));
+  EXPECT_THAT(error("comment.pcd", "# note\nDATA\n"),
+              HasSubstr("comment.pcd:11: data line starts with a PCD header keyword"));
+  EXPECT_THAT(error("data.pcd", "DATAxyz\n"), HasSubstr("data.pcd:10:"));
+  // PCL ends the header at a line of blanks (here before FIELDS), a CRLF
+  // file's empty line included.
+  const std::string data(12, '\0');
+  EXPECT_THAT(file_error("blank.pcd", "# .PCD\n\t\n" + header + data),
+              HasSubstr("blank.pcd:2: a header line of blanks only"));
+  EXPECT_THAT(file_error("crlf.pcd", "# .PCD\r\n\r\n" + header + data),
+              HasSubstr("crlf.pcd:2: a header line of blanks only"));
+  EXPECT_EQ(file_error("empty_line.pcd", "# .PCD\n\n" + header + data), "no error");
+
+  // 1, 2, 3 as float32: the first float's bytes hold no newline, so PCL's
+  // header loop stops on that line and the data is read.
+  std::string body(12, '\0');
+  const float xyz[3] = {1.0F, 2.0F, 3.0F};
+  std::memcpy(body.data(), xyz, sizeof(xyz));
+  const PointCloud ok = ReadPointCloud(Write("ok.pcd", header + body));
+  ASSERT_EQ(ok.points_mm.cols(), 1);
+  EXPECT_EQ(ok.points_mm.col(0), Eigen::Vector3d(1, 2, 3));
 }
 
 // PLY counts are claims about the data: a short file fails with the "data
