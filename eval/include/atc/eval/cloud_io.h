@@ -1,7 +1,7 @@
 #pragma once
 /// @file
-/// Point clouds as labs export them: PCD (PCL; ascii, binary and
-/// binary_compressed), PLY (own reader: ascii, binary_little_endian and
+/// Point clouds as labs export them: PCD (ascii; binary and binary_compressed
+/// through PCL), PLY (own reader: ascii, binary_little_endian and
 /// binary_big_endian, any scalar type for x, y, z, including double) and
 /// delimited text (.csv, .txt, .xyz, .asc: comma, semicolon, tab or blanks,
 /// with or without a header). Coordinates come back in millimetres.
@@ -13,9 +13,13 @@
 ///
 /// Why not PCL for PLY: PCL 1.13's loadPLYFile<PointXYZ> reports success on a
 /// PLY with `property double x` but returns every point as (0, 0, 0) (see
-/// also PCL issues #2301, #5639). PCL's ASCII PCD reader turns a malformed
-/// number into 0 and a short line into zeros with only a console warning,
-/// so ASCII PCD data are validated line by line before PCL decodes them.
+/// also PCL issues #2301, #5639). Why not PCL for ASCII PCD: PCL 1.13 turns
+/// a malformed number into 0, a short line into zeros, and a comment or blank
+/// line inside the data into a point of zeros (dropping the last real one),
+/// each with only a console warning; here every data line is a point or an
+/// error naming the line. Every PCD header is checked before PCL sees the
+/// file (PCL trusts it: POINTS is allocated up front, and keyword lines after
+/// DATA are still read as header).
 
 #include <filesystem>
 #include <span>
