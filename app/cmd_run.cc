@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "atc/calibration/calibration_file.h"
+#include "atc/common/error.h"
 #include "atc/control/modes.h"
 #include "atc/geometry/collision_world.h"
 #include "atc/hw/simulated_stage.h"
@@ -89,7 +90,16 @@ void Run(const RunArgs& args) {
   pipeline::PipelineCalibration calibration;
   double radius = cfg.radius_mm;
   if (cfg.calibration) {
-    const auto cal = calibration::ReadCalibrationFile(rel(*cfg.calibration));
+    const fs::path cal_path = rel(*cfg.calibration);
+    const auto cal = calibration::ReadCalibrationFile(cal_path);
+    // Silently taking one of two disagreeing radii could let a larger burr
+    // than the controller's sphere into the constraints.
+    const bool agree = !cfg.radius_mm_given || std::abs(cal.burr_radius_mm - cfg.radius_mm) <= 1e-3;
+    ATC_THROW_UNLESS(
+        agree, args.config << ": radius_mm = " << cfg.radius_mm << " mm but the calibration "
+                           << cal_path.string() << " has burr_radius_mm = " << cal.burr_radius_mm
+                           << ": remove radius_mm (the calibration's is used) or make them "
+                              "agree within 1 um");
     calibration.X_CD = cal.X_CA;
     calibration.p_DH_D = cal.r_A_mm;
     radius = cal.burr_radius_mm;

@@ -177,6 +177,7 @@ RunConfig ParseRunConfig(std::string_view text, const std::string& source) {
   // The ranges are those of the options the values end up in (PipelineOptions,
   // LoopOptions, SimulatedCameraOptions), so a parsed config never fails there.
   c.radius_mm = f.Number("radius_mm", c.radius_mm, 0, true, 50, false, "in (0, 50] mm");
+  c.radius_mm_given = f.Has("radius_mm");
   if (f.Has("calibration")) c.calibration = f.String("calibration", "");
 
   const std::string motors = f.String("motors", "sim");
@@ -257,7 +258,8 @@ std::string FormatRunConfig(const RunConfig& c) {
   if (!c.comment.empty()) j["comment"] = c.comment;
   j["constraints"] = c.constraints;
   j["mode"] = std::string(control::ToString(c.mode));
-  j["radius_mm"] = c.radius_mm;
+  // Only when given: with a calibration, a written radius must agree with it.
+  if (c.radius_mm_given) j["radius_mm"] = c.radius_mm;
   if (c.calibration) j["calibration"] = *c.calibration;
   j["motors"] =
       c.motors == MotorBackend::kSim ? std::string("sim") : "socketcan:" + c.can_interface;

@@ -10,7 +10,7 @@
 ///     "comment": "free text, ignored",
 ///     "constraints": ["pocket.obj"],        // mesh files, at least one
 ///     "mode": "EM",                          // PCM | EM | SM (any case)
-///     "radius_mm": 2.5,                      // (0, 50]; a calibration's burr radius wins
+///     "radius_mm": 2.5,                      // (0, 50]; must agree with a calibration's
 ///     "calibration": "cal.json",             // X_CA, r_A, burr radius (optional)
 ///     "motors": "sim",                       // sim | socketcan:IFACE
 ///     "stage_config": "stage.json",          // socketcan only (app/stage_config.h)
@@ -58,8 +58,12 @@ struct RunConfig {
   /// "constraints": mesh files as written. Required and non-empty in a file.
   std::vector<std::string> constraints{};
   control::Mode mode{control::Mode::kEm};  ///< "mode".
-  /// "radius_mm": burr radius, mm; replaced by the calibration's when one is given.
+  /// "radius_mm": burr radius, mm. With a calibration, the calibration's burr
+  /// radius is used, and `atc run` refuses a radius_mm that differs from it
+  /// by more than 1 um (a burr larger than the controller's sphere mills into
+  /// the constraints).
   double radius_mm{2.5};
+  bool radius_mm_given{false};               ///< "radius_mm" was in the file.
   std::optional<std::string> calibration{};  ///< "calibration" file as written.
 
   MotorBackend motors{MotorBackend::kSim};    ///< "motors".

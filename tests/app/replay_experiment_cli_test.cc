@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <sys/wait.h>
 
+#include "atc/calibration/calibration_file.h"
 #include "atc/common/csv.h"
 #include "atc/common/file_io.h"
 #include "atc/geometry/collision_world.h"
@@ -185,6 +186,34 @@ TEST_F(CliTest, RunSimulatedStageWritesCompleteTelemetry) {
   const auto typo = Run("run --config " + (dir_ / "typo.json").string() + " --duration-s 1");
   EXPECT_EQ(typo.code, 1);
   EXPECT_THAT(typo.err, HasSubstr("typo.json: unknown field 'moters'"));
+}
+
+// The calibration's burr radius is used; a radius_mm in the config that
+// disagrees with it is refused rather than silently replaced.
+TEST_F(CliTest, RunRefusesARadiusThatDisagreesWithTheCalibration) {
+  calibration::CalibrationData cal;
+  cal.burr_radius_mm = 3.0;
+  cal.created = calibration::CurrentUtcTimestamp();
+  calibration::WriteCalibrationFile(dir_ / "cal.json", cal);
+  const std::string files =
+      "\"constraints\": [\"" + fs::absolute("datasets/replay/cuboid_pocket.obj").string() +
+      "\"], \"hand\": \"" + fs::absolute("datasets/replay/home.csv").string() +
+      "\", \"calibration\": \"cal.json\"";
+  WriteFileAtomically(dir_ / "disagree.json", "{" + files + ", \"radius_mm\": 2.5}");
+  const auto r = Run("run --config " + (dir_ / "disagree.json").string() + " --duration-s 0.1");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("radius_mm = 2.5 mm but the calibration"));
+  EXPECT_THAT(r.err, HasSubstr("burr_radius_mm = 3"));
+  // Agreeing, or left out: the run goes ahead.
+  WriteFileAtomically(dir_ / "agree.json", "{" + files + ", \"radius_mm\": 3.0}");
+  const fs::path tlm = dir_ / "agree.atctlm";
+  const auto ok = Run("run --config " + (dir_ / "agree.json").string() +
+                      " --duration-s 0.1 --telemetry " + tlm.string());
+  EXPECT_EQ(ok.code, 0) << ok.err;
+  WriteFileAtomically(dir_ / "left_out.json", "{" + files + "}");
+  const auto left_out = Run("run --config " + (dir_ / "left_out.json").string() +
+                            " --duration-s 0.1 --telemetry " + tlm.string());
+  EXPECT_EQ(left_out.code, 0) << left_out.err;
 }
 
 }  // namespace

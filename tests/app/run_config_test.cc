@@ -43,6 +43,7 @@ TEST(RunConfig, EveryFieldHasItsDefault) {
   EXPECT_EQ(c.constraints, std::vector<std::string>{"pocket.obj"});
   EXPECT_EQ(c.mode, control::Mode::kEm);
   EXPECT_EQ(c.radius_mm, 2.5);
+  EXPECT_FALSE(c.radius_mm_given);
   EXPECT_FALSE(c.calibration.has_value());
   EXPECT_EQ(c.motors, MotorBackend::kSim);
   EXPECT_EQ(c.can_interface, "");
@@ -88,6 +89,7 @@ TEST(RunConfig, EveryFieldIsRead) {
   EXPECT_EQ(c.constraints, (std::vector<std::string>{"a.stl", "/abs/b.obj"}));
   EXPECT_EQ(c.mode, control::Mode::kSm);
   EXPECT_EQ(c.radius_mm, 3.25);
+  EXPECT_TRUE(c.radius_mm_given);
   EXPECT_EQ(c.calibration, "cal.json");
   EXPECT_EQ(c.motors, MotorBackend::kSocketCan);
   EXPECT_EQ(c.can_interface, "vcan0");
@@ -320,7 +322,10 @@ TEST(RunConfig, RandomConfigsRoundTrip) {
     c.comment = pick({"", "a comment", "\u00e9\u00e8 \"quoted\""});
     c.constraints.assign(1 + static_cast<std::size_t>(u(rng) * 3), pick({"a.obj", "/m/b.stl"}));
     c.mode = static_cast<control::Mode>(static_cast<int>(u(rng) * 3) % 3);
-    c.radius_mm = 1e-3 + 49.9 * u(rng);
+    if (u(rng) < 0.7) {
+      c.radius_mm = 1e-3 + 49.9 * u(rng);
+      c.radius_mm_given = true;
+    }
     if (u(rng) < 0.5) c.calibration = pick({"cal.json", "../c/cal.json"});
     if (u(rng) < 0.5) {
       c.motors = MotorBackend::kSocketCan;
