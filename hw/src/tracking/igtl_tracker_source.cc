@@ -116,6 +116,9 @@ void IgtlTrackerOptions::Validate() const {
       finite(rotation_tolerance) && rotation_tolerance > 0.0 && rotation_tolerance < 0.5,
       "IgtlTrackerOptions.rotation_tolerance = " << rotation_tolerance << ": must be in (0, 0.5)");
   ATC_THROW_UNLESS(
+      finite(max_translation_mm) && max_translation_mm > 0.0,
+      "IgtlTrackerOptions.max_translation_mm = " << max_translation_mm << ": must be > 0");
+  ATC_THROW_UNLESS(
       finite(connect_timeout_s) && connect_timeout_s > 0.0,
       "IgtlTrackerOptions.connect_timeout_s = " << connect_timeout_s << ": must be > 0");
   ATC_THROW_UNLESS(finite(reconnect_min_backoff_s) && reconnect_min_backoff_s > 0.0,
@@ -569,6 +572,14 @@ void IgtlTrackerSource::Impl::Publish(TrackedBody body, const oigtl::Matrix34* m
       std::ostringstream m;
       m << TrackedBodyName(body) << ": rotation is not rigid (|R^T R - I| = " << error
         << ", det = " << R.determinant() << ")";
+      Fail(&IgtlTrackerStats::rejected_poses, m.str());
+      return;
+    }
+    const double reach = matrix->col(3).cwiseAbs().maxCoeff();
+    if (!(reach <= options.max_translation_mm)) {
+      std::ostringstream m;
+      m << TrackedBodyName(body) << ": translation component " << reach
+        << " mm exceeds max_translation_mm = " << options.max_translation_mm;
       Fail(&IgtlTrackerStats::rejected_poses, m.str());
       return;
     }

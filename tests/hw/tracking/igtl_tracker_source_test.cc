@@ -646,6 +646,12 @@ TEST(IgtlTrackerSource, MalformedInputIsCountedAndSurvived) {
   ASSERT_TRUE(c.server.Send(TransformMsg("DeviceToTracker", scaled)));
   expect_still_receiving("non-rigid");
   EXPECT_EQ(c.source.stats().rejected_poses, 1u);
+  // So is a translation no tracker measures (float32 allows 3e38 mm).
+  Pose far = RandomPose(rng);
+  far.p = Eigen::Vector3d(0, 2e4, 0);
+  ASSERT_TRUE(c.server.Send(TransformMsg("DeviceToTracker", far)));
+  expect_still_receiving("far");
+  EXPECT_EQ(c.source.stats().rejected_poses, 2u);
 
   // Unknown types (e.g. a 100 kB IMAGE) are skipped by size.
   ASSERT_TRUE(c.server.SendRaw(encode("IMAGE", std::vector<std::uint8_t>(100000, 0x55))));
@@ -840,6 +846,9 @@ TEST(IgtlTrackerSource, ValidateNamesFieldAndRule) {
   o = Options(18944);
   o.outgoing_header_version = 3;
   expect_throw(o, "outgoing_header_version");
+  o = Options(18944);
+  o.max_translation_mm = 0.0;
+  expect_throw(o, "max_translation_mm");
   o = Options(18944);
   o.max_parsed_body_bytes = 10;
   expect_throw(o, "max_parsed_body_bytes");

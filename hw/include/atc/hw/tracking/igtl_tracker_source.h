@@ -89,6 +89,11 @@ struct IgtlTrackerOptions {
   /// Largest accepted max_ij |R^T R - I| of a received rotation (float32
   /// matrices are re-orthonormalised; larger errors are rejected).
   double rotation_tolerance{1e-3};
+  /// Largest accepted |translation| component, mm. float32 carries values up
+  /// to 3e38; no tracker measures beyond a few metres, so a larger one is a
+  /// corrupt or mis-scaled pose (metres sent as mm would pass, and must be
+  /// caught by the registration) and is rejected like a non-rigid one.
+  double max_translation_mm{1e4};
 
   double connect_timeout_s{1.0};
   double reconnect_min_backoff_s{0.05};  ///< First retry delay [s].
@@ -130,7 +135,7 @@ struct IgtlTrackerStats {
   std::uint64_t crc_errors{0};
   std::uint64_t malformed_bodies{0};    ///< Sizes, metadata, NaN, oversize.
   std::uint64_t truncated_messages{0};  ///< Connection closed mid-message.
-  std::uint64_t rejected_poses{0};      ///< Non-rigid matrices.
+  std::uint64_t rejected_poses{0};      ///< Non-rigid matrices, implausible translations.
   std::uint64_t clock_mismatches{0};    ///< kSenderTime fallbacks.
   /// Sender-to-receiver delay on CLOCK_REALTIME over messages with a stamp
   /// [s]; meaningful only with synchronised clocks.
