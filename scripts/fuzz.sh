@@ -7,6 +7,9 @@
 #   usage: scripts/fuzz.sh [seconds per target]     (default 30, or $ATC_FUZZ_SECONDS)
 #   env:   ATC_FUZZ_TARGETS="json plan"  run only these targets
 #          ATC_FUZZ_JOBS=2               run this many targets at once (default 1)
+#          ATC_FUZZ_SEED=1               libFuzzer's -seed (default: a random seed per run);
+#                                        .ci/run fixes it so that a commit's CI run can be
+#                                        repeated here (same mutations, as far as time allows)
 # Per target, tests/fuzz/<target>.dict and tests/fuzz/<target>.options (one
 # libFuzzer flag per line, e.g. -max_len=2048; later flags win) are used when present.
 # Work files (corpus copies, logs, crash artifacts) go to build/fuzz/run/;
@@ -41,6 +44,7 @@ run_one() {
   fi
   local args=(-max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1
               -artifact_prefix="$dir/artifacts/")
+  [[ -n ${ATC_FUZZ_SEED:-} ]] && args+=(-seed="$ATC_FUZZ_SEED")
   [[ -f tests/fuzz/$t.dict ]] && args+=(-dict="tests/fuzz/$t.dict")
   if [[ -f tests/fuzz/$t.options ]]; then
     while read -r opt; do args+=("$opt"); done < <(sed -e 's/#.*//' -e '/^[[:space:]]*$/d' "tests/fuzz/$t.options")
