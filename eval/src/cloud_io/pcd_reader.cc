@@ -131,6 +131,16 @@ bool ParseUnsigned(std::string_view token, std::uint64_t* value) {
   return ec == std::errc() && ptr == token.data() + token.size();
 }
 
+// A token for an error message: bytes outside printable ASCII become '?', so
+// binary junk cannot break the one-line error.
+std::string Printable(std::string_view token) {
+  std::string out(token);
+  for (char& ch : out) {
+    if (ch < 0x20 || ch > 0x7E) ch = '?';
+  }
+  return out;
+}
+
 // PCL 1.13's PCDReader::readHeader does not stop at DATA: it goes on reading
 // lines, skipping empty ones, and takes every line whose first word starts with
 // '#' or a header keyword as part of the header, until another line. So a data
@@ -201,8 +211,9 @@ PcdHeader CheckPcdHeader(std::string_view bytes, const std::string& path) {
                        at << key << " has " << n << " values for " << h.num_fields << " FIELDS");
       for (std::size_t i = 1; i <= n; ++i) {
         std::uint64_t v = 0;
-        ATC_THROW_UNLESS(ParseUnsigned(tok[i], &v),
-                         at << key << " value '" << tok[i] << "' is not a non-negative integer");
+        ATC_THROW_UNLESS(ParseUnsigned(tok[i], &v), at << key << " value '"
+                                                       << Printable(tok[i].substr(0, 40))
+                                                       << "' is not a non-negative integer");
         out->push_back(v);
       }
     };
@@ -236,8 +247,8 @@ PcdHeader CheckPcdHeader(std::string_view bytes, const std::string& path) {
         const bool ok = (c == 'F' && (z == 4 || z == 8)) ||
                         ((c == 'I' || c == 'U') && (z == 1 || z == 2 || z == 4 || z == 8)) ||
                         (c == 'B' && z == 1);
-        ATC_THROW_UNLESS(ok, at << "field " << (i + 1) << ": TYPE '" << t << "' with SIZE " << z
-                                << " (expected F 4|8, I or U 1|2|4|8, B 1)");
+        ATC_THROW_UNLESS(ok, at << "field " << (i + 1) << ": TYPE '" << Printable(t.substr(0, 40))
+                                << "' with SIZE " << z << " (expected F 4|8, I or U 1|2|4|8, B 1)");
         types.push_back(c);
       }
     } else if (key == "COUNT") {
@@ -257,7 +268,8 @@ PcdHeader CheckPcdHeader(std::string_view bytes, const std::string& path) {
       for (std::size_t i = 1; i <= n; ++i) {
         double v = 0;
         ATC_THROW_UNLESS(ParseDoubleToken(tok[i], &v) && std::isfinite(v),
-                         at << "VIEWPOINT value '" << tok[i] << "' is not a finite number");
+                         at << "VIEWPOINT value '" << Printable(tok[i].substr(0, 40))
+                            << "' is not a finite number");
       }
     } else if (key == "DATA") {
       ATC_THROW_UNLESS(n == 1, at << "DATA needs one of ascii, binary, binary_compressed");
@@ -268,7 +280,7 @@ PcdHeader CheckPcdHeader(std::string_view bytes, const std::string& path) {
       } else if (tok[1] == "binary_compressed") {
         h.data = PcdHeader::Data::kBinaryCompressed;
       } else {
-        ATC_THROW_UNLESS(false, at << "unknown DATA '" << tok[1]
+        ATC_THROW_UNLESS(false, at << "unknown DATA '" << Printable(tok[1].substr(0, 40))
                                    << "' (expected ascii, binary, binary_compressed)");
       }
       have_data = true;
@@ -279,8 +291,8 @@ PcdHeader CheckPcdHeader(std::string_view bytes, const std::string& path) {
                                         << ": data line starts with a PCD header keyword (PCL "
                                            "would read it as part of the header)");
     } else {
-      ATC_THROW_UNLESS(
-          false, at << "unknown PCD header keyword '" << std::string(key.substr(0, 40)) << "'");
+      ATC_THROW_UNLESS(false,
+                       at << "unknown PCD header keyword '" << Printable(key.substr(0, 40)) << "'");
     }
   }
   ATC_THROW_UNLESS(have_data, path << ": not a PCD file (no DATA line)");
@@ -368,28 +380,29 @@ PointCloud ReadPcdAscii(const PcdHeader& header, const std::string& path,
     pos = eol + 1;
     ++line_no;
     if (line.empty()) continue;  // PCL skips exactly these.
-    const std::string at = path + ":" + std::to_string(line_no) + ": ";
-    ATC_THROW_UNLESS(read < n, at << "more data lines than the header's " << n << " points");
+    // Only built for a message (ATC_THROW_UNLESS evaluates it on failure).
+    const auto at = [&] { return path + ":" + std::to_string(line_no) + ": "; };
+    ATC_THROW_UNLESS(read < n, at() << "more data lines than the header's " << n << " points");
     const std::vector<std::string_view> tok = SplitBlanks(line);
     ATC_THROW_UNLESS(tok.size() == header.values_per_point,
-                     at << "expected " << header.values_per_point
-                        << " values per point (FIELDS x COUNT) separated by blanks, found "
-                        << tok.size());
+                     at() << "expected " << header.values_per_point
+                          << " values per point (FIELDS x COUNT) separated by blanks, found "
+                          << tok.size());
     Eigen::Vector3d p = Eigen::Vector3d::Zero();
     for (std::size_t c = 0; c < tok.size(); ++c) {
       double v = 0;
-      ATC_THROW_UNLESS(ParseDoubleToken(tok[c], &v), at << "value " << (c + 1) << " '"
-                                                        << std::string(tok[c].substr(0, 40))
-                                                        << "' is not a number");
+      ATC_THROW_UNLESS(ParseDoubleToken(tok[c], &v), at() << "value " << (c + 1) << " '"
+                                                          << Printable(tok[c].substr(0, 40))
+                                                          << "' is not a number");
       for (int a = 0; a < 3; ++a) {
         if (c == column[a]) p(a) = v;
       }
     }
     if (!p.allFinite()) {
       ATC_THROW_UNLESS(options.skip_non_finite,
-                       at << "point " << read
-                          << " has a non-finite coordinate (skip_non_finite / --skip-nan drops "
-                             "such points)");
+                       at() << "point " << read
+                            << " has a non-finite coordinate (skip_non_finite / --skip-nan drops "
+                               "such points)");
       cloud.skipped.push_back("line " + std::to_string(line_no));
     } else {
       points.push_back(scale * p);

@@ -272,6 +272,8 @@ TEST_F(CloudIoTest, PcdAsciiMalformedLineIsAnErrorWithLine) {
               HasSubstr("commas.pcd:12: expected 3 values per point"));
   EXPECT_THAT(error("names.pcd", "x y z\n1 2 3\n4 5 6\n"),
               HasSubstr("names.pcd:12: value 1 'x' is not a number"));
+  EXPECT_THAT(error("junk.pcd", "1 2 3\n4 \x01\x7f 6\n7 8 9\n"), HasSubstr("junk.pcd:13: value 2 '?"
+                                                                           "?' is not a number"));
   EXPECT_THAT(error("more.pcd", "1 2 3\n4 5 6\n7 8 9\n1 1 1\n"),
               HasSubstr("more.pcd:15: more data lines than the header's 3 points"));
   // Empty lines are skipped (by PCL too), CRLF line ends are fine.
