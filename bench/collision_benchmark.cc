@@ -242,10 +242,11 @@ void ControllerIteration(benchmark::State& state, const Scene& scene,
                          const atc::control::PositionControllerOptions& options = {}) {
   atc::control::PositionController ctrl(scene.world.get(), options);
   ctrl.Step(scene.sweeps.front().first);  // Where the recording started: free.
-  std::vector<double> us;
+  std::vector<double> us, tested_counts;
   us.reserve(1 << 16);
+  tested_counts.reserve(1 << 16);
   std::size_t i = 0;
-  double sweeps = 0, cached = 0, gathers = 0, contact = 0, special = 0;
+  double sweeps = 0, cached = 0, gathers = 0, contact = 0, special = 0, tested = 0;
   for (auto _ : state) {
     const Vector3d& home = scene.homes[i++ % scene.homes.size()];
     const auto t0 = std::chrono::steady_clock::now();
@@ -257,6 +258,8 @@ void ControllerIteration(benchmark::State& state, const Scene& scene,
     gathers += o.gathered;
     contact += o.status != atc::control::ControlStatus::kFree;
     special += o.special_case;
+    tested += o.triangles_tested;
+    tested_counts.push_back(o.triangles_tested);
     us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
   }
   ReportPercentiles(state, us);
@@ -264,6 +267,13 @@ void ControllerIteration(benchmark::State& state, const Scene& scene,
   state.counters["sweeps_per_iteration"] = sweeps / n;
   state.counters["cached_sweep_fraction"] = sweeps > 0 ? cached / sweeps : 0.0;
   state.counters["gathers_per_iteration"] = gathers / n;
+  state.counters["triangles_tested_per_iteration"] = tested / n;
+  // The work of the tail without the timer's noise: the p99 of the per-iteration count.
+  if (!tested_counts.empty()) {
+    std::sort(tested_counts.begin(), tested_counts.end());
+    state.counters["triangles_tested_p99"] = tested_counts[std::min(
+        tested_counts.size() - 1, static_cast<std::size_t>(0.99 * tested_counts.size()))];
+  }
   // What the trajectory asks of the controller: iterations not simply free,
   // and those whose move came from the special cases of Sec. 2.5.4.
   state.counters["contact_fraction"] = contact / n;
@@ -341,6 +351,21 @@ void BM_TimerNoise(benchmark::State& state) {
     us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
   }
   ReportPercentiles(state, us);
+  // The work is fixed, so a run well above the median was interrupted: how
+  // often that happens (per microsecond of work) and what it adds.
+  if (us.empty()) return;
+  const double median = us[us.size() / 2];
+  std::vector<double> excess;
+  for (double u : us) {
+    if (u > 1.5 * median) excess.push_back(u - median);
+  }
+  state.counters["interrupted_fraction"] = static_cast<double>(excess.size()) / us.size();
+  if (!excess.empty()) {
+    std::sort(excess.begin(), excess.end());
+    state.counters["interrupt_us"] = excess[excess.size() / 2];
+    state.counters["us_between_interrupts"] =
+        median * static_cast<double>(us.size()) / static_cast<double>(excess.size());
+  }
 }
 
 void BM_BvhBuild(benchmark::State& state) {
@@ -522,7 +547,13 @@ const bool kDatasetBenchmarksRegistered = [] {
 #endif
 BENCHMARK(BM_ControllerIteration_Best3)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMicrosecond);
 // Chains of 250 to 2,000 square roots: about 2.2 to 17 us here.
-BENCHMARK(BM_TimerNoise)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TimerNoise)
+    ->Arg(250)
+    ->Arg(500)
+    ->Arg(800)
+    ->Arg(1000)
+    ->Arg(2000)
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_BvhBuild)
     ->Arg(1000)
     ->Arg(10000)

@@ -99,6 +99,7 @@ const ControlOutput& PositionController::Step(const Eigen::Vector3d& home) noexc
   out.rank = 0;
   out.sweeps = 0;
   out.cached_sweeps = 0;
+  out.triangles_tested = 0;
   out.gathered = false;
   out.special_case = false;
   out.num_normals = 0;
@@ -162,6 +163,7 @@ const ControlOutput& PositionController::Step(const Eigen::Vector3d& home) noexc
     world_->SweepSphere(from, to, radius, cache, &sweep_, sweep_options);
     ++out.sweeps;
     out.cached_sweeps += sweep_.from_cache ? 1 : 0;
+    out.triangles_tested += sweep_.triangles_tested;
   };
 
   // Adds a distinct move plane normal; returns false when full.

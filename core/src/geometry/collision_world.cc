@@ -566,7 +566,9 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   const double inflate = touch;
 
   double s_best = kInf;
-  // Upper end of the factors the current pass searches (see the prefix pass below).
+  // The factors [s_from, s_cap] the current pass searches for a first contact
+  // (see the prefix pass and the cache below).
+  double s_from = 0.0;
   double s_cap = 1.0;
   auto add_contact = [&](double s, const Eigen::Vector3d& eta, const Eigen::Vector3d& point,
                          std::int32_t id, ContactFeature feature) {
@@ -621,7 +623,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
     const bool outside_flat = ((v - inflate) * m_zero_weight).maxCoeff() > 0.0;
     const Eigen::Array3d ta = (below - inflate) * inv.array();
     const Eigen::Array3d tb = (inflate - above) * inv.array();
-    const double t0 = std::max(0.0, ta.min(tb).maxCoeff());
+    const double t0 = std::max(s_from, ta.min(tb).maxCoeff());
     const double t1 = std::min(t_max, (ta.max(tb) + m_zero_big).minCoeff());
     const double reach = inflate + t_max * m_len;
     // int, not bool, operands: no short circuit (one branch), no clang warning.
@@ -648,6 +650,8 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
     return true;
   };
 
+  // The centre at s_from.
+  Eigen::Vector3d l_from = l;
   // Narrow phase of one primitive; returns false when the start penetrates.
   // The caller has culled by bounding sphere (a capsule that misses it can
   // neither touch nor hit the triangle); a path that stays farther than r from
@@ -656,21 +660,25 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
     const double limit = std::min(s_cap, s_best + tie_s);
     const Prim& pr = prims_[index];
     const double pd = pr.n.dot(l - pr.a);
-    const double pd_end = pd + limit * pr.n.dot(m);
-    if (static_cast<int>(std::min(pd, pd_end) > cull_reach) |
-        static_cast<int>(std::max(pd, pd_end) < -cull_reach)) {
+    const double n_m = pr.n.dot(m);
+    const double pd_from = pd + s_from * n_m;
+    const double pd_end = pd + limit * n_m;
+    if (static_cast<int>(std::min(pd_from, pd_end) > cull_reach) |
+        static_cast<int>(std::max(pd_from, pd_end) < -cull_reach)) {
       return true;
     }
     // The distance to the triangle changes at most |m| per unit of s, so a
-    // triangle farther than r + (travel up to the current limit) from l can be
-    // neither touched nor hit in time.
-    const double reach = touch + limit * m_len;
-    // A lower bound of that distance without the closest point: l's foot on the
-    // plane is at least (|foot - centroid| - radius) from every point of the
-    // triangle. Near a flat or gently curved surface this drops the many
-    // neighbours that the bounding sphere keeps (it admits lateral offsets up
-    // to about sqrt(2 r radius)).
-    if (DistanceLowerBound2(l, pr.a, pr.b, pr.c, pr.radius, pd) > reach * reach) return true;
+    // triangle farther than r + (travel over [s_from, limit]) from the centre
+    // at s_from can be neither touched nor hit in time.
+    const double reach = touch + (limit - s_from) * m_len;
+    // A lower bound of that distance without the closest point: the centre's
+    // foot on the plane is at least (|foot - centroid| - radius) from every
+    // point of the triangle. Near a flat or gently curved surface this drops
+    // the many neighbours that the bounding sphere keeps (it admits lateral
+    // offsets up to about sqrt(2 r radius)).
+    if (DistanceLowerBound2(l_from, pr.a, pr.b, pr.c, pr.radius, pd_from) > reach * reach) {
+      return true;
+    }
     ++out.triangles_tested;
     // d >= |pd|: a triangle whose plane is beyond touch is neither touched nor
     // penetrated, and the exact cast below decides it without the closest point.
@@ -678,7 +686,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
       const Closest cl = ClosestOnTriangle(l, pr.a, pr.b, pr.c);
       const Eigen::Vector3d diff = l - cl.point;
       const double d = diff.norm();
-      if (d > reach) return true;
+      if (d > touch + limit * m_len) return true;
       if (d < deep) {
         out.status = SweepStatus::kPenetrating;
         out.penetration_mm = r - d;
@@ -753,7 +761,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
           const double reach_c = cull_reach + bound.radius;
           const Eigen::Vector3d centre(bound.centre[0], bound.centre[1], bound.centre[2]);
           const int near = entry.distance_mm <= reach_c_far;
-          const int on_path = path_dist2(centre, 0.0, lim) <= reach_c * reach_c;
+          const int on_path = path_dist2(centre, s_from, lim) <= reach_c * reach_c;
           mask |= static_cast<std::uint32_t>(near & on_path) << j;
         }
         while (mask != 0) {
@@ -767,7 +775,14 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
       }
       if (s_cap == 1.0 || s_best + tie_s <= s_cap) {
         out.from_cache = true;
+      } else if (s_best == kInf) {
+        // No contact up to s_in, and the cache held every triangle that could
+        // touch the sphere there: the hierarchy searches only the rest of the
+        // path (a contact after s_in is near the path after s_in).
+        s_from = s_in;
+        l_from = l + s_in * m;
       } else {
+        // A contact whose tie window crosses s_in: the whole path again.
         s_best = kInf;
         out.num_contacts = 0;
         out.contacts_truncated = false;
@@ -826,7 +841,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
             const PrimBound& bound = bounds_[static_cast<std::size_t>(chunk + j)];
             const double reach_c = cull_reach + bound.radius;
             const Eigen::Vector3d centre(bound.centre[0], bound.centre[1], bound.centre[2]);
-            mask |= static_cast<std::uint32_t>(path_dist2(centre, 0.0, lim) <= reach_c * reach_c)
+            mask |= static_cast<std::uint32_t>(path_dist2(centre, s_from, lim) <= reach_c * reach_c)
                     << j;
           }
           while (mask != 0) {
@@ -844,8 +859,9 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
     // first kPrefixTravelMm of the move: a contact found there, with its whole
     // tie window inside the prefix, is the exact answer (every triangle that
     // could touch the sphere earlier was searched); otherwise the full move is
-    // searched from scratch.
-    if (m_len > 2.0 * kPrefixTravelMm) {
+    // searched from scratch. A fallback from the cache (s_from > 0) has no
+    // use for it: the cache has searched further than the prefix already.
+    if (s_from == 0.0 && m_len > 2.0 * kPrefixTravelMm) {
       s_cap = kPrefixTravelMm / m_len;
       if (!traverse()) return;
       if (!(s_best + tie_s <= s_cap)) {

@@ -87,6 +87,7 @@ struct ControlOutput {
   int rank{0};               ///< W of the last phase (0 when no contact at s = 0).
   int sweeps{0};             ///< Sweeps run in this iteration (standard path and special cases).
   int cached_sweeps{0};      ///< Of those, answered from the sweep cache (statistics).
+  int triangles_tested{0};   ///< Narrow-phase tests of those sweeps (statistics).
   bool gathered{false};      ///< The sweep cache was refilled in this iteration (statistics).
   bool special_case{false};  ///< The chosen move came from Sec. 2.5.4.
   int num_normals{0};        ///< Distinct move plane normals touched at s = 0.

@@ -88,7 +88,8 @@ class CollisionWorld;
 /// each of their sweeps reads tens of triangles instead of descending the
 /// hierarchy. A cached sweep returns exactly what SweepSphere returns (the same
 /// narrow phase on every triangle that can be reached first); a sweep that may
-/// leave the ball before its first contact falls back to the hierarchy.
+/// leave the ball before its first contact falls back to the hierarchy, which
+/// then searches only the part of the move after it leaves the ball.
 /// The storage is allocated once, here; nothing allocates afterwards.
 class SweepCache {
  public:
