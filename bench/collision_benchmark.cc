@@ -333,6 +333,46 @@ void BM_ControllerIteration_Best3(benchmark::State& state) {
   ReportPercentiles(state, us);
 }
 
+// The iterations of BM_ControllerIteration, in passes over the whole hand
+// trajectory from the same start: the controller is deterministic, so every
+// pass runs the same iterations after the same history. Each iteration counts
+// with the smaller of its times in two passes. Unlike Best3, no iteration runs
+// right after itself (predictors and caches are as in BM_ControllerIteration),
+// while a host interrupt (BM_TimerNoise: about every 750 us for about 20 us
+// here) seldom hits the same iteration in both passes.
+void BM_ControllerIteration_Min2(benchmark::State& state) {
+  const Scene& scene = GetScene(static_cast<int>(state.range(0)), true);
+  atc::control::PositionController start(scene.world.get(), {});
+  start.Step(scene.sweeps.front().first);  // As in BM_ControllerIteration.
+  atc::control::PositionController ctrl = start;
+  const std::size_t steps = scene.homes.size();
+  std::vector<double> first_pass(steps, 0.0), us;
+  us.reserve(1 << 16);
+  std::size_t i = 0;
+  bool second_pass = false;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto& o = ctrl.Step(scene.homes[i]);
+    const auto t1 = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(o.target);
+    const double t = std::chrono::duration<double, std::micro>(t1 - t0).count();
+    if (second_pass) {
+      us.push_back(std::min(first_pass[i], t));
+    } else {
+      first_pass[i] = t;
+    }
+    if (++i == steps) {
+      state.PauseTiming();
+      i = 0;
+      second_pass = !second_pass;
+      ctrl = start;
+      state.ResumeTiming();
+    }
+  }
+  ReportPercentiles(state, us);
+  state.counters["samples"] = static_cast<double>(us.size());
+}
+
 // The timing floor of this machine: a fixed arithmetic chain (no memory, no
 // branches) of about the median controller iteration, timed like it. Its p99
 // above its median is what host interrupts add to any p99 measured here.
@@ -546,6 +586,8 @@ const bool kDatasetBenchmarksRegistered = [] {
 }();
 #endif
 BENCHMARK(BM_ControllerIteration_Best3)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMicrosecond);
+// Counts only pairs of whole passes (12,000 steps; the timing run has several).
+BENCHMARK(BM_ControllerIteration_Min2)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMicrosecond);
 // Chains of 250 to 2,000 square roots: about 2.2 to 17 us here.
 BENCHMARK(BM_TimerNoise)
     ->Arg(250)
