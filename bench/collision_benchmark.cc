@@ -588,7 +588,7 @@ const bool kDatasetBenchmarksRegistered = [] {
 BENCHMARK(BM_ControllerIteration_Best3)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMicrosecond);
 // Counts only pairs of whole passes (12,000 steps; the timing run has several).
 BENCHMARK(BM_ControllerIteration_Min2)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMicrosecond);
-// Chains of 250 to 2,000 square roots: about 2.2 to 17 us here.
+// Chains of 250 to 2,000 square roots: about 1.7 to 19 us here, with the host.
 BENCHMARK(BM_TimerNoise)
     ->Arg(250)
     ->Arg(500)
