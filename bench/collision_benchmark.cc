@@ -291,6 +291,13 @@ void BM_ControllerIteration_NoCache(benchmark::State& state) {
   options.cache_margin_mm = 0.0;
   ControllerIteration(state, GetScene(static_cast<int>(state.range(0)), true), options);
 }
+// The same iterations with the casts one at a time (SweepOptions::vector_casts
+// off): the baseline of the four-wide casts in the same run.
+void BM_ControllerIteration_ScalarCasts(benchmark::State& state) {
+  atc::control::PositionControllerOptions options;
+  options.sweep.vector_casts = false;
+  ControllerIteration(state, GetScene(static_cast<int>(state.range(0)), true), options);
+}
 // The same hand without jumps: sliding and turning only (30 mm/s, tremor).
 void BM_ControllerIteration_Slide(benchmark::State& state) {
   ControllerIteration(state, GetScene(static_cast<int>(state.range(0)), false));
@@ -541,6 +548,10 @@ BENCHMARK(BM_ControllerIteration_NoCache)
     ->Arg(1000000)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ControllerIteration_Slide)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ControllerIteration_ScalarCasts)
+    ->Arg(100000)
+    ->Arg(1000000)
+    ->Unit(benchmark::kMicrosecond);
 
 #ifdef ATC_HAVE_EVAL
 // BM_{ControllerIteration,Sweep_Atc,Sweep_Brute,Sweep_Bullet}_Dataset/<geometry>,

@@ -6,6 +6,11 @@
 #include <limits>
 #include <numeric>
 
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#define ATC_CAST4_AVX2 1
+#endif
+
 #include "atc/common/error.h"
 
 namespace atc::geometry {
@@ -177,6 +182,137 @@ Cast CastShell(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::
   }
   return best;
 }
+
+#ifdef ATC_CAST4_AVX2
+// CastShell's factor t for four triangles at once (AVX2: one triangle in each
+// of the four double lanes).
+// Bit for bit the same as CastShell: the same IEEE operations in the same
+// order (no FMA, so nothing is contracted), every feature evaluated and the
+// earliest valid one kept with masks instead of branches. Lanes whose inputs
+// are invalid may compute inf or NaN; every comparison with NaN is false, so
+// they are never selected. The point and feature of a hit are left to
+// CastShell, which the caller runs on the (few) lanes that hit in time.
+namespace cast4 {
+#define ATC_AVX2_INLINE __attribute__((target("avx2"), always_inline)) inline
+using D = __m256d;
+ATC_AVX2_INLINE D Set(double x) { return _mm256_set1_pd(x); }
+ATC_AVX2_INLINE D Add(D a, D b) { return _mm256_add_pd(a, b); }
+ATC_AVX2_INLINE D Sub(D a, D b) { return _mm256_sub_pd(a, b); }
+ATC_AVX2_INLINE D Mul(D a, D b) { return _mm256_mul_pd(a, b); }
+ATC_AVX2_INLINE D Div(D a, D b) { return _mm256_div_pd(a, b); }
+ATC_AVX2_INLINE D And(D a, D b) { return _mm256_and_pd(a, b); }
+ATC_AVX2_INLINE D Gt(D a, D b) { return _mm256_cmp_pd(a, b, _CMP_GT_OQ); }
+ATC_AVX2_INLINE D Ge(D a, D b) { return _mm256_cmp_pd(a, b, _CMP_GE_OQ); }
+ATC_AVX2_INLINE D Lt(D a, D b) { return _mm256_cmp_pd(a, b, _CMP_LT_OQ); }
+ATC_AVX2_INLINE D Le(D a, D b) { return _mm256_cmp_pd(a, b, _CMP_LE_OQ); }
+// mask ? a : b
+ATC_AVX2_INLINE D Select(D mask, D a, D b) { return _mm256_blendv_pd(b, a, mask); }
+struct V3 {
+  D x, y, z;
+};
+ATC_AVX2_INLINE V3 Sub(V3 a, V3 b) { return {Sub(a.x, b.x), Sub(a.y, b.y), Sub(a.z, b.z)}; }
+// Eigen's order: (x0 y0 + x1 y1) + x2 y2.
+ATC_AVX2_INLINE D Dot(V3 a, V3 b) { return Add(Add(Mul(a.x, b.x), Mul(a.y, b.y)), Mul(a.z, b.z)); }
+ATC_AVX2_INLINE V3 Cross(V3 a, V3 b) {
+  return {Sub(Mul(a.y, b.z), Mul(a.z, b.y)), Sub(Mul(a.z, b.x), Mul(a.x, b.z)),
+          Sub(Mul(a.x, b.y), Mul(a.y, b.x))};
+}
+ATC_AVX2_INLINE V3 Load(const double* const p[4]) {
+  return {_mm256_set_pd(p[3][0], p[2][0], p[1][0], p[0][0]),
+          _mm256_set_pd(p[3][1], p[2][1], p[1][1], p[0][1]),
+          _mm256_set_pd(p[3][2], p[2][2], p[1][2], p[0][2])};
+}
+ATC_AVX2_INLINE V3 Broadcast(const Eigen::Vector3d& v) {
+  return {Set(v.x()), Set(v.y()), Set(v.z())};
+}
+#undef ATC_AVX2_INLINE
+}  // namespace cast4
+
+__attribute__((target("avx2"))) void CastShell4(const double* const a[4], const double* const b[4],
+                                                const double* const c[4], const double* const n[4],
+                                                const Eigen::Vector3d& l_in,
+                                                const Eigen::Vector3d& m_in, double r_in,
+                                                double inward_tol, double graze_mm,
+                                                double t_out[4]) {
+  using namespace cast4;
+  const V3 A = Load(a), B = Load(b), C = Load(c), N = Load(n);
+  const V3 l = Broadcast(l_in), m = Broadcast(m_in);
+  const D r = Set(r_in), zero = Set(0.0), one = Set(1.0), two = Set(2.0), four = Set(4.0),
+          half = Set(0.5);
+  const double mm_s = m_in.squaredNorm();
+  const D mm = Set(mm_s);
+  const D graze_disc = Set(8.0 * r_in * graze_mm);
+  D best = Set(kInf);
+  // Offset faces.
+  {
+    const D pd = Dot(N, Sub(l, A));
+    const D dn = Dot(N, m);
+    const D side = Select(Gt(pd, zero), one, Set(-1.0));
+    const D t = Div(Sub(Mul(side, r), pd), dn);
+    const D sr = Mul(side, r);
+    const V3 foot = {Sub(Add(l.x, Mul(t, m.x)), Mul(sr, N.x)),
+                     Sub(Add(l.y, Mul(t, m.y)), Mul(sr, N.y)),
+                     Sub(Add(l.z, Mul(t, m.z)), Mul(sr, N.z))};
+    const D abs_pd = _mm256_andnot_pd(Set(-0.0), pd);
+    D ok = And(Gt(abs_pd, r), Lt(Mul(side, dn), Set(-inward_tol)));
+    ok = And(ok, Le(t, one));
+    ok = And(ok, Ge(Dot(Cross(Sub(B, A), Sub(foot, A)), N), zero));
+    ok = And(ok, Ge(Dot(Cross(Sub(C, B), Sub(foot, B)), N), zero));
+    ok = And(ok, Ge(Dot(Cross(Sub(A, C), Sub(foot, C)), N), zero));
+    best = Select(ok, t, best);
+  }
+  const V3 corners[3] = {A, B, C};
+  // Edge cylinders.
+  for (int k = 0; k < 3; ++k) {
+    const V3 p0 = corners[k];
+    const V3 e = Sub(corners[(k + 1) % 3], p0);
+    const D ee = Dot(e, e);
+    const V3 w = Sub(l, p0);
+    const D we = Div(Dot(w, e), ee), me = Div(Dot(m, e), ee);
+    const V3 w_perp = {Sub(w.x, Mul(we, e.x)), Sub(w.y, Mul(we, e.y)), Sub(w.z, Mul(we, e.z))};
+    const V3 m_perp = {Sub(m.x, Mul(me, e.x)), Sub(m.y, Mul(me, e.y)), Sub(m.z, Mul(me, e.z))};
+    const D qa = Dot(m_perp, m_perp);
+    const D qc = Sub(Dot(w_perp, w_perp), Mul(r, r));
+    const D qb = Mul(two, Dot(w_perp, m_perp));
+    const D disc = Sub(Mul(qb, qb), Mul(Mul(four, qa), qc));
+    const D root = _mm256_sqrt_pd(Select(Gt(disc, zero), disc, zero));
+    const D t = Div(qc, Mul(half, Add(_mm256_xor_pd(qb, Set(-0.0)), root)));
+    const D u = Add(we, Mul(t, me));
+    D ok = And(Gt(qc, zero), Lt(qb, zero));
+    ok = And(ok, Gt(qa, Mul(Set(1e-24), mm)));
+    ok = And(ok, Gt(disc, Mul(graze_disc, qa)));
+    ok = And(ok, And(Le(t, one), Lt(t, best)));
+    ok = And(ok, And(Ge(u, zero), Le(u, one)));
+    best = Select(ok, t, best);
+  }
+  // Vertex spheres.
+  for (int k = 0; k < 3; ++k) {
+    const V3 w = Sub(l, corners[k]);
+    const D qc = Sub(Dot(w, w), Mul(r, r));
+    const D qb = Mul(two, Dot(w, m));
+    const D disc = Sub(Mul(qb, qb), Mul(Mul(four, mm), qc));
+    const D root = _mm256_sqrt_pd(Select(Gt(disc, zero), disc, zero));
+    const D t = Div(qc, Mul(half, Add(_mm256_xor_pd(qb, Set(-0.0)), root)));
+    D ok = And(Gt(qc, zero), Lt(qb, zero));
+    ok = And(ok, mm_s > 0.0 ? Gt(one, zero) : zero);
+    ok = And(ok, Gt(disc, Mul(graze_disc, mm)));
+    ok = And(ok, And(Le(t, one), Lt(t, best)));
+    best = Select(ok, t, best);
+  }
+  _mm256_storeu_pd(t_out, best);
+}
+
+// Whether this processor runs CastShell4 (checked once).
+bool HaveCastShell4() {
+  static const bool have = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") != 0;
+  }();
+  return have;
+}
+#else
+bool HaveCastShell4() { return false; }
+#endif
 
 // A lower bound of the distance from q to the triangle abc (bounding radius
 // `radius` around its centroid, `pd` the signed distance of q from its plane)
@@ -652,11 +788,12 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
 
   // The centre at s_from.
   Eigen::Vector3d l_from = l;
-  // Narrow phase of one primitive; returns false when the start penetrates.
-  // The caller has culled by bounding sphere (a capsule that misses it can
-  // neither touch nor hit the triangle); a path that stays farther than r from
-  // the plane on one side cannot either.
-  auto test_prim = [&](std::size_t index) -> bool {
+  // Narrow phase of one primitive up to the cast: 1 when the cast must decide
+  // it (finish_cast), 0 when it is decided (culled, touching or leaving), -1
+  // when the start penetrates it. The caller has culled by bounding sphere (a
+  // capsule that misses it can neither touch nor hit the triangle); a path
+  // that stays farther than r from the plane on one side cannot either.
+  auto classify = [&](std::size_t index) -> int {
     const double limit = std::min(s_cap, s_best + tie_s);
     const Prim& pr = prims_[index];
     const double pd = pr.n.dot(l - pr.a);
@@ -665,7 +802,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
     const double pd_end = pd + limit * n_m;
     if (static_cast<int>(std::min(pd_from, pd_end) > cull_reach) |
         static_cast<int>(std::max(pd_from, pd_end) < -cull_reach)) {
-      return true;
+      return 0;
     }
     // The distance to the triangle changes at most |m| per unit of s, so a
     // triangle farther than r + (travel over [s_from, limit]) from the centre
@@ -677,7 +814,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
     // the many neighbours that the bounding sphere keeps (it admits lateral
     // offsets up to about sqrt(2 r radius)).
     if (DistanceLowerBound2(l_from, pr.a, pr.b, pr.c, pr.radius, pd_from) > reach * reach) {
-      return true;
+      return 0;
     }
     ++out.triangles_tested;
     // d >= |pd|: a triangle whose plane is beyond touch is neither touched nor
@@ -686,14 +823,14 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
       const Closest cl = ClosestOnTriangle(l, pr.a, pr.b, pr.c);
       const Eigen::Vector3d diff = l - cl.point;
       const double d = diff.norm();
-      if (d > touch + limit * m_len) return true;
+      if (d > touch + limit * m_len) return 0;
       if (d < deep) {
         out.status = SweepStatus::kPenetrating;
         out.penetration_mm = r - d;
         out.penetrating_triangle = pr.id;
         out.s = 0.0;
         out.num_contacts = 0;
-        return false;
+        return -1;
       }
       if (d <= touch) {
         // Touching: a face contact keeps the exact face normal so that
@@ -705,13 +842,19 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
           add_contact(0.0, eta, cl.point, pr.id, cl.feature);
         }
         // Leaving or grazing: the shell is convex, so the move never enters it.
-        return true;
+        return 0;
       }
     }
-    if (m_len == 0.0) return true;
+    return m_len == 0.0 ? 0 : 1;
+  };
+  // The cast of a primitive that classify() left to it, and its contact if it
+  // comes in time.
+  auto finish_cast = [&](std::size_t index) {
+    const Prim& pr = prims_[index];
     const Cast cast = CastShell(pr.a, pr.b, pr.c, pr.n, l, m, r, options.inward_tolerance_mm,
                                 options.contact_tolerance_mm);
-    if (cast.t > std::min(s_cap, s_best + tie_s)) return true;
+    if (cast.t > std::min(s_cap, s_best + tie_s)) return;
+    const double pd = pr.n.dot(l - pr.a);
     const Eigen::Vector3d centre = l + cast.t * m;
     Eigen::Vector3d eta;
     if (cast.feature == ContactFeature::kFace) {
@@ -723,6 +866,66 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
           len > 0.0 ? Eigen::Vector3d(eta / len) : Eigen::Vector3d((pd > 0.0 ? 1.0 : -1.0) * pr.n);
     }
     add_contact(cast.t, eta, cast.point, pr.id, cast.feature);
+  };
+  // Narrow phase of one primitive; returns false when the start penetrates.
+  auto test_prim = [&](std::size_t index) -> bool {
+    const int kind = classify(index);
+    if (kind > 0) finish_cast(index);
+    return kind >= 0;
+  };
+  const bool cast4 = options.vector_casts && HaveCastShell4();
+  // The narrow phase of the candidates of one chunk (bit j of `mask` for
+  // primitive prim_of(j)); false when the start penetrates. The casts, the
+  // most expensive part, run four at a time where the processor can (AVX2):
+  // the vector cast gives CastShell's factors, and only the lanes that hit in
+  // time run CastShell again for their contact point and feature. The contacts
+  // are the same as one at a time: a cast's limit check is made when its
+  // contact is added, with the limit as it is then.
+  auto test_chunk = [&](std::uint32_t mask, auto&& prim_of) -> bool {
+    if (!cast4) {
+      while (mask != 0) {
+        const int j = std::countr_zero(mask);
+        mask &= mask - 1;
+        if (!test_prim(prim_of(j))) return false;
+      }
+      return true;
+    }
+#ifdef ATC_CAST4_AVX2
+    std::size_t pending[32];
+    int num_pending = 0;
+    while (mask != 0) {
+      const int j = std::countr_zero(mask);
+      mask &= mask - 1;
+      const std::size_t index = prim_of(j);
+      const int kind = classify(index);
+      if (kind < 0) return false;
+      pending[num_pending] = index;
+      num_pending += kind;
+    }
+    for (int k = 0; k < num_pending; k += 4) {
+      const int lanes = std::min(4, num_pending - k);
+      const double* a[4];
+      const double* b[4];
+      const double* c[4];
+      const double* n[4];
+      for (int lane = 0; lane < 4; ++lane) {
+        // Unused lanes repeat the first primitive; their result is ignored.
+        const Prim& pr = prims_[pending[k + (lane < lanes ? lane : 0)]];
+        a[lane] = pr.a.data();
+        b[lane] = pr.b.data();
+        c[lane] = pr.c.data();
+        n[lane] = pr.n.data();
+      }
+      double t[4];
+      CastShell4(a, b, c, n, l, m, r, options.inward_tolerance_mm, options.contact_tolerance_mm, t);
+      // The slack only lets a few more lanes through to CastShell, which decides
+      // exactly; the answer does not rest on the two casts agreeing to the bit.
+      const double lim = std::min(s_cap, s_best + tie_s) + 1e-9;
+      for (int lane = 0; lane < lanes; ++lane) {
+        if (t[lane] <= lim) finish_cast(pending[k + lane]);
+      }
+    }
+#endif
     return true;
   };
 
@@ -764,13 +967,10 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
           const int on_path = path_dist2(centre, s_from, lim) <= reach_c * reach_c;
           mask |= static_cast<std::uint32_t>(near & on_path) << j;
         }
-        while (mask != 0) {
-          const int j = std::countr_zero(mask);
-          mask &= mask - 1;
-          if (!test_prim(static_cast<std::size_t>(entries[chunk + j].prim))) {
-            out.from_cache = true;
-            return;
-          }
+        if (!test_chunk(mask,
+                        [&](int j) { return static_cast<std::size_t>(entries[chunk + j].prim); })) {
+          out.from_cache = true;
+          return;
         }
       }
       if (s_cap == 1.0 || s_best + tie_s <= s_cap) {
@@ -844,10 +1044,8 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
             mask |= static_cast<std::uint32_t>(path_dist2(centre, s_from, lim) <= reach_c * reach_c)
                     << j;
           }
-          while (mask != 0) {
-            const int j = std::countr_zero(mask);
-            mask &= mask - 1;
-            if (!test_prim(static_cast<std::size_t>(chunk + j))) return false;
+          if (!test_chunk(mask, [&](int j) { return static_cast<std::size_t>(chunk + j); })) {
+            return false;
           }
         }
       }

@@ -263,6 +263,59 @@ TEST(SweepSphereProperty, CapsuleCullsKeepEveryContactWhenSliding) {
   EXPECT_GT(starts_in_contact, 50);
 }
 
+// Property: the casts run four at a time (where the processor has AVX2) give
+// exactly what one at a time gives, through the hierarchy and through the cache:
+// status, s to the bit and the same contacts with the same points and normals.
+// Where the processor lacks AVX2 both runs are scalar and the test is trivial.
+TEST(SweepSphereProperty, VectorCastsChangeNothing) {
+  TriangleMesh mesh = MakeHeightField(-10, 10, -10, 10, 80, Terrain);
+  mesh.Append(MakeIcosphere({2, -3, 4}, 1.5, 2));
+  const CollisionWorld world(mesh);
+  auto rng = atc::testing::MakeRng(31);
+  std::uniform_real_distribution<double> u(-6, 6);
+  std::uniform_real_distribution<double> unit(0, 1);
+  SweepOptions scalar;
+  scalar.vector_casts = false;
+  SweepCache cache(4096);
+  SweepResult vec, one, drop;
+  int hits = 0, compared = 0;
+  for (int q = 0; q < 2000; ++q) {
+    const double radius = 0.3 + 2.5 * unit(rng);
+    const double x = u(rng), y = u(rng);
+    Vector3d l(x, y, Terrain(x, y) + radius + 3.0);
+    world.SweepSphere(l, l - Vector3d(0, 0, 10), radius, &drop);
+    if (drop.status != SweepStatus::kHit) continue;
+    // On the terrain, a hair above it, or 0.5 mm above it.
+    const double lift = q % 3 == 0 ? 0.0 : (q % 3 == 1 ? 2e-3 * unit(rng) : 0.5);
+    l = l + drop.s * Vector3d(0, 0, -10) + Vector3d(0, 0, lift);
+    const double length = std::pow(10.0, -3.0 + 3.9 * unit(rng));  // 1 um .. 8 mm.
+    const Vector3d p = l + length * Vector3d(u(rng), u(rng), 0.7 * u(rng)).normalized();
+    const bool cached = q % 2 == 0 && world.Gather(l, radius + 0.25, &cache);
+    world.SweepSphere(l, p, radius, cached ? &cache : nullptr, &vec);
+    world.SweepSphere(l, p, radius, cached ? &cache : nullptr, &one, scalar);
+    ASSERT_EQ(vec.status, one.status) << q;
+    ASSERT_EQ(vec.s, one.s) << q;
+    ASSERT_EQ(vec.num_contacts, one.num_contacts) << q;
+    EXPECT_EQ(vec.contacts_truncated, one.contacts_truncated) << q;
+    auto key = [](const SweepContact& c) { return std::make_pair(c.triangle, c.s); };
+    std::vector<SweepContact> a(vec.contacts.begin(), vec.contacts.begin() + vec.num_contacts);
+    std::vector<SweepContact> b(one.contacts.begin(), one.contacts.begin() + one.num_contacts);
+    auto by_key = [&](const SweepContact& x, const SweepContact& y) { return key(x) < key(y); };
+    std::sort(a.begin(), a.end(), by_key);
+    std::sort(b.begin(), b.end(), by_key);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      EXPECT_EQ(a[i].triangle, b[i].triangle) << q;
+      EXPECT_EQ(a[i].feature, b[i].feature) << q;
+      EXPECT_EQ(a[i].point, b[i].point) << q;
+      EXPECT_EQ(a[i].eta, b[i].eta) << q;
+    }
+    hits += vec.status == SweepStatus::kHit && vec.s > 0.0;
+    ++compared;
+  }
+  EXPECT_GT(compared, 1500);
+  EXPECT_GT(hits, 300);
+}
+
 TEST(Distance, MatchesBruteForce) {
   auto rng = atc::testing::MakeRng(11);
   std::uniform_real_distribution<double> u(-10, 10);

@@ -59,6 +59,9 @@ struct SweepOptions {
   double inward_tolerance_mm{1e-12};
   /// Contacts whose (s - s_min) * |p - l| is at most this are reported together.
   double tie_tolerance_mm{1e-9};
+  /// Casts four triangles at a time where the processor has AVX2. The results
+  /// are the same either way; false runs them one at a time (for comparison).
+  bool vector_casts{true};
   /// @throws atc::Error naming the field when a tolerance is negative or not finite.
   void Validate() const;
 };
