@@ -19,9 +19,29 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kMaxDepth = 60;
 constexpr int kStackSize = 2 * kMaxDepth + 8;
-constexpr int kLeafSize = 8;
+constexpr int kLeafSize = 24;
 constexpr int kBins = 12;
 constexpr double kCullMarginMm = 1e-7;
+// Entries of a sweep cache that get the vector culls' copy of their data:
+// the nearest, which nearly every sweep reads. Copying all of them would cost
+// a gather more than the later sweeps save.
+constexpr int kCullEntries = 128;
+// The data of the vector culls (CullPrims4, CullEntries4), four triangles at
+// a time: for each block of four, field f of triangle j at
+// [(block * fields + f) * 4 + j], with fields = kPrimCullFields in
+// CollisionWorld::cull_ and kEntryCullFields in SweepCache::cull_.
+enum CullField {
+  kCullNormalX,
+  kCullNormalY,
+  kCullNormalZ,
+  kCullCentroidX,
+  kCullCentroidY,
+  kCullCentroidZ,  // As DistanceLowerBound2 forms it.
+  kCullRadius,     // Prim::radius, around the centroid.
+  kPrimCullFields,
+  kCullDistance = kPrimCullFields,  // SweepCache::Entry::distance_mm.
+  kEntryCullFields
+};
 // Travel searched by a sweep's first pass (see SweepImpl): most controller
 // sweeps find their first contact within a few micrometres of l.
 constexpr double kPrefixTravelMm = 0.02;
@@ -183,6 +203,12 @@ Cast CastShell(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::
   return best;
 }
 
+// What CullEntries4 needs of a sweep.
+struct CullQuery {
+  Eigen::Vector3d l, l_from, m;
+  double s_from, limit, inv_mm2, cull_reach, reach_far, reach2;
+};
+
 #ifdef ATC_CAST4_AVX2
 // CastShell's factor t for four triangles at once (AVX2: one triangle in each
 // of the four double lanes).
@@ -302,6 +328,102 @@ __attribute__((target("avx2"))) void CastShell4(const double* const a[4], const 
   _mm256_storeu_pd(t_out, best);
 }
 
+// The culls of SweepImpl's narrow phase before the closest point, for the four
+// triangles of one block of cull data: the triangle's bounding sphere (around
+// its centroid) against the path, its plane against both ends of the path and
+// DistanceLowerBound2 from the centre at s_from. All lanes of the result are
+// set for the triangles that pass. These are the scalar culls of classify()
+// with the same operations, except that the plane distance is taken from the
+// centroid rather than the first vertex and the bounding sphere is Prim's
+// rather than PrimBound's: both are lower bounds with the same margin.
+__attribute__((target("avx2"), always_inline)) inline __m256d CullBlock4(const double* data,
+                                                                         const CullQuery& q) {
+  using namespace cast4;
+  const V3 l = Broadcast(q.l), l_from = Broadcast(q.l_from), m = Broadcast(q.m);
+  const D zero = Set(0.0), margin = Set(kCullMarginMm), cull_reach = Set(q.cull_reach);
+  const D s_from = Set(q.s_from), limit = Set(q.limit);
+#define ATC_FIELD(f) _mm256_loadu_pd(data + 4 * (f))
+  const V3 g = {ATC_FIELD(kCullCentroidX), ATC_FIELD(kCullCentroidY), ATC_FIELD(kCullCentroidZ)};
+  const V3 n = {ATC_FIELD(kCullNormalX), ATC_FIELD(kCullNormalY), ATC_FIELD(kCullNormalZ)};
+  const D radius = ATC_FIELD(kCullRadius);
+#undef ATC_FIELD
+  // The bounding sphere against the piece of the path (path_dist2).
+  const V3 w = Sub(g, l);
+  const D t = _mm256_min_pd(_mm256_max_pd(Mul(Dot(w, m), Set(q.inv_mm2)), s_from), limit);
+  const V3 off = {Sub(w.x, Mul(t, m.x)), Sub(w.y, Mul(t, m.y)), Sub(w.z, Mul(t, m.z))};
+  const D reach_c = Add(cull_reach, radius);
+  D keep = Le(Dot(off, off), Mul(reach_c, reach_c));
+  // The plane at both ends of the piece.
+  const D pd = Dot(n, Sub(l, g));
+  const D n_m = Dot(n, m);
+  const D pd_from = Add(pd, Mul(s_from, n_m));
+  const D pd_end = Add(pd, Mul(limit, n_m));
+  keep = And(keep, Le(_mm256_min_pd(pd_from, pd_end), cull_reach));
+  keep = And(keep, Ge(_mm256_max_pd(pd_from, pd_end), Sub(zero, cull_reach)));
+  // DistanceLowerBound2 from l_from.
+  const V3 wg = Sub(l_from, g);
+  const D in_plane = _mm256_sqrt_pd(_mm256_max_pd(Sub(Dot(wg, wg), Mul(pd_from, pd_from)), zero));
+  const D gap = _mm256_max_pd(Sub(Sub(in_plane, radius), margin), zero);
+  const D along = _mm256_max_pd(Sub(_mm256_andnot_pd(Set(-0.0), pd_from), margin), zero);
+  return And(keep, Le(Add(Mul(along, along), Mul(gap, gap)), Set(q.reach2)));
+}
+
+// CullBlock4 for the primitives first .. first + count - 1 (count <= 32) of
+// CollisionWorld::cull_: bit j for primitive first + j.
+__attribute__((target("avx2"))) std::uint32_t CullPrims4(const double* cull, std::int32_t first,
+                                                         int count, const CullQuery& q) {
+  const std::int32_t base = first & ~std::int32_t{3};
+  std::uint64_t mask = 0;
+  for (std::int32_t block = base; block < first + count; block += 4) {
+    const __m256d keep = CullBlock4(cull + static_cast<std::size_t>(block) * kPrimCullFields, q);
+    mask |= static_cast<std::uint64_t>(_mm256_movemask_pd(keep)) << (block - base);
+  }
+  mask >>= first - base;
+  return static_cast<std::uint32_t>(mask & ((std::uint64_t{1} << count) - 1));
+}
+
+// CullBlock4 and the entry's distance bound for the entries 0 .. count - 1
+// (count <= 32) of a sweep cache's cull data from `data` on.
+__attribute__((target("avx2"))) std::uint32_t CullEntries4(const double* data, int count,
+                                                           const CullQuery& q) {
+  std::uint32_t mask = 0;
+  for (int k = 0; k < count; k += 4, data += 4 * kEntryCullFields) {
+    const __m256d near = _mm256_cmp_pd(_mm256_loadu_pd(data + 4 * kCullDistance),
+                                       _mm256_set1_pd(q.reach_far), _CMP_LE_OQ);
+    const __m256d keep = _mm256_and_pd(near, CullBlock4(data, q));
+    mask |= static_cast<std::uint32_t>(_mm256_movemask_pd(keep)) << k;
+  }
+  return count >= 32 ? mask : mask & ((std::uint32_t{1} << count) - 1);
+}
+
+// Gather's culls for the four primitives of one block of CollisionWorld::cull_:
+// the bounding sphere, then DistanceLowerBound2 from q, within `reach` of q.
+// Writes each lane's bound to lb2_out and returns the lanes that pass (bit j
+// for lane j).
+__attribute__((target("avx2"))) int GatherBlock4(const double* data, const Eigen::Vector3d& q_in,
+                                                 double reach, double lb2_out[4]) {
+  using namespace cast4;
+  const V3 q = Broadcast(q_in);
+  const D zero = Set(0.0), margin = Set(kCullMarginMm);
+#define ATC_FIELD(f) _mm256_loadu_pd(data + 4 * (f))
+  const V3 g = {ATC_FIELD(kCullCentroidX), ATC_FIELD(kCullCentroidY), ATC_FIELD(kCullCentroidZ)};
+  const V3 n = {ATC_FIELD(kCullNormalX), ATC_FIELD(kCullNormalY), ATC_FIELD(kCullNormalZ)};
+  const D radius = ATC_FIELD(kCullRadius);
+#undef ATC_FIELD
+  const V3 w = Sub(q, g);
+  const D d2 = Dot(w, w);
+  const D reach_c = Add(Set(reach), radius);
+  D keep = Le(d2, Mul(reach_c, reach_c));
+  const D pd = Dot(n, w);
+  const D in_plane = _mm256_sqrt_pd(_mm256_max_pd(Sub(d2, Mul(pd, pd)), zero));
+  const D gap = _mm256_max_pd(Sub(Sub(in_plane, radius), margin), zero);
+  const D along = _mm256_max_pd(Sub(_mm256_andnot_pd(Set(-0.0), pd), margin), zero);
+  const D lb2 = Add(Mul(along, along), Mul(gap, gap));
+  keep = And(keep, Le(lb2, Set(reach * reach)));
+  _mm256_storeu_pd(lb2_out, lb2);
+  return _mm256_movemask_pd(keep);
+}
+
 // Whether this processor runs CastShell4 (checked once).
 bool HaveCastShell4() {
   static const bool have = [] {
@@ -337,6 +459,7 @@ SweepCache::SweepCache(int capacity) {
   ATC_THROW_UNLESS(capacity > 0, "SweepCache: capacity " << capacity << " must be > 0");
   entries_.resize(static_cast<std::size_t>(capacity));
   scratch_.resize(static_cast<std::size_t>(capacity));
+  cull_.resize(static_cast<std::size_t>((capacity + 3) / 4) * 4 * kEntryCullFields);
 }
 
 void SweepOptions::Validate() const {
@@ -522,11 +645,24 @@ void CollisionWorld::Build() {
     bound.radius = RoundUp(radius * (1.0 + 1e-12));
     bounds_.push_back(bound);
   }
+  cull_.clear();
+  if (HaveCastShell4()) {
+    cull_.assign((n + 3) / 4 * 4 * kPrimCullFields, 0.0);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Prim& pr = prims_[i];
+      const Eigen::Vector3d g = (pr.a + pr.b + pr.c) * (1.0 / 3.0);
+      const double values[kPrimCullFields] = {pr.n.x(), pr.n.y(), pr.n.z(), g.x(),
+                                              g.y(),    g.z(),    pr.radius};
+      double* to = cull_.data() + i / 4 * 4 * kPrimCullFields + i % 4;
+      for (int f = 0; f < kPrimCullFields; ++f) to[4 * f] = values[f];
+    }
+  }
 }
 
 std::size_t CollisionWorld::memory_bytes() const {
   return triangles_.capacity() * sizeof(Triangle) + prims_.capacity() * sizeof(Prim) +
-         bounds_.capacity() * sizeof(PrimBound) + nodes_.capacity() * sizeof(Node);
+         bounds_.capacity() * sizeof(PrimBound) + nodes_.capacity() * sizeof(Node) +
+         cull_.capacity() * sizeof(double);
 }
 
 void CollisionWorld::SweepSphere(const Eigen::Vector3d& l, const Eigen::Vector3d& p,
@@ -613,6 +749,30 @@ bool CollisionWorld::Gather(const Eigen::Vector3d& centre, double radius_mm,
       top += hit_left;
       continue;
     }
+#ifdef ATC_CAST4_AVX2
+    if (!cull_.empty()) {
+      // Four primitives at a time (the blocks that cover the leaf).
+      const std::int32_t end = nd.first + nd.count;
+      for (std::int32_t block = nd.first & ~std::int32_t{3}; block < end; block += 4) {
+        double lb2[4];
+        int keep = GatherBlock4(cull_.data() + static_cast<std::size_t>(block) * kPrimCullFields,
+                                centre, reach, lb2);
+        // Lanes outside the leaf belong to its neighbours.
+        const int lo = std::max(0, nd.first - block), hi = std::min(4, end - block);
+        keep &= ((1 << hi) - 1) & ~((1 << lo) - 1);
+        while (keep != 0) {
+          const int lane = std::countr_zero(static_cast<unsigned>(keep));
+          keep &= keep - 1;
+          if (size >= capacity) return false;
+          const std::int32_t i = block + lane;
+          const double d = std::sqrt(lb2[lane]);
+          gathered[size++] = {d, i, prims_[static_cast<std::size_t>(i)].id};
+          d_min = std::min(d_min, d);
+        }
+      }
+      continue;
+    }
+#endif
     for (std::int32_t chunk = nd.first; chunk < nd.first + nd.count; chunk += 32) {
       const int n = std::min<std::int32_t>(32, nd.first + nd.count - chunk);
       std::uint32_t mask = 0;
@@ -662,6 +822,20 @@ bool CollisionWorld::Gather(const Eigen::Vector3d& centre, double radius_mm,
   for (int k = 0; k < size; ++k) {
     const int b = bucket_of(gathered[k].distance_mm);
     sorted[count[b]++] = {bucket_min[b], gathered[k].prim, gathered[k].id};
+  }
+  // The vector culls' copy of what they read, in the entries' order.
+  out.cull_size_ = 0;
+  if (HaveCastShell4()) {
+    double* cull = out.cull_.data();
+    out.cull_size_ = std::min(size, kCullEntries);
+    for (int k = 0; k < out.cull_size_; ++k) {
+      const double* from = cull_.data() +
+                           static_cast<std::size_t>(sorted[k].prim / 4) * 4 * kPrimCullFields +
+                           sorted[k].prim % 4;
+      double* to = cull + (k / 4) * 4 * kEntryCullFields + k % 4;
+      for (int f = 0; f < kPrimCullFields; ++f) to[4 * f] = from[4 * f];
+      to[4 * kCullDistance] = sorted[k].distance_mm;
+    }
   }
   out.size_ = size;
   out.valid_ = true;
@@ -793,15 +967,17 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   // when the start penetrates it. The caller has culled by bounding sphere (a
   // capsule that misses it can neither touch nor hit the triangle); a path
   // that stays farther than r from the plane on one side cannot either.
-  auto classify = [&](std::size_t index) -> int {
+  // `culled`: the caller has made the plane and distance-bound culls too
+  // (CullEntries4).
+  auto classify = [&](std::size_t index, bool culled) -> int {
     const double limit = std::min(s_cap, s_best + tie_s);
     const Prim& pr = prims_[index];
     const double pd = pr.n.dot(l - pr.a);
     const double n_m = pr.n.dot(m);
     const double pd_from = pd + s_from * n_m;
     const double pd_end = pd + limit * n_m;
-    if (static_cast<int>(std::min(pd_from, pd_end) > cull_reach) |
-        static_cast<int>(std::max(pd_from, pd_end) < -cull_reach)) {
+    if (!culled && (static_cast<int>(std::min(pd_from, pd_end) > cull_reach) |
+                    static_cast<int>(std::max(pd_from, pd_end) < -cull_reach))) {
       return 0;
     }
     // The distance to the triangle changes at most |m| per unit of s, so a
@@ -813,7 +989,8 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
     // point of the triangle. Near a flat or gently curved surface this drops
     // the many neighbours that the bounding sphere keeps (it admits lateral
     // offsets up to about sqrt(2 r radius)).
-    if (DistanceLowerBound2(l_from, pr.a, pr.b, pr.c, pr.radius, pd_from) > reach * reach) {
+    if (!culled &&
+        DistanceLowerBound2(l_from, pr.a, pr.b, pr.c, pr.radius, pd_from) > reach * reach) {
       return 0;
     }
     ++out.triangles_tested;
@@ -869,7 +1046,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   };
   // Narrow phase of one primitive; returns false when the start penetrates.
   auto test_prim = [&](std::size_t index) -> bool {
-    const int kind = classify(index);
+    const int kind = classify(index, false);
     if (kind > 0) finish_cast(index);
     return kind >= 0;
   };
@@ -881,7 +1058,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   // time run CastShell again for their contact point and feature. The contacts
   // are the same as one at a time: a cast's limit check is made when its
   // contact is added, with the limit as it is then.
-  auto test_chunk = [&](std::uint32_t mask, auto&& prim_of) -> bool {
+  auto test_chunk = [&](std::uint32_t mask, auto&& prim_of, bool culled) -> bool {
     if (!cast4) {
       while (mask != 0) {
         const int j = std::countr_zero(mask);
@@ -897,7 +1074,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
       const int j = std::countr_zero(mask);
       mask &= mask - 1;
       const std::size_t index = prim_of(j);
-      const int kind = classify(index);
+      const int kind = classify(index, culled);
       if (kind < 0) return false;
       pending[num_pending] = index;
       num_pending += kind;
@@ -958,7 +1135,20 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
         if (entries[chunk].distance_mm > reach_c_far) break;
         const int n = std::min(32, cache->size_ - chunk);
         std::uint32_t mask = 0;
-        for (int j = 0; j < n; ++j) {
+        bool culled = false;
+#ifdef ATC_CAST4_AVX2
+        if (cast4 && chunk + n <= cache->cull_size_) {
+          // All of classify()'s culls before the closest point, four entries
+          // at a time, from the cache's own copy of their data.
+          const double reach = touch + (lim - s_from) * m_len;
+          const CullQuery query{l,       l_from,     m,           s_from,       lim,
+                                inv_mm2, cull_reach, reach_c_far, reach * reach};
+          mask = CullEntries4(
+              cache->cull_.data() + static_cast<std::size_t>(chunk) * kEntryCullFields, n, query);
+          culled = true;
+        }
+#endif
+        for (int j = 0; j < n && !culled; ++j) {
           const SweepCache::Entry& entry = entries[chunk + j];
           const PrimBound& bound = bounds_[static_cast<std::size_t>(entry.prim)];
           const double reach_c = cull_reach + bound.radius;
@@ -967,8 +1157,9 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
           const int on_path = path_dist2(centre, s_from, lim) <= reach_c * reach_c;
           mask |= static_cast<std::uint32_t>(near & on_path) << j;
         }
-        if (!test_chunk(mask,
-                        [&](int j) { return static_cast<std::size_t>(entries[chunk + j].prim); })) {
+        if (!test_chunk(
+                mask, [&](int j) { return static_cast<std::size_t>(entries[chunk + j].prim); },
+                culled)) {
           out.from_cache = true;
           return;
         }
@@ -1037,14 +1228,25 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
           const int n = std::min<std::int32_t>(32, nd.first + nd.count - chunk);
           const double lim = std::min(s_cap, s_best + tie_s);
           std::uint32_t mask = 0;
-          for (int j = 0; j < n; ++j) {
+          bool culled = false;
+#ifdef ATC_CAST4_AVX2
+          if (cast4) {
+            const double reach = touch + (lim - s_from) * m_len;
+            const CullQuery query{l,       l_from,     m,    s_from,       lim,
+                                  inv_mm2, cull_reach, kInf, reach * reach};
+            mask = CullPrims4(cull_.data(), chunk, n, query);
+            culled = true;
+          }
+#endif
+          for (int j = 0; j < n && !culled; ++j) {
             const PrimBound& bound = bounds_[static_cast<std::size_t>(chunk + j)];
             const double reach_c = cull_reach + bound.radius;
             const Eigen::Vector3d centre(bound.centre[0], bound.centre[1], bound.centre[2]);
             mask |= static_cast<std::uint32_t>(path_dist2(centre, s_from, lim) <= reach_c * reach_c)
                     << j;
           }
-          if (!test_chunk(mask, [&](int j) { return static_cast<std::size_t>(chunk + j); })) {
+          if (!test_chunk(
+                  mask, [&](int j) { return static_cast<std::size_t>(chunk + j); }, culled)) {
             return false;
           }
         }

@@ -124,6 +124,10 @@ class SweepCache {
   };
   std::vector<Entry> entries_;  ///< Nearest first (by bucket, see Gather).
   std::vector<Entry> scratch_;  ///< Gather's unsorted entries.
+  /// The entries' cull data for the vector culls, four entries at a time
+  /// (filled by Gather where the processor has them).
+  std::vector<double> cull_;
+  int cull_size_{0};
 };
 
 /// A static set of triangles in the constraint frame K with a BVH.
@@ -203,6 +207,9 @@ class CollisionWorld {
   std::vector<Prim> prims_;
   std::vector<PrimBound> bounds_;
   std::vector<Node> nodes_;
+  /// The primitives' data for the vector culls, four at a time (empty where
+  /// the processor has none).
+  std::vector<double> cull_;
 };
 
 }  // namespace atc::geometry
