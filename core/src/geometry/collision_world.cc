@@ -330,8 +330,10 @@ __attribute__((target("avx2"))) void CastShell4(const double* const a[4], const 
 
 // The culls of SweepImpl's narrow phase before the closest point, for the four
 // triangles of one block of cull data: the triangle's bounding sphere (around
-// its centroid) against the path, its plane against both ends of the path and
-// DistanceLowerBound2 from the centre at s_from. All lanes of the result are
+// its centroid) against the path, its plane against both ends of the path,
+// DistanceLowerBound2 from the centre at s_from, and a lower bound of the
+// distance from the whole piece [s_from, limit] of the path (the vector
+// path's own; the scalar culls do not have it). All lanes of the result are
 // set for the triangles that pass. These are the scalar culls of classify()
 // with the same operations, except that the plane distance is taken from the
 // centroid rather than the first vertex and the bounding sphere is Prim's
@@ -365,7 +367,31 @@ __attribute__((target("avx2"), always_inline)) inline __m256d CullBlock4(const d
   const D in_plane = _mm256_sqrt_pd(_mm256_max_pd(Sub(Dot(wg, wg), Mul(pd_from, pd_from)), zero));
   const D gap = _mm256_max_pd(Sub(Sub(in_plane, radius), margin), zero);
   const D along = _mm256_max_pd(Sub(_mm256_andnot_pd(Set(-0.0), pd_from), margin), zero);
-  return And(keep, Le(Add(Mul(along, along), Mul(gap, gap)), Set(q.reach2)));
+  keep = And(keep, Le(Add(Mul(along, along), Mul(gap, gap)), Set(q.reach2)));
+  // The same kind of bound for every centre on the piece of the path at once:
+  // along the normal, the nearer end of the piece, or 0 when it crosses the
+  // plane; in the plane, the distance from the centroid to the segment that
+  // the centre's feet trace, less the radius. The two minima may come at
+  // different factors, so their sum is still a lower bound. Where the bound
+  // from l_from keeps every triangle within the travel, this keeps only the
+  // strip under the path of a slide along a surface.
+  const D span = Sub(limit, s_from);
+  const V3 u = {Sub(wg.x, Mul(pd_from, n.x)), Sub(wg.y, Mul(pd_from, n.y)),
+                Sub(wg.z, Mul(pd_from, n.z))};
+  const D dpd = Mul(span, n_m);
+  const V3 v = {Sub(Mul(span, m.x), Mul(dpd, n.x)), Sub(Mul(span, m.y), Mul(dpd, n.y)),
+                Sub(Mul(span, m.z), Mul(dpd, n.z))};
+  const D vv = Dot(v, v);
+  const D t_foot = Select(Gt(vv, zero), Div(Sub(zero, Dot(u, v)), vv), zero);
+  const D tc = _mm256_min_pd(_mm256_max_pd(t_foot, zero), Set(1.0));
+  const V3 foot = {Add(u.x, Mul(tc, v.x)), Add(u.y, Mul(tc, v.y)), Add(u.z, Mul(tc, v.z))};
+  const D path_gap = _mm256_max_pd(Sub(Sub(_mm256_sqrt_pd(Dot(foot, foot)), radius), margin), zero);
+  const D abs_from = _mm256_andnot_pd(Set(-0.0), pd_from);
+  const D abs_end = _mm256_andnot_pd(Set(-0.0), pd_end);
+  const D nearer = Select(Le(Mul(pd_from, pd_end), zero), zero, _mm256_min_pd(abs_from, abs_end));
+  const D path_along = _mm256_max_pd(Sub(nearer, margin), zero);
+  const D path_lb2 = Add(Mul(path_along, path_along), Mul(path_gap, path_gap));
+  return And(keep, Le(path_lb2, Mul(cull_reach, cull_reach)));
 }
 
 // CullBlock4 for the primitives first .. first + count - 1 (count <= 32) of
