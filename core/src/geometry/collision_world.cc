@@ -207,6 +207,9 @@ Cast CastShell(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::
 struct CullQuery {
   Eigen::Vector3d l, l_from, m;
   double s_from, limit, inv_mm2, cull_reach, reach_far, reach2;
+  // A triangle whose bound from l_from exceeds this (touch^2 when l_from is l,
+  // else +inf) is not touched at l: classify() needs no closest point for it.
+  double apart2;
 };
 
 #ifdef ATC_CAST4_AVX2
@@ -339,7 +342,8 @@ __attribute__((target("avx2"))) void CastShell4(const double* const a[4], const 
 // centroid rather than the first vertex and the bounding sphere is Prim's
 // rather than PrimBound's: both are lower bounds with the same margin.
 __attribute__((target("avx2"), always_inline)) inline __m256d CullBlock4(const double* data,
-                                                                         const CullQuery& q) {
+                                                                         const CullQuery& q,
+                                                                         __m256d* apart) {
   using namespace cast4;
   const V3 l = Broadcast(q.l), l_from = Broadcast(q.l_from), m = Broadcast(q.m);
   const D zero = Set(0.0), margin = Set(kCullMarginMm), cull_reach = Set(q.cull_reach);
@@ -367,7 +371,9 @@ __attribute__((target("avx2"), always_inline)) inline __m256d CullBlock4(const d
   const D in_plane = _mm256_sqrt_pd(_mm256_max_pd(Sub(Dot(wg, wg), Mul(pd_from, pd_from)), zero));
   const D gap = _mm256_max_pd(Sub(Sub(in_plane, radius), margin), zero);
   const D along = _mm256_max_pd(Sub(_mm256_andnot_pd(Set(-0.0), pd_from), margin), zero);
-  keep = And(keep, Le(Add(Mul(along, along), Mul(gap, gap)), Set(q.reach2)));
+  const D lb2_from = Add(Mul(along, along), Mul(gap, gap));
+  keep = And(keep, Le(lb2_from, Set(q.reach2)));
+  *apart = Gt(lb2_from, Set(q.apart2));
   // The same kind of bound for every centre on the piece of the path at once:
   // along the normal, the nearer end of the piece, or 0 when it crosses the
   // plane; in the plane, the distance from the centroid to the segment that
@@ -395,31 +401,42 @@ __attribute__((target("avx2"), always_inline)) inline __m256d CullBlock4(const d
 }
 
 // CullBlock4 for the primitives first .. first + count - 1 (count <= 32) of
-// CollisionWorld::cull_: bit j for primitive first + j.
+// CollisionWorld::cull_: bit j for primitive first + j, in *apart_out for
+// those not touched at l.
 __attribute__((target("avx2"))) std::uint32_t CullPrims4(const double* cull, std::int32_t first,
-                                                         int count, const CullQuery& q) {
+                                                         int count, const CullQuery& q,
+                                                         std::uint32_t* apart_out) {
   const std::int32_t base = first & ~std::int32_t{3};
-  std::uint64_t mask = 0;
+  std::uint64_t mask = 0, apart = 0;
   for (std::int32_t block = base; block < first + count; block += 4) {
-    const __m256d keep = CullBlock4(cull + static_cast<std::size_t>(block) * kPrimCullFields, q);
+    __m256d far;
+    const __m256d keep =
+        CullBlock4(cull + static_cast<std::size_t>(block) * kPrimCullFields, q, &far);
     mask |= static_cast<std::uint64_t>(_mm256_movemask_pd(keep)) << (block - base);
+    apart |= static_cast<std::uint64_t>(_mm256_movemask_pd(far)) << (block - base);
   }
-  mask >>= first - base;
-  return static_cast<std::uint32_t>(mask & ((std::uint64_t{1} << count) - 1));
+  const std::uint64_t lanes = (std::uint64_t{1} << count) - 1;
+  *apart_out = static_cast<std::uint32_t>((apart >> (first - base)) & lanes);
+  return static_cast<std::uint32_t>((mask >> (first - base)) & lanes);
 }
 
 // CullBlock4 and the entry's distance bound for the entries 0 .. count - 1
 // (count <= 32) of a sweep cache's cull data from `data` on.
 __attribute__((target("avx2"))) std::uint32_t CullEntries4(const double* data, int count,
-                                                           const CullQuery& q) {
-  std::uint32_t mask = 0;
+                                                           const CullQuery& q,
+                                                           std::uint32_t* apart_out) {
+  std::uint32_t mask = 0, apart = 0;
   for (int k = 0; k < count; k += 4, data += 4 * kEntryCullFields) {
     const __m256d near = _mm256_cmp_pd(_mm256_loadu_pd(data + 4 * kCullDistance),
                                        _mm256_set1_pd(q.reach_far), _CMP_LE_OQ);
-    const __m256d keep = _mm256_and_pd(near, CullBlock4(data, q));
+    __m256d far;
+    const __m256d keep = _mm256_and_pd(near, CullBlock4(data, q, &far));
     mask |= static_cast<std::uint32_t>(_mm256_movemask_pd(keep)) << k;
+    apart |= static_cast<std::uint32_t>(_mm256_movemask_pd(far)) << k;
   }
-  return count >= 32 ? mask : mask & ((std::uint32_t{1} << count) - 1);
+  const std::uint32_t lanes = count >= 32 ? ~std::uint32_t{0} : (std::uint32_t{1} << count) - 1;
+  *apart_out = apart & lanes;
+  return mask & lanes;
 }
 
 // Gather's culls for the four primitives of one block of CollisionWorld::cull_:
@@ -994,8 +1011,9 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   // capsule that misses it can neither touch nor hit the triangle); a path
   // that stays farther than r from the plane on one side cannot either.
   // `culled`: the caller has made the plane and distance-bound culls too
-  // (CullEntries4).
-  auto classify = [&](std::size_t index, bool culled) -> int {
+  // (CullBlock4); `apart`: it has also shown that the sphere at l is farther
+  // than touch from the triangle, so no closest point is needed.
+  auto classify = [&](std::size_t index, bool culled, bool apart) -> int {
     const double limit = std::min(s_cap, s_best + tie_s);
     const Prim& pr = prims_[index];
     const double pd = pr.n.dot(l - pr.a);
@@ -1022,7 +1040,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
     ++out.triangles_tested;
     // d >= |pd|: a triangle whose plane is beyond touch is neither touched nor
     // penetrated, and the exact cast below decides it without the closest point.
-    if (std::abs(pd) <= touch) {
+    if (!apart && std::abs(pd) <= touch) {
       const Closest cl = ClosestOnTriangle(l, pr.a, pr.b, pr.c);
       const Eigen::Vector3d diff = l - cl.point;
       const double d = diff.norm();
@@ -1072,7 +1090,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   };
   // Narrow phase of one primitive; returns false when the start penetrates.
   auto test_prim = [&](std::size_t index) -> bool {
-    const int kind = classify(index, false);
+    const int kind = classify(index, false, false);
     if (kind > 0) finish_cast(index);
     return kind >= 0;
   };
@@ -1084,7 +1102,8 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   // time run CastShell again for their contact point and feature. The contacts
   // are the same as one at a time: a cast's limit check is made when its
   // contact is added, with the limit as it is then.
-  auto test_chunk = [&](std::uint32_t mask, auto&& prim_of, bool culled) -> bool {
+  auto test_chunk = [&](std::uint32_t mask, auto&& prim_of, bool culled,
+                        std::uint32_t apart) -> bool {
     if (!cast4) {
       while (mask != 0) {
         const int j = std::countr_zero(mask);
@@ -1100,7 +1119,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
       const int j = std::countr_zero(mask);
       mask &= mask - 1;
       const std::size_t index = prim_of(j);
-      const int kind = classify(index, culled);
+      const int kind = classify(index, culled, ((apart >> j) & 1) != 0);
       if (kind < 0) return false;
       pending[num_pending] = index;
       num_pending += kind;
@@ -1160,17 +1179,20 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
         // Sorted: every later entry is at least as far.
         if (entries[chunk].distance_mm > reach_c_far) break;
         const int n = std::min(32, cache->size_ - chunk);
-        std::uint32_t mask = 0;
+        std::uint32_t mask = 0, apart = 0;
         bool culled = false;
 #ifdef ATC_CAST4_AVX2
         if (cast4 && chunk + n <= cache->cull_size_) {
           // All of classify()'s culls before the closest point, four entries
           // at a time, from the cache's own copy of their data.
           const double reach = touch + (lim - s_from) * m_len;
-          const CullQuery query{l,       l_from,     m,           s_from,       lim,
-                                inv_mm2, cull_reach, reach_c_far, reach * reach};
-          mask = CullEntries4(
-              cache->cull_.data() + static_cast<std::size_t>(chunk) * kEntryCullFields, n, query);
+          // Only the start l itself can be touched (s_from is 0 here).
+          const double apart2 = s_from == 0.0 ? touch * touch : kInf;
+          const CullQuery query{l,       l_from,     m,           s_from,        lim,
+                                inv_mm2, cull_reach, reach_c_far, reach * reach, apart2};
+          mask =
+              CullEntries4(cache->cull_.data() + static_cast<std::size_t>(chunk) * kEntryCullFields,
+                           n, query, &apart);
           culled = true;
         }
 #endif
@@ -1185,7 +1207,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
         }
         if (!test_chunk(
                 mask, [&](int j) { return static_cast<std::size_t>(entries[chunk + j].prim); },
-                culled)) {
+                culled, apart)) {
           out.from_cache = true;
           return;
         }
@@ -1253,14 +1275,16 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
         for (std::int32_t chunk = nd.first; chunk < nd.first + nd.count; chunk += 32) {
           const int n = std::min<std::int32_t>(32, nd.first + nd.count - chunk);
           const double lim = std::min(s_cap, s_best + tie_s);
-          std::uint32_t mask = 0;
+          std::uint32_t mask = 0, apart = 0;
           bool culled = false;
 #ifdef ATC_CAST4_AVX2
           if (cast4) {
             const double reach = touch + (lim - s_from) * m_len;
-            const CullQuery query{l,       l_from,     m,    s_from,       lim,
-                                  inv_mm2, cull_reach, kInf, reach * reach};
-            mask = CullPrims4(cull_.data(), chunk, n, query);
+            // A fallback (s_from > 0) bounds from l_from, not l: no claim on l.
+            const double apart2 = s_from == 0.0 ? touch * touch : kInf;
+            const CullQuery query{l,       l_from,     m,    s_from,        lim,
+                                  inv_mm2, cull_reach, kInf, reach * reach, apart2};
+            mask = CullPrims4(cull_.data(), chunk, n, query, &apart);
             culled = true;
           }
 #endif
@@ -1272,7 +1296,8 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
                     << j;
           }
           if (!test_chunk(
-                  mask, [&](int j) { return static_cast<std::size_t>(chunk + j); }, culled)) {
+                  mask, [&](int j) { return static_cast<std::size_t>(chunk + j); }, culled,
+                  apart)) {
             return false;
           }
         }

@@ -59,8 +59,11 @@ struct SweepOptions {
   double inward_tolerance_mm{1e-12};
   /// Contacts whose (s - s_min) * |p - l| is at most this are reported together.
   double tie_tolerance_mm{1e-9};
-  /// Casts four triangles at a time where the processor has AVX2. The results
-  /// are the same either way; false runs them one at a time (for comparison).
+  /// Runs the narrow phase four triangles at a time where the processor has
+  /// AVX2: the culls before the closest point (with one more bound, from the
+  /// whole piece of the path) and the casts. The results are the same either
+  /// way; false runs them one at a time (for comparison). Gathers for a
+  /// SweepCache use AVX2 regardless.
   bool vector_casts{true};
   /// @throws atc::Error naming the field when a tolerance is negative or not finite.
   void Validate() const;
@@ -127,7 +130,7 @@ class SweepCache {
   /// The entries' cull data for the vector culls, four entries at a time
   /// (filled by Gather where the processor has them).
   std::vector<double> cull_;
-  int cull_size_{0};
+  int cull_size_{0};  ///< Entries that have cull data (the nearest ones).
 };
 
 /// A static set of triangles in the constraint frame K with a BVH.
