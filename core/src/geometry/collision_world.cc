@@ -203,7 +203,8 @@ Cast CastShell(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::
   return best;
 }
 
-// What CullEntries4 needs of a sweep.
+// What CullBlock4 needs of a sweep: its start l, the centre l_from at s_from,
+// the move m, the piece [s_from, limit] searched and the squared reaches.
 struct CullQuery {
   Eigen::Vector3d l, l_from, m;
   double s_from, limit, inv_mm2, cull_reach, reach_far, reach2;
