@@ -332,6 +332,31 @@ __attribute__((target("avx2"))) void CastShell4(const double* const a[4], const 
   _mm256_storeu_pd(t_out, best);
 }
 
+// The four triangles of one block of cull data (see CullField).
+struct CullLanes {
+  cast4::V3 g, n;   // Centroids and normals.
+  cast4::D radius;  // Bounding radii around the centroids.
+};
+__attribute__((target("avx2"), always_inline)) inline CullLanes LoadCullLanes(const double* data) {
+#define ATC_FIELD(f) _mm256_loadu_pd(data + 4 * (f))
+  return {{ATC_FIELD(kCullCentroidX), ATC_FIELD(kCullCentroidY), ATC_FIELD(kCullCentroidZ)},
+          {ATC_FIELD(kCullNormalX), ATC_FIELD(kCullNormalY), ATC_FIELD(kCullNormalZ)},
+          ATC_FIELD(kCullRadius)};
+#undef ATC_FIELD
+}
+// DistanceLowerBound2 for four triangles: w = q - centroid, pd the signed
+// distance of q from the plane.
+__attribute__((target("avx2"), always_inline)) inline __m256d LowerBound2(const cast4::V3& w,
+                                                                          __m256d pd,
+                                                                          __m256d radius) {
+  using namespace cast4;
+  const D zero = Set(0.0), margin = Set(kCullMarginMm);
+  const D in_plane = _mm256_sqrt_pd(_mm256_max_pd(Sub(Dot(w, w), Mul(pd, pd)), zero));
+  const D gap = _mm256_max_pd(Sub(Sub(in_plane, radius), margin), zero);
+  const D along = _mm256_max_pd(Sub(_mm256_andnot_pd(Set(-0.0), pd), margin), zero);
+  return Add(Mul(along, along), Mul(gap, gap));
+}
+
 // The culls of SweepImpl's narrow phase before the closest point, for the four
 // triangles of one block of cull data: the triangle's bounding sphere (around
 // its centroid) against the path, its plane against both ends of the path,
@@ -349,11 +374,10 @@ __attribute__((target("avx2"), always_inline)) inline __m256d CullBlock4(const d
   const V3 l = Broadcast(q.l), l_from = Broadcast(q.l_from), m = Broadcast(q.m);
   const D zero = Set(0.0), margin = Set(kCullMarginMm), cull_reach = Set(q.cull_reach);
   const D s_from = Set(q.s_from), limit = Set(q.limit);
-#define ATC_FIELD(f) _mm256_loadu_pd(data + 4 * (f))
-  const V3 g = {ATC_FIELD(kCullCentroidX), ATC_FIELD(kCullCentroidY), ATC_FIELD(kCullCentroidZ)};
-  const V3 n = {ATC_FIELD(kCullNormalX), ATC_FIELD(kCullNormalY), ATC_FIELD(kCullNormalZ)};
-  const D radius = ATC_FIELD(kCullRadius);
-#undef ATC_FIELD
+  const CullLanes lanes = LoadCullLanes(data);
+  const V3& g = lanes.g;
+  const V3& n = lanes.n;
+  const D radius = lanes.radius;
   // The bounding sphere against the piece of the path (path_dist2).
   const V3 w = Sub(g, l);
   const D t = _mm256_min_pd(_mm256_max_pd(Mul(Dot(w, m), Set(q.inv_mm2)), s_from), limit);
@@ -369,10 +393,7 @@ __attribute__((target("avx2"), always_inline)) inline __m256d CullBlock4(const d
   keep = And(keep, Ge(_mm256_max_pd(pd_from, pd_end), Sub(zero, cull_reach)));
   // DistanceLowerBound2 from l_from.
   const V3 wg = Sub(l_from, g);
-  const D in_plane = _mm256_sqrt_pd(_mm256_max_pd(Sub(Dot(wg, wg), Mul(pd_from, pd_from)), zero));
-  const D gap = _mm256_max_pd(Sub(Sub(in_plane, radius), margin), zero);
-  const D along = _mm256_max_pd(Sub(_mm256_andnot_pd(Set(-0.0), pd_from), margin), zero);
-  const D lb2_from = Add(Mul(along, along), Mul(gap, gap));
+  const D lb2_from = LowerBound2(wg, pd_from, radius);
   keep = And(keep, Le(lb2_from, Set(q.reach2)));
   *apart = Gt(lb2_from, Set(q.apart2));
   // The same kind of bound for every centre on the piece of the path at once:
@@ -447,22 +468,11 @@ __attribute__((target("avx2"))) std::uint32_t CullEntries4(const double* data, i
 __attribute__((target("avx2"))) int GatherBlock4(const double* data, const Eigen::Vector3d& q_in,
                                                  double reach, double lb2_out[4]) {
   using namespace cast4;
-  const V3 q = Broadcast(q_in);
-  const D zero = Set(0.0), margin = Set(kCullMarginMm);
-#define ATC_FIELD(f) _mm256_loadu_pd(data + 4 * (f))
-  const V3 g = {ATC_FIELD(kCullCentroidX), ATC_FIELD(kCullCentroidY), ATC_FIELD(kCullCentroidZ)};
-  const V3 n = {ATC_FIELD(kCullNormalX), ATC_FIELD(kCullNormalY), ATC_FIELD(kCullNormalZ)};
-  const D radius = ATC_FIELD(kCullRadius);
-#undef ATC_FIELD
-  const V3 w = Sub(q, g);
-  const D d2 = Dot(w, w);
-  const D reach_c = Add(Set(reach), radius);
-  D keep = Le(d2, Mul(reach_c, reach_c));
-  const D pd = Dot(n, w);
-  const D in_plane = _mm256_sqrt_pd(_mm256_max_pd(Sub(d2, Mul(pd, pd)), zero));
-  const D gap = _mm256_max_pd(Sub(Sub(in_plane, radius), margin), zero);
-  const D along = _mm256_max_pd(Sub(_mm256_andnot_pd(Set(-0.0), pd), margin), zero);
-  const D lb2 = Add(Mul(along, along), Mul(gap, gap));
+  const CullLanes lanes = LoadCullLanes(data);
+  const V3 w = Sub(Broadcast(q_in), lanes.g);
+  const D reach_c = Add(Set(reach), lanes.radius);
+  D keep = Le(Dot(w, w), Mul(reach_c, reach_c));
+  const D lb2 = LowerBound2(w, Dot(lanes.n, w), lanes.radius);
   keep = And(keep, Le(lb2, Set(reach * reach)));
   _mm256_storeu_pd(lb2_out, lb2);
   return _mm256_movemask_pd(keep);
