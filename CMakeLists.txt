@@ -19,7 +19,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(CGAL REQUIRED)
 
 # Modules, in dependency order. core depends on none of the others.
-foreach(module core hw eval datasets reports app)
+foreach(module core hw eval datasets experiment reports app)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()

@@ -1,5 +1,5 @@
 # atc_eval: material removal, simulated operator and digitizer, Ceres fits,
-# statistics and the experiment runner. Depends on core, Ceres and PCL.
+# statistics. Depends on core, Ceres and PCL (never on hw: docs/architecture.md).
 find_package(Ceres REQUIRED)
 # PCL's VTK export names MPI::MPI_C (Debian 12), so MPI's C component first.
 find_package(MPI COMPONENTS C)
@@ -18,4 +18,3 @@ set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/milling/dexel_kernel
 # Height and deviation map images (milling/surface_export).
 find_package(PNG REQUIRED)
 target_link_libraries(atc_eval PRIVATE PNG::PNG)
-add_subdirectory(experiment)

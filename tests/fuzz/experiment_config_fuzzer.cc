@@ -1,4 +1,4 @@
-// atc::experiment::ParseExperimentConfig (eval/experiment/include/atc/
+// atc::experiment::ParseExperimentConfig (experiment/include/atc/
 // experiment/experiment.h): `atc experiment --config`. A config that parses
 // is valid, and its JSON form (stored in results.json) reads back the same.
 #include <cstddef>
