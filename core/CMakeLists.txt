@@ -1,8 +1,10 @@
 # atc_core: geometry, behaviour control, kinematics, calibration and the ATC
-# pipeline. Depends on Eigen and CGAL only (never on hw, eval or reports).
+# pipeline. Depends on Eigen, CGAL and nlohmann-json (the one JSON library of
+# every module) only; never on hw, eval or reports (docs/architecture.md).
+find_package(nlohmann_json REQUIRED)
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/version.h.in
                ${CMAKE_CURRENT_BINARY_DIR}/generated/atc/common/version.h @ONLY)
-atc_add_library(core DEPS Eigen3::Eigen PRIVATE_DEPS CGAL::CGAL)
+atc_add_library(core DEPS Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE_DEPS CGAL::CGAL)
 target_include_directories(atc_core PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
 find_package(Threads REQUIRED)
 target_link_libraries(atc_core PUBLIC Threads::Threads)

@@ -5,7 +5,7 @@
 # if any target reports a crash, hang, leak, out-of-memory or sanitizer error,
 # naming the target, its log and the reproducer libFuzzer saved.
 #   usage: scripts/fuzz.sh [seconds per target]     (default 30, or $ATC_FUZZ_SECONDS)
-#   env:   ATC_FUZZ_TARGETS="json plan"  run only these targets
+#   env:   ATC_FUZZ_TARGETS="csv plan"  run only these targets
 #          ATC_FUZZ_JOBS=2               run this many targets at once (default 1)
 #          ATC_FUZZ_SEED=1               libFuzzer's -seed (default: a random seed per run);
 #                                        .ci/run fixes it so that a commit's CI run can be

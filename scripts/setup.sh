@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package ATC needs (only the missing ones), then
 # configures and builds one CMake preset. Idempotent: a second run only rebuilds.
-#   usage: scripts/setup.sh [release|asan|fuzz]   (default: release)
+#   usage: scripts/setup.sh [release|asan|fuzz] [TARGET...]   (default: release, all targets)
+#   e.g.   scripts/setup.sh release atc   builds only the command line (the main job)
 set -euo pipefail
 preset=${1:-release}
+shift || true
+targets=("$@")
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 
 mapfile -t packages < <(cat "$root"/scripts/packages/*.txt | sed -e 's/#.*//' -e 's/[[:space:]]//g' | grep -v '^$' | sort -u)
@@ -22,5 +25,10 @@ fi
 
 cd "$root"
 cmake --preset "$preset" >/dev/null
-cmake --build --preset "$preset" -- -j"$(nproc)"
-echo "setup: build/$preset is ready"
+if ((${#targets[@]})); then
+  cmake --build --preset "$preset" --target "${targets[@]}" -- -j"$(nproc)"
+  echo "setup: build/$preset has ${targets[*]}"
+else
+  cmake --build --preset "$preset" -- -j"$(nproc)"
+  echo "setup: build/$preset is ready"
+fi

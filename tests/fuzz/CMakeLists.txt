@@ -39,7 +39,6 @@ if(ATC_BUILD_FUZZERS)
   add_custom_target(atc_fuzzers)
 endif()
 
-atc_add_fuzz_target(json atc::core)
 atc_add_fuzz_target(csv atc::core)
 atc_add_fuzz_target(home_trajectory atc::core)
 atc_add_fuzz_target(calibration atc::core)

@@ -8,6 +8,7 @@
 #include "atc/common/error.h"
 #include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
+#include "atc/common/json_fields.h"
 
 namespace atc::eval {
 namespace {
@@ -19,53 +20,50 @@ using Json = nlohmann::json;
 struct NumericField {
   const char* key;
   double OperatorProfile::*member;
-  double lo;
-  bool lo_open;
-  double hi;
-  bool hi_open;
+  FieldRange range;
 };
 
-constexpr NumericField kNumericFields[] = {
-    {"speed_mm_per_s", &OperatorProfile::speed_mm_per_s, 0.0, true, 200.0, false},
-    {"stroke_spacing_mm", &OperatorProfile::stroke_spacing_mm, 0.0, true, 20.0, false},
-    {"depth_of_cut_mm", &OperatorProfile::depth_of_cut_mm, 0.0, true, 20.0, false},
-    {"stock_mm", &OperatorProfile::stock_mm, 0.0, false, 10.0, false},
-    {"push_mm", &OperatorProfile::push_mm, 0.0, false, 5.0, false},
-    {"shaft_normal_blend", &OperatorProfile::shaft_normal_blend, 0.0, false, 1.0, true},
-    {"tremor_across_rms_mm", &OperatorProfile::tremor_across_rms_mm, 0.0, false, 5.0, false},
-    {"tremor_along_rms_mm", &OperatorProfile::tremor_along_rms_mm, 0.0, false, 5.0, false},
-    {"tremor_low_hz", &OperatorProfile::tremor_low_hz, 0.0, true, 100.0, false},
-    {"tremor_high_hz", &OperatorProfile::tremor_high_hz, 0.0, true, 100.0, false},
-    {"drift_across_rms_mm", &OperatorProfile::drift_across_rms_mm, 0.0, false, 10.0, false},
-    {"drift_along_rms_mm", &OperatorProfile::drift_along_rms_mm, 0.0, false, 10.0, false},
-    {"drift_cutoff_hz", &OperatorProfile::drift_cutoff_hz, 0.0, true, 5.0, false},
-    {"return_speed_mm_per_s", &OperatorProfile::return_speed_mm_per_s, 0.0, true, 500.0, false},
+const NumericField kNumericFields[] = {
+    {"speed_mm_per_s", &OperatorProfile::speed_mm_per_s, FieldRange::AboveUpTo(0.0, 200.0)},
+    {"stroke_spacing_mm", &OperatorProfile::stroke_spacing_mm, FieldRange::AboveUpTo(0.0, 20.0)},
+    {"depth_of_cut_mm", &OperatorProfile::depth_of_cut_mm, FieldRange::AboveUpTo(0.0, 20.0)},
+    {"stock_mm", &OperatorProfile::stock_mm, FieldRange::Closed(0.0, 10.0)},
+    {"push_mm", &OperatorProfile::push_mm, FieldRange::Closed(0.0, 5.0)},
+    {"shaft_normal_blend", &OperatorProfile::shaft_normal_blend, {0.0, 1.0, true, false}},
+    {"tremor_across_rms_mm", &OperatorProfile::tremor_across_rms_mm, FieldRange::Closed(0.0, 5.0)},
+    {"tremor_along_rms_mm", &OperatorProfile::tremor_along_rms_mm, FieldRange::Closed(0.0, 5.0)},
+    {"tremor_low_hz", &OperatorProfile::tremor_low_hz, FieldRange::AboveUpTo(0.0, 100.0)},
+    {"tremor_high_hz", &OperatorProfile::tremor_high_hz, FieldRange::AboveUpTo(0.0, 100.0)},
+    {"drift_across_rms_mm", &OperatorProfile::drift_across_rms_mm, FieldRange::Closed(0.0, 10.0)},
+    {"drift_along_rms_mm", &OperatorProfile::drift_along_rms_mm, FieldRange::Closed(0.0, 10.0)},
+    {"drift_cutoff_hz", &OperatorProfile::drift_cutoff_hz, FieldRange::AboveUpTo(0.0, 5.0)},
+    {"return_speed_mm_per_s", &OperatorProfile::return_speed_mm_per_s,
+     FieldRange::AboveUpTo(0.0, 500.0)},
 };
 
-// Empty when valid; otherwise the first broken rule, naming field and value.
+// Empty when valid; otherwise the first broken rule, naming field and value
+// in the wording of the JSON field reader (json_fields.h).
 std::string ValidationError(const OperatorProfile& p) {
   std::ostringstream out;
-  if (p.name.empty()) return "field 'name' must not be empty";
+  if (p.name.empty()) return "field 'name': expected a non-empty string";
   for (const NumericField& f : kNumericFields) {
     const double v = p.*(f.member);
-    const bool ok = std::isfinite(v) && (f.lo_open ? v > f.lo : v >= f.lo) &&
-                    (f.hi_open ? v < f.hi : v <= f.hi);
-    if (!ok) {
-      out << "field '" << f.key << "' = " << v << " must be in " << (f.lo_open ? '(' : '[') << f.lo
-          << ", " << f.hi << (f.hi_open ? ')' : ']');
+    if (!f.range.Contains(v)) {
+      out << "field '" << f.key << "': expected a number " << f.range.Text() << ", got "
+          << JsonFields::Shown(v);
       return out.str();
     }
   }
   if (!(p.tremor_high_hz > p.tremor_low_hz)) {
-    out << "field 'tremor_high_hz' = " << p.tremor_high_hz
-        << " must be above 'tremor_low_hz' = " << p.tremor_low_hz;
+    out << "field 'tremor_high_hz': expected a number above 'tremor_low_hz' = " << p.tremor_low_hz
+        << ", got " << p.tremor_high_hz;
     return out.str();
   }
   // The drift spectrum ends at 5x its cutoff; keep it clear of the tremor band
   // so that "drift" and "tremor" stay separable in the analysis.
   if (!(5.0 * p.drift_cutoff_hz <= p.tremor_low_hz)) {
-    out << "field 'drift_cutoff_hz' = " << p.drift_cutoff_hz
-        << " must be at most tremor_low_hz / 5 = " << p.tremor_low_hz / 5.0;
+    out << "field 'drift_cutoff_hz': expected at most tremor_low_hz / 5 = " << p.tremor_low_hz / 5.0
+        << ", got " << p.drift_cutoff_hz;
     return out.str();
   }
   return {};
@@ -132,41 +130,25 @@ OperatorProfile MakeOperatorProfile(std::string_view name) {
 
 OperatorProfile ParseOperatorProfileJson(std::string_view text, std::string_view source) {
   const Json json = ParseExternalJson<Json>(text, std::string(source));
-  ATC_THROW_UNLESS(json.is_object(), source << ": an operator profile must be a JSON object, not "
-                                            << json.type_name());
+  const JsonFields f(json, std::string(source));
+  std::vector<std::string> known = {"base", "name", "spiral_from_pole"};
+  for (const NumericField& n : kNumericFields) known.emplace_back(n.key);
+  f.RejectUnknown(known);
 
   OperatorProfile profile;
-  if (const auto it = json.find("base"); it != json.end()) {
-    ATC_THROW_UNLESS(it->is_string(),
-                     source << ": field 'base': must be a string (a profile name)");
-    const std::string base = it->get<std::string>();
-    bool known = false;
-    for (const std::string& n : OperatorProfileNames()) known = known || n == base;
-    ATC_THROW_UNLESS(known, source << ": field 'base': unknown operator profile '" << base << "'");
+  if (f.Has("base")) {
+    const std::string base = f.String("base");
+    bool is_known = false;
+    for (const std::string& n : OperatorProfileNames()) is_known = is_known || n == base;
+    std::string names;
+    for (const std::string& n : OperatorProfileNames()) names += (names.empty() ? "" : ", ") + n;
+    if (!is_known) f.Expected("base", "a profile name (one of: " + names + ")", f.Value("base"));
     profile = MakeOperatorProfile(base);
   }
-  for (const auto& [key, value] : json.items()) {
-    if (key == "base") continue;
-    if (key == "name") {
-      ATC_THROW_UNLESS(value.is_string(), source << ": field 'name': must be a string");
-      profile.name = value.get<std::string>();
-      continue;
-    }
-    if (key == "spiral_from_pole") {
-      ATC_THROW_UNLESS(
-          value.is_boolean(),
-          source << ": field 'spiral_from_pole': must be true or false, not " << value.dump());
-      profile.spiral_from_pole = value.get<bool>();
-      continue;
-    }
-    const NumericField* field = nullptr;
-    for (const NumericField& f : kNumericFields) {
-      if (key == f.key) field = &f;
-    }
-    ATC_THROW_UNLESS(field != nullptr, source << ": field '" << key << "': unknown field");
-    ATC_THROW_UNLESS(value.is_number(),
-                     source << ": field '" << key << "': must be a number, not " << value.dump());
-    profile.*(field->member) = value.get<double>();
+  profile.name = f.String("name", profile.name);
+  profile.spiral_from_pole = f.Bool("spiral_from_pole", profile.spiral_from_pole);
+  for (const NumericField& n : kNumericFields) {
+    profile.*(n.member) = f.Number(n.key, profile.*(n.member), n.range);
   }
   const std::string error = ValidationError(profile);
   ATC_THROW_UNLESS(error.empty(), source << ": " << error);

@@ -6,10 +6,10 @@
 #include <Eigen/Geometry>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
-#include "atc/common/json.h"
 
 #include "utils/test_meshes.h"
 
@@ -52,22 +52,19 @@ std::string ErrorOf(const std::string& text) {
 // The sample document with one member replaced (or removed when `value` is
 // empty); `path` may name a member of X_CA as "X_CA.rotation".
 std::string Mutated(const std::string& path, const std::string& value) {
-  json::Value root = json::Parse(CalibrationToJson(Sample()), "sample");
-  json::Value* parent = &root;
+  nlohmann::ordered_json root = nlohmann::ordered_json::parse(CalibrationToJson(Sample()));
+  nlohmann::ordered_json* parent = &root;
   std::string key = path;
   if (path.rfind("X_CA.", 0) == 0) {
-    for (auto& m : root.AsObject()) {
-      if (m.first == "X_CA") parent = &m.second;
-    }
+    parent = &root["X_CA"];
     key = path.substr(5);
   }
-  auto& members = parent->AsObject();
   if (value.empty()) {
-    std::erase_if(members, [&](const auto& m) { return m.first == key; });
+    parent->erase(key);
   } else {
-    parent->Set(key, json::Parse(value, "value"));
+    (*parent)[key] = nlohmann::ordered_json::parse(value);
   }
-  return root.Dump(true);
+  return root.dump(2);
 }
 
 TEST(CalibrationFile, RoundTripThroughAnAtomicWrite) {
@@ -121,20 +118,25 @@ TEST(CalibrationFile, OutOfRangeValuesNameFieldValueAndRange) {
     const char* message;
   };
   const Case cases[] = {
-      {"burr_radius_mm", "-1", "cal.json: field 'burr_radius_mm' = -1 out of range (0, 10]"},
-      {"burr_radius_mm", "0", "cal.json: field 'burr_radius_mm' = 0 out of range (0, 10]"},
-      {"burr_radius_mm", "10.5", "cal.json: field 'burr_radius_mm' = 10.5 out of range (0, 10]"},
+      {"burr_radius_mm", "-1",
+       "cal.json: field 'burr_radius_mm': expected a number in (0, 10], got -1"},
+      {"burr_radius_mm", "0",
+       "cal.json: field 'burr_radius_mm': expected a number in (0, 10], got 0"},
+      {"burr_radius_mm", "10.5",
+       "cal.json: field 'burr_radius_mm': expected a number in (0, 10], got 10.5"},
       {"registration_rms_mm", "-0.1",
-       "cal.json: field 'registration_rms_mm' = -0.1 out of range [0, 10]"},
+       "cal.json: field 'registration_rms_mm': expected a number in [0, 10], got -0.1"},
       {"registration_rms_mm", "11",
-       "cal.json: field 'registration_rms_mm' = 11 out of range [0, 10]"},
-      {"pivot_rms_mm", "25", "cal.json: field 'pivot_rms_mm' = 25 out of range [0, 10]"},
+       "cal.json: field 'registration_rms_mm': expected a number in [0, 10], got 11"},
+      {"pivot_rms_mm", "25",
+       "cal.json: field 'pivot_rms_mm': expected a number in [0, 10], got 25"},
       {"r_A_mm", "[0, 0, 2000]",
-       "cal.json: field 'r_A_mm' has length 2000 mm, out of range [0, 1000]"},
+       "cal.json: field 'r_A_mm[2]': expected a number in [-1000, 1000], got 2000"},
       {"homing_offsets_mm", "[0, 20000, 0]",
-       "cal.json: field 'homing_offsets_mm[1]' = 20000 out of range [-10000, 10000]"},
+       "cal.json: field 'homing_offsets_mm[1]': expected a number in [-10000, 10000], got 20000"},
       {"X_CA.translation_mm", "[0, 0, -1e5]",
-       "cal.json: field 'X_CA.translation_mm[2]' = -100000 out of range [-10000, 10000]"},
+       "cal.json: field 'X_CA.translation_mm[2]': expected a number in [-10000, 10000], got "
+       "-100000"},
   };
   for (const auto& c : cases) {
     EXPECT_EQ(ErrorOf(Mutated(c.field, c.value)), c.message);
@@ -151,27 +153,30 @@ TEST(CalibrationFile, WrongTypesAndShapesAreNamed) {
     const char* message;
   };
   const Case cases[] = {
-      {"burr_radius_mm", "\"2.5\"", "field 'burr_radius_mm' must be a number, found string"},
-      {"created", "5", "field 'created' must be a string, found number"},
-      {"created", "\"\"", "field 'created' must be a non-empty time string"},
-      {"r_A_mm", "[1, 2]", "field 'r_A_mm' must be an array of 3 numbers, found an array of 2"},
-      {"r_A_mm", "{}", "field 'r_A_mm' must be an array of 3 numbers, found object"},
+      {"burr_radius_mm", "\"2.5\"",
+       "field 'burr_radius_mm': expected a number in (0, 10], got '2.5'"},
+      {"created", "5", "field 'created': expected a string, got 5"},
+      {"created", "\"\"", "field 'created': expected a non-empty time string"},
+      {"r_A_mm", "[1, 2]", "field 'r_A_mm': expected an array of 3 numbers, got an array of 2"},
+      {"r_A_mm", "{}", "field 'r_A_mm': expected an array of 3 numbers, got an object"},
       {"homing_offsets_mm", "[1, null, 3]",
-       "field 'homing_offsets_mm[1]' must be a number, found null"},
-      {"X_CA", "[1]", "field 'X_CA' must be an object, found array"},
+       "field 'homing_offsets_mm[1]': expected a number in [-10000, 10000], got null"},
+      {"X_CA", "[1]", "field 'X_CA': expected an object, got an array"},
       {"X_CA.rotation", "[[1, 0, 0], [0, 1, 0]]",
-       "field 'X_CA.rotation' must be an array of 3 rows"},
+       "field 'X_CA.rotation': expected an array of 3 rows of 3 numbers, got an array of 2"},
       {"X_CA.rotation", "[[1, 0, 0], [0, 1, 0], [0, 0]]",
-       "field 'X_CA.rotation[2]' must be an array of 3 numbers"},
+       "field 'X_CA.rotation[2]': expected an array of 3 numbers, got an array of 2"},
       {"X_CA.rotation", "[[1, 0, 0], [0, 1, 0], [0, 0, -1]]",
-       "field 'X_CA.rotation' is not a rotation matrix (max |R^T R - I| = 0, tolerance 1e-06; det "
+       "field 'X_CA.rotation': is not a rotation matrix (max |R^T R - I| = 0, tolerance 1e-06; det "
        "= -1, must be > 0)"},
       {"X_CA.rotation", "[[1, 0.01, 0], [0, 1, 0], [0, 0, 1]]",
-       "field 'X_CA.rotation' is not a rotation matrix"},
-      {"X_CA.scale", "1", "field 'X_CA.scale' is unknown"},
-      {"format", "\"atc-config\"", "field 'format' = 'atc-config', expected 'atc-calibration'"},
-      {"version", "2", "field 'version' = 2 is not supported (expected 1)"},
-      {"burr_radius", "2.5", "field 'burr_radius' is unknown (misspelt?)"},
+       "field 'X_CA.rotation': is not a rotation matrix"},
+      {"X_CA.scale", "1", "unknown field 'X_CA.scale' (expected one of: rotation, translation_mm)"},
+      {"format", "\"atc-config\"", "field 'format': expected 'atc-calibration', got 'atc-config'"},
+      {"version", "2", "field 'version': expected 1 (the only version this toolkit reads), got 2"},
+      {"burr_radius", "2.5",
+       "unknown field 'burr_radius' (expected one of: format, version, created, X_CA, "
+       "registration_rms_mm, r_A_mm, pivot_rms_mm, burr_radius_mm, homing_offsets_mm)"},
   };
   for (const auto& c : cases) {
     const std::string message = ErrorOf(Mutated(c.field, c.value));
@@ -181,11 +186,16 @@ TEST(CalibrationFile, WrongTypesAndShapesAreNamed) {
 }
 
 TEST(CalibrationFile, MalformedJsonAndWrongTopLevel) {
-  EXPECT_THAT(ErrorOf("{\n  \"format\": \"atc-calibration\",\n  \"version\": 1,,\n}"),
-              StartsWith("cal.json:3:16: expected a string key"));
-  EXPECT_EQ(ErrorOf("[]"), "cal.json: expected a JSON object at the top level, found array");
+  EXPECT_THAT(
+      ErrorOf("{\n  \"format\": \"atc-calibration\",\n  \"version\": 1,,\n}"),
+      StartsWith("cal.json: invalid JSON: [json.exception.parse_error.101] parse error at line 3, "
+                 "column 16"));
+  EXPECT_EQ(ErrorOf("[]"), "cal.json: expected a JSON object at the top level, found an array");
   EXPECT_EQ(ErrorOf("{}"), "cal.json: missing field 'format'");
-  EXPECT_THAT(ErrorOf(""), StartsWith("cal.json:1:1: unexpected end of input"));
+  EXPECT_THAT(
+      ErrorOf(""),
+      StartsWith("cal.json: invalid JSON: [json.exception.parse_error.101] parse error at line 1, "
+                 "column 1"));
 }
 
 TEST(CalibrationFile, InvalidDataIsNeverWritten) {
@@ -198,7 +208,7 @@ TEST(CalibrationFile, InvalidDataIsNeverWritten) {
     FAIL();
   } catch (const Error& e) {
     EXPECT_EQ(std::string(e.what()),
-              path.string() + ": field 'burr_radius_mm' = -1 out of range (0, 10]");
+              path.string() + ": field 'burr_radius_mm': expected a number in (0, 10], got -1");
   }
   EXPECT_FALSE(std::filesystem::exists(path));
   d = Sample();
@@ -215,7 +225,7 @@ TEST(CalibrationFile, InvalidDataIsNeverWritten) {
         }
         return std::string();
       }(),
-      StartsWith("calibration: field 'X_CA.rotation' is not a rotation matrix"));
+      StartsWith("calibration: field 'X_CA.rotation': is not a rotation matrix"));
   EXPECT_THAT(
       [&] {
         try {

@@ -155,16 +155,18 @@ TEST(OperatorProfile, JsonErrorsNameSourceAndField) {
   const std::string deep =
       "{\"push_mm\": " + std::string(200000, '[') + std::string(200000, ']') + "}";
   EXPECT_THAT(parse(deep.c_str()), HasSubstr("user.json: invalid JSON: nesting deeper than 256"));
-  EXPECT_THAT(parse(R"([1, 2])"), HasSubstr("must be a JSON object"));
+  EXPECT_THAT(parse(R"([1, 2])"),
+              HasSubstr("user.json: expected a JSON object at the top level, found an array"));
   EXPECT_THAT(parse(R"({"tremor_rms_mm": 0.2})"),
-              HasSubstr("user.json: field 'tremor_rms_mm': unknown field"));
+              HasSubstr("user.json: unknown field 'tremor_rms_mm' (expected one of: base, name, "));
   EXPECT_THAT(parse(R"({"speed_mm_per_s": "fast"})"),
-              HasSubstr("field 'speed_mm_per_s': must be a number"));
+              HasSubstr("field 'speed_mm_per_s': expected a number in (0, 200], got 'fast'"));
   EXPECT_THAT(parse(R"({"spiral_from_pole": 1})"), HasSubstr("field 'spiral_from_pole'"));
   EXPECT_THAT(parse(R"({"name": 3})"), HasSubstr("field 'name'"));
   EXPECT_THAT(parse(R"({"name": ""})"), HasSubstr("field 'name'"));
   EXPECT_THAT(parse(R"({"base": "nobody"})"), HasSubstr("field 'base'"));
-  EXPECT_THAT(parse(R"({"push_mm": -1})"), HasSubstr("user.json: field 'push_mm' = -1"));
+  EXPECT_THAT(parse(R"({"push_mm": -1})"),
+              HasSubstr("user.json: field 'push_mm': expected a number in [0, 5], got -1"));
   EXPECT_THAT(parse(R"({"tremor_low_hz": 13})"), HasSubstr("field 'tremor_high_hz'"));
   EXPECT_THAT(parse(R"({"drift_cutoff_hz": 3})"), HasSubstr("field 'drift_cutoff_hz'"));
 }
@@ -204,10 +206,11 @@ TEST(OperatorProfile, ValidateNamesFieldValueAndRule) {
   OperatorProfile p;
   p.speed_mm_per_s = 0.0;
   EXPECT_THAT(ErrorOf([&] { p.Validate(); }),
-              HasSubstr("'speed_mm_per_s' = 0 must be in (0, 200]"));
+              HasSubstr("'speed_mm_per_s': expected a number in (0, 200], got 0"));
   p = OperatorProfile{};
   p.shaft_normal_blend = 1.0;
-  EXPECT_THAT(ErrorOf([&] { p.Validate(); }), HasSubstr("'shaft_normal_blend' = 1"));
+  EXPECT_THAT(ErrorOf([&] { p.Validate(); }),
+              HasSubstr("'shaft_normal_blend': expected a number in [0, 1), got 1"));
   p = OperatorProfile{};
   p.tremor_along_rms_mm = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THAT(ErrorOf([&] { p.Validate(); }), HasSubstr("'tremor_along_rms_mm'"));

@@ -1,12 +1,11 @@
 #pragma once
 /// @file
-/// Parsing with an external JSON library (nlohmann::json, used by eval,
-/// datasets, reports and app; core itself stays free of it: this is a template
-/// over the library's type). It gives every module the same two guarantees
-/// atc::json::Parse gives: only atc::Error leaves the parser, and nesting is
-/// bounded. nlohmann's parser is iterative, but its dump() recurses once per
-/// level, so a 400 KB file of brackets printed in an error message overflowed
-/// the stack (tests/fuzz/regressions/stage_config).
+/// Parsing with the one JSON library of the toolkit (nlohmann::json); the
+/// fields are then read with JsonFields (json_fields.h). It gives every reader
+/// two guarantees: only atc::Error leaves the parser, and nesting is bounded.
+/// nlohmann's parser is iterative, but its dump() recurses once per level, so
+/// a 400 KB file of brackets printed in an error message overflowed the stack
+/// (tests/fuzz/regressions/stage_config).
 
 #include <string>
 #include <string_view>
@@ -15,7 +14,7 @@
 
 namespace atc {
 
-/// Deepest nesting accepted in a JSON document (as atc::json::Parse).
+/// Deepest nesting accepted in a JSON document.
 inline constexpr int kMaxJsonDepth = 256;
 
 /// Parses `text` as one JSON document with `Json` (nlohmann::json).
