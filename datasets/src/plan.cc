@@ -582,46 +582,43 @@ std::string FormatMm(double v) {
   return buf;
 }
 
-}  // namespace
-
-Plan ParsePlan(std::string_view json_text, const std::string& source_name,
-               const PlanOptions& options) {
-  const json doc = ParseExternalJson<json>(json_text, source_name, "malformed JSON");
-  const Where top{source_name};
-  if (!doc.is_object()) Fail(source_name, "expected a JSON object at the top level");
+// The plan's own fields: name, texts, units and weld tolerance.
+void ParseHeader(const json& doc, const Where& top, Plan* plan) {
   CheckKeys(doc, top,
             {"name", "title", "description", "frame", "protected", "units", "meshes", "formats",
              "weld_mm", "transform", "primitives"});
-  Plan plan;
-  plan.source = source_name;
-  plan.name = String(doc, top, "name");
-  if (!IsIdentifier(plan.name)) Fail(top.Field("name"), "must match [A-Za-z0-9_-]{1,64}");
-  plan.title = String(doc, top, "title");
-  plan.description = StringOr(doc, top, "description", "");
-  plan.frame = String(doc, top, "frame");
-  plan.protected_text = String(doc, top, "protected");
+  plan->name = String(doc, top, "name");
+  if (!IsIdentifier(plan->name)) Fail(top.Field("name"), "must match [A-Za-z0-9_-]{1,64}");
+  plan->title = String(doc, top, "title");
+  plan->description = StringOr(doc, top, "description", "");
+  plan->frame = String(doc, top, "frame");
+  plan->protected_text = String(doc, top, "protected");
   if (StringOr(doc, top, "units", "mm") != "mm")
     Fail(top.Field("units"), "only \"mm\" is supported");
-  plan.weld_mm = NumberOr(doc, top, "weld_mm", 1e-6);
-  if (plan.weld_mm < 0) Fail(top.Field("weld_mm"), "must be >= 0");
+  plan->weld_mm = NumberOr(doc, top, "weld_mm", 1e-6);
+  if (plan->weld_mm < 0) Fail(top.Field("weld_mm"), "must be >= 0");
+}
 
-  plan.formats = {"stl", "ply"};
-  if (const json* f = Find(doc, "formats")) {
-    if (!f->is_array() || f->empty()) Fail(top.Field("formats"), "expected a non-empty array");
-    plan.formats.clear();
-    for (std::size_t i = 0; i < f->size(); ++i) {
-      const std::string where = top.Field("formats") + "[" + std::to_string(i) + "]";
-      if (!(*f)[i].is_string()) Fail(where, "expected \"stl\", \"ply\" or \"obj\"");
-      const std::string fmt = (*f)[i].get<std::string>();
-      if (fmt != "stl" && fmt != "ply" && fmt != "obj") {
-        Fail(where, "unknown format '" + fmt + "' (expected stl, ply or obj)");
-      }
-      if (std::find(plan.formats.begin(), plan.formats.end(), fmt) == plan.formats.end()) {
-        plan.formats.push_back(fmt);
-      }
+// "formats": the mesh formats written, in order, without repeats.
+std::vector<std::string> ParseFormats(const json& doc, const Where& top) {
+  const json* f = Find(doc, "formats");
+  if (!f) return {"stl", "ply"};
+  if (!f->is_array() || f->empty()) Fail(top.Field("formats"), "expected a non-empty array");
+  std::vector<std::string> formats;
+  for (std::size_t i = 0; i < f->size(); ++i) {
+    const std::string where = top.Field("formats") + "[" + std::to_string(i) + "]";
+    if (!(*f)[i].is_string()) Fail(where, "expected \"stl\", \"ply\" or \"obj\"");
+    const std::string fmt = (*f)[i].get<std::string>();
+    if (fmt != "stl" && fmt != "ply" && fmt != "obj") {
+      Fail(where, "unknown format '" + fmt + "' (expected stl, ply or obj)");
     }
+    if (std::find(formats.begin(), formats.end(), fmt) == formats.end()) formats.push_back(fmt);
   }
+  return formats;
+}
 
+// "meshes": the declared output meshes; returns name -> index in plan->meshes.
+std::map<std::string, std::size_t> ParseMeshes(const json& doc, const Where& top, Plan* plan) {
   const json& meshes = Require(doc, top, "meshes");
   if (!meshes.is_object() || meshes.empty()) {
     Fail(top.Field("meshes"), "expected an object {\"<mesh name>\": \"<description>\", ...}");
@@ -631,9 +628,128 @@ Plan ParsePlan(std::string_view json_text, const std::string& source_name,
     const std::string where = top.Field("meshes") + "." + key;
     if (!IsIdentifier(key)) Fail(where, "a mesh name must match [A-Za-z0-9_-]{1,64}");
     if (!value.is_string()) Fail(where, "expected a description string, got " + Kind(value));
-    mesh_index[key] = plan.meshes.size();
-    plan.meshes.push_back({key, value.get<std::string>(), {}});
+    mesh_index[key] = plan->meshes.size();
+    plan->meshes.push_back({key, value.get<std::string>(), {}});
   }
+  return mesh_index;
+}
+
+// A point or a line: construction only, named, visible to later primitives.
+void ParseConstruction(const json& p, const Where& w, const std::string& type,
+                       const std::string& name, Scope* scope) {
+  if (name.empty()) Fail(w.text, "missing field 'name' (a " + type + " is referenced by name)");
+  if (Find(p, "in")) Fail(w.Field("in"), "a " + type + " is construction only (no triangles)");
+  if (type == "point") {
+    CheckKeys(p, w, {"type", "name", "at_mm"});
+    scope->points[name] = Position(Require(p, w, "at_mm"), w.Field("at_mm"), *scope);
+    return;
+  }
+  CheckKeys(p, w, {"type", "name", "through_mm", "direction", "from_mm", "to_mm"});
+  Scope::Line line;
+  if (Find(p, "through_mm")) {
+    if (Find(p, "from_mm") || Find(p, "to_mm")) {
+      Fail(w.text, "give either through_mm + direction or from_mm + to_mm");
+    }
+    line.through = Position(p["through_mm"], w.Field("through_mm"), *scope);
+    line.direction = Direction(Require(p, w, "direction"), w.Field("direction"), *scope);
+  } else {
+    if (Find(p, "direction")) Fail(w.Field("direction"), "needs through_mm, not from_mm");
+    line.through = Position(Require(p, w, "from_mm"), w.Field("from_mm"), *scope);
+    const Eigen::Vector3d to = Position(Require(p, w, "to_mm"), w.Field("to_mm"), *scope);
+    if ((to - line.through).norm() < 1e-9) Fail(w.Field("to_mm"), "equals from_mm");
+    line.direction = (to - line.through).normalized();
+  }
+  scope->lines[name] = line;
+}
+
+// "in": the declared meshes that receive a surface (the only one by default).
+std::vector<std::size_t> ParseTargets(const json& p, const Where& w,
+                                      const std::map<std::string, std::size_t>& mesh_index) {
+  const json* in = Find(p, "in");
+  if (!in) {
+    if (mesh_index.size() != 1) {
+      Fail(w.text, "missing field 'in' (which of the declared meshes receive this surface)");
+    }
+    return {0};
+  }
+  std::vector<std::string> list;
+  if (in->is_string()) {
+    list.push_back(in->get<std::string>());
+  } else if (in->is_array() && !in->empty()) {
+    for (const auto& item : *in) {
+      if (!item.is_string()) Fail(w.Field("in"), "expected mesh names");
+      list.push_back(item.get<std::string>());
+    }
+  } else {
+    Fail(w.Field("in"), "expected a mesh name or an array of mesh names");
+  }
+  std::vector<std::size_t> targets;
+  for (const auto& m : list) {
+    const auto it = mesh_index.find(m);
+    if (it == mesh_index.end()) {
+      Fail(w.Field("in"), "unknown mesh '" + m + "' (declare it in \"meshes\")");
+    }
+    targets.push_back(it->second);
+  }
+  return targets;
+}
+
+// The triangles of one surface primitive, in its own transform.
+TriangleMesh BuildSurface(const json& p, const Where& w, const std::string& type,
+                          const std::string& name, const std::optional<RigidTransform>& own,
+                          Scope* scope, TriangleBudget* budget) {
+  if (type == "plane") return BuildPlane(p, w, *scope, budget);
+  if (type == "box") return BuildBox(p, w, *scope, budget);
+  if (type == "sphere") return BuildSphere(p, w, *scope, budget);
+  if (type == "cylinder") return BuildCylinder(p, w, *scope, budget);
+  if (type == "revolution") return BuildRevolution(p, w, scope, own, name, budget);
+  Fail(w.Field("type"), "unknown primitive type '" + type +
+                            "' (expected point, line, plane, box, sphere, cylinder, "
+                            "revolution)");
+}
+
+// primitives[i]: its type and name, then a construction element or a surface
+// appended to its target meshes.
+void ParsePrimitive(const json& p, const std::string& index,
+                    const std::map<std::string, std::size_t>& mesh_index, Scope* scope,
+                    TriangleBudget* budget, Plan* plan) {
+  if (!p.is_object()) Fail(index, "expected an object, got " + Kind(p));
+  const Where bare{index};
+  const std::string type = String(p, bare, "type");
+  std::string name;
+  if (Find(p, "name")) {
+    name = String(p, bare, "name");
+    if (!IsIdentifier(name)) Fail(bare.Field("name"), "must match [A-Za-z0-9_-]{1,64}");
+    if (!scope->names.insert(name).second) {
+      Fail(bare.Field("name"), "'" + name + "' is already used by an earlier primitive");
+    }
+  }
+  const Where w{index + " (" + type + (name.empty() ? "" : " '" + name + "'") + ")"};
+  if (type == "point" || type == "line") {
+    ParseConstruction(p, w, type, name, scope);
+    return;
+  }
+  const std::vector<std::size_t> targets = ParseTargets(p, w, mesh_index);
+  std::optional<RigidTransform> own;
+  if (const json* t = Find(p, "transform")) own = ParseTransform(*t, w.Field("transform"));
+  budget->set_copies(targets.size());
+  TriangleMesh mesh = BuildSurface(p, w, type, name, own, scope, budget);
+  if (own) mesh.Transform(*own);
+  for (std::size_t t : targets) plan->meshes[t].mesh.Append(mesh);
+}
+
+}  // namespace
+
+Plan ParsePlan(std::string_view json_text, const std::string& source_name,
+               const PlanOptions& options) {
+  const json doc = ParseExternalJson<json>(json_text, source_name, "malformed JSON");
+  const Where top{source_name};
+  if (!doc.is_object()) Fail(source_name, "expected a JSON object at the top level");
+  Plan plan;
+  plan.source = source_name;
+  ParseHeader(doc, top, &plan);
+  plan.formats = ParseFormats(doc, top);
+  const std::map<std::string, std::size_t> mesh_index = ParseMeshes(doc, top, &plan);
 
   std::optional<RigidTransform> X_KP;
   if (const json* t = Find(doc, "transform")) X_KP = ParseTransform(*t, top.Field("transform"));
@@ -645,97 +761,8 @@ Plan ParsePlan(std::string_view json_text, const std::string& source_name,
   Scope scope;
   TriangleBudget budget(options.max_triangles);
   for (std::size_t i = 0; i < primitives.size(); ++i) {
-    const json& p = primitives[i];
-    const std::string index = source_name + ": primitives[" + std::to_string(i) + "]";
-    if (!p.is_object()) Fail(index, "expected an object, got " + Kind(p));
-    const Where bare{index};
-    const std::string type = String(p, bare, "type");
-    std::string name;
-    if (Find(p, "name")) {
-      name = String(p, bare, "name");
-      if (!IsIdentifier(name)) Fail(bare.Field("name"), "must match [A-Za-z0-9_-]{1,64}");
-      if (!scope.names.insert(name).second) {
-        Fail(bare.Field("name"), "'" + name + "' is already used by an earlier primitive");
-      }
-    }
-    const Where w{index + " (" + type + (name.empty() ? "" : " '" + name + "'") + ")"};
-
-    if (type == "point" || type == "line") {
-      if (name.empty()) Fail(w.text, "missing field 'name' (a " + type + " is referenced by name)");
-      if (Find(p, "in")) Fail(w.Field("in"), "a " + type + " is construction only (no triangles)");
-      if (type == "point") {
-        CheckKeys(p, w, {"type", "name", "at_mm"});
-        scope.points[name] = Position(Require(p, w, "at_mm"), w.Field("at_mm"), scope);
-      } else {
-        CheckKeys(p, w, {"type", "name", "through_mm", "direction", "from_mm", "to_mm"});
-        Scope::Line line;
-        if (Find(p, "through_mm")) {
-          if (Find(p, "from_mm") || Find(p, "to_mm")) {
-            Fail(w.text, "give either through_mm + direction or from_mm + to_mm");
-          }
-          line.through = Position(p["through_mm"], w.Field("through_mm"), scope);
-          line.direction = Direction(Require(p, w, "direction"), w.Field("direction"), scope);
-        } else {
-          if (Find(p, "direction")) Fail(w.Field("direction"), "needs through_mm, not from_mm");
-          line.through = Position(Require(p, w, "from_mm"), w.Field("from_mm"), scope);
-          const Eigen::Vector3d to = Position(Require(p, w, "to_mm"), w.Field("to_mm"), scope);
-          if ((to - line.through).norm() < 1e-9) Fail(w.Field("to_mm"), "equals from_mm");
-          line.direction = (to - line.through).normalized();
-        }
-        scope.lines[name] = line;
-      }
-      continue;
-    }
-
-    // Target meshes.
-    std::vector<std::size_t> targets;
-    if (const json* in = Find(p, "in")) {
-      std::vector<std::string> list;
-      if (in->is_string()) {
-        list.push_back(in->get<std::string>());
-      } else if (in->is_array() && !in->empty()) {
-        for (const auto& item : *in) {
-          if (!item.is_string()) Fail(w.Field("in"), "expected mesh names");
-          list.push_back(item.get<std::string>());
-        }
-      } else {
-        Fail(w.Field("in"), "expected a mesh name or an array of mesh names");
-      }
-      for (const auto& m : list) {
-        const auto it = mesh_index.find(m);
-        if (it == mesh_index.end()) {
-          Fail(w.Field("in"), "unknown mesh '" + m + "' (declare it in \"meshes\")");
-        }
-        targets.push_back(it->second);
-      }
-    } else {
-      if (plan.meshes.size() != 1) {
-        Fail(w.text, "missing field 'in' (which of the declared meshes receive this surface)");
-      }
-      targets.push_back(0);
-    }
-    std::optional<RigidTransform> own;
-    if (const json* t = Find(p, "transform")) own = ParseTransform(*t, w.Field("transform"));
-
-    TriangleMesh mesh;
-    budget.set_copies(targets.size());
-    if (type == "plane") {
-      mesh = BuildPlane(p, w, scope, &budget);
-    } else if (type == "box") {
-      mesh = BuildBox(p, w, scope, &budget);
-    } else if (type == "sphere") {
-      mesh = BuildSphere(p, w, scope, &budget);
-    } else if (type == "cylinder") {
-      mesh = BuildCylinder(p, w, scope, &budget);
-    } else if (type == "revolution") {
-      mesh = BuildRevolution(p, w, &scope, own, name, &budget);
-    } else {
-      Fail(w.Field("type"), "unknown primitive type '" + type +
-                                "' (expected point, line, plane, box, sphere, cylinder, "
-                                "revolution)");
-    }
-    if (own) mesh.Transform(*own);
-    for (std::size_t t : targets) plan.meshes[t].mesh.Append(mesh);
+    ParsePrimitive(primitives[i], source_name + ": primitives[" + std::to_string(i) + "]",
+                   mesh_index, &scope, &budget, &plan);
   }
 
   for (auto& m : plan.meshes) {
