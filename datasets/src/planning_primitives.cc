@@ -224,6 +224,34 @@ TriangleMesh MakeBoxSurface(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi
   return mesh;
 }
 
+namespace {
+
+// A rectangle without a hole: a regular grid of right triangles, edges at
+// most max_edge_mm (no sliver, the same cells a CAD export would give).
+template <typename To3d>
+TriangleMesh RectangleGrid(const PlanarShape& outline, double max_edge_mm, const To3d& to3d) {
+  const int nu = std::max(1, static_cast<int>(std::ceil(outline.size_mm.x() / max_edge_mm - 1e-9)));
+  const int nv = std::max(1, static_cast<int>(std::ceil(outline.size_mm.y() / max_edge_mm - 1e-9)));
+  TriangleMesh mesh;
+  const Eigen::Vector2d lo = outline.centre_mm - 0.5 * outline.size_mm;
+  for (int j = 0; j <= nv; ++j) {
+    for (int i = 0; i <= nu; ++i) {
+      mesh.vertices.push_back(
+          to3d({lo.x() + outline.size_mm.x() * i / nu, lo.y() + outline.size_mm.y() * j / nv}));
+    }
+  }
+  auto idx = [&](int i, int j) { return Index(static_cast<std::size_t>(j * (nu + 1) + i)); };
+  for (int j = 0; j < nv; ++j) {
+    for (int i = 0; i < nu; ++i) {
+      mesh.faces.push_back({idx(i, j), idx(i + 1, j), idx(i + 1, j + 1)});
+      mesh.faces.push_back({idx(i, j), idx(i + 1, j + 1), idx(i, j + 1)});
+    }
+  }
+  return mesh;
+}
+
+}  // namespace
+
 TriangleMesh MakePlanarRegion(const PlanarRegion& region) {
   ATC_THROW_UNLESS(region.point_mm.allFinite(), "plane: point must be finite");
   ATC_THROW_UNLESS(std::isfinite(region.max_edge_mm) && region.max_edge_mm > 0,
@@ -249,26 +277,7 @@ TriangleMesh MakePlanarRegion(const PlanarRegion& region) {
   const PlanarShape& outline = region.outline;
 
   if (!region.hole && outline.kind == PlanarShape::Kind::kRectangle) {
-    const int nu =
-        std::max(1, static_cast<int>(std::ceil(outline.size_mm.x() / region.max_edge_mm - 1e-9)));
-    const int nv =
-        std::max(1, static_cast<int>(std::ceil(outline.size_mm.y() / region.max_edge_mm - 1e-9)));
-    TriangleMesh mesh;
-    const Eigen::Vector2d lo = outline.centre_mm - 0.5 * outline.size_mm;
-    for (int j = 0; j <= nv; ++j) {
-      for (int i = 0; i <= nu; ++i) {
-        mesh.vertices.push_back(
-            to3d({lo.x() + outline.size_mm.x() * i / nu, lo.y() + outline.size_mm.y() * j / nv}));
-      }
-    }
-    auto idx = [&](int i, int j) { return Index(static_cast<std::size_t>(j * (nu + 1) + i)); };
-    for (int j = 0; j < nv; ++j) {
-      for (int i = 0; i < nu; ++i) {
-        mesh.faces.push_back({idx(i, j), idx(i + 1, j), idx(i + 1, j + 1)});
-        mesh.faces.push_back({idx(i, j), idx(i + 1, j + 1), idx(i, j + 1)});
-      }
-    }
-    return mesh;
+    return RectangleGrid(outline, region.max_edge_mm, to3d);
   }
 
   const Poly outer = SampleShape(outline, region.max_edge_mm);
