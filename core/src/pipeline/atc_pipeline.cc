@@ -44,8 +44,24 @@ const char* ToString(SafeCause cause) {
       return "penetrating";
     case SafeCause::kDeadlineMiss:
       return "deadline_miss";
+    case SafeCause::kJointFeedback:
+      return "joint_feedback";
+    case SafeCause::kDriveDisabled:
+      return "drive_disabled";
   }
   return "unknown";
+}
+
+bool IsLatching(SafeCause cause) {
+  switch (cause) {
+    case SafeCause::kMotorFault:
+    case SafeCause::kDeadlineMiss:
+    case SafeCause::kJointFeedback:
+    case SafeCause::kDriveDisabled:
+      return true;
+    default:
+      return false;
+  }
 }
 
 void PipelineOptions::Validate() const {
@@ -60,9 +76,23 @@ void PipelineOptions::Validate() const {
                                                                    << " must be > 0");
   ATC_THROW_UNLESS(std::isfinite(recover_hold_s) && recover_hold_s >= 0,
                    "pipeline: field 'recover_hold_s' = " << recover_hold_s << " must be >= 0");
-  ATC_THROW_UNLESS(
-      std::isfinite(fault_reset_interval_s) && fault_reset_interval_s >= 0,
-      "pipeline: field 'fault_reset_interval_s' = " << fault_reset_interval_s << " must be >= 0");
+  auto positive = [](const char* name, double v) {
+    ATC_THROW_UNLESS(std::isfinite(v) && v > 0,
+                     "pipeline: field '" << name << "' = " << v << " must be > 0");
+  };
+  auto non_negative = [](const char* name, double v) {
+    ATC_THROW_UNLESS(std::isfinite(v) && v >= 0,
+                     "pipeline: field '" << name << "' = " << v << " must be >= 0 (0 disables)");
+  };
+  positive("joint_feedback_timeout_s", joint_feedback_timeout_s);
+  positive("enable_timeout_s", enable_timeout_s);
+  ATC_THROW_UNLESS(std::isfinite(future_stamp_tolerance_s) && future_stamp_tolerance_s >= 0,
+                   "pipeline: field 'future_stamp_tolerance_s' = " << future_stamp_tolerance_s
+                                                                   << " must be >= 0");
+  positive("max_pose_skew_s", max_pose_skew_s);
+  non_negative("frozen_pose_timeout_s", frozen_pose_timeout_s);
+  non_negative("max_pose_jump_mm", max_pose_jump_mm);
+  non_negative("max_pose_jump_rad", max_pose_jump_rad);
   ATC_THROW_UNLESS(std::isfinite(pcm_contact_tolerance_mm) && pcm_contact_tolerance_mm >= 0,
                    "pipeline: field 'pcm_contact_tolerance_mm' = " << pcm_contact_tolerance_mm
                                                                    << " must be >= 0");
@@ -105,6 +135,77 @@ void AtcPipeline::Latch(SafeCause cause, double t_s) noexcept {
   }
   cause_ = cause;
   clear_since_s_ = -1.0;
+  if (IsLatching(cause)) latched_ = true;
+}
+
+// Joint feedback: faults first, then values and age, then the drives' state.
+// A NaN position fails every comparison, so each test is written to fail
+// towards the safe state.
+SafeCause AtcPipeline::CheckJoints(double t_s, HwStatus read_status) noexcept {
+  if (read_status == HwStatus::kError || joints_.faults != kFaultNone) {
+    return SafeCause::kMotorFault;
+  }
+  const double age = t_s - joints_.stamp_s;
+  if (!joints_.position.allFinite() || !std::isfinite(joints_.stamp_s) ||
+      !(age <= options_.joint_feedback_timeout_s) || !(age >= -options_.future_stamp_tolerance_s)) {
+    return SafeCause::kJointFeedback;
+  }
+  if (!joints_.enabled) return SafeCause::kDriveDisabled;
+  return SafeCause::kNone;
+}
+
+// Frozen and jumping poses, against the previous frame of the same body.
+SafeCause AtcPipeline::CheckHistory(double t_s, const TrackedPose& pose, PoseHistory* h) noexcept {
+  if (!h->have) {
+    *h = PoseHistory{true, pose.stamp_s, pose.X_WB, t_s};
+    return SafeCause::kNone;
+  }
+  SafeCause c = SafeCause::kNone;
+  const bool identical = pose.X_WB.rotation() == h->X_WB.rotation() &&
+                         pose.X_WB.translation() == h->X_WB.translation();
+  if (!identical) {
+    if (pose.stamp_s != h->stamp_s) {
+      const double jump_mm = (pose.X_WB.translation() - h->X_WB.translation()).norm();
+      const Eigen::Matrix3d dR = h->X_WB.rotation().transpose() * pose.X_WB.rotation();
+      const double jump_rad = std::acos(std::clamp(0.5 * (dR.trace() - 1.0), -1.0, 1.0));
+      if ((options_.max_pose_jump_mm > 0 && !(jump_mm <= options_.max_pose_jump_mm)) ||
+          (options_.max_pose_jump_rad > 0 && !(jump_rad <= options_.max_pose_jump_rad))) {
+        c = SafeCause::kInvalidPose;
+      }
+    }
+    h->changed_at_s = t_s;
+  } else if (options_.frozen_pose_timeout_s > 0 &&
+             t_s - h->changed_at_s > options_.frozen_pose_timeout_s) {
+    c = SafeCause::kStaleTracker;
+  }
+  // The new frame is the reference of the next one, even after a jump: the
+  // pipeline stays off for recover_hold_s and re-seeds from the burr.
+  h->stamp_s = pose.stamp_s;
+  h->X_WB = pose.X_WB;
+  return c;
+}
+
+SafeCause AtcPipeline::CheckPoses(double t_s, const TrackedPose& device,
+                                  const TrackedPose& bone) noexcept {
+  if (!device.visible || !bone.visible || !device.X_WB.IsRigid(options_.rigid_tolerance) ||
+      !bone.X_WB.IsRigid(options_.rigid_tolerance) || !std::isfinite(device.stamp_s) ||
+      !std::isfinite(bone.stamp_s)) {
+    return SafeCause::kInvalidPose;
+  }
+  const double newest = std::max(device.stamp_s, bone.stamp_s);
+  if (!(newest <= t_s + options_.future_stamp_tolerance_s)) return SafeCause::kInvalidPose;
+  // One rigid pose of the bone relative to the device needs both markers
+  // from the same camera frame; otherwise the relative pose mixes two times.
+  if (!(std::abs(device.stamp_s - bone.stamp_s) <= options_.max_pose_skew_s)) {
+    return SafeCause::kInvalidPose;
+  }
+  const SafeCause hd = CheckHistory(t_s, device, &pose_history_[0]);
+  const SafeCause hb = CheckHistory(t_s, bone, &pose_history_[1]);
+  if (hd == SafeCause::kInvalidPose || hb == SafeCause::kInvalidPose) {
+    return SafeCause::kInvalidPose;
+  }
+  if (hd != SafeCause::kNone || hb != SafeCause::kNone) return SafeCause::kStaleTracker;
+  return SafeCause::kNone;
 }
 
 void AtcPipeline::EnterSafeState(SafeCause cause, double t_s) noexcept { Latch(cause, t_s); }
@@ -125,26 +226,40 @@ const TickResult& AtcPipeline::Tick(double t_s) noexcept {
     if (detected == SafeCause::kNone) detected = c;
   };
 
+  // 0. The operator's acknowledge: the only place the drives' faults are
+  // reset, so a fault or an STO never restarts the motors by itself.
+  if (ack_requested_.exchange(false, std::memory_order_acq_rel)) {
+    ++acknowledges_;
+    motors_->ResetFaults();
+    latched_ = false;
+    ack_at_s_ = t_s;
+  }
+
   // 1. Feedback first, so a fault is seen before commanding.
   const HwStatus read_status = motors_->Read(t_s, &joints_);
   rec.faults = joints_.faults;
   Store(joints_.position, rec.q_meas);
-  if (read_status == HwStatus::kError || joints_.faults != kFaultNone) {
-    detect(SafeCause::kMotorFault);
-    if (options_.fault_reset_interval_s > 0 &&
-        t_s - last_fault_reset_s_ >= options_.fault_reset_interval_s) {
-      last_fault_reset_s_ = t_s;
-      motors_->ResetFaults();
-    }
+  const SafeCause joint_cause = CheckJoints(t_s, read_status);
+  const bool joints_ok = joint_cause == SafeCause::kNone;
+  if (joint_cause == SafeCause::kDriveDisabled && t_s - ack_at_s_ < options_.enable_timeout_s) {
+    // The drives re-enable after the acknowledge: off, but not a new fault yet.
+    detect(SafeCause::kNotStarted);
+  } else if (!joints_ok) {
+    detect(joint_cause);
   }
-  if (!have_hold_) {
+  const bool joints_finite = joints_.position.allFinite();
+  if (!have_hold_ && joints_finite) {
     q_hold_ = joints_.position;
     have_hold_ = true;
   }
+  // Without any finite measurement there is nothing to hold: NaN setpoints
+  // make both stages keep their current command and refuse power.
+  if (!have_hold_) q_hold_.setConstant(NAN);
   const Eigen::Vector3d p_C_meas = model_->Forward(joints_.position);
   const Eigen::Vector3d p_C_cmd_prev = model_->Forward(q_hold_);
   rec.following_error_mm = (p_C_meas - p_C_cmd_prev).norm();
-  if (rec.following_error_mm > options_.following_error_limit_mm) {
+  // Written to fail for NaN (a NaN error is no evidence of a small one).
+  if (!(rec.following_error_mm <= options_.following_error_limit_mm)) {
     detect(SafeCause::kFollowingError);
   }
 
@@ -158,9 +273,9 @@ const TickResult& AtcPipeline::Tick(double t_s) noexcept {
     rec.tracker_age_s = INFINITY;
   } else {
     rec.tracker_age_s = t_s - std::min(device.stamp_s, bone.stamp_s);
-    if (!device.visible || !bone.visible || !device.X_WB.IsRigid(options_.rigid_tolerance) ||
-        !bone.X_WB.IsRigid(options_.rigid_tolerance)) {
-      detect(SafeCause::kInvalidPose);
+    const SafeCause pose_cause = CheckPoses(t_s, device, bone);
+    if (pose_cause != SafeCause::kNone) {
+      detect(pose_cause);
     } else if (!(rec.tracker_age_s <= options_.tracker_timeout_s)) {
       detect(SafeCause::kStaleTracker);
     } else {
@@ -171,7 +286,7 @@ const TickResult& AtcPipeline::Tick(double t_s) noexcept {
   bool pcm_touching = false;
   Eigen::Vector3d q_cmd = q_hold_;
   double rpm = 0.0;
-  if (poses_ok) {
+  if (poses_ok && joints_finite) {
     const geometry::RigidTransform X_KD = bone.X_WB.inverse() * device.X_WB;
     const geometry::RigidTransform X_CK = calibration_.X_CD * X_KD.inverse();
     const geometry::RigidTransform X_KC = X_CK.inverse();
@@ -235,7 +350,7 @@ const TickResult& AtcPipeline::Tick(double t_s) noexcept {
   // Safe-state bookkeeping.
   if (detected != SafeCause::kNone) {
     Latch(detected, t_s);
-  } else if (cause_ != SafeCause::kNone) {
+  } else if (cause_ != SafeCause::kNone && !latched_) {
     if (clear_since_s_ < 0) clear_since_s_ = t_s;
     if (t_s - clear_since_s_ >= options_.recover_hold_s) cause_ = SafeCause::kNone;
   }
@@ -256,6 +371,7 @@ const TickResult& AtcPipeline::Tick(double t_s) noexcept {
   }
 
   result_.safe_cause = cause_;
+  result_.awaiting_acknowledge = latched_;
   result_.powered = rpm > 0.0;
   result_.spindle_rpm = rpm;
   rec.safe_cause = static_cast<std::uint8_t>(cause_);

@@ -5,6 +5,8 @@
 #include <cstring>
 #include <string>
 
+#include <sys/stat.h>
+
 #include "atc/common/csv.h"
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
@@ -43,8 +45,7 @@ TelemetryWriter::TelemetryWriter(const std::filesystem::path& path)
     : path_(path), partial_(path.string() + ".partial") {
   std::error_code ec;
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
-  fd_ = ::open(partial_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  ATC_THROW_UNLESS(fd_ >= 0, partial_.string() << ": cannot create: " << std::strerror(errno));
+  OpenPartial();
   const std::string fields = TelemetryFieldList();
   const std::uint32_t header[3] = {kVersion, static_cast<std::uint32_t>(sizeof(TelemetryRecord)),
                                    static_cast<std::uint32_t>(fields.size())};
@@ -56,6 +57,36 @@ TelemetryWriter::TelemetryWriter(const std::filesystem::path& path)
     ATC_THROW_UNLESS(false, partial_.string() << ": cannot write header");
   }
   thread_ = std::thread([this] { Drain(); });
+}
+
+// The loop may run with real-time privileges, so the file is never opened
+// through a symbolic link (which could point the records at any file the
+// process may write), is created new, and is not world-readable or writable.
+void TelemetryWriter::OpenPartial() {
+  struct stat st {};
+  ATC_THROW_UNLESS(::lstat(path_.c_str(), &st) != 0 || !S_ISLNK(st.st_mode),
+                   path_.string() << ": is a symbolic link; refusing to write telemetry through "
+                                     "it (name a regular file)");
+  if (::lstat(partial_.c_str(), &st) == 0) {
+    ATC_THROW_UNLESS(!S_ISLNK(st.st_mode),
+                     partial_.string() << ": is a symbolic link; refusing to write telemetry "
+                                          "through it (remove it)");
+    ATC_THROW_UNLESS(S_ISREG(st.st_mode), partial_.string()
+                                              << ": exists and is not a regular file (remove it)");
+    // The leftover of an interrupted run; unlink() removes the name only.
+    ATC_THROW_UNLESS(::unlink(partial_.c_str()) == 0,
+                     partial_.string() << ": cannot remove the leftover of an interrupted run: "
+                                       << std::strerror(errno));
+  }
+  fd_ = ::open(partial_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0640);
+  if (fd_ < 0) {
+    const int e = errno;
+    ATC_THROW_UNLESS(e != ELOOP, partial_.string() << ": is a symbolic link; refusing to write "
+                                                      "telemetry through it (remove it)");
+    ATC_THROW_UNLESS(e != EEXIST, partial_.string()
+                                      << ": was created by someone else while opening it");
+    ATC_THROW_UNLESS(false, partial_.string() << ": cannot create: " << std::strerror(e));
+  }
 }
 
 TelemetryWriter::~TelemetryWriter() {

@@ -3,10 +3,14 @@
 
 #include <cmath>
 #include <memory>
+#include <string>
+#include <tuple>
+#include <vector>
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
+#include "atc/common/error.h"
 #include "atc/geometry/primitives.h"
 #include "atc/kinematics/xyz_stage.h"
 #include "atc/pipeline/fakes.h"
@@ -55,7 +59,12 @@ class Rig {
     options_.radius_mm = kR;
   }
   RigidTransform Pose(TrackedBody body, double t) const {
-    if (body == TrackedBody::kBone) return X_WK_;
+    if (body == TrackedBody::kBone) {
+      // A real camera's noise: no two frames of the bone marker are equal.
+      if (!bone_wobble_) return X_WK_;
+      return RigidTransform(X_WK_.rotation(),
+                            X_WK_.translation() + Vector3d(1e-3 * std::sin(40 * t), 0, 0));
+    }
     const Vector3d home = path_(t);
     const RigidTransform X_KD(R_KD_, home - R_KD_ * calibration_.p_DH_D);
     return X_WK_ * X_KD;
@@ -68,6 +77,7 @@ class Rig {
     return *pipeline_;
   }
   PipelineOptions& options() { return options_; }
+  void set_bone_wobble(bool wobble) { bone_wobble_ = wobble; }
   FakeMotorBus& motors() { return motors_; }
   FakeTracker& tracker() { return tracker_; }
   const atc::testing::BruteForce& brute() const { return brute_; }
@@ -79,6 +89,7 @@ class Rig {
   atc::testing::BruteForce brute_;
   std::function<Vector3d(double)> path_;
   RigidTransform X_WK_;
+  bool bone_wobble_{false};
   Eigen::Matrix3d R_KD_;
   FakeTracker tracker_;
   FakeMotorBus motors_;
@@ -202,7 +213,6 @@ TEST(AtcPipeline, EverySafeStateCauseTriggersAndRecovers) {
     return Vector3d(0, 0, 10.0);
   });
   rig.options().recover_hold_s = 0.02;
-  rig.options().fault_reset_interval_s = 0.05;
   AtcPipeline& p = rig.pipeline();
   double t = 0;
   auto run = [&](double until) {
@@ -226,7 +236,14 @@ TEST(AtcPipeline, EverySafeStateCauseTriggersAndRecovers) {
   rig.motors().InjectFaults(kFaultOverCurrent);
   EXPECT_EQ(p.Tick(t).safe_cause, SafeCause::kMotorFault);
   t += kDt;
-  EXPECT_EQ(run(0.8), SafeCause::kNone);  // Reset by the pipeline, then recovered.
+  // The pipeline used to reset the drives by itself and power up again; a
+  // fault now latches until the operator acknowledges it (IEC 60204-1: no
+  // automatic restart), and only the acknowledge resets the drives.
+  EXPECT_EQ(run(0.75), SafeCause::kMotorFault);
+  EXPECT_EQ(rig.motors().resets(), 0);
+  p.AcknowledgeFaults();
+  EXPECT_EQ(run(0.8), SafeCause::kNone);
+  EXPECT_EQ(rig.motors().resets(), 1);
   rig.motors().InjectPositionError(Vector3d(5, 0, 0));
   EXPECT_EQ(p.Tick(t).safe_cause, SafeCause::kFollowingError);
   t += kDt;
@@ -235,6 +252,8 @@ TEST(AtcPipeline, EverySafeStateCauseTriggersAndRecovers) {
   p.EnterSafeState(SafeCause::kDeadlineMiss, t);
   EXPECT_EQ(p.Tick(t).safe_cause, SafeCause::kDeadlineMiss);
   t += kDt;
+  EXPECT_EQ(run(0.95), SafeCause::kDeadlineMiss);  // Latched as well.
+  p.AcknowledgeFaults();
   EXPECT_EQ(run(1.0), SafeCause::kNone);
   const SafeCause dive = run(1.15);
   // The dive takes the held burr through the floor with the hand: the BC
@@ -250,6 +269,189 @@ TEST(AtcPipeline, EverySafeStateCauseTriggersAndRecovers) {
     EXPECT_GE(stats.count[static_cast<int>(c)], 1u) << ToString(c);
     EXPECT_GE(stats.first_time_s[static_cast<int>(c)], 0.0);
   }
+}
+
+// Runs `p` from *t to `until` in steps of kDt; returns the last result.
+TickResult RunUntil(AtcPipeline& p, double* t, double until) {
+  TickResult last;
+  for (; *t < until - 1e-9; *t += kDt) last = p.Tick(*t);
+  return last;
+}
+
+// A fault, and an STO (the drives drop out of Operation Enabled with a fault),
+// keep the power off after they are gone until the operator acknowledges;
+// the drives' faults are reset by the acknowledge only.
+TEST(AtcPipeline, FaultsAndStoLatchUntilAcknowledged) {
+  Rig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });
+  rig.options().recover_hold_s = 0.02;
+  AtcPipeline& p = rig.pipeline();
+  double t = 0;
+  EXPECT_TRUE(RunUntil(p, &t, 0.1).powered);
+  // STO: the E-stop opens; the drives report a fault and leave Operation Enabled.
+  rig.motors().InjectFaults(kFaultOther);
+  rig.motors().set_drive_disabled(true);
+  EXPECT_FALSE(p.Tick(t).powered);
+  t += kDt;
+  // The E-stop is released (fault and disable gone without any reset): still off.
+  rig.motors().InjectFaults(kFaultNone);
+  rig.motors().set_drive_disabled(false);
+  TickResult r = RunUntil(p, &t, 2.0);
+  EXPECT_FALSE(r.powered);
+  EXPECT_TRUE(r.awaiting_acknowledge);
+  EXPECT_EQ(r.safe_cause, SafeCause::kMotorFault);
+  EXPECT_EQ(rig.motors().resets(), 0);
+  p.AcknowledgeFaults();
+  r = RunUntil(p, &t, 2.1);
+  EXPECT_TRUE(r.powered);
+  EXPECT_FALSE(r.awaiting_acknowledge);
+  EXPECT_EQ(rig.motors().resets(), 1);
+  EXPECT_EQ(p.acknowledges(), 1u);
+
+  // A fault that the reset does not clear latches again at once.
+  rig.motors().set_read_error(true);
+  EXPECT_EQ(RunUntil(p, &t, 2.2).safe_cause, SafeCause::kMotorFault);
+  p.AcknowledgeFaults();
+  r = RunUntil(p, &t, 2.5);
+  EXPECT_FALSE(r.powered);
+  EXPECT_TRUE(r.awaiting_acknowledge);
+  EXPECT_EQ(rig.motors().resets(), 2);
+  rig.motors().set_read_error(false);
+  EXPECT_FALSE(RunUntil(p, &t, 3.0).powered);
+  p.AcknowledgeFaults();
+  EXPECT_TRUE(RunUntil(p, &t, 3.1).powered);
+}
+
+// After an acknowledge the drives get enable_timeout_s to report Operation
+// Enabled; if they do not, "drive disabled" latches again.
+TEST(AtcPipeline, DrivesDisabledLatchesAndGetTheirEnableTime) {
+  Rig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });
+  rig.options().recover_hold_s = 0.02;
+  rig.options().enable_timeout_s = 0.2;
+  AtcPipeline& p = rig.pipeline();
+  double t = 0;
+  EXPECT_TRUE(RunUntil(p, &t, 0.1).powered);
+  rig.motors().set_drive_disabled(true);  // No fault bit: a drive just dropped out.
+  TickResult r = RunUntil(p, &t, 0.5);
+  EXPECT_EQ(r.safe_cause, SafeCause::kDriveDisabled);
+  EXPECT_TRUE(r.awaiting_acknowledge);
+  // Acknowledged; the drives come back within the enable time: power returns.
+  p.AcknowledgeFaults();
+  r = RunUntil(p, &t, 0.6);
+  EXPECT_FALSE(r.powered);
+  EXPECT_FALSE(r.awaiting_acknowledge);
+  rig.motors().set_drive_disabled(false);
+  EXPECT_TRUE(RunUntil(p, &t, 0.7).powered);
+  // Acknowledged, but the drives stay disabled beyond the enable time.
+  rig.motors().set_drive_disabled(true);
+  RunUntil(p, &t, 0.8);
+  p.AcknowledgeFaults();
+  r = RunUntil(p, &t, 0.8 + 0.2 - kDt / 2);
+  EXPECT_FALSE(r.awaiting_acknowledge);
+  r = RunUntil(p, &t, 1.1);
+  EXPECT_EQ(r.safe_cause, SafeCause::kDriveDisabled);
+  EXPECT_TRUE(r.awaiting_acknowledge);
+  rig.motors().set_drive_disabled(false);
+  EXPECT_FALSE(RunUntil(p, &t, 1.5).powered);
+}
+
+// NaN joint feedback (which passed `err > limit`) and stale feedback trip
+// the joint-feedback check, latch, and the joints are held at a finite setpoint.
+TEST(AtcPipeline, NanAndStaleJointFeedbackTrip) {
+  Rig rig(Floor(), [](double t) { return Vector3d(t, 0, 10.0); });
+  rig.options().recover_hold_s = 0.02;
+  rig.options().joint_feedback_timeout_s = 0.02;
+  AtcPipeline& p = rig.pipeline();
+  double t = 0;
+  EXPECT_TRUE(RunUntil(p, &t, 0.1).powered);
+  const Vector3d held = rig.motors().setpoint();
+  rig.motors().InjectPositionError(Vector3d(NAN, 0, 0));
+  TickResult r = RunUntil(p, &t, 0.2);
+  EXPECT_EQ(r.safe_cause, SafeCause::kJointFeedback);
+  EXPECT_FALSE(r.powered);
+  EXPECT_TRUE(rig.motors().setpoint().allFinite());
+  EXPECT_EQ(rig.motors().setpoint(), held);
+  rig.motors().InjectPositionError(Vector3d::Zero());
+  EXPECT_EQ(RunUntil(p, &t, 0.3).safe_cause, SafeCause::kJointFeedback);  // Latched.
+  p.AcknowledgeFaults();
+  EXPECT_TRUE(RunUntil(p, &t, 0.4).powered);
+
+  // Feedback stamps stop: within joint_feedback_timeout_s the data counts as
+  // fresh, beyond it the pipeline stops.
+  const double frozen_at = t - kDt;  // The stamp of the last Read.
+  rig.motors().set_feedback_frozen(true);
+  r = RunUntil(p, &t, frozen_at + 0.02 - kDt / 2);
+  EXPECT_EQ(r.safe_cause, SafeCause::kNone);
+  EXPECT_TRUE(r.powered);
+  r = RunUntil(p, &t, frozen_at + 0.02 + 2 * kDt);
+  EXPECT_EQ(r.safe_cause, SafeCause::kJointFeedback);
+  EXPECT_FALSE(r.powered);
+}
+
+// Tracker poses stamped in the future, poses of different camera frames, a
+// pose re-sent unchanged and a jump between frames, each at its threshold.
+TEST(AtcPipeline, TrackerPoseChecksAtTheirThresholds) {
+  Rig rig(Floor(), [](double t) { return Vector3d(5 * std::sin(t), 0, 10.0); });
+  rig.set_bone_wobble(true);
+  rig.options().recover_hold_s = 0.02;
+  rig.options().future_stamp_tolerance_s = 1e-3;
+  rig.options().max_pose_skew_s = 5e-3;
+  rig.options().frozen_pose_timeout_s = 0.1;
+  rig.options().max_pose_jump_mm = 5.0;
+  rig.options().max_pose_jump_rad = 0.1;
+  AtcPipeline& p = rig.pipeline();
+  FakeTracker& tr = rig.tracker();
+  double t = 0;
+  EXPECT_TRUE(RunUntil(p, &t, 0.1).powered);
+
+  tr.set_stamp_offset(0.5e-3);
+  EXPECT_TRUE(RunUntil(p, &t, 0.2).powered);
+  tr.set_stamp_offset(2e-3);
+  EXPECT_EQ(RunUntil(p, &t, 0.3).safe_cause, SafeCause::kInvalidPose);
+  tr.set_stamp_offset(0.0);
+  EXPECT_TRUE(RunUntil(p, &t, 0.4).powered);
+
+  tr.set_bone_stamp_offset(-4e-3);
+  EXPECT_TRUE(RunUntil(p, &t, 0.5).powered);
+  tr.set_bone_stamp_offset(-6e-3);
+  EXPECT_EQ(RunUntil(p, &t, 0.6).safe_cause, SafeCause::kInvalidPose);
+  tr.set_bone_stamp_offset(0.0);
+  EXPECT_TRUE(RunUntil(p, &t, 0.7).powered);
+
+  tr.HoldPose(true, t);  // From now on the same poses with new stamps.
+  const double held_at = t;
+  EXPECT_TRUE(RunUntil(p, &t, held_at + 0.1 - kDt / 2).powered);
+  EXPECT_EQ(RunUntil(p, &t, held_at + 0.15).safe_cause, SafeCause::kStaleTracker);
+  tr.HoldPose(false);
+  EXPECT_TRUE(RunUntil(p, &t, 1.0).powered);
+
+  tr.set_device_offset(Vector3d(0, 4.9, 0));  // Below the jump limit.
+  EXPECT_EQ(p.Tick(t).safe_cause, SafeCause::kNone);
+  t += kDt;
+  tr.set_device_offset(Vector3d(0, -0.2, 0));  // A 5.1 mm jump (plus the hand's motion).
+  EXPECT_EQ(p.Tick(t).safe_cause, SafeCause::kInvalidPose);
+  t += kDt;
+  tr.set_device_offset(Vector3d::Zero());
+  EXPECT_TRUE(RunUntil(p, &t, 1.1).powered);
+  tr.set_device_rotation(Eigen::AngleAxisd(0.09, Vector3d(0, 0, 1)).toRotationMatrix());
+  EXPECT_EQ(p.Tick(t).safe_cause, SafeCause::kNone);
+  t += kDt;
+  tr.set_device_rotation(Eigen::AngleAxisd(-0.02, Vector3d(0, 0, 1)).toRotationMatrix());
+  EXPECT_EQ(p.Tick(t).safe_cause, SafeCause::kInvalidPose);  // 0.11 rad.
+  t += kDt;
+  const auto& stats = p.safe_stats();
+  EXPECT_EQ(stats.count[static_cast<int>(SafeCause::kStaleTracker)], 1u);
+  EXPECT_EQ(stats.count[static_cast<int>(SafeCause::kInvalidPose)], 4u);
+}
+
+// With the frozen and jump checks at 0 (their defaults) neither trips.
+TEST(AtcPipeline, FrozenAndJumpChecksOffAtZero) {
+  Rig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });  // Static: identical poses.
+  rig.options().recover_hold_s = 0.02;
+  AtcPipeline& p = rig.pipeline();
+  double t = 0;
+  EXPECT_TRUE(RunUntil(p, &t, 1.0).powered);
+  rig.tracker().set_device_offset(Vector3d(0, 6, 0));
+  EXPECT_EQ(p.Tick(t).safe_cause, SafeCause::kNone);
 }
 
 TEST(AtcPipeline, SafeStateHoldsPositionWithPowerOff) {
@@ -278,6 +480,29 @@ TEST(AtcPipeline, RejectsBadOptions) {
   Rig rig(Floor(), SweepPath);
   rig.options().tracker_timeout_s = 0;
   EXPECT_THROW(rig.pipeline(), std::exception);
+  auto error_of = [](PipelineOptions o) -> std::string {
+    try {
+      o.Validate();
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "(no error)";
+  };
+  const PipelineOptions good;
+  EXPECT_EQ(error_of(good), "(no error)");
+  for (auto [name, field, bad] :
+       std::vector<std::tuple<std::string, double PipelineOptions::*, double>>{
+           {"joint_feedback_timeout_s", &PipelineOptions::joint_feedback_timeout_s, 0.0},
+           {"enable_timeout_s", &PipelineOptions::enable_timeout_s, NAN},
+           {"future_stamp_tolerance_s", &PipelineOptions::future_stamp_tolerance_s, -1e-3},
+           {"max_pose_skew_s", &PipelineOptions::max_pose_skew_s, 0.0},
+           {"frozen_pose_timeout_s", &PipelineOptions::frozen_pose_timeout_s, -1.0},
+           {"max_pose_jump_mm", &PipelineOptions::max_pose_jump_mm, INFINITY},
+           {"max_pose_jump_rad", &PipelineOptions::max_pose_jump_rad, -0.1}}) {
+    PipelineOptions o;
+    o.*field = bad;
+    EXPECT_NE(error_of(o).find("'" + name + "'"), std::string::npos) << name << ": " << error_of(o);
+  }
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <thread>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "atc/common/error.h"
@@ -76,6 +77,49 @@ TEST(Telemetry, WriterReaderRoundTripAndPushNoAlloc) {
   EXPECT_EQ(ReadTelemetry(dir / "cut.atctlm").size(), 4999u);
   WriteFileAtomically(dir / "bad.atctlm", "not telemetry at all");
   EXPECT_THROW(ReadTelemetry(dir / "bad.atctlm"), Error);
+  fs::remove_all(dir);
+}
+
+// A symbolic link at the telemetry path (or its .partial) is refused, and
+// the file the link points at is left untouched; the file written is neither
+// world-readable nor world-writable; a leftover .partial is replaced.
+TEST(Telemetry, RefusesSymlinksAndCreatesAPrivateFile) {
+  const fs::path dir = fs::temp_directory_path() / "atc_telemetry_symlink_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path victim = dir / "victim.txt";
+  WriteFileAtomically(victim, "precious");
+  const fs::path path = dir / "run.atctlm";
+  auto error_of = [](const fs::path& p) -> std::string {
+    try {
+      TelemetryWriter writer(p);
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "(no error)";
+  };
+  fs::create_symlink(victim, path.string() + ".partial");
+  EXPECT_THAT(error_of(path), ::testing::HasSubstr("run.atctlm.partial: is a symbolic link"));
+  fs::remove(path.string() + ".partial");
+  fs::create_symlink(victim, path);
+  EXPECT_THAT(error_of(path), ::testing::HasSubstr("run.atctlm: is a symbolic link"));
+  fs::remove(path);
+  EXPECT_EQ(ReadFileToString(victim), "precious");
+
+  WriteFileAtomically(path.string() + ".partial", "leftover of a killed run");
+  {
+    TelemetryWriter writer(path);
+    TelemetryRecord r;
+    r.t_s = 0.5;
+    while (!writer.Push(r)) std::this_thread::yield();
+    writer.Stop();
+  }
+  const auto records = ReadTelemetry(path);
+  ASSERT_EQ(records.size(), 1u);
+  EXPECT_EQ(records[0].t_s, 0.5);
+  const fs::perms p = fs::status(path).permissions();
+  EXPECT_EQ(p & (fs::perms::others_read | fs::perms::others_write | fs::perms::group_write),
+            fs::perms::none);
   fs::remove_all(dir);
 }
 

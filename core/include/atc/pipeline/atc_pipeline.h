@@ -9,8 +9,12 @@
 /// (the stage frame; X_CD is the paper's F_CA), H home position of the burr.
 ///
 /// Per tick, with t the loop time:
-///  1. newest poses X_WD and X_WK; stale (older than tracker_timeout_s), hidden,
-///     NaN or non-rigid poses fall to the safe state;
+///  0. joint feedback: a motor fault, non-finite or stale joints, or drives not
+///     enabled fall to the safe state;
+///  1. newest poses X_WD and X_WK; stale (older than tracker_timeout_s, or
+///     re-sent unchanged for frozen_pose_timeout_s), future-stamped, hidden,
+///     NaN or non-rigid poses, poses of different camera frames and jumps fall
+///     to the safe state;
 ///  2. home in K: p_KH = X_WK^-1 X_WD p_DH; in SM the oscillation offset is
 ///     added in the plane normal to the shaft;
 ///  3. BC: PCM powers off while the burr at home touches a constraint (target =
@@ -19,13 +23,19 @@
 ///  5. speed law on the margin; 6. motors: Write(q, rpm); 7. Read feedback,
 ///     FK, following error over the limit -> safe state.
 /// Safe state = spindle off, joints held at the last setpoint. Every cause is
-/// counted and its first occurrence logged with its time; once the cause has
-/// been gone for recover_hold_s the BC is re-seeded with the measured burr
-/// position and power returns.
+/// counted and its first occurrence logged with its time. Causes of the
+/// interaction (tracking, reach, penetration) clear by themselves: once gone
+/// for recover_hold_s the BC is re-seeded with the measured burr position and
+/// power returns. Faults (motor fault, STO, joint feedback, drives disabled,
+/// deadline miss) latch: the safe state stays until an operator calls
+/// AcknowledgeFaults(), which resets the drives' faults; power returns only
+/// after that and recover_hold_s without a cause (IEC 60204-1: no automatic
+/// restart after a fault or a stop).
 ///
 /// Tick() is noexcept and allocation-free.
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 
@@ -53,9 +63,13 @@ enum class SafeCause : std::uint8_t {
   kMotorFault = 6,      ///< The motor bus reported a fault or an error status.
   kPenetrating = 7,     ///< The burr (or the starting home) penetrates a constraint.
   kDeadlineMiss = 8,    ///< Too many consecutive missed deadlines (see LoopRunner).
+  kJointFeedback = 9,   ///< Joint feedback non-finite, missing or stale.
+  kDriveDisabled = 10,  ///< A drive is not in Operation Enabled.
 };
-inline constexpr int kNumSafeCauses = 9;
+inline constexpr int kNumSafeCauses = 11;
 const char* ToString(SafeCause cause);
+/// True for the causes that latch until AcknowledgeFaults().
+bool IsLatching(SafeCause cause);
 
 /// Options of AtcPipeline (mm, s).
 struct PipelineOptions {
@@ -65,10 +79,26 @@ struct PipelineOptions {
   double rigid_tolerance{1e-3};   ///< |R^T R - I| allowed in a tracked pose.
   double following_error_limit_mm{3.0};
   double recover_hold_s{0.05};  ///< Cause must be gone this long before power returns.
-  /// While in a motor fault, ask the bus for a fault reset every this many
-  /// seconds (0 = never: an operator must reset). Power returns only after the
-  /// fault bits are clear for recover_hold_s.
-  double fault_reset_interval_s{0.5};
+  /// Joint feedback whose stamp is older than this (or never came) is stale.
+  double joint_feedback_timeout_s{0.02};
+  /// After AcknowledgeFaults() the drives have this long to report Operation
+  /// Enabled before "drive disabled" latches again.
+  double enable_timeout_s{0.5};
+  /// Pose or joint stamps later than the loop time by more than this are
+  /// refused (a clock error, not a measurement).
+  double future_stamp_tolerance_s{1e-3};
+  /// Device and bone poses whose stamps differ by more than this come from
+  /// different camera frames and are not combined.
+  double max_pose_skew_s{5e-3};
+  /// A pose re-sent bit-identical for this long counts as stale (a tracker
+  /// repeating its last frame; real measurements always carry noise).
+  /// 0 disables the check (noise-free simulated cameras repeat poses exactly).
+  double frozen_pose_timeout_s{0.0};
+  /// A body moving more than this between two consecutive frames is refused
+  /// for that frame (marker swap, reflection); 0 disables.
+  double max_pose_jump_mm{0.0};
+  /// Same for the rotation between consecutive frames (rad); 0 disables.
+  double max_pose_jump_rad{0.0};
   /// In PCM the burr counts as touching when the sphere at home comes within
   /// this of a constraint (mm).
   double pcm_contact_tolerance_mm{1e-6};
@@ -96,6 +126,7 @@ struct SafeStats {
 struct TickResult {
   SafeCause safe_cause{SafeCause::kNotStarted};
   bool powered{false};
+  bool awaiting_acknowledge{false};  ///< A fault latched: power needs AcknowledgeFaults().
   double spindle_rpm{0.0};
   TelemetryRecord record{};
 };
@@ -112,8 +143,17 @@ class AtcPipeline {
   /// One cycle at loop time t_s. noexcept, allocation-free.
   const TickResult& Tick(double t_s) noexcept;
 
-  /// Tells the pipeline that the loop missed a deadline policy limit.
+  /// Tells the pipeline that the loop missed a deadline policy limit (from
+  /// the loop thread).
   void EnterSafeState(SafeCause cause, double t_s) noexcept;
+
+  /// The operator's acknowledge of a latched fault. Thread-safe (e.g. from a
+  /// terminal reader); the next Tick() resets the drives' faults
+  /// (MotorBus::ResetFaults) and clears the latch. A fault that is still
+  /// present latches again. The only path to power after a fault.
+  void AcknowledgeFaults() noexcept { ack_requested_.store(true, std::memory_order_release); }
+  /// Acknowledges taken by Tick() so far.
+  std::uint64_t acknowledges() const { return acknowledges_; }
 
   /// Streams every tick into `writer` (optional; nullptr to stop).
   void set_telemetry(TelemetryWriter* writer) { telemetry_ = writer; }
@@ -127,6 +167,17 @@ class AtcPipeline {
 
  private:
   void Latch(SafeCause cause, double t_s) noexcept;
+  SafeCause CheckJoints(double t_s, HwStatus read_status) noexcept;
+  SafeCause CheckPoses(double t_s, const TrackedPose& device, const TrackedPose& bone) noexcept;
+
+  /// What the previous frames of a body were, for the frozen and jump checks.
+  struct PoseHistory {
+    bool have{false};
+    double stamp_s{0.0};
+    geometry::RigidTransform X_WB{};
+    double changed_at_s{0.0};  ///< Loop time the pose last changed.
+  };
+  SafeCause CheckHistory(double t_s, const TrackedPose& pose, PoseHistory* history) noexcept;
 
   const geometry::CollisionWorld* world_;
   const kinematics::KinematicModel* model_;
@@ -143,7 +194,11 @@ class AtcPipeline {
   SafeStats safe_stats_{};
   SafeCause cause_{SafeCause::kNotStarted};
   double clear_since_s_{-1.0};
-  double last_fault_reset_s_{-1e300};
+  bool latched_{false};
+  double ack_at_s_{-1e300};
+  std::atomic<bool> ack_requested_{false};
+  std::uint64_t acknowledges_{0};
+  std::array<PoseHistory, 2> pose_history_{};  ///< Device, bone.
   double sm_start_s_{-1.0};
   bool need_reseed_{true};
   Eigen::Vector3d q_hold_{Eigen::Vector3d::Zero()};

@@ -16,7 +16,9 @@ namespace atc::pipeline {
 class FakeMotorBus final : public MotorBus {
  public:
   /// @param lag_s time constant of the first-order lag (0 = exact mirror).
-  explicit FakeMotorBus(double lag_s = 0.0) : lag_s_(lag_s) {}
+  /// Starts in Operation Enabled (like an activated bus), so a test or a
+  /// benchmark that never calls Activate() still drives it.
+  explicit FakeMotorBus(double lag_s = 0.0) : lag_s_(lag_s) { state_.enabled = true; }
   std::string Describe() const override { return "fake motor bus"; }
   void Configure() override {}
   void Activate() override { state_.enabled = true; }
@@ -32,10 +34,11 @@ class FakeMotorBus final : public MotorBus {
       state_.position = setpoint_;
     }
     last_t_s_ = t_s;
-    state_.stamp_s = t_s;
+    if (!feedback_frozen_) state_.stamp_s = t_s;
     state_.faults = injected_faults_;
     *state = state_;
     state->position += position_error_;
+    state->enabled = state_.enabled && !drive_disabled_;
     return read_error_ ? HwStatus::kError : HwStatus::kOk;
   }
   HwStatus Write(double, const Eigen::Vector3d& q, double spindle_rpm) noexcept override {
@@ -45,12 +48,17 @@ class FakeMotorBus final : public MotorBus {
     return HwStatus::kOk;
   }
   bool ResetFaults() noexcept override {
+    ++resets_;
     injected_faults_ = kFaultNone;
     return true;
   }
 
   void InjectFaults(std::uint32_t faults) { injected_faults_ = faults; }
   void set_read_error(bool error) { read_error_ = error; }
+  /// Feedback stamps stop advancing (a drive that stops its feedback PDO).
+  void set_feedback_frozen(bool frozen) { feedback_frozen_ = frozen; }
+  /// Reports the drives as not in Operation Enabled (e.g. STO, disabled).
+  void set_drive_disabled(bool disabled) { drive_disabled_ = disabled; }
   /// Sets the measured joints (initial position).
   void set_position(const Eigen::Vector3d& q) {
     state_.position = q;
@@ -61,6 +69,7 @@ class FakeMotorBus final : public MotorBus {
   const Eigen::Vector3d& setpoint() const { return setpoint_; }
   double rpm() const { return rpm_; }
   long writes() const { return writes_; }
+  long resets() const { return resets_; }
 
  private:
   double lag_s_;
@@ -71,7 +80,10 @@ class FakeMotorBus final : public MotorBus {
   double rpm_{0.0};
   std::uint32_t injected_faults_{kFaultNone};
   bool read_error_{false};
+  bool feedback_frozen_{false};
+  bool drive_disabled_{false};
   long writes_{0};
+  long resets_{0};
 };
 
 /// Reports poses from a script: pose(body, t) -> X_WB. The acquisition stamp
@@ -85,8 +97,14 @@ class FakeTracker final : public TrackerSource {
   void Start() override {}
   void Stop() noexcept override {}
   HwStatus Latest(TrackedBody body, double t_s, TrackedPose* pose) noexcept override {
-    const double stamp = frozen_ ? frozen_at_s_ : t_s - latency_s_;
-    pose->X_WB = script_(body, stamp);
+    const double stamp = (frozen_ ? frozen_at_s_ : t_s - latency_s_) + stamp_offset_s_ +
+                         (body == TrackedBody::kBone ? bone_stamp_offset_s_ : 0.0);
+    // A held pose is the script at the hold time, re-sent with a new stamp.
+    pose->X_WB = script_(body, held_ ? held_at_s_ : stamp);
+    if (body == TrackedBody::kDevice) {
+      pose->X_WB = geometry::RigidTransform(pose->X_WB.rotation() * device_rotation_,
+                                            pose->X_WB.translation() + device_offset_mm_);
+    }
     if (corrupt_) {
       pose->X_WB = geometry::RigidTransform(2.0 * pose->X_WB.rotation(), pose->X_WB.translation());
     }
@@ -103,12 +121,29 @@ class FakeTracker final : public TrackerSource {
     frozen_at_s_ = t_s;
   }
   void Unfreeze() { frozen_ = false; }
+  /// Re-sends the poses of time t unchanged with advancing stamps (a tracker
+  /// repeating its last frame); false to release.
+  void HoldPose(bool hold, double t_s = 0.0) {
+    held_ = hold;
+    held_at_s_ = t_s;
+  }
+  /// Adds `dt` to every stamp (a clock ahead of the loop's when > 0).
+  void set_stamp_offset(double dt) { stamp_offset_s_ = dt; }
+  /// Adds `dt` to the bone's stamps only (the poses of different frames).
+  void set_bone_stamp_offset(double dt) { bone_stamp_offset_s_ = dt; }
+  /// Moves the device marker by `d` in W (a jump when set suddenly).
+  void set_device_offset(const Eigen::Vector3d& d) { device_offset_mm_ = d; }
+  /// Turns the device marker by R about its own origin (R_DD').
+  void set_device_rotation(const Eigen::Matrix3d& R) { device_rotation_ = R; }
 
  private:
   Script script_;
   double latency_s_;
-  bool hidden_{false}, corrupt_{false}, frozen_{false};
-  double frozen_at_s_{0.0};
+  bool hidden_{false}, corrupt_{false}, frozen_{false}, held_{false};
+  double frozen_at_s_{0.0}, held_at_s_{0.0};
+  double stamp_offset_s_{0.0}, bone_stamp_offset_s_{0.0};
+  Eigen::Vector3d device_offset_mm_{Eigen::Vector3d::Zero()};
+  Eigen::Matrix3d device_rotation_{Eigen::Matrix3d::Identity()};
 };
 
 }  // namespace atc::pipeline

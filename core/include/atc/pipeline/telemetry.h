@@ -91,7 +91,11 @@ class SpscRing {
 class TelemetryWriter {
  public:
   static constexpr std::size_t kRingCapacity = 1 << 14;  ///< 16 s at 1 kHz.
-  /// @throws atc::Error naming the path when the file cannot be created.
+  /// Streams into <path>.partial, created new with mode 0640 and never through
+  /// a symbolic link (a leftover regular .partial of an interrupted run is
+  /// replaced).
+  /// @throws atc::Error naming the path when the file cannot be created, or
+  ///         when <path> or <path>.partial is a symbolic link.
   explicit TelemetryWriter(const std::filesystem::path& path);
   /// Stops (flushes and renames) if still running.
   ~TelemetryWriter();
@@ -108,6 +112,7 @@ class TelemetryWriter {
   const std::filesystem::path& path() const { return path_; }
 
  private:
+  void OpenPartial();
   void Drain();
   std::filesystem::path path_;
   std::filesystem::path partial_;
