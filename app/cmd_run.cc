@@ -2,7 +2,8 @@
 // pipeline on the configured backends -- simulated stage and camera by default,
 // "socketcan:IFACE" motors and "igtl:HOST:PORT" tracking when named -- with a
 // live status line and telemetry written as it goes. Ctrl-C stops with the
-// power off and the telemetry file complete.
+// power off and the telemetry file complete. A fault latches the safe state
+// until the operator types `a` (or `ack`) and Enter on stdin.
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -11,6 +12,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <thread>
 
 #include "atc/calibration/calibration_file.h"
@@ -31,6 +33,8 @@
 #include "command.h"
 #include "run_config.h"
 #include "stage_config.h"
+#include <poll.h>
+#include <unistd.h>
 
 namespace atc::app {
 namespace {
@@ -70,6 +74,55 @@ class ScriptedHand {
  private:
   std::vector<double> times_;
   std::vector<Eigen::Vector3d> points_;
+};
+
+// The operator's acknowledge on stdin: a line "a" or "ack" (blanks around it
+// ignored). Polled from the status thread with a timeout, so a terminal
+// without input never blocks the status line or the shutdown.
+class AckInput {
+ public:
+  /// Waits up to `timeout_ms` for input; returns the number of acknowledge
+  /// lines read (other lines are reported and ignored).
+  int Poll(int timeout_ms) {
+    if (eof_) {
+      ::poll(nullptr, 0, timeout_ms);
+      return 0;
+    }
+    pollfd p{STDIN_FILENO, POLLIN, 0};
+    if (::poll(&p, 1, timeout_ms) <= 0) return 0;
+    char buf[256];
+    const ssize_t n = ::read(STDIN_FILENO, buf, sizeof(buf));
+    if (n <= 0) {
+      eof_ = true;  // No operator input (stdin closed or /dev/null).
+      return 0;
+    }
+    int acks = 0;
+    for (ssize_t i = 0; i < n; ++i) {
+      if (buf[i] != '\n') {
+        if (line_.size() < 64) line_ += buf[i];
+        continue;
+      }
+      std::string_view l = line_;
+      while (!l.empty() && (l.front() == ' ' || l.front() == '\t')) l.remove_prefix(1);
+      while (!l.empty() && (l.back() == ' ' || l.back() == '\t' || l.back() == '\r')) {
+        l.remove_suffix(1);
+      }
+      if (l == "a" || l == "ack") {
+        ++acks;
+      } else if (!l.empty()) {
+        std::fprintf(stderr,
+                     "\natc run: ignored input '%.*s' (type a or ack + Enter to "
+                     "acknowledge a fault)\n",
+                     static_cast<int>(std::min<std::size_t>(l.size(), 40)), l.data());
+      }
+      line_.clear();
+    }
+    return acks;
+  }
+
+ private:
+  bool eof_{false};
+  std::string line_;
 };
 
 void Run(const RunArgs& args) {
@@ -121,6 +174,7 @@ void Run(const RunArgs& args) {
     case MotorBackend::kSocketCan: {
       const StageConfig stage =
           cfg.stage_config ? ReadStageConfig(rel(*cfg.stage_config)) : StageConfig{};
+      CheckLoopMatchesSync(cfg, stage.options.sync_period_s, stage.source);
       hw::SocketCanOptions so;
       so.interface = cfg.can_interface;
       auto stage_bus = std::make_unique<hw::TechnosoftStage>(
@@ -175,6 +229,15 @@ void Run(const RunArgs& args) {
   pipeline::PipelineOptions po;
   po.mode = cfg.mode;
   po.radius_mm = radius;
+  po.tracker_timeout_s = cfg.checks.tracker_timeout_s;
+  po.future_stamp_tolerance_s = cfg.checks.future_stamp_tolerance_s;
+  po.max_pose_skew_s = cfg.checks.max_pose_skew_s;
+  po.frozen_pose_timeout_s = cfg.checks.frozen_pose_timeout_s;
+  po.max_pose_jump_mm = cfg.checks.max_pose_jump_mm;
+  po.max_pose_jump_rad = cfg.checks.max_pose_jump_rad;
+  po.joint_feedback_timeout_s = cfg.checks.joint_feedback_timeout_s;
+  po.enable_timeout_s = cfg.checks.enable_timeout_s;
+  po.following_error_limit_mm = cfg.checks.following_error_limit_mm;
   pipeline::LoopOptions lo;
   lo.period_s = cfg.period_s;
   lo.duration_s = args.duration_s;
@@ -191,6 +254,7 @@ void Run(const RunArgs& args) {
   atc.set_telemetry(&telemetry);
   std::atomic<long> ticks{0}, powered{0};
   std::atomic<int> cause{0};
+  std::atomic<bool> awaiting_ack{false};
   std::atomic<double> worst_latency_us{0};
   std::atomic<bool> done{false};
   std::thread loop([&] {
@@ -202,6 +266,7 @@ void Run(const RunArgs& args) {
           ticks.fetch_add(1);
           powered.fetch_add(r.powered ? 1 : 0);
           cause.store(static_cast<int>(r.safe_cause));
+          awaiting_ack.store(r.awaiting_acknowledge);
           return true;
         },
         [&](double t) { atc.EnterSafeState(pipeline::SafeCause::kDeadlineMiss, t); });
@@ -213,20 +278,25 @@ void Run(const RunArgs& args) {
   std::fprintf(stderr, "atc run: %s, %s, %s, %zu triangles, telemetry %s\n",
                std::string(control::ToString(po.mode)).c_str(), motors->Describe().c_str(),
                tracker->Describe().c_str(), world.num_triangles(), telemetry_path.c_str());
+  std::fprintf(stderr, "atc run: a fault keeps the power off until you type a + Enter here\n");
+  AckInput ack_input;
   // Live status line (from this thread; the loop thread only updates atomics).
   long last_ticks = 0;
   auto last = std::chrono::steady_clock::now();
   while (!done.load()) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    for (int n = ack_input.Poll(200); n > 0; --n) {
+      atc.AcknowledgeFaults();  // Thread-safe; the loop resets the drives at its next tick.
+      std::fprintf(stderr, "\natc run: fault acknowledged by the operator\n");
+    }
     const auto now = std::chrono::steady_clock::now();
     const double dt = std::chrono::duration<double>(now - last).count();
     const long n = ticks.load();
     const auto c = static_cast<pipeline::SafeCause>(cause.load());
     std::fprintf(stderr,
-                 "\r%8ld ticks %7.1f Hz  worst latency %7.1f us  %s  %s %-16s telemetry %zu   ", n,
-                 (n - last_ticks) / dt, worst_latency_us.load(), bus_load.c_str(),
+                 "\r%8ld ticks %7.1f Hz  worst latency %7.1f us  %s  %s %-16s %s telemetry %zu   ",
+                 n, (n - last_ticks) / dt, worst_latency_us.load(), bus_load.c_str(),
                  c == pipeline::SafeCause::kNone ? "power on " : "power off", pipeline::ToString(c),
-                 telemetry.written());
+                 awaiting_ack.load() ? "[a+Enter: ack]" : "", telemetry.written());
     last_ticks = n;
     last = now;
   }
@@ -242,11 +312,12 @@ void Run(const RunArgs& args) {
   if (!st.notice.empty()) std::fprintf(stderr, "%s\n", st.notice.c_str());
   std::printf(
       "ticks %llu, deadline misses %llu, latency mean %.1f us p99 %.0f us max %.1f us, "
-      "powered %ld, telemetry %zu records (%zu dropped) in %s\n",
+      "powered %ld, acknowledges %llu, telemetry %zu records (%zu dropped) in %s\n",
       static_cast<unsigned long long>(st.ticks),
       static_cast<unsigned long long>(st.deadline_misses), st.latency_mean_us,
-      st.LatencyPercentileUs(0.99), st.latency_max_us, powered.load(), telemetry.written(),
-      telemetry.dropped(), telemetry_path.c_str());
+      st.LatencyPercentileUs(0.99), st.latency_max_us, powered.load(),
+      static_cast<unsigned long long>(atc.acknowledges()), telemetry.written(), telemetry.dropped(),
+      telemetry_path.c_str());
   const auto& safe = atc.safe_stats();
   for (int i = 1; i < pipeline::kNumSafeCauses; ++i) {
     if (safe.count[i] > 0) {

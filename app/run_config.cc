@@ -19,10 +19,14 @@ using nlohmann::json;
 // Keys of the top level and of the nested objects, in the order
 // FormatRunConfig writes them.
 const std::initializer_list<const char*> kTopKeys = {
-    "comment", "constraints", "mode",   "radius_mm",   "calibration", "motors",   "stage_config",
-    "tracker", "hand",        "camera", "igtl_bodies", "period_s",    "telemetry"};
+    "comment", "constraints", "mode",   "radius_mm",   "calibration", "motors",    "stage_config",
+    "tracker", "hand",        "camera", "igtl_bodies", "period_s",    "telemetry", "checks"};
 const std::initializer_list<const char*> kCameraKeys = {"rate_hz", "latency_s", "noise_mm"};
 const std::initializer_list<const char*> kBodyKeys = {"device", "bone"};
+const std::initializer_list<const char*> kCheckKeys = {
+    "tracker_timeout_s",        "future_stamp_tolerance_s", "max_pose_skew_s",
+    "frozen_pose_timeout_s",    "max_pose_jump_mm",         "max_pose_jump_rad",
+    "joint_feedback_timeout_s", "enable_timeout_s",         "following_error_limit_mm"};
 
 // Reads one JSON object's fields, naming "<source>: field '<prefix><key>'" in errors.
 class Fields {
@@ -142,6 +146,39 @@ bool IsHostName(std::string_view s) {
   return true;
 }
 
+// "checks": the ranges are those PipelineOptions::Validate accepts, bounded
+// above so that a typo (seconds for milliseconds) cannot switch a check off.
+void ParseChecks(const Fields& f, RunConfig* c) {
+  const Fields k = f.Object("checks");
+  k.CheckKnown(kCheckKeys);
+  RunChecksConfig& x = c->checks;
+  x.tracker_timeout_s =
+      k.Number("tracker_timeout_s", x.tracker_timeout_s, 0, true, 10, false, "in (0, 10] s");
+  x.future_stamp_tolerance_s = k.Number("future_stamp_tolerance_s", x.future_stamp_tolerance_s, 0,
+                                        false, 1, false, "in [0, 1] s");
+  x.max_pose_skew_s =
+      k.Number("max_pose_skew_s", x.max_pose_skew_s, 0, true, 1, false, "in (0, 1] s");
+  const double frozen_default =
+      c->tracker == TrackerBackend::kIgtl ? kIgtlFrozenPoseTimeoutS : x.frozen_pose_timeout_s;
+  x.frozen_pose_timeout_s = k.Number("frozen_pose_timeout_s", frozen_default, 0, false, 60, false,
+                                     "in [0, 60] s (0 = off)");
+  x.max_pose_jump_mm = k.Number("max_pose_jump_mm", x.max_pose_jump_mm, 0, false, 1000, false,
+                                "in [0, 1000] mm (0 = off)");
+  x.max_pose_jump_rad = k.Number("max_pose_jump_rad", x.max_pose_jump_rad, 0, false, 3.14159, false,
+                                 "in [0, 3.14159] rad (0 = off)");
+  x.joint_feedback_timeout_s = k.Number("joint_feedback_timeout_s", x.joint_feedback_timeout_s, 0,
+                                        true, 10, false, "in (0, 10] s");
+  ATC_THROW_UNLESS(x.joint_feedback_timeout_s > c->period_s,
+                   k.Where("joint_feedback_timeout_s")
+                       << " = " << x.joint_feedback_timeout_s
+                       << " s: must exceed field 'period_s' = " << c->period_s
+                       << " s (the drives answer once per tick)");
+  x.enable_timeout_s =
+      k.Number("enable_timeout_s", x.enable_timeout_s, 0, true, 60, false, "in (0, 60] s");
+  x.following_error_limit_mm = k.Number("following_error_limit_mm", x.following_error_limit_mm, 0,
+                                        true, 100, false, "in (0, 100] mm");
+}
+
 }  // namespace
 
 RunConfig ParseRunConfig(std::string_view text, const std::string& source) {
@@ -246,7 +283,18 @@ RunConfig ParseRunConfig(std::string_view text, const std::string& source) {
 
   c.period_s = f.Number("period_s", c.period_s, 1e-5, false, 1, false, "in [1e-5, 1] s");
   c.telemetry = f.String("telemetry", c.telemetry);
+  ParseChecks(f, &c);
   return c;
+}
+
+void CheckLoopMatchesSync(const RunConfig& config, double sync_period_s,
+                          const std::string& stage_source) {
+  ATC_THROW_UNLESS(std::abs(config.period_s - sync_period_s) <= 1e-9,
+                   config.source << ": field 'period_s' = " << config.period_s << " s differs from "
+                                 << stage_source << ": field 'sync_period_ms' = "
+                                 << 1e3 * sync_period_s << " ms (sync_period_s = " << sync_period_s
+                                 << " s): the loop sends one SYNC per tick, so the loop period "
+                                    "and the drives' interpolation period must be equal");
 }
 
 RunConfig ReadRunConfig(const std::filesystem::path& path) {
@@ -274,6 +322,16 @@ std::string FormatRunConfig(const RunConfig& c) {
   j["igtl_bodies"] = {{"device", c.igtl_device}, {"bone", c.igtl_bone}};
   j["period_s"] = c.period_s;
   j["telemetry"] = c.telemetry;
+  const RunChecksConfig& k = c.checks;
+  j["checks"] = {{"tracker_timeout_s", k.tracker_timeout_s},
+                 {"future_stamp_tolerance_s", k.future_stamp_tolerance_s},
+                 {"max_pose_skew_s", k.max_pose_skew_s},
+                 {"frozen_pose_timeout_s", k.frozen_pose_timeout_s},
+                 {"max_pose_jump_mm", k.max_pose_jump_mm},
+                 {"max_pose_jump_rad", k.max_pose_jump_rad},
+                 {"joint_feedback_timeout_s", k.joint_feedback_timeout_s},
+                 {"enable_timeout_s", k.enable_timeout_s},
+                 {"following_error_limit_mm", k.following_error_limit_mm}};
   return j.dump(2) + "\n";
 }
 

@@ -19,7 +19,13 @@
 ///     "camera": {"rate_hz": 60, "latency_s": 0.01, "noise_mm": 0.0},  // tracker sim
 ///     "igtl_bodies": {"device": "Tool", "bone": "Reference"},         // tracker igtl
 ///     "period_s": 0.001,                     // control period, [1e-5, 1]
-///     "telemetry": "run.atctlm"              // relative to the working directory
+///     "telemetry": "run.atctlm",             // relative to the working directory
+///     "checks": {                            // input checks (RunChecksConfig), all optional
+///       "tracker_timeout_s": 0.1, "future_stamp_tolerance_s": 0.001,
+///       "max_pose_skew_s": 0.005, "frozen_pose_timeout_s": 0.5,
+///       "max_pose_jump_mm": 20, "max_pose_jump_rad": 0.5,
+///       "joint_feedback_timeout_s": 0.02, "enable_timeout_s": 0.5,
+///       "following_error_limit_mm": 3.0}
 ///   }
 ///
 /// Keys that the chosen backends do not use (e.g. `camera` with an igtl
@@ -49,6 +55,27 @@ struct RunCameraConfig {
 
   bool operator==(const RunCameraConfig&) const = default;
 };
+
+/// "checks": the thresholds of the pipeline's input checks (PipelineOptions
+/// fields of the same names; docs/hazards.md lists what each one guards).
+struct RunChecksConfig {
+  double tracker_timeout_s{0.1};          ///< Poses older than this are stale, (0, 10] s.
+  double future_stamp_tolerance_s{1e-3};  ///< Stamps later than the loop clock, [0, 1] s.
+  double max_pose_skew_s{5e-3};           ///< Device vs bone stamp (one frame), (0, 1] s.
+  /// A pose re-sent bit-identical for this long is stale, [0, 60] s (0 = off).
+  /// Absent, it is 0.5 s with an igtl tracker and 0 with tracker "sim", whose
+  /// noise-free camera repeats the static bone marker exactly.
+  double frozen_pose_timeout_s{0.0};
+  double max_pose_jump_mm{20.0};          ///< Between two frames, [0, 1000] mm (0 = off).
+  double max_pose_jump_rad{0.5};          ///< Between two frames, [0, 3.14159] rad (0 = off).
+  double joint_feedback_timeout_s{0.02};  ///< Joint feedback age, (0, 10] s, > period_s.
+  double enable_timeout_s{0.5};           ///< Drives re-enabling after `ack`, (0, 60] s.
+  double following_error_limit_mm{3.0};   ///< Measured vs commanded burr, (0, 100] mm.
+
+  bool operator==(const RunChecksConfig&) const = default;
+};
+/// frozen_pose_timeout_s when "checks" does not give it and the tracker is igtl.
+inline constexpr double kIgtlFrozenPoseTimeoutS = 0.5;
 
 /// A parsed and validated run configuration (see the file comment); every
 /// field holds its default when the key is absent.
@@ -82,6 +109,7 @@ struct RunConfig {
 
   double period_s{1e-3};                ///< "period_s": control period, [1e-5, 1] s.
   std::string telemetry{"run.atctlm"};  ///< "telemetry": output file (`--telemetry` overrides).
+  RunChecksConfig checks{};             ///< "checks".
 
   bool operator==(const RunConfig&) const = default;
 };
@@ -95,6 +123,15 @@ RunConfig ParseRunConfig(std::string_view text, const std::string& source);
 
 /// Reads and parses a file. @throws atc::Error naming the file.
 RunConfig ReadRunConfig(const std::filesystem::path& path);
+
+/// The loop sends one SYNC per tick, while the drives interpolate (0x60C2),
+/// the step clip and the bus-load budget assume the stage's SYNC period: the
+/// two must be the same.
+/// @param sync_period_s the stage config's SYNC period (its "sync_period_ms").
+/// @param stage_source names the stage config in the error.
+/// @throws atc::Error naming both fields when they differ by more than 1 ns.
+void CheckLoopMatchesSync(const RunConfig& config, double sync_period_s,
+                          const std::string& stage_source);
 
 /// The canonical JSON of `config`: every field, defaults filled in, paths as
 /// written (`source` is not part of it). ParseRunConfig of the result gives

@@ -3,6 +3,7 @@
 // and the round trip through the canonical form.
 #include "run_config.h"
 
+#include <cmath>
 #include <filesystem>
 #include <random>
 #include <string>
@@ -59,6 +60,22 @@ TEST(RunConfig, EveryFieldHasItsDefault) {
   EXPECT_EQ(c.igtl_bone, "Reference");
   EXPECT_EQ(c.period_s, 1e-3);
   EXPECT_EQ(c.telemetry, "run.atctlm");
+  EXPECT_EQ(c.checks.tracker_timeout_s, 0.1);
+  EXPECT_EQ(c.checks.future_stamp_tolerance_s, 1e-3);
+  EXPECT_EQ(c.checks.max_pose_skew_s, 5e-3);
+  EXPECT_EQ(c.checks.frozen_pose_timeout_s, 0.0);  // Off with the noise-free simulated camera.
+  EXPECT_EQ(c.checks.max_pose_jump_mm, 20.0);
+  EXPECT_EQ(c.checks.max_pose_jump_rad, 0.5);
+  EXPECT_EQ(c.checks.joint_feedback_timeout_s, 0.02);
+  EXPECT_EQ(c.checks.enable_timeout_s, 0.5);
+  EXPECT_EQ(c.checks.following_error_limit_mm, 3.0);
+  // With a real tracker a pose re-sent unchanged becomes stale by default.
+  EXPECT_EQ(ParseRunConfig(With(R"(, "tracker": "igtl:h:1")"), "c").checks.frozen_pose_timeout_s,
+            kIgtlFrozenPoseTimeoutS);
+  EXPECT_EQ(ParseRunConfig(
+                With(R"(, "tracker": "igtl:h:1", "checks": {"frozen_pose_timeout_s": 0})"), "c")
+                .checks.frozen_pose_timeout_s,
+            0.0);
   // The struct's defaults are the file's defaults.
   RunConfig d;
   d.source = "cfg.json";
@@ -66,7 +83,8 @@ TEST(RunConfig, EveryFieldHasItsDefault) {
   d.hand = "home.csv";
   EXPECT_EQ(c, d);
   // Empty nested objects are their defaults too.
-  EXPECT_EQ(ParseRunConfig(With(R"(, "camera": {}, "igtl_bodies": {})"), "cfg.json"), c);
+  EXPECT_EQ(ParseRunConfig(With(R"(, "camera": {}, "igtl_bodies": {}, "checks": {})"), "cfg.json"),
+            c);
 }
 
 TEST(RunConfig, EveryFieldIsRead) {
@@ -83,7 +101,12 @@ TEST(RunConfig, EveryFieldIsRead) {
       "camera": {"rate_hz": 300, "latency_s": 0.03, "noise_mm": 0.15},
       "igtl_bodies": {"device": "Stylus", "bone": "Bone"},
       "period_s": 0.002,
-      "telemetry": "out/t.atctlm"})",
+      "telemetry": "out/t.atctlm",
+      "checks": {"tracker_timeout_s": 0.2, "future_stamp_tolerance_s": 0.002,
+                 "max_pose_skew_s": 0.004, "frozen_pose_timeout_s": 0.7,
+                 "max_pose_jump_mm": 11, "max_pose_jump_rad": 0.3,
+                 "joint_feedback_timeout_s": 0.03, "enable_timeout_s": 0.9,
+                 "following_error_limit_mm": 2.5}})",
                                      "cfg.json");
   EXPECT_EQ(c.comment, "all of them");
   EXPECT_EQ(c.constraints, (std::vector<std::string>{"a.stl", "/abs/b.obj"}));
@@ -103,6 +126,33 @@ TEST(RunConfig, EveryFieldIsRead) {
   EXPECT_EQ(c.igtl_bone, "Bone");
   EXPECT_EQ(c.period_s, 0.002);
   EXPECT_EQ(c.telemetry, "out/t.atctlm");
+  EXPECT_EQ(c.checks, (RunChecksConfig{.tracker_timeout_s = 0.2,
+                                       .future_stamp_tolerance_s = 0.002,
+                                       .max_pose_skew_s = 0.004,
+                                       .frozen_pose_timeout_s = 0.7,
+                                       .max_pose_jump_mm = 11,
+                                       .max_pose_jump_rad = 0.3,
+                                       .joint_feedback_timeout_s = 0.03,
+                                       .enable_timeout_s = 0.9,
+                                       .following_error_limit_mm = 2.5}));
+}
+
+// The loop sends one SYNC per tick: a stage whose SYNC period differs from
+// the loop period is refused, naming both fields and both files.
+TEST(RunConfig, LoopPeriodMustEqualTheSyncPeriod) {
+  const RunConfig c = ParseRunConfig(With(R"(, "period_s": 0.001)"), "run.json");
+  EXPECT_NO_THROW(CheckLoopMatchesSync(c, 0.001, "stage.json"));
+  EXPECT_NO_THROW(CheckLoopMatchesSync(c, 0.001 + 1e-12, "stage.json"));
+  std::string message;
+  try {
+    CheckLoopMatchesSync(c, 0.002, "stage.json");
+  } catch (const Error& e) {
+    message = e.what();
+  }
+  EXPECT_THAT(message, HasSubstr("run.json: field 'period_s' = 0.001 s differs from stage.json: "
+                                 "field 'sync_period_ms' = 2 ms (sync_period_s = 0.002 s)"));
+  EXPECT_THROW(CheckLoopMatchesSync(c, 0.0005, "stage.json"), Error);
+  EXPECT_THROW(CheckLoopMatchesSync(c, NAN, "stage.json"), Error);
 }
 
 TEST(RunConfig, ModesAndSpecsInTheirAcceptedForms) {
@@ -130,8 +180,10 @@ TEST(RunConfig, RangeBoundsAreAccepted) {
                                       "c");
   EXPECT_EQ(lo.period_s, 1e-5);
   EXPECT_EQ(lo.camera.latency_s, 0.0);
+  // A 1 s period needs a joint-feedback timeout above it (the default is 20 ms).
   const RunConfig hi = ParseRunConfig(With(R"(, "radius_mm": 50, "period_s": 1,
-               "camera": {"rate_hz": 10000, "latency_s": 9.999, "noise_mm": 100})"),
+               "camera": {"rate_hz": 10000, "latency_s": 9.999, "noise_mm": 100},
+               "checks": {"joint_feedback_timeout_s": 1.001})"),
                                       "c");
   EXPECT_EQ(hi.radius_mm, 50.0);
   EXPECT_EQ(hi.camera.rate_hz, 10000.0);
@@ -153,7 +205,7 @@ TEST(RunConfig, EachErrorNamesTheFileAndTheField) {
       {R"(, "moters": "sim")",
        "unknown field 'moters' (expected one of comment, constraints, mode, radius_mm, "
        "calibration, motors, stage_config, tracker, hand, camera, igtl_bodies, period_s, "
-       "telemetry)"},
+       "telemetry, checks)"},
       {R"(, "camera": {"rate": 60})",
        "unknown field 'camera.rate' (expected one of rate_hz, latency_s, noise_mm)"},
       {R"(, "igtl_bodies": {"tool": "T"})",
@@ -239,6 +291,35 @@ TEST(RunConfig, EachErrorNamesTheFileAndTheField) {
       {R"(, "period_s": 0)", "field 'period_s' = 0: must be in [1e-5, 1] s"},
       {R"(, "period_s": 1e-6)", "field 'period_s' = 1e-06: must be in [1e-5, 1] s"},
       {R"(, "period_s": 1.5)", "field 'period_s' = 1.5: must be in [1e-5, 1] s"},
+      // checks.
+      {R"(, "checks": [])", "field 'checks' must be an object, got an array"},
+      {R"(, "checks": {"tracker_timeout": 1})",
+       "unknown field 'checks.tracker_timeout' (expected one of tracker_timeout_s, "
+       "future_stamp_tolerance_s, max_pose_skew_s, frozen_pose_timeout_s, max_pose_jump_mm, "
+       "max_pose_jump_rad, joint_feedback_timeout_s, enable_timeout_s, "
+       "following_error_limit_mm)"},
+      {R"(, "checks": {"tracker_timeout_s": 0})",
+       "field 'checks.tracker_timeout_s' = 0: must be in (0, 10] s"},
+      {R"(, "checks": {"future_stamp_tolerance_s": -1e-3})",
+       "field 'checks.future_stamp_tolerance_s' = -0.001: must be in [0, 1] s"},
+      {R"(, "checks": {"max_pose_skew_s": 0})",
+       "field 'checks.max_pose_skew_s' = 0: must be in (0, 1] s"},
+      {R"(, "checks": {"frozen_pose_timeout_s": -1})",
+       "field 'checks.frozen_pose_timeout_s' = -1: must be in [0, 60] s (0 = off)"},
+      {R"(, "checks": {"max_pose_jump_mm": 1001})",
+       "field 'checks.max_pose_jump_mm' = 1001: must be in [0, 1000] mm (0 = off)"},
+      {R"(, "checks": {"max_pose_jump_rad": 4})",
+       "field 'checks.max_pose_jump_rad' = 4: must be in [0, 3.14159] rad (0 = off)"},
+      {R"(, "checks": {"joint_feedback_timeout_s": "1"})",
+       "field 'checks.joint_feedback_timeout_s' must be a number, got a string"},
+      {R"(, "period_s": 0.05, "checks": {"joint_feedback_timeout_s": 0.05})",
+       "field 'checks.joint_feedback_timeout_s' = 0.05 s: must exceed field 'period_s' = 0.05 s"},
+      {R"(, "period_s": 0.03)",
+       "field 'checks.joint_feedback_timeout_s' = 0.02 s: must exceed field 'period_s' = 0.03 s"},
+      {R"(, "checks": {"enable_timeout_s": 0})",
+       "field 'checks.enable_timeout_s' = 0: must be in (0, 60] s"},
+      {R"(, "checks": {"following_error_limit_mm": 0})",
+       "field 'checks.following_error_limit_mm' = 0: must be in (0, 100] mm"},
   };
   for (const BadCase& b : cases) {
     const std::string text = b.text[0] == ',' ? With(b.text) : b.text;

@@ -443,6 +443,26 @@ TEST(AtcPipeline, TrackerPoseChecksAtTheirThresholds) {
   EXPECT_EQ(stats.count[static_cast<int>(SafeCause::kInvalidPose)], 4u);
 }
 
+// A NaN in a tracked pose (translation or rotation) is refused as invalid.
+TEST(AtcPipeline, NanTrackerPoseIsInvalid) {
+  Rig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });
+  rig.options().recover_hold_s = 0.02;
+  AtcPipeline& p = rig.pipeline();
+  double t = 0;
+  EXPECT_TRUE(RunUntil(p, &t, 0.1).powered);
+  rig.tracker().set_device_offset(Vector3d(0, NAN, 0));
+  TickResult r = RunUntil(p, &t, 0.2);
+  EXPECT_EQ(r.safe_cause, SafeCause::kInvalidPose);
+  EXPECT_FALSE(r.powered);
+  rig.tracker().set_device_offset(Vector3d::Zero());
+  EXPECT_TRUE(RunUntil(p, &t, 0.3).powered);
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  R(0, 1) = NAN;
+  rig.tracker().set_device_rotation(R);
+  EXPECT_EQ(RunUntil(p, &t, 0.4).safe_cause, SafeCause::kInvalidPose);
+  EXPECT_TRUE(rig.motors().setpoint().allFinite());
+}
+
 // With the frozen and jump checks at 0 (their defaults) neither trips.
 TEST(AtcPipeline, FrozenAndJumpChecksOffAtZero) {
   Rig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });  // Static: identical poses.
