@@ -4,6 +4,7 @@
 // live status line and telemetry written as it goes. Ctrl-C stops with the
 // power off and the telemetry file complete. A fault latches the safe state
 // until the operator types `a` (or `ack`) and Enter on stdin.
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -229,15 +230,7 @@ void Run(const RunArgs& args) {
   pipeline::PipelineOptions po;
   po.mode = cfg.mode;
   po.radius_mm = radius;
-  po.tracker_timeout_s = cfg.checks.tracker_timeout_s;
-  po.future_stamp_tolerance_s = cfg.checks.future_stamp_tolerance_s;
-  po.max_pose_skew_s = cfg.checks.max_pose_skew_s;
-  po.frozen_pose_timeout_s = cfg.checks.frozen_pose_timeout_s;
-  po.max_pose_jump_mm = cfg.checks.max_pose_jump_mm;
-  po.max_pose_jump_rad = cfg.checks.max_pose_jump_rad;
-  po.joint_feedback_timeout_s = cfg.checks.joint_feedback_timeout_s;
-  po.enable_timeout_s = cfg.checks.enable_timeout_s;
-  po.following_error_limit_mm = cfg.checks.following_error_limit_mm;
+  ApplyChecks(cfg.checks, &po);
   pipeline::LoopOptions lo;
   lo.period_s = cfg.period_s;
   lo.duration_s = args.duration_s;
@@ -284,9 +277,9 @@ void Run(const RunArgs& args) {
   long last_ticks = 0;
   auto last = std::chrono::steady_clock::now();
   while (!done.load()) {
-    for (int n = ack_input.Poll(200); n > 0; --n) {
+    if (ack_input.Poll(200) > 0) {
       atc.AcknowledgeFaults();  // Thread-safe; the loop resets the drives at its next tick.
-      std::fprintf(stderr, "\natc run: fault acknowledged by the operator\n");
+      std::fprintf(stderr, "\natc run: acknowledged by the operator\n");
     }
     const auto now = std::chrono::steady_clock::now();
     const double dt = std::chrono::duration<double>(now - last).count();

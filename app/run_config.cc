@@ -287,6 +287,18 @@ RunConfig ParseRunConfig(std::string_view text, const std::string& source) {
   return c;
 }
 
+void ApplyChecks(const RunChecksConfig& k, pipeline::PipelineOptions* o) {
+  o->tracker_timeout_s = k.tracker_timeout_s;
+  o->future_stamp_tolerance_s = k.future_stamp_tolerance_s;
+  o->max_pose_skew_s = k.max_pose_skew_s;
+  o->frozen_pose_timeout_s = k.frozen_pose_timeout_s;
+  o->max_pose_jump_mm = k.max_pose_jump_mm;
+  o->max_pose_jump_rad = k.max_pose_jump_rad;
+  o->joint_feedback_timeout_s = k.joint_feedback_timeout_s;
+  o->enable_timeout_s = k.enable_timeout_s;
+  o->following_error_limit_mm = k.following_error_limit_mm;
+}
+
 void CheckLoopMatchesSync(const RunConfig& config, double sync_period_s,
                           const std::string& stage_source) {
   ATC_THROW_UNLESS(std::abs(config.period_s - sync_period_s) <= 1e-9,

@@ -39,6 +39,7 @@
 #include <vector>
 
 #include "atc/control/modes.h"
+#include "atc/pipeline/atc_pipeline.h"
 
 namespace atc::app {
 
@@ -123,6 +124,10 @@ RunConfig ParseRunConfig(std::string_view text, const std::string& source);
 
 /// Reads and parses a file. @throws atc::Error naming the file.
 RunConfig ReadRunConfig(const std::filesystem::path& path);
+
+/// Copies the thresholds of `checks` into the PipelineOptions fields of the
+/// same names (the mapping `atc run` uses).
+void ApplyChecks(const RunChecksConfig& checks, pipeline::PipelineOptions* options);
 
 /// The loop sends one SYNC per tick, while the drives interpolate (0x60C2),
 /// the step clip and the bus-load budget assume the stage's SYNC period: the

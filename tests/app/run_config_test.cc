@@ -137,6 +137,37 @@ TEST(RunConfig, EveryFieldIsRead) {
                                        .following_error_limit_mm = 2.5}));
 }
 
+// Every accepted "checks" value is one PipelineOptions accepts: the bounds
+// of the config and the defaults map to options that validate, field by field.
+TEST(RunConfig, ChecksMapToValidPipelineOptions) {
+  const RunConfig lo = ParseRunConfig(With(R"(, "period_s": 1e-5, "checks": {
+      "tracker_timeout_s": 1e-9, "future_stamp_tolerance_s": 0, "max_pose_skew_s": 1e-9,
+      "frozen_pose_timeout_s": 0, "max_pose_jump_mm": 0, "max_pose_jump_rad": 0,
+      "joint_feedback_timeout_s": 2e-5, "enable_timeout_s": 1e-9,
+      "following_error_limit_mm": 1e-9})"),
+                                      "c");
+  const RunConfig hi = ParseRunConfig(With(R"(, "checks": {
+      "tracker_timeout_s": 10, "future_stamp_tolerance_s": 1, "max_pose_skew_s": 1,
+      "frozen_pose_timeout_s": 60, "max_pose_jump_mm": 1000, "max_pose_jump_rad": 3.14159,
+      "joint_feedback_timeout_s": 10, "enable_timeout_s": 60,
+      "following_error_limit_mm": 100})"),
+                                      "c");
+  for (const RunConfig& c : {lo, hi, ParseRunConfig(With(""), "c")}) {
+    pipeline::PipelineOptions o;
+    ApplyChecks(c.checks, &o);
+    EXPECT_NO_THROW(o.Validate());
+    EXPECT_EQ(o.tracker_timeout_s, c.checks.tracker_timeout_s);
+    EXPECT_EQ(o.future_stamp_tolerance_s, c.checks.future_stamp_tolerance_s);
+    EXPECT_EQ(o.max_pose_skew_s, c.checks.max_pose_skew_s);
+    EXPECT_EQ(o.frozen_pose_timeout_s, c.checks.frozen_pose_timeout_s);
+    EXPECT_EQ(o.max_pose_jump_mm, c.checks.max_pose_jump_mm);
+    EXPECT_EQ(o.max_pose_jump_rad, c.checks.max_pose_jump_rad);
+    EXPECT_EQ(o.joint_feedback_timeout_s, c.checks.joint_feedback_timeout_s);
+    EXPECT_EQ(o.enable_timeout_s, c.checks.enable_timeout_s);
+    EXPECT_EQ(o.following_error_limit_mm, c.checks.following_error_limit_mm);
+  }
+}
+
 // The loop sends one SYNC per tick: a stage whose SYNC period differs from
 // the loop period is refused, naming both fields and both files.
 TEST(RunConfig, LoopPeriodMustEqualTheSyncPeriod) {

@@ -29,6 +29,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   atc::pipeline::PipelineOptions po;
   po.mode = config.mode;
   po.radius_mm = config.radius_mm;
+  atc::app::ApplyChecks(config.checks, &po);
   po.Validate();
   atc::pipeline::LoopOptions lo;
   lo.period_s = config.period_s;
