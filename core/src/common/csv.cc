@@ -18,12 +18,15 @@ std::string_view Trim(std::string_view s) {
   return s;
 }
 
-// Splits on ',', ';' or tab when present, otherwise on runs of blanks.
+// Splits on ';', tab or ',' (in that order of preference) when present,
+// otherwise on runs of blanks. A semicolon wins because spreadsheets in
+// locales with a decimal comma write "1,5;2,25;3": split on ',' that line
+// would only say "wrong field count"; split on ';' it names the number.
 std::vector<std::string_view> SplitFields(std::string_view line) {
   std::vector<std::string_view> out;
   char delim = 0;
-  for (char c : line) {
-    if (c == ',' || c == ';' || c == '\t') {
+  for (char c : {';', '\t', ','}) {
+    if (line.find(c) != std::string_view::npos) {
       delim = c;
       break;
     }
@@ -61,6 +64,22 @@ bool ParseNumber(std::string_view field, double* value) {
   return ec == std::errc() && ptr == end;
 }
 
+constexpr const char* kDecimalCommaFix =
+    "numbers need a decimal point (export with '.' as the decimal separator, or replace ',' by "
+    "'.' when ';' or tabs separate the fields)";
+
+// "1,5" or "-0,25": a number written with a decimal comma.
+bool IsDecimalCommaNumber(std::string_view field) {
+  const std::size_t comma = field.find(',');
+  if (comma == std::string_view::npos || field.find(',', comma + 1) != std::string_view::npos) {
+    return false;
+  }
+  std::string dotted(field);
+  dotted[comma] = '.';
+  double v = 0;
+  return ParseNumber(dotted, &v);
+}
+
 }  // namespace
 
 std::optional<std::size_t> NumericTable::FindColumn(std::string_view name) const {
@@ -77,6 +96,9 @@ NumericTable ParseNumericTable(std::string_view text, const std::string& source_
   int line_no = 0;
   std::size_t pos = 0;
   std::vector<double> row;
+  // A UTF-8 byte order mark, as spreadsheets write it ("CSV UTF-8"), is not
+  // part of the first column's name.
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") pos = 3;
   while (pos <= text.size()) {
     std::size_t eol = text.find('\n', pos);
     if (eol == std::string_view::npos) eol = text.size();
@@ -94,7 +116,20 @@ NumericTable ParseNumericTable(std::string_view text, const std::string& source_
       first_content = false;
       bool all_numeric = true;
       double dummy = 0;
-      for (auto f : fields) all_numeric = all_numeric && ParseNumber(f, &dummy);
+      bool numeric_or_comma = true;
+      std::size_t first_comma = fields.size();
+      for (std::size_t i = 0; i < fields.size(); ++i) {
+        const bool number = ParseNumber(fields[i], &dummy);
+        const bool comma = !number && IsDecimalCommaNumber(fields[i]);
+        all_numeric = all_numeric && number;
+        numeric_or_comma = numeric_or_comma && (number || comma);
+        if (comma && first_comma == fields.size()) first_comma = i;
+      }
+      // "1,5;2;3" as the first line is data with decimal commas, not a header.
+      ATC_THROW_UNLESS(!numeric_or_comma || first_comma == fields.size(),
+                       source_name << ":" << line_no << ": field " << (first_comma + 1) << " '"
+                                   << std::string(fields[first_comma]) << "' has a decimal comma; "
+                                   << kDecimalCommaFix);
       if (!all_numeric) {
         table.had_header = true;
         for (auto f : fields) {
@@ -131,6 +166,10 @@ NumericTable ParseNumericTable(std::string_view text, const std::string& source_
     bool finite = true;
     for (std::size_t i = 0; i < fields.size(); ++i) {
       double v = 0;
+      ATC_THROW_UNLESS(ParseNumber(fields[i], &v) || !IsDecimalCommaNumber(fields[i]),
+                       source_name << ":" << line_no << ": field " << (i + 1) << " ("
+                                   << table.columns[i] << ") '" << std::string(fields[i])
+                                   << "' has a decimal comma; " << kDecimalCommaFix);
       ATC_THROW_UNLESS(ParseNumber(fields[i], &v),
                        source_name << ":" << line_no << ": field " << (i + 1) << " ("
                                    << table.columns[i] << ") is not a number: '"

@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <optional>
 
 #include "atc/common/csv.h"
 #include "atc/common/error.h"
@@ -22,16 +23,88 @@ std::string Lower(std::string_view s) {
   return out;
 }
 
-// "x", "X", "x_mm", "X [mm]", "x(mm)", "\"x\"" name coordinate x.
-bool NamesAxis(std::string_view column, char axis) {
+// Lower-cased column name without quotes and blanks at either end.
+std::string CleanName(std::string_view column) {
   std::string name = Lower(column);
   name.erase(std::remove(name.begin(), name.end(), '"'), name.end());
+  while (!name.empty() && name.back() == ' ') name.pop_back();
+  return name;
+}
+
+// "x", "X", "x_mm", "X [mm]", "x(mm)", "\"x\"" name coordinate x.
+bool NamesAxis(std::string_view column, char axis) {
+  const std::string name = CleanName(column);
   if (name.empty() || name[0] != axis) return false;
   if (name.size() == 1) return true;
   const char next = name[1];
   return next == '_' || next == ' ' || next == '[' || next == '(';
 }
 
+// The unit a coordinate column's name states: "x_mm", "x [m]", "x(mm)" ->
+// "mm" / "m"; "" when it states none ("x", "x_world" is no unit either).
+std::string UnitInName(std::string_view column) {
+  std::string rest = CleanName(column).substr(1);
+  std::string unit;
+  for (char c : rest) {
+    if (c == '_' || c == ' ' || c == '[' || c == ']' || c == '(' || c == ')') continue;
+    unit += c;
+  }
+  return unit;
+}
+
+// Units a header may state; anything else is not read as a unit unless it is
+// a length unit this reader cannot convert (then the file is refused rather
+// than read as millimetres).
+bool IsOtherLengthUnit(const std::string& u) {
+  return u == "cm" || u == "um" || u == "\xc2\xb5m" || u == "in" || u == "inch" || u == "dm" ||
+         u == "ft";
+}
+
+// The unit of a text cloud: the header's (x, y and z must agree), checked
+// against an explicit option.
+LengthUnit ResolveTextUnit(const NumericTable& table, const std::size_t col[3],
+                           const std::string& source_name, const CloudReadOptions& options,
+                           std::string* unit_source) {
+  std::optional<LengthUnit> header_unit;
+  std::string header_column;
+  for (int a = 0; a < 3 && table.had_header; ++a) {
+    const std::string& column = table.columns[col[a]];
+    const std::string u = UnitInName(column);
+    ATC_THROW_UNLESS(!IsOtherLengthUnit(u),
+                     source_name << ": header '" << column << "' gives the unit '" << u
+                                 << "'; only mm and m are read (convert the file, or rename "
+                                    "the columns x_mm, y_mm, z_mm)");
+    std::optional<LengthUnit> unit;
+    if (u == "mm") unit = LengthUnit::kMillimetre;
+    if (u == "m") unit = LengthUnit::kMetre;
+    if (!unit) continue;
+    ATC_THROW_UNLESS(!header_unit || *header_unit == *unit,
+                     source_name << ": header columns '" << header_column << "' and '" << column
+                                 << "' give different units");
+    if (!header_unit) {
+      header_unit = unit;
+      header_column = column;
+    }
+  }
+  if (header_unit && options.unit) {
+    ATC_THROW_UNLESS(*header_unit == *options.unit,
+                     source_name << ": --unit "
+                                 << (*options.unit == LengthUnit::kMetre ? "m" : "mm")
+                                 << " conflicts with the header '" << header_column << "' ("
+                                 << (*header_unit == LengthUnit::kMetre ? "metres" : "millimetres")
+                                 << "); drop --unit, or fix the header");
+  }
+  if (header_unit) {
+    *unit_source = "header '" + header_column + "'";
+    return *header_unit;
+  }
+  *unit_source = options.unit ? "option" : "default";
+  return options.unit.value_or(LengthUnit::kMillimetre);
+}
+
+}  // namespace
+
+namespace {
 void CheckSizes(const std::filesystem::path& path, const Eigen::Matrix3Xd& points,
                 std::span<const double> scalar, const std::string& scalar_name) {
   ATC_THROW_UNLESS(scalar.empty() || scalar.size() == static_cast<std::size_t>(points.cols()),
@@ -56,7 +129,15 @@ PointCloud ParseTextCloud(std::string_view text, const std::string& source_name,
   NumericTableOptions table_options;
   table_options.min_columns = 3;
   table_options.skip_non_finite_rows = options.skip_non_finite;
-  const NumericTable table = ParseNumericTable(text, source_name, table_options);
+  NumericTable table;
+  try {
+    table = ParseNumericTable(text, source_name, table_options);
+  } catch (const Error& e) {
+    // The table reader is generic; the way out is the cloud reader's option.
+    const std::string what = e.what();
+    if (what.find("non-finite value") == std::string::npos) throw;
+    throw Error(what + " (skip_non_finite / --skip-nan drops such rows and reports them)");
+  }
   std::size_t col[3] = {0, 1, 2};
   if (table.had_header) {
     for (int a = 0; a < 3; ++a) {
@@ -74,7 +155,8 @@ PointCloud ParseTextCloud(std::string_view text, const std::string& source_name,
   }
   PointCloud cloud;
   cloud.format = "text";
-  const double scale = internal::UnitScale(options.unit);
+  cloud.unit = ResolveTextUnit(table, col, source_name, options, &cloud.unit_source);
+  const double scale = internal::UnitScale(cloud.unit);
   cloud.points_mm.resize(3, static_cast<Eigen::Index>(table.rows()));
   for (std::size_t r = 0; r < table.rows(); ++r) {
     for (int a = 0; a < 3; ++a) {
@@ -87,8 +169,16 @@ PointCloud ParseTextCloud(std::string_view text, const std::string& source_name,
 
 PointCloud ReadPointCloud(const std::filesystem::path& path, const CloudReadOptions& options) {
   const std::string ext = Lower(path.extension().string());
-  if (ext == ".pcd") return internal::ReadPcdCloud(path.string(), options);
-  if (ext == ".ply") return ParsePlyCloud(ReadFileToString(path), path.string(), options);
+  // PCD and PLY fields carry no unit: the option's, else mm.
+  const auto binary_unit = [&](PointCloud cloud) {
+    cloud.unit = options.unit.value_or(LengthUnit::kMillimetre);
+    cloud.unit_source = options.unit ? "option" : "default";
+    return cloud;
+  };
+  if (ext == ".pcd") return binary_unit(internal::ReadPcdCloud(path.string(), options));
+  if (ext == ".ply") {
+    return binary_unit(ParsePlyCloud(ReadFileToString(path), path.string(), options));
+  }
   if (ext == ".csv" || ext == ".txt" || ext == ".xyz" || ext == ".asc") {
     return ParseTextCloud(ReadFileToString(path), path.string(), options);
   }
@@ -136,10 +226,12 @@ void WritePcdBinary(const std::filesystem::path& path, const Eigen::Matrix3Xd& p
 }
 
 void WriteCloudCsv(const std::filesystem::path& path, const Eigen::Matrix3Xd& points_mm,
-                   std::span<const double> scalar, const std::string& scalar_name) {
+                   std::span<const double> scalar, const std::string& scalar_name,
+                   const std::string& unit_suffix) {
   CheckSizes(path, points_mm, scalar, scalar_name);
-  std::string out = "x,y,z";
-  if (!scalar.empty()) out += "," + scalar_name;
+  const std::string& u = unit_suffix;
+  std::string out = "x" + u + ",y" + u + ",z" + u;
+  if (!scalar.empty()) out += "," + scalar_name + u;
   out += "\n";
   out.reserve(out.size() + static_cast<std::size_t>(points_mm.cols()) * 80);
   for (Eigen::Index i = 0; i < points_mm.cols(); ++i) {

@@ -364,7 +364,7 @@ PointCloud ReadPcdAscii(const PcdHeader& header, const std::string& path,
   }
   ATC_THROW_UNLESS(found[0] && found[1] && found[2], path << ": PCD has no x, y and z fields");
 
-  const double scale = UnitScale(options.unit);
+  const double scale = UnitScale(options.unit.value_or(LengthUnit::kMillimetre));
   const std::size_t n = static_cast<std::size_t>(header.points);
   std::vector<Eigen::Vector3d> points;
   PointCloud cloud;
@@ -462,7 +462,7 @@ PointCloud ReadPcdCloud(const std::string& path, const CloudReadOptions& options
   PointCloud cloud;
   cloud.format = "pcd";
   cloud.points_mm.resize(3, static_cast<Eigen::Index>(n));
-  const double scale = UnitScale(options.unit);
+  const double scale = UnitScale(options.unit.value_or(LengthUnit::kMillimetre));
   Eigen::Index kept = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint8_t* base = blob.data.data() + i * blob.point_step;

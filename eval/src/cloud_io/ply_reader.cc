@@ -61,7 +61,7 @@ PointCloud ParsePlyCloud(std::string_view bytes, const std::string& source_name,
 
   PointCloud cloud;
   cloud.format = "ply " + std::string(ToString(header.format));
-  const double scale = internal::UnitScale(options.unit);
+  const double scale = internal::UnitScale(options.unit.value_or(LengthUnit::kMillimetre));
   // The header's count is only a claim: no more vertices can follow than the
   // data bytes hold (a binary record takes at least one byte per property, an
   // ascii record at least "x y z"), so that bounds the allocation; a short

@@ -432,4 +432,44 @@ TEST(LengthUnit, Parses) {
 }
 
 }  // namespace
+TEST_F(CloudIoTest, TextHeaderGivesTheUnit) {
+  const PointCloud m = ParseTextCloud("X [m],Y [m],Z [m]\n0.001,0.002,0.003\n", "m.csv");
+  EXPECT_EQ(m.unit, LengthUnit::kMetre);
+  EXPECT_EQ(m.unit_source, "header 'X [m]'");
+  EXPECT_DOUBLE_EQ(m.points_mm(2, 0), 3.0);
+  const PointCloud mm = ParseTextCloud("x(mm) y(mm) z(mm)\n1 2 3\n", "mm.txt");
+  EXPECT_EQ(mm.unit, LengthUnit::kMillimetre);
+  EXPECT_EQ(mm.unit_source, "header 'x(mm)'");
+  // A bare header: the option's unit, else mm.
+  const PointCloud bare = ParseTextCloud("x,y,z\n1,2,3\n", "b.csv", {.unit = LengthUnit::kMetre});
+  EXPECT_EQ(bare.unit_source, "option");
+  EXPECT_DOUBLE_EQ(bare.points_mm(0, 0), 1000.0);
+  EXPECT_EQ(ParseTextCloud("1 2 3\n", "n.xyz").unit_source, "default");
+  // The same unit as the option is fine; another is an error naming the column.
+  EXPECT_NO_THROW(ParseTextCloud("x_m,y_m,z_m\n1,2,3\n", "a.csv", {.unit = LengthUnit::kMetre}));
+  EXPECT_THAT(
+      [] { ParseTextCloud("x_mm,y_mm,z_mm\n1,2,3\n", "c.csv", {.unit = LengthUnit::kMetre}); },
+      ThrowsMessage<Error>(HasSubstr("c.csv: --unit m conflicts with the header 'x_mm'")));
+  EXPECT_THAT([] { ParseTextCloud("x_mm,y_m,z_mm\n1,2,3\n", "d.csv"); },
+              ThrowsMessage<Error>(
+                  HasSubstr("d.csv: header columns 'x_mm' and 'y_m' give different units")));
+  EXPECT_THAT([] { ParseTextCloud("x_in,y_in,z_in\n1,2,3\n", "e.csv"); },
+              ThrowsMessage<Error>(HasSubstr("e.csv: header 'x_in' gives the unit 'in'")));
+  // A suffix that is no unit is not one.
+  EXPECT_EQ(ParseTextCloud("x_world,y_world,z_world\n1,2,3\n", "w.csv").unit_source, "default");
+}
+
+TEST_F(CloudIoTest, TextAcceptsABomAndExplainsADecimalComma) {
+  const PointCloud bom = ParseTextCloud("\xEF\xBB\xBFx,y,z\n1,2,3\n", "bom.csv");
+  ASSERT_EQ(bom.points_mm.cols(), 1);
+  EXPECT_DOUBLE_EQ(bom.points_mm(0, 0), 1.0);
+  EXPECT_THAT([] { ParseTextCloud("x;y;z\n1,5;2;3\n", "de.csv"); },
+              ThrowsMessage<Error>(HasSubstr("de.csv:2: field 1 (x) '1,5' has a decimal comma")));
+  EXPECT_THAT([] { ParseTextCloud("1\t2,5\t3\n", "tab.txt"); },
+              ThrowsMessage<Error>(HasSubstr("'2,5' has a decimal comma")));
+  EXPECT_THAT([] { ParseTextCloud("x,y,z\n1,2,3\nnan,2,3\n", "nan.csv"); },
+              ThrowsMessage<Error>(HasSubstr(
+                  "nan.csv:3: non-finite value (NaN or Inf) (skip_non_finite / --skip-nan")));
+}
+
 }  // namespace atc::eval

@@ -22,6 +22,7 @@
 /// DATA are still read as header).
 
 #include <filesystem>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -40,7 +41,10 @@ LengthUnit ParseLengthUnit(std::string_view name);
 /// Options of ReadPointCloud.
 struct CloudReadOptions {
   /// Unit of the coordinates stored in the file; the result is always mm.
-  LengthUnit unit{LengthUnit::kMillimetre};
+  /// Unset: the unit a text header states ("x_m", "x [mm]"), else mm. Set:
+  /// a text header that states another unit is an error naming the file and
+  /// the column (a cloud in metres read as mm is off by 1000 and still fits).
+  std::optional<LengthUnit> unit{};
   /// Skip points with a NaN or Inf coordinate (and report them) instead of
   /// failing. For text files any non-finite field skips the row.
   bool skip_non_finite{false};
@@ -54,6 +58,10 @@ struct PointCloud {
   /// "pcd", "ply ascii", "ply binary_little_endian", "ply
   /// binary_big_endian" or "text".
   std::string format{};
+  /// The unit the file was read in, and where it came from: "header 'x_m'",
+  /// "option" or "default".
+  LengthUnit unit{LengthUnit::kMillimetre};
+  std::string unit_source{};
 };
 
 /// Reads a cloud; the format follows the extension (case-insensitive):
@@ -71,7 +79,9 @@ PointCloud ParsePlyCloud(std::string_view bytes, const std::string& source_name,
 
 /// Parses delimited text with atc::ParseNumericTable. With a header, the
 /// columns named x, y, z are used (case-insensitive; "x_mm", "X [mm]" and
-/// the like also match); without one, the first three columns.
+/// the like also match); without one, the first three columns. A unit in
+/// the names ("_mm", "_m", "[mm]", "(m)") sets the unit; x, y and z must
+/// agree, and other units (cm, um, in) are an error.
 /// @throws atc::Error as ReadPointCloud.
 PointCloud ParseTextCloud(std::string_view text, const std::string& source_name,
                           const CloudReadOptions& options = {});
@@ -89,8 +99,11 @@ void WritePcdBinary(const std::filesystem::path& path, const Eigen::Matrix3Xd& p
                     PcdPrecision precision = PcdPrecision::kFloat64);
 
 /// Writes CSV "x,y,z[,scalar_name]" in mm with round-trip precision,
-/// atomically. @throws atc::Error as WritePcdBinary.
+/// atomically; with `unit_suffix` "_mm" the header is "x_mm,y_mm,z_mm,d_mm"
+/// (the deviations contract of reports/README.md), the suffix appended to
+/// every column. @throws atc::Error as WritePcdBinary.
 void WriteCloudCsv(const std::filesystem::path& path, const Eigen::Matrix3Xd& points_mm,
-                   std::span<const double> scalar = {}, const std::string& scalar_name = "d");
+                   std::span<const double> scalar = {}, const std::string& scalar_name = "d",
+                   const std::string& unit_suffix = "");
 
 }  // namespace atc::eval
