@@ -23,6 +23,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 struct Result {
   int code = -1;
@@ -94,7 +95,11 @@ TEST_F(CliTest, MeshCheckJsonAgreesWithAnalyzeMesh) {
                       "f 1 2 3\nf 1 2 4\nf 1 2 5\nf 1 2 6\nf 7 8 9\n");
   const Result r = Atc({"mesh", "check", "--json", (dir_ / "odd.obj").string()});
   ASSERT_EQ(r.code, 0) << r.err;
-  const auto j = nlohmann::json::parse(r.out);
+  // An array whatever the number of files (was an object for one file).
+  const auto all = nlohmann::json::parse(r.out);
+  ASSERT_TRUE(all.is_array());
+  ASSERT_EQ(all.size(), 1u);
+  const auto j = all[0];
   EXPECT_EQ(j["triangles"], 5);
   EXPECT_EQ(j["degenerate_faces"], 1);    // 1 2 6 is collinear.
   EXPECT_EQ(j["non_manifold_edges"], 1);  // Edge 1-2 is used four times.
@@ -104,7 +109,7 @@ TEST_F(CliTest, MeshCheckJsonAgreesWithAnalyzeMesh) {
                            "datasets/geometries/femoral_neck_osteotomy/constraint.stl"}) {
     const Result m = Atc({"mesh", "check", mesh, "--json"});
     ASSERT_EQ(m.code, 0) << m.err;
-    const auto k = nlohmann::json::parse(m.out);
+    const auto k = nlohmann::json::parse(m.out)[0];
     const auto s = geometry::AnalyzeMesh(geometry::LoadMesh(mesh).mesh);
     EXPECT_EQ(k["triangles"], s.triangles);
     EXPECT_EQ(k["vertices"], s.vertices);
@@ -207,6 +212,63 @@ TEST_F(CliTest, ReportErrorsAndExitCodes) {
   EXPECT_THAT(no_gnuplot.err, HasSubstr("gnuplot not found on PATH"));
   EXPECT_THAT(no_gnuplot.err, HasSubstr("gnuplot-nox"));
   EXPECT_FALSE(fs::exists(dir_ / "report.html"));
+}
+
+// A closed tetrahedron, outward normals; `flip` reverses the winding of face 2.
+std::string Tetrahedron(double scale, bool flip) {
+  const std::string v = "v 0 0 0\nv " + std::to_string(scale) + " 0 0\nv 0 " +
+                        std::to_string(scale) + " 0\nv 0 0 " + std::to_string(scale) + "\n";
+  return v + "f 1 3 2\nf 1 2 4\n" + (flip ? "f 2 4 3\n" : "f 2 3 4\n") + "f 1 4 3\n";
+}
+
+TEST_F(CliTest, MeshCheckFindsAReversedTriangle) {
+  WriteFileAtomically(dir_ / "good.obj", Tetrahedron(10, false));
+  WriteFileAtomically(dir_ / "flipped.obj", Tetrahedron(10, true));
+  const Result good = Atc({"mesh", "check", "--strict", (dir_ / "good.obj").string()});
+  ASSERT_EQ(good.code, 0) << good.err;
+  EXPECT_THAT(good.out, HasSubstr("orientation:        consistent"));
+  EXPECT_THAT(good.out, HasSubstr("open edges:         0"));
+  const Result flipped = Atc({"mesh", "check", (dir_ / "flipped.obj").string()});
+  ASSERT_EQ(flipped.code, 0) << flipped.err;  // Reported; only --strict refuses it.
+  EXPECT_THAT(flipped.out,
+              HasSubstr("orientation:        1 triangles reversed against their neighbours "
+                        "(0-based: 2), 3 inconsistent edges"));
+  const Result strict =
+      Atc({"mesh", "check", "--strict", "--json", (dir_ / "flipped.obj").string()});
+  EXPECT_EQ(strict.code, 1);
+  EXPECT_THAT(strict.err, HasSubstr("flipped.obj: --strict: 1 triangles reversed"));
+  const auto j = nlohmann::json::parse(strict.out);
+  EXPECT_EQ(j[0]["reversed_triangles"], nlohmann::json::array({2}));
+  EXPECT_EQ(j[0]["inconsistent_edges"], 3);
+}
+
+TEST_F(CliTest, MeshCheckTakesSeveralFilesAndStrictRefusesDefects) {
+  WriteFileAtomically(dir_ / "good.obj", Tetrahedron(10, false));
+  // Degenerate face and a non-manifold edge (as in MeshCheckJsonAgreesWithAnalyzeMesh).
+  WriteFileAtomically(dir_ / "odd.obj",
+                      "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nv 2 0 0\n"
+                      "f 1 2 3\nf 1 2 4\nf 1 2 5\nf 1 2 6\n");
+  const std::string good = (dir_ / "good.obj").string(), odd = (dir_ / "odd.obj").string();
+  const std::string absent = (dir_ / "absent.stl").string();
+  const Result both = Atc({"mesh", "check", good, odd});
+  ASSERT_EQ(both.code, 0) << both.err;
+  EXPECT_THAT(both.out, HasSubstr("file:               " + good));
+  EXPECT_THAT(both.out, HasSubstr("file:               " + odd));
+  const Result strict = Atc({"mesh", "check", "--strict", good, odd, absent});
+  EXPECT_EQ(strict.code, 1);
+  EXPECT_THAT(strict.err, HasSubstr("odd.obj: --strict: 1 degenerate faces, 1 non-manifold edges"));
+  EXPECT_THAT(strict.err, HasSubstr("absent.stl: no such file"));
+  EXPECT_THAT(strict.err, HasSubstr("2 of 3 meshes failed"));
+  EXPECT_THAT(strict.out, HasSubstr("file:               " + good));
+}
+
+TEST_F(CliTest, MeshCheckSaysWhenAMeshIsInMetres) {
+  WriteFileAtomically(dir_ / "metres.obj", Tetrahedron(0.03, false));
+  const Result r = Atc({"mesh", "check", (dir_ / "metres.obj").string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("metres.obj: the mesh spans only 0.03 mm; it is likely in metres"));
+  WriteFileAtomically(dir_ / "mm.obj", Tetrahedron(30, false));
+  EXPECT_THAT(Atc({"mesh", "check", (dir_ / "mm.obj").string()}).err, Not(HasSubstr("metres")));
 }
 
 }  // namespace
