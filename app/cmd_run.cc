@@ -31,6 +31,7 @@
 #include "command.h"
 #include "run_config.h"
 #include "stage_config.h"
+#include "status_line.h"
 
 namespace atc::app {
 namespace {
@@ -222,11 +223,11 @@ void Run(const RunArgs& args) {
     const double dt = std::chrono::duration<double>(now - last).count();
     const long n = ticks.load();
     const auto c = static_cast<pipeline::SafeCause>(cause.load());
-    std::fprintf(stderr,
-                 "\r%8ld ticks %7.1f Hz  worst latency %7.1f us  %s  %s %-16s telemetry %zu   ", n,
-                 (n - last_ticks) / dt, worst_latency_us.load(), bus_load.c_str(),
-                 c == pipeline::SafeCause::kNone ? "power on " : "power off", pipeline::ToString(c),
-                 telemetry.written());
+    std::fprintf(stderr, "\r%s   ",
+                 FormatStatusLine({n, (n - last_ticks) / dt, worst_latency_us.load(), bus_load,
+                                   c == pipeline::SafeCause::kNone, pipeline::ToString(c),
+                                   telemetry.written()})
+                     .c_str());
     last_ticks = n;
     last = now;
   }

@@ -1,8 +1,8 @@
 // atc telemetry csv FILE --out OUT.csv: converts a telemetry file written by
-// the pipeline (complete or .partial) into CSV; `atc telemetry info FILE`
-// prints a summary (ticks, duration, safe-state causes).
+// the pipeline (complete or .partial) into CSV, codes also as names and time
+// also from the run's start; `atc telemetry info FILE` prints a summary
+// (ticks, duration, rate, worst tick and interval, power, safe-state causes).
 #include <cstdio>
-#include <map>
 #include <string>
 
 #include "atc/common/file_io.h"
@@ -10,6 +10,7 @@
 #include "atc/pipeline/telemetry.h"
 
 #include "command.h"
+#include "telemetry_text.h"
 
 namespace atc::app {
 namespace {
@@ -26,7 +27,7 @@ void Setup(CLI::App& root) {
   csv->add_option("--out", *out, "Output CSV")->required();
   csv->callback([file, out] {
     const auto records = pipeline::ReadTelemetry(*file);
-    pipeline::WriteTelemetryCsv(records, *out);
+    WriteNamedTelemetryCsv(records, *out);
     std::printf("wrote %zu records to %s\n", records.size(), out->c_str());
   });
   CLI::App* home = cmd->add_subcommand(
@@ -56,20 +57,7 @@ void Setup(CLI::App& root) {
   info->add_option("FILE", *file, "Telemetry file")->required()->check(CLI::ExistingFile);
   info->callback([file] {
     const auto records = pipeline::ReadTelemetry(*file);
-    std::map<int, long> causes;
-    long powered = 0;
-    double max_exec = 0;
-    for (const auto& r : records) {
-      ++causes[r.safe_cause];
-      powered += r.powered;
-      max_exec = std::max(max_exec, r.exec_us);
-    }
-    const double duration = records.empty() ? 0 : records.back().t_s - records.front().t_s;
-    std::printf("%zu ticks over %.3f s, powered %ld, max tick %.1f us\n", records.size(), duration,
-                powered, max_exec);
-    for (const auto& [c, n] : causes) {
-      std::printf("  %-16s %ld\n", pipeline::ToString(static_cast<pipeline::SafeCause>(c)), n);
-    }
+    std::printf("file:           %s\n%s", file->c_str(), TelemetrySummary(records).c_str());
   });
 }
 

@@ -164,9 +164,44 @@ TEST_F(CliTest, RunSimulatedStageWritesCompleteTelemetry) {
   EXPECT_THAT(r.out, HasSubstr("ticks"));
   ASSERT_TRUE(fs::exists(tlm));
   EXPECT_FALSE(fs::exists(tlm.string() + ".partial"));
+  // The status line labels its values.
+  EXPECT_THAT(r.err, HasSubstr("| worst latency "));
+  EXPECT_THAT(r.err, HasSubstr("| safe state "));
   const auto info = Run("telemetry info " + tlm.string());
   ASSERT_EQ(info.code, 0) << info.err;
   EXPECT_THAT(info.out, HasSubstr("none"));  // Operating ticks.
+  for (const char* field : {"duration:", "rate:", "worst tick:", "worst interval:",
+                            "mode:           EM", "powered:", "episodes"}) {
+    EXPECT_THAT(info.out, HasSubstr(field)) << info.out;
+  }
+  // The CSV keeps the numeric columns and adds names and run time.
+  const auto csv = Run("telemetry csv " + tlm.string() + " --out " + (dir_ / "t.csv").string());
+  ASSERT_EQ(csv.code, 0) << csv.err;
+  const NumericTable table = [&] {
+    // The name columns are text: read the numbers before them.
+    std::string text = ReadFileToString(dir_ / "t.csv");
+    std::string numeric;
+    std::size_t pos = 0;
+    while (pos < text.size()) {
+      std::size_t eol = text.find('\n', pos);
+      if (eol == std::string::npos) eol = text.size();
+      const std::string line = text.substr(pos, eol - pos);
+      std::size_t cut = 0;
+      for (int k = 0; k < 29; ++k) cut = line.find(',', cut) + 1;
+      numeric += line.substr(0, cut - 1) + "\n";
+      pos = eol + 1;
+    }
+    return ParseNumericTable(numeric, "t.csv");
+  }();
+  ASSERT_GT(table.rows(), 100u);
+  const std::size_t t_s = *table.FindColumn("t_s"), t_run = *table.FindColumn("t_run_s");
+  EXPECT_EQ(table.at(0, t_run), 0.0);
+  EXPECT_NEAR(table.at(table.rows() - 1, t_run), table.at(table.rows() - 1, t_s) - table.at(0, t_s),
+              1e-6);
+  const std::string text = ReadFileToString(dir_ / "t.csv");
+  EXPECT_THAT(text.substr(0, text.find('\n')),
+              ::testing::EndsWith(",powered,t_run_s,mode_name,bc_status_name,safe_cause_name"));
+  EXPECT_THAT(text, HasSubstr(",EM,free,none\n"));
   const auto home =
       Run("telemetry home " + tlm.string() + " --out " + (dir_ / "home.csv").string());
   ASSERT_EQ(home.code, 0) << home.err;

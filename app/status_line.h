@@ -1,0 +1,26 @@
+#pragma once
+// The live status line of `atc run`: every value with its label, so that the
+// columns read without the README.
+
+#include <cstddef>
+#include <string>
+
+namespace atc::app {
+
+/// What the status line shows.
+struct StatusLineValues {
+  long ticks{0};
+  double rate_hz{0};
+  double worst_latency_us{0};
+  std::string bus_load{};  ///< "bus 3.1 %", or empty without a CAN bus.
+  bool powered{false};     ///< Safe-state cause "none": the spindle may run.
+  std::string cause{};     ///< pipeline::ToString(SafeCause).
+  std::size_t telemetry_records{0};
+};
+
+/// "ticks 1234 | rate 1000.0 Hz | worst latency 12.3 us | bus 3.1 % | power on |
+/// safe state none | telemetry 1234 records", fixed widths so it redraws in
+/// place.
+std::string FormatStatusLine(const StatusLineValues& v);
+
+}  // namespace atc::app

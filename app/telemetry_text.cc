@@ -1,0 +1,125 @@
+#include "telemetry_text.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <map>
+
+#include "atc/common/csv.h"
+#include "atc/common/file_io.h"
+#include "atc/control/modes.h"
+#include "atc/control/position_controller.h"
+#include "atc/pipeline/atc_pipeline.h"
+
+namespace atc::app {
+namespace {
+
+std::string Unknown(unsigned code) { return "unknown(" + std::to_string(code) + ")"; }
+
+std::string Line(const char* fmt, auto... values) {
+  char buf[256];
+  std::snprintf(buf, sizeof(buf), fmt, values...);
+  return buf;
+}
+
+}  // namespace
+
+std::string ModeName(unsigned code) {
+  if (code > static_cast<unsigned>(control::Mode::kSm)) return Unknown(code);
+  return std::string(control::ToString(static_cast<control::Mode>(code)));
+}
+
+std::string ControlStatusName(unsigned code) {
+  if (code > static_cast<unsigned>(control::ControlStatus::kInvalidInput)) return Unknown(code);
+  return control::ToString(static_cast<control::ControlStatus>(code));
+}
+
+std::string SafeCauseName(unsigned code) {
+  if (code >= static_cast<unsigned>(pipeline::kNumSafeCauses)) return Unknown(code);
+  return pipeline::ToString(static_cast<pipeline::SafeCause>(code));
+}
+
+void WriteNamedTelemetryCsv(const std::vector<pipeline::TelemetryRecord>& records,
+                            const std::filesystem::path& path) {
+  std::string out = pipeline::TelemetryFieldList();
+  out += ",t_run_s,mode_name,bc_status_name,safe_cause_name\n";
+  const double t0 = records.empty() ? 0 : records.front().t_s;
+  const auto num = [&](double v) {
+    out += FormatDouble(v, 12);
+    out += ',';
+  };
+  for (const auto& r : records) {
+    num(r.t_s);
+    for (const double* v : {r.home_K, r.target_K, r.actual_K, r.q_cmd, r.q_meas}) {
+      for (int k = 0; k < 3; ++k) num(v[k]);
+    }
+    num(r.spindle_rpm);
+    num(r.margin_mm);
+    num(r.following_error_mm);
+    num(r.tracker_age_s);
+    num(r.exec_us);
+    out += std::to_string(r.faults) + ',' + std::to_string(r.mode) + ',' +
+           std::to_string(r.bc_status) + ',' + std::to_string(r.safe_cause) + ',' +
+           std::to_string(r.phases) + ',' + std::to_string(r.contacts) + ',' +
+           std::to_string(r.powered) + ',';
+    // Differences of the clock's seconds: 12 digits keep microseconds.
+    out += FormatDouble(r.t_s - t0, 12) + ',' + ModeName(r.mode) + ',' +
+           ControlStatusName(r.bc_status) + ',' + SafeCauseName(r.safe_cause) + '\n';
+  }
+  WriteFileAtomically(path, out);
+}
+
+std::string TelemetrySummary(const std::vector<pipeline::TelemetryRecord>& records) {
+  if (records.empty()) return "ticks:          0 (no records)\n";
+  const double t0 = records.front().t_s;
+  const double duration = records.back().t_s - t0;
+  struct Cause {
+    long ticks{0};
+    long episodes{0};
+    double first_s{0};
+  };
+  std::map<unsigned, Cause> causes;
+  std::map<unsigned, long> modes;
+  long powered = 0;
+  std::size_t worst_exec = 0, worst_gap = 0, worst_age = 0;
+  for (std::size_t i = 0; i < records.size(); ++i) {
+    const auto& r = records[i];
+    Cause& c = causes[r.safe_cause];
+    if (c.ticks++ == 0) c.first_s = r.t_s - t0;
+    if (i == 0 || records[i - 1].safe_cause != r.safe_cause) ++c.episodes;
+    ++modes[r.mode];
+    powered += r.powered ? 1 : 0;
+    if (r.exec_us > records[worst_exec].exec_us) worst_exec = i;
+    if (r.tracker_age_s > records[worst_age].tracker_age_s) worst_age = i;
+    if (i > 0 && (worst_gap == 0 || r.t_s - records[i - 1].t_s >
+                                        records[worst_gap].t_s - records[worst_gap - 1].t_s)) {
+      worst_gap = i;
+    }
+  }
+  const double n = static_cast<double>(records.size());
+  std::string out;
+  out += Line("ticks:          %zu\n", records.size());
+  out += Line("duration:       %.3f s (run time from the first tick)\n", duration);
+  if (records.size() > 1 && duration > 0) {
+    out += Line("rate:           %.1f Hz mean\n", (n - 1) / duration);
+    out += Line("worst interval: %.3f ms, ending at %.3f s\n",
+                1e3 * (records[worst_gap].t_s - records[worst_gap - 1].t_s),
+                records[worst_gap].t_s - t0);
+  }
+  out += Line("worst tick:     %.1f us at %.3f s\n", records[worst_exec].exec_us,
+              records[worst_exec].t_s - t0);
+  out += Line("worst tracker age: %.3f ms at %.3f s\n", 1e3 * records[worst_age].tracker_age_s,
+              records[worst_age].t_s - t0);
+  for (const auto& [m, count] : modes) {
+    out += Line("mode:           %s, %ld ticks\n", ModeName(m).c_str(), count);
+  }
+  out += Line("powered:        %ld ticks (%.1f %%)\n", powered, 100.0 * powered / n);
+  out += "safe-state causes (none = operating):\n";
+  out += Line("  %-16s %8s %8s %10s\n", "cause", "ticks", "episodes", "first at");
+  for (const auto& [code, c] : causes) {
+    out += Line("  %-16s %8ld %8ld %8.3f s\n", SafeCauseName(code).c_str(), c.ticks, c.episodes,
+                c.first_s);
+  }
+  return out;
+}
+
+}  // namespace atc::app
