@@ -208,8 +208,34 @@ int CanopenMaster::Poll() noexcept {
     ++n;
     if (n >= 4096) break;  // Bounded even on a flooded bus.
   }
-  CheckHeartbeats(Now());
+  const double after = Now();
+  CheckHeartbeats(after);
+  ProduceHeartbeatIfDue(after);
   return n;
+}
+
+void CanopenMaster::ProduceHeartbeat(std::uint8_t own_node, double period_s) {
+  ATC_THROW_UNLESS(own_node >= 1 && own_node <= 127,
+                   "ProduceHeartbeat: node id " << int{own_node} << " not in 1..127");
+  ATC_THROW_UNLESS(period_s >= 0.0 && period_s <= 65.535,
+                   "ProduceHeartbeat: period " << period_s << " s not in [0, 65.535]");
+  own_node_ = own_node;
+  own_heartbeat_period_s_ = period_s;
+  next_own_heartbeat_s_ = 0.0;  // Due at once.
+}
+
+void CanopenMaster::ProduceHeartbeatIfDue(double now) noexcept {
+  if (own_heartbeat_period_s_ <= 0.0 || now < next_own_heartbeat_s_) return;
+  // Not while sending is closed after a bus-off: the first frames after a
+  // restart belong to the caller (the stop commands), and the consumers must
+  // see the loss of the bus as a loss of the master.
+  if (bus_off_ || transport_->sending_closed()) return;
+  if (SendFrame(canopen::EncodeHeartbeat(own_node_, NmtState::kOperational)) == CanIoStatus::kOk) {
+    ++heartbeats_sent_;
+  }
+  // No catching up after a stall: one heartbeat, then the period again.
+  const double planned = next_own_heartbeat_s_ + own_heartbeat_period_s_;
+  next_own_heartbeat_s_ = planned > now ? planned : now + own_heartbeat_period_s_;
 }
 
 void CanopenMaster::Listen(double duration_s) {
@@ -289,10 +315,15 @@ bool CanopenMaster::AwaitSdoReply(std::uint8_t node, double deadline, SdoReply* 
         if (canopen::DecodeSdoReply(sdo_reply_frame_, node, reply)) return true;
       }
     }
-    CheckHeartbeats(Now());
-    const double left = deadline - Now();
+    const double now = Now();
+    CheckHeartbeats(now);
+    ProduceHeartbeatIfDue(now);
+    const double left = deadline - now;
     if (left <= 0.0) return false;
-    transport_->WaitReadable(left);
+    // Wake up for the own heartbeat too.
+    const double until_hb =
+        own_heartbeat_period_s_ > 0.0 ? std::max(0.0, next_own_heartbeat_s_ - now) : left;
+    transport_->WaitReadable(std::min(left, until_hb));
   }
 }
 

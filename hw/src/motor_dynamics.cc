@@ -45,9 +45,12 @@ void MotorDynamics::Step(double target, double dt_s) noexcept {
   position_ += velocity_ * dt_s;
 }
 
-void MotorDynamics::Brake(double dt_s) noexcept {
+void MotorDynamics::Brake(double dt_s, double deceleration) noexcept {
   if (!(dt_s > 0.0)) return;
-  const double dv_max = params_.max_acceleration * dt_s;
+  const double a = deceleration > 0.0 && deceleration < params_.max_acceleration
+                       ? deceleration
+                       : params_.max_acceleration;
+  const double dv_max = a * dt_s;
   const double dv = std::clamp(-velocity_, -dv_max, dv_max);
   const double v0 = velocity_;
   velocity_ += dv;

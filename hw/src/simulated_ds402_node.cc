@@ -13,6 +13,8 @@
 #include "atc/common/error.h"
 #include "atc/hw/axis_units.h"
 
+#include "simulated_ds402_supervision.h"
+
 namespace atc::hw {
 
 using canopen::NmtCommand;
@@ -115,6 +117,8 @@ constexpr std::uint32_t Key(std::uint16_t index, std::uint8_t sub) {
 
 class SimulatedDs402Node::Impl {
  public:
+  double Now() const { return o_.clock ? o_.clock() : SteadyNow(); }
+
   Impl(std::unique_ptr<CanTransport> transport, const SimulatedDs402NodeOptions& o)
       : o_(o), transport_(std::move(transport)), motor_(o.dynamics, o.initial_position_counts) {
     ResetApplication();
@@ -126,7 +130,7 @@ class SimulatedDs402Node::Impl {
     std::lock_guard<std::mutex> lock(mu_);
     if (thread_.joinable()) return;
     stop_ = false;
-    PowerOnLocked(SteadyNow());
+    PowerOnLocked(Now());
     thread_ = std::thread([this] { Run(); });
   }
 
@@ -170,6 +174,14 @@ class SimulatedDs402Node::Impl {
     s.interpolation_period_value = static_cast<std::uint8_t>(Get(0x60C2, 1));
     s.interpolation_period_index = static_cast<std::int8_t>(Get(0x60C2, 2));
     s.muted = muted_;
+    s.clock_s = timers_s_;
+    s.digital_outputs = sim::EffectiveOutputs(static_cast<std::uint32_t>(Get(0x60FE, 1)),
+                                              static_cast<std::uint32_t>(Get(0x60FE, 2)));
+    s.consumer_entry = static_cast<std::uint32_t>(Get(0x1016, 1));
+    s.master_supervised = consumer_.running() && !consumer_.lost();
+    s.master_heartbeat_s = consumer_.last_heartbeat_s();
+    s.master_losses = consumer_.losses();
+    s.master_lost_s = consumer_.lost_at_s();
     return s;
   }
 
@@ -209,6 +221,9 @@ class SimulatedDs402Node::Impl {
     Add(0x1001, 0, OdType::kU8, false, 0);
     AddString(0x1008, o_.device_name);
     AddString(0x100A, o_.firmware);
+    Add(0x1016, 0, OdType::kU8, false, 1);
+    Add(0x1016, 1, OdType::kU32, true, 0);
+    consumer_.Configure(0);
     Add(0x1017, 0, OdType::kU16, true, 0);
     Add(0x1018, 0, OdType::kU8, false, 4);
     Add(0x1018, 1, OdType::kU32, false, o_.vendor_id);
@@ -255,7 +270,15 @@ class SimulatedDs402Node::Impl {
     ResetCommunicationObjects();
     Add(0x6040, 0, OdType::kU16, true, 0, true);
     Add(0x6041, 0, OdType::kU16, false, 0, true);
+    Add(0x6007, 0, OdType::kI16, true, 0);
     Add(0x605A, 0, OdType::kI16, true, o_.quick_stop_option);
+    Add(0x605B, 0, OdType::kI16, true, 0);
+    Add(0x605C, 0, OdType::kI16, true, 1);
+    Add(0x605E, 0, OdType::kI16, true, 0);
+    Add(0x6085, 0, OdType::kU32, true, std::llround(o_.dynamics.max_acceleration));
+    Add(0x60FE, 0, OdType::kU8, false, 2);
+    Add(0x60FE, 1, OdType::kU32, true, 0, true);
+    Add(0x60FE, 2, OdType::kU32, true, 0);
     Add(0x6060, 0, OdType::kI8, true, 0, true);
     Add(0x6061, 0, OdType::kI8, false, 0, true);
     Add(0x6063, 0, OdType::kI32, false, 0, true);
@@ -303,9 +326,11 @@ class SimulatedDs402Node::Impl {
       double wait = 0.002;
       {
         std::lock_guard<std::mutex> lock(mu_);
-        const double now = SteadyNow();
+        const double now = Now();
+        now_ = now;
         ProcessRequestsLocked(now);
         TimersLocked(now);
+        timers_s_ = now;
         if (booting_) wait = std::min(wait, std::max(0.0, boot_due_ - now));
       }
       transport_->WaitReadable(wait);
@@ -315,7 +340,8 @@ class SimulatedDs402Node::Impl {
         ++snap_.frames_received;
         if (muted_ || booting_ || f.error) continue;
         if (o_.protocol == SimulatedDs402NodeOptions::Protocol::kTmlcan) continue;
-        Handle(f, SteadyNow());
+        now_ = Now();
+        Handle(f, now_);
       }
     }
   }
@@ -354,6 +380,7 @@ class SimulatedDs402Node::Impl {
       }
       return;
     }
+    SuperviseLocked(now);
     const double hb_period = static_cast<double>(Get(0x1017, 0)) * 1e-3;
     if (hb_period > 0.0 && now >= next_heartbeat_) {
       if (!muted_) Send(canopen::EncodeHeartbeat(o_.node_id, nmt_));
@@ -382,6 +409,7 @@ class SimulatedDs402Node::Impl {
 
   // ---------------- frame handling ----------------
   void Handle(const CanFrame& f, double now) {
+    if (consumer_.OnFrame(f, now)) return;
     NmtCommand cmd;
     std::uint8_t target = 0;
     if (canopen::DecodeNmt(f, &cmd, &target)) {
@@ -390,7 +418,7 @@ class SimulatedDs402Node::Impl {
     }
     if (f.extended || f.rtr) return;
     if (canopen::IsSync(f)) {
-      if (nmt_ == NmtState::kOperational) OnSync();
+      if (nmt_ == NmtState::kOperational) OnSync(now);
       return;
     }
     canopen::SdoRequest req;
@@ -667,6 +695,12 @@ class SimulatedDs402Node::Impl {
     if (idx == 0x60C2 && r.sub == 1 && v < 1) return canopen::kSdoAbortValueLow;
     if (idx == 0x60C2 && r.sub == 2 && (v < -6 || v > -1)) return canopen::kSdoAbortInvalidValue;
     if (idx == 0x605A && (v < 0 || v > 8)) return canopen::kSdoAbortInvalidValue;
+    if (idx == 0x6007 && !sim::ValidAbortConnectionOption(v)) return canopen::kSdoAbortInvalidValue;
+    if ((idx == 0x605B || idx == 0x605C) && !sim::ValidShutdownOption(v)) {
+      return canopen::kSdoAbortInvalidValue;
+    }
+    if (idx == 0x605E && !sim::ValidFaultReactionOption(v)) return canopen::kSdoAbortInvalidValue;
+    if (idx == 0x6085 && v < 1) return canopen::kSdoAbortValueLow;
     WriteObject(idx, r.sub, v);
     return 0;
   }
@@ -676,6 +710,7 @@ class SimulatedDs402Node::Impl {
     Set(index, sub, v);
     if (index == 0x6040) ApplyControlword(static_cast<std::uint16_t>(v));
     if (index == 0x6060) Set(0x6061, 0, v);
+    if (index == 0x1016 && sub == 1) consumer_.Configure(static_cast<std::uint32_t>(v));
     if ((index >= 0x1800 && index <= 0x1803) && sub == 1) {
       tpdo_[static_cast<std::size_t>(index - 0x1800)] = TpdoRuntime{};
     }
@@ -707,6 +742,11 @@ class SimulatedDs402Node::Impl {
     if (next == S::kOperationEnabled && state_ != S::kOperationEnabled) {
       awaiting_first_target_ = true;
       snap_.position_at_enable_counts = static_cast<std::int32_t>(std::lround(motor_.position()));
+    }
+    if (next != state_) snap_.state_entered_s = now_;
+    // Outputs drop with a quick stop or a fault (the spindle enable is wired to one).
+    if (next == S::kQuickStopActive || next == S::kFaultReactionActive || next == S::kFault) {
+      Set(0x60FE, 1, 0);
     }
     state_ = next;
     UpdateFeedbackObjects();
@@ -795,8 +835,9 @@ class SimulatedDs402Node::Impl {
     return p > 0.0 ? p : 1e-3;
   }
 
-  void OnSync() {
+  void OnSync(double now) {
     ++snap_.syncs;
+    last_sync_s_ = now;
     for (int n = 1; n <= canopen::kMaxPdos; ++n) {
       if (rpdo_[static_cast<std::size_t>(n - 1)].pending) ApplyRpdo(n);
     }
@@ -827,7 +868,7 @@ class SimulatedDs402Node::Impl {
         motor_.Brake(dt);
       }
     } else if (state_ == S::kQuickStopActive) {
-      motor_.Brake(dt);
+      motor_.Brake(dt, QuickStopDeceleration());
       if (motor_.velocity() == 0.0 && !QuickStopStays()) EnterState(S::kSwitchOnDisabled);  // 12
     } else {
       motor_.Stop();
@@ -842,6 +883,54 @@ class SimulatedDs402Node::Impl {
         rt.sync_counter = 0;
         SendTpdo(n);
       }
+    }
+  }
+
+  double QuickStopDeceleration() const { return static_cast<double>(Get(0x6085, 0)); }
+
+  /// Consumer heartbeat and the quick stop that runs without SYNC.
+  void SuperviseLocked(double now) {
+    if (consumer_.Expired(now)) OnMasterLost();
+    // A quick stop (e.g. after the master vanished) brakes on the node's own
+    // clock once the SYNCs stop: a real drive does not need them to stop.
+    if (state_ == S::kQuickStopActive && now - last_sync_s_ > 3.0 * InterpolationPeriod()) {
+      const double from = std::max(last_sync_s_, last_free_brake_s_);
+      motor_.Brake(std::max(0.0, now - from), QuickStopDeceleration());
+      last_free_brake_s_ = now;
+      if (motor_.velocity() == 0.0 && !QuickStopStays()) EnterState(S::kSwitchOnDisabled);  // 12
+      UpdateFeedbackObjects();
+    }
+  }
+
+  /// The master's heartbeat stopped: EMCY, the 0x6007 action, outputs off.
+  void OnMasterLost() {
+    Set(0x60FE, 1, 0);
+    const sim::AbortConnectionAction action = sim::DecodeAbortConnectionOption(Get(0x6007, 0));
+    if (action == sim::AbortConnectionAction::kFault) {
+      RaiseFault(sim::kEmcyHeartbeatLost, false);
+      return;
+    }
+    Set(0x1001, 0, 0x11);  // Generic + communication error.
+    canopen::EmcyMessage m;
+    m.node = o_.node_id;
+    m.code = sim::kEmcyHeartbeatLost;
+    m.error_register = 0x11;
+    Send(canopen::EncodeEmcy(m));
+    ++snap_.emcys;
+    snap_.last_emcy_code = m.code;
+    std::uint16_t command = controlword::kEnableOperation;
+    if (action == sim::AbortConnectionAction::kDisableVoltage)
+      command = controlword::kDisableVoltage;
+    if (action == sim::AbortConnectionAction::kQuickStop) command = controlword::kQuickStop;
+    if (action == sim::AbortConnectionAction::kNone) return;
+    // The stored controlword becomes the command too, so that a stale RPDO
+    // value re-applied at a later SYNC cannot undo the reaction.
+    Set(0x6040, 0, command);
+    last_free_brake_s_ = now_;
+    ApplyControlword(command);
+    if (state_ == S::kSwitchOnDisabled || state_ == S::kSwitchedOn ||
+        state_ == S::kReadyToSwitchOn) {
+      motor_.Stop();
     }
   }
 
@@ -888,6 +977,11 @@ class SimulatedDs402Node::Impl {
   bool pending_fault_persistent_{false};
   bool pending_power_cycle_{false};
   SimulatedNodeSnapshot snap_{};
+  sim::HeartbeatConsumer consumer_;
+  double now_{0.0};
+  double timers_s_{0.0};
+  double last_sync_s_{0.0};
+  double last_free_brake_s_{0.0};
 };
 
 SimulatedDs402Node::SimulatedDs402Node(std::unique_ptr<CanTransport> transport,

@@ -96,6 +96,7 @@ HwStatus SimulatedStage::Read(double t_s, JointState* state) noexcept {
   state->stamp_s = t_s_;
   state->faults = faults_;
   state->enabled = active_ && faults_ == pipeline::kFaultNone;
+  state->spindle_on = spindle_on();
   if (!configured_ || faults_ != pipeline::kFaultNone) return HwStatus::kError;
   const bool fresh = t_s_ != last_read_t_s_;
   last_read_t_s_ = t_s_;
@@ -105,6 +106,7 @@ HwStatus SimulatedStage::Read(double t_s, JointState* state) noexcept {
 HwStatus SimulatedStage::Write(double t_s, const Eigen::Vector3d& joint_setpoint,
                                double spindle_rpm) noexcept {
   (void)t_s;
+  spindle_commanded_ = spindle_rpm > 0.0;
   if (!configured_ || !active_ || faults_ != pipeline::kFaultNone) {
     spindle_rpm_ = 0.0;
     for (int i = 0; i < 3; ++i) commanded_mm_[i] = motors_[static_cast<std::size_t>(i)].position();

@@ -24,6 +24,8 @@ const char* const kAxisNames[kNumAxes] = {"x", "y", "z"};
 // CSP mapping (hardware-anchors §0: 6-byte PDOs each way).
 const PdoConfig kRpdo1{true, 1, true, 0, 1, 0, 0, 0, {{0x6040, 0, 16}, {0x607A, 0, 32}}};
 const PdoConfig kTpdo1{false, 1, true, 0, 1, 0, 0, 0, {{0x6041, 0, 16}, {0x6064, 0, 32}}};
+// Spindle output: RPDO2 = digital outputs, acting on receipt (no wait for the SYNC).
+const PdoConfig kRpdo2Spindle{true, 2, true, 0, 255, 0, 0, 0, {{0x60FE, 1, 32}}};
 
 void SleepUntil(double t_monotonic) {
   const double dt = t_monotonic - CanopenMaster::Now();
@@ -105,7 +107,60 @@ void TechnosoftStageOptions::Validate() const {
   ATC_THROW_UNLESS(
       bus_load_limit > 0.0 && bus_load_limit <= 1.0,
       "TechnosoftStageOptions.bus_load_limit = " << bus_load_limit << ": must be in (0, 1]");
+  ValidateSupervision();
   master.Validate();
+}
+
+void TechnosoftStageOptions::ValidateSupervision() const {
+  ATC_THROW_UNLESS(
+      master_node_id >= 1 && master_node_id <= 127,
+      "TechnosoftStageOptions.master_node_id = " << int{master_node_id} << ": must be in 1..127");
+  for (std::uint8_t id : node_ids) {
+    ATC_THROW_UNLESS(id != master_node_id, "TechnosoftStageOptions.master_node_id = "
+                                               << int{master_node_id} << ": used by a drive");
+  }
+  ATC_THROW_UNLESS(master_heartbeat_period_s >= 0.001 && master_heartbeat_period_s <= 1.0,
+                   "TechnosoftStageOptions.master_heartbeat_period_s = "
+                       << master_heartbeat_period_s << ": must be in [1 ms, 1 s]");
+  // CiA 301: the consumer time must leave room for a late heartbeat.
+  ATC_THROW_UNLESS(drive_heartbeat_timeout_s >= 2.0 * master_heartbeat_period_s &&
+                       drive_heartbeat_timeout_s <= 65.535,
+                   "TechnosoftStageOptions.drive_heartbeat_timeout_s = "
+                       << drive_heartbeat_timeout_s
+                       << ": must be in [2 x master_heartbeat_period_s = "
+                       << 2.0 * master_heartbeat_period_s << " s, 65.535 s]");
+  ATC_THROW_UNLESS(abort_connection_option >= 1 && abort_connection_option <= 3,
+                   "TechnosoftStageOptions.abort_connection_option = "
+                       << abort_connection_option
+                       << ": must be 1 (fault), 2 (disable voltage) or 3 (quick stop); 0 would "
+                          "leave the drives enabled when the master is lost");
+  ATC_THROW_UNLESS(quick_stop_option >= 1 && quick_stop_option <= 8,
+                   "TechnosoftStageOptions.quick_stop_option = " << quick_stop_option
+                                                                 << ": must be in 1..8 (0x605A)");
+  ATC_THROW_UNLESS(shutdown_option == 0 || shutdown_option == 1,
+                   "TechnosoftStageOptions.shutdown_option = " << shutdown_option
+                                                               << ": must be 0 or 1 (0x605B)");
+  ATC_THROW_UNLESS(disable_operation_option == 0 || disable_operation_option == 1,
+                   "TechnosoftStageOptions.disable_operation_option = "
+                       << disable_operation_option << ": must be 0 or 1 (0x605C)");
+  ATC_THROW_UNLESS(fault_reaction_option >= 0 && fault_reaction_option <= 2,
+                   "TechnosoftStageOptions.fault_reaction_option = "
+                       << fault_reaction_option << ": must be in 0..2 (0x605E)");
+  ATC_THROW_UNLESS(quick_stop_decel_mm_per_s2 > 0.0 && quick_stop_decel_mm_per_s2 <= 1.0e6,
+                   "TechnosoftStageOptions.quick_stop_decel_mm_per_s2 = "
+                       << quick_stop_decel_mm_per_s2 << ": must be in (0, 1e6]");
+  if (spindle.enabled) {
+    bool known = false;
+    for (std::uint8_t id : node_ids) known = known || id == spindle.node;
+    ATC_THROW_UNLESS(known, "TechnosoftStageOptions.spindle.node = "
+                                << int{spindle.node} << ": must be one of the axes' node ids");
+    ATC_THROW_UNLESS(
+        spindle.bit >= 0 && spindle.bit <= 31,
+        "TechnosoftStageOptions.spindle.bit = " << spindle.bit << ": must be in 0..31");
+    ATC_THROW_UNLESS(spindle.refresh_cycles >= 1 && spindle.refresh_cycles <= 1000,
+                     "TechnosoftStageOptions.spindle.refresh_cycles = " << spindle.refresh_cycles
+                                                                        << ": must be in 1..1000");
+  }
 }
 
 BusTraffic StageBusTraffic(const TechnosoftStageOptions& o) {
@@ -117,6 +172,15 @@ BusTraffic StageBusTraffic(const TechnosoftStageOptions& o) {
   t.cycle_frames.push_back({"TPDO1 statusword+position", kTpdo1.data_bytes(), kNumAxes, false});
   t.background_frames_per_s.push_back(
       {"heartbeat", 1, static_cast<int>(std::ceil(kNumAxes / o.heartbeat_period_s)), false});
+  t.background_frames_per_s.push_back(
+      {"master heartbeat", 1, static_cast<int>(std::ceil(1.0 / o.master_heartbeat_period_s)),
+       false});
+  if (o.spindle.enabled) {
+    // At most a refresh and an immediate switch-off per refresh window.
+    t.background_frames_per_s.push_back(
+        {"RPDO2 spindle output", kRpdo2Spindle.data_bytes(),
+         static_cast<int>(std::ceil(2.0 / (o.spindle.refresh_cycles * o.sync_period_s))), false});
+  }
   return t;
 }
 
@@ -175,6 +239,10 @@ void TechnosoftStage::Configure() {
                                                 << ": the CAN controller could not be restarted");
   }
   master_.ClearBusOff();
+  spindle_out_ = false;
+  spindle_rpm_ = 0.0;
+  // From now on the master's heartbeat goes out from every Poll and SDO wait.
+  master_.ProduceHeartbeat(options_.master_node_id, options_.master_heartbeat_period_s);
   master_.Poll();
   for (int i = 0; i < kNumAxes; ++i) {
     identities_[static_cast<std::size_t>(i)] =
@@ -224,6 +292,8 @@ void TechnosoftStage::Configure() {
     }
     master_.ConfigurePdo(n, kRpdo1);
     master_.ConfigurePdo(n, kTpdo1);
+    if (options_.spindle.enabled && n == options_.spindle.node) ConfigureSpindleOutput(n);
+    ConfigureSupervision(i);
     a.boot_ups_at_configure = master_.node(n).boot_ups;
   }
   for (Axis& a : axes_) {
@@ -251,12 +321,79 @@ void TechnosoftStage::Configure() {
   configured_ = true;
 }
 
+void TechnosoftStage::ConfigureSupervision(int axis) {
+  const Axis& a = axes_[static_cast<std::size_t>(axis)];
+  const std::uint8_t n = a.node;
+  auto i16 = [&](std::uint16_t index, std::int16_t value, const char* name) {
+    master_.WriteI16(n, index, 0, value);
+    const auto back = static_cast<std::int16_t>(master_.ReadU16(n, index, 0));
+    ATC_THROW_UNLESS(back == value, "node " << int{n} << ": " << name << " read-back = " << back
+                                            << ", wrote " << value);
+  };
+  auto u32 = [&](std::uint16_t index, std::uint8_t sub, std::uint32_t value, const char* name) {
+    master_.WriteU32(n, index, sub, value);
+    const std::uint32_t back = master_.ReadU32(n, index, sub);
+    ATC_THROW_UNLESS(back == value, "node " << int{n} << ": " << name << " read-back = " << back
+                                            << ", wrote " << value);
+  };
+  // Stop behaviour first, the supervision that triggers it last.
+  i16(0x605A, options_.quick_stop_option, "0x605A quick stop option code");
+  i16(0x605B, options_.shutdown_option, "0x605B shutdown option code");
+  i16(0x605C, options_.disable_operation_option, "0x605C disable operation option code");
+  i16(0x605E, options_.fault_reaction_option, "0x605E fault reaction option code");
+  const double decel_counts = options_.quick_stop_decel_mm_per_s2 *
+                              options_.scaling[static_cast<std::size_t>(axis)].counts_per_mm();
+  ATC_THROW_UNLESS(decel_counts >= 1.0 && decel_counts < 4.0e9,
+                   "node " << int{n} << ": quick-stop deceleration " << decel_counts
+                           << " counts/s^2 does not fit 0x6085");
+  u32(0x6085, 0, static_cast<std::uint32_t>(std::lround(decel_counts)),
+      "0x6085 quick stop deceleration");
+  i16(0x6007, options_.abort_connection_option, "0x6007 abort connection option code");
+  const auto time_ms =
+      static_cast<std::uint32_t>(std::lround(1e3 * options_.drive_heartbeat_timeout_s));
+  u32(0x1016, 1, (static_cast<std::uint32_t>(options_.master_node_id) << 16) | time_ms,
+      "0x1016:01 consumer heartbeat");
+}
+
+void TechnosoftStage::ConfigureSpindleOutput(std::uint8_t n) {
+  const std::uint32_t mask = 1u << options_.spindle.bit;
+  master_.WriteU32(n, 0x60FE, 1, 0);  // Off before the mask enables the pin.
+  master_.WriteU32(n, 0x60FE, 2, mask);
+  const std::uint32_t out = master_.ReadU32(n, 0x60FE, 1);
+  const std::uint32_t back = master_.ReadU32(n, 0x60FE, 2);
+  ATC_THROW_UNLESS(out == 0 && back == mask,
+                   "node " << int{n} << ": spindle output read-back 0x60FE:01 = " << out
+                           << ", 0x60FE:02 = " << back << ", expected 0 and " << mask);
+  master_.ConfigurePdo(n, kRpdo2Spindle);
+}
+
+void TechnosoftStage::SendSpindle(bool on, bool force) noexcept {
+  if (!options_.spindle.enabled) {
+    spindle_out_ = false;
+    return;
+  }
+  ++spindle_age_;
+  const bool due = force || spindle_age_ >= options_.spindle.refresh_cycles;
+  // Switching off never waits for the refresh; switching on does (bus load).
+  if (!due && !(spindle_out_ && !on)) return;
+  if (master_.bus_off() || transport_->sending_closed()) {
+    spindle_out_ = false;  // The drive drops it on the heartbeat loss that follows.
+    return;
+  }
+  std::uint8_t d[4];
+  canopen::PutU32(d, on ? (1u << options_.spindle.bit) : 0u);
+  const CanIoStatus st = master_.SendPdo(canopen::RpdoCobId(2, options_.spindle.node), d, 4);
+  spindle_age_ = 0;
+  spindle_out_ = on && st == CanIoStatus::kOk;
+}
+
 void TechnosoftStage::Latch(std::uint32_t bits, const char* reason) noexcept {
   if ((faults_ & bits) == bits) return;
   const bool first = faults_ == pipeline::kFaultNone;
   faults_ |= bits;
   fault_reason_ = reason;
   spindle_rpm_ = 0.0;
+  if (spindle_out_) SendSpindle(false, true);  // The safe state reaches the burr in this cycle.
   if (first) StopAllAxes(CanopenMaster::Now());
 }
 
@@ -273,12 +410,24 @@ bool TechnosoftStage::ProcessFeedback(double now) noexcept {
       Latch(pipeline::kFaultBusOff, "CAN bus-off");
     }
   }
+  // Error passive: frames may stay queued for long; drop them (stale
+  // setpoints) and stop, as for a bus-off but without closing the bus.
+  const bool passive = master_.bus_state() == CanBusState::kErrorPassive;
+  if (passive && !error_passive_) {
+    transport_->FlushTx();
+    ++error_passive_flushes_;
+    Latch(pipeline::kFaultCommunication, "CAN error passive");
+  }
+  error_passive_ = passive;
   bool all_fresh = true;
   for (Axis& a : axes_) {
     const NodeMonitor& m = master_.node(a.node);
     if (m.heartbeat_lost) {
       needs_configure_ = true;
       Latch(pipeline::kFaultHeartbeatLost, "heartbeat lost");
+    }
+    if (active_ && m.heartbeats > a.heartbeats_at_active && m.nmt_state != NmtState::kOperational) {
+      Latch(pipeline::kFaultCommunication, "a drive left NMT operational");
     }
     if (configured_ && m.boot_ups > a.boot_ups_at_configure) {
       needs_configure_ = true;
@@ -354,6 +503,10 @@ void TechnosoftStage::SendSetpoints(double t_s, const Eigen::Vector3d* goal_mm) 
     if (master_.SendPdo(canopen::RpdoCobId(1, a.node), d, 6) == CanIoStatus::kBusOff)
       refused = true;
   }
+  bool spindle = goal_mm != nullptr && spindle_rpm_ > 0.0 && faults_ == pipeline::kFaultNone &&
+                 !stopping_ && active_;
+  for (const Axis& a : axes_) spindle = spindle && a.drive.state() == Ds402State::kOperationEnabled;
+  if (!refused) SendSpindle(spindle, false);
   if (!refused && master_.SendSync() == CanIoStatus::kBusOff) refused = true;
   if (refused) {
     Latch(pipeline::kFaultBusOff, "CAN bus-off");
@@ -387,6 +540,7 @@ HwStatus TechnosoftStage::Read(double t_s, JointState* state) noexcept {
   state->stamp_s = stamp;
   state->faults = faults_;
   state->enabled = enabled;
+  state->spindle_on = spindle_out_;
   if (!configured_ || faults_ != pipeline::kFaultNone) return HwStatus::kError;
   return fresh ? HwStatus::kOk : HwStatus::kNoData;
 }
@@ -395,6 +549,7 @@ HwStatus TechnosoftStage::Write(double t_s, const Eigen::Vector3d& joint_setpoin
                                 double spindle_rpm) noexcept {
   if (!configured_ || !active_) {
     spindle_rpm_ = 0.0;
+    if (spindle_out_) SendSpindle(false, true);
     return HwStatus::kError;
   }
   // Plausibility (paper §2.3): outside the reachable range the MC switches
@@ -410,12 +565,13 @@ HwStatus TechnosoftStage::Write(double t_s, const Eigen::Vector3d& joint_setpoin
     goal[i] = std::clamp(v, options_.joint_min_mm[i], options_.joint_max_mm[i]);
     plausible = plausible && goal[i] == v;
   }
+  // The spindle command of this cycle goes out with this cycle's setpoints.
+  spindle_rpm_ = plausible && faults_ == pipeline::kFaultNone ? std::max(0.0, spindle_rpm) : 0.0;
   SendSetpoints(t_s, &goal);
   if (faults_ != pipeline::kFaultNone || !plausible) {
     spindle_rpm_ = 0.0;
     return HwStatus::kError;
   }
-  spindle_rpm_ = std::max(0.0, spindle_rpm);
   for (const Axis& a : axes_) {
     if (a.drive.state() != Ds402State::kOperationEnabled || stopping_) return HwStatus::kNoData;
   }
@@ -473,10 +629,9 @@ void TechnosoftStage::Activate() {
                    "TechnosoftStage::Activate: "
                        << fault_reason_ << ": the nodes need Configure() again before Activate()");
   if (master_.bus_off() || transport_->sending_closed()) {
-    ATC_THROW_UNLESS(transport_->Restart(), "TechnosoftStage::Activate: "
-                                                << transport_->Describe()
-                                                << ": the CAN controller could not be restarted");
-    master_.ClearBusOff();
+    ATC_THROW_UNLESS(RecoverBus(), "TechnosoftStage::Activate: "
+                                       << transport_->Describe()
+                                       << ": the CAN controller could not be restarted");
   }
   for (Axis& a : axes_) master_.SendNmt(NmtCommand::kStart, a.node);
   master_.Poll();
@@ -502,8 +657,12 @@ void TechnosoftStage::Activate() {
         axes_[static_cast<std::size_t>(i)].tpdo_count_seen;
   }
   double tick = now;
+  // A deadline on the clock, not on feedback: a drive that sends no TPDO
+  // cannot keep Activate waiting.
+  const double deadline = now + options_.state_timeout_s + options_.feedback_timeout_s;
   while (true) {
     HoldCycle(&tick);
+    if (CanopenMaster::Now() > deadline) ThrowActivateDeadline(seen_at_request);
     // EMCYs during enabling are expected (a fault being reset): keep trying
     // until the state timeout, report them if it passes.
     if ((faults_ & ~(pipeline::kFaultBusOff | pipeline::kFaultHeartbeatLost |
@@ -538,8 +697,50 @@ void TechnosoftStage::Activate() {
     // The enabling cycles ran on an internal clock: start the velocity window afresh.
     a.history_size = 0;
     a.history_head = 0;
+    // Every drive answered with TPDOs (operational): heartbeats from now on must say so.
+    a.heartbeats_at_active = master_.node(a.node).heartbeats;
   }
   active_ = true;
+}
+
+void TechnosoftStage::ThrowActivateDeadline(const std::array<std::uint64_t, 3>& seen_at_request) {
+  std::string late;
+  for (const Axis& a : axes_) {
+    const std::size_t i = static_cast<std::size_t>(&a - axes_.data());
+    if (a.tpdo_count_seen < seen_at_request[i] + 2 || !a.drive.reached()) {
+      late += std::string(late.empty() ? "" : "; ") + "axis " + kAxisNames[i] + ", " +
+              AxisReport(a) + (a.tpdo_count_seen < seen_at_request[i] + 2 ? ", no TPDO1" : "");
+    }
+  }
+  StopAllAxes(CanopenMaster::Now());
+  ATC_THROW_UNLESS(false, "TechnosoftStage::Activate: not every drive in Operation Enabled within "
+                              << 1e3 * (options_.state_timeout_s + options_.feedback_timeout_s)
+                              << " ms: " << late);
+}
+
+bool TechnosoftStage::RecoverBus() noexcept {
+  if (!transport_->Restart()) {
+    spindle_out_ = false;
+    return false;
+  }
+  master_.ClearBusOff();
+  // The drives may still be enabled, holding the last target, until their
+  // consumer heartbeat expires: the first frames after the restart stop them.
+  spindle_out_ = true;  // Unknown: make SendSpindle send the off frame.
+  SendSpindle(false, true);
+  for (int i = 0; i < kNumAxes; ++i) {
+    Axis& a = axes_[static_cast<std::size_t>(i)];
+    const Ds402State st = a.drive.state();
+    a.controlword = (st == Ds402State::kOperationEnabled || st == Ds402State::kQuickStopActive)
+                        ? controlword::kQuickStop
+                        : controlword::kDisableVoltage;
+    std::uint8_t d[6];
+    canopen::PutU16(d, a.controlword);
+    canopen::PutU32(&d[2], static_cast<std::uint32_t>(a.actual_counts));
+    master_.SendPdo(canopen::RpdoCobId(1, a.node), d, 6);
+  }
+  master_.SendSync();
+  return true;
 }
 
 void TechnosoftStage::Deactivate() noexcept {
@@ -548,7 +749,10 @@ void TechnosoftStage::Deactivate() noexcept {
   // E-stop semantics: whatever is still queued is stale by now.
   transport_->FlushTx();
   active_ = false;
-  if (master_.bus_off() || transport_->sending_closed()) return;
+  if (master_.bus_off() || transport_->sending_closed()) {
+    if (!RecoverBus()) return;  // The drives stop on their consumer heartbeat.
+  }
+  SendSpindle(false, true);
   double now = CanopenMaster::Now();
   StopAllAxes(now);
   double tick = now;
@@ -558,9 +762,12 @@ void TechnosoftStage::Deactivate() noexcept {
       seen_at_request[static_cast<std::size_t>(i)] =
           axes_[static_cast<std::size_t>(i)].tpdo_count_seen;
     }
+    // Bounded whatever the drives do (no TPDO, no transition).
+    const double deadline =
+        CanopenMaster::Now() + options_.state_timeout_s + options_.feedback_timeout_s;
     while (true) {
       HoldCycle(&tick);
-      if (master_.bus_off()) return;
+      if (master_.bus_off() || CanopenMaster::Now() > deadline) return;
       bool all = true;
       bool timed_out = false;
       for (const Axis& a : axes_) {

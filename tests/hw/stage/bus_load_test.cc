@@ -37,13 +37,24 @@ TEST(BusLoad, StageCycleAt1kHzIs62To75Percent) {
   EXPECT_NEAR(r.cycle_load_worst, 0.745, 1e-9);
   EXPECT_GE(r.cycle_load_nominal, 0.615);
   EXPECT_LE(r.cycle_load_worst, 0.75);
-  // Heartbeats: 3 nodes at 10 Hz, 1 byte, 65 bits worst each.
-  EXPECT_NEAR(r.background_load_worst, 30 * 65 / 1e6, 1e-12);
-  EXPECT_NEAR(r.total_load_worst, 0.745 + 0.00195, 1e-9);
+  // Heartbeats: 3 nodes at 10 Hz and the master's at 50 Hz, 1 byte, 65 bits worst each.
+  EXPECT_NEAR(r.background_load_worst, (30 + 50) * 65 / 1e6, 1e-12);
+  EXPECT_NEAR(r.total_load_worst, 0.745 + 0.0052, 1e-9);
   EXPECT_NO_THROW(CheckBusLoad(r, 0.8));
   const std::string text = r.Format();
   EXPECT_NE(text.find("617..745 bits"), std::string::npos) << text;
   EXPECT_NE(text.find("cycle 61.7..74.5 %"), std::string::npos) << text;
+}
+
+TEST(BusLoad, SpindleOutputFitsTheBudgetAt1kHz) {
+  TechnosoftStageOptions options;
+  options.spindle.enabled = true;
+  options.spindle.node = 1;
+  const BusLoadReport r = ComputeBusLoad(StageBusTraffic(options));
+  EXPECT_EQ(r.cycle_frames, 7);  // The spindle frame is not sent every cycle ...
+  // ... but at most twice per 10-cycle refresh window: 200 frames/s of 4 bytes.
+  EXPECT_NEAR(r.background_load_worst, ((30 + 50) * 65 + 200 * CanFrameBits(4).worst) / 1e6, 1e-12);
+  EXPECT_NO_THROW(CheckBusLoad(r, 0.8));
 }
 
 TEST(BusLoad, RefusesAConfigurationAboveTheLimit) {
@@ -56,7 +67,7 @@ TEST(BusLoad, RefusesAConfigurationAboveTheLimit) {
     FAIL() << "expected a throw";
   } catch (const atc::Error& e) {
     const std::string what = e.what();
-    EXPECT_NE(what.find("bus load 149.2 % (worst case: 7 frames, 745 bits per 0.500 ms cycle"),
+    EXPECT_NE(what.find("bus load 149.5 % (worst case: 7 frames, 745 bits per 0.500 ms cycle"),
               std::string::npos)
         << what;
     EXPECT_NE(what.find("exceeds the limit of 80.0 %"), std::string::npos) << what;

@@ -52,6 +52,7 @@ class TechnosoftStageTest : public ::testing::Test {
     o.heartbeat_period_s = 0.02;
     // Generous against scheduling stalls of a loaded CI machine.
     o.heartbeat_timeout_s = 0.5;
+    o.drive_heartbeat_timeout_s = 0.5;  // The drives' supervision of the master, as generous.
     o.boot_timeout_s = 1.0;
     o.master.sdo_timeout_s = 0.1;
     return o;
@@ -178,7 +179,7 @@ TEST_F(TechnosoftStageTest, ConfiguresEnablesAndTheFirstSetpointIsTheActualPosit
   for (int i = 0; i < 3; ++i)
     EXPECT_NEAR(js.position[i], kStart[i], 0.5 / AxisScaling{}.counts_per_mm());
   // 74.5 % cycle + 1.0 % heartbeats (3 nodes every 20 ms in this test).
-  EXPECT_NE(stage_->Describe().find("nodes 1,2,3, SYNC 1.000 ms, bus load 75.5 %"),
+  EXPECT_NE(stage_->Describe().find("nodes 1,2,3, SYNC 1.000 ms, bus load 75.8 %"),
             std::string::npos)
       << stage_->Describe();
   // Unused PDOs were disabled: no TPDO2 (the drive's 10 ms default) any more.
@@ -436,7 +437,10 @@ TEST_F(TechnosoftStageTest, DrivesThatStayInQuickStopActiveAndReportBit5) {
   SimulatedDs402NodeOptions extra;
   extra.quick_stop_option = 6;
   extra.statusword_quick_stop_bit = true;
-  Build(extra);
+  // Configure() writes the stage's 0x605A over the drive's default.
+  TechnosoftStageOptions options = Options();
+  options.quick_stop_option = 6;
+  Build(extra, options);
   ConfigureAndActivate();
   for (int i = 0; i < 20; ++i) Cycle(kStart + Eigen::Vector3d(0.05 * i, 0, 0));
   stage_->Deactivate();

@@ -49,6 +49,7 @@ struct JointState {
   double stamp_s{0.0};                                ///< Loop-clock time of the measurement.
   std::uint32_t faults{kFaultNone};                   ///< MotorFault bits.
   bool enabled{false};                                ///< All drives in Operation Enabled.
+  bool spindle_on{false};  ///< Spindle enable as the backend last set it (false: power off).
 };
 
 /// The motor controller (MC) seam: three joint drives plus the spindle power.

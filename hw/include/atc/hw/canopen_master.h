@@ -186,6 +186,17 @@ class CanopenMaster {
   bool WaitForNmtState(std::uint8_t node, canopen::NmtState state, double timeout_s);
   /// Receives and dispatches frames for `duration_s` (configuration use).
   void Listen(double duration_s);
+  /// Produces the master's own heartbeat (COB-ID 0x700 + own_node, state
+  /// operational) every period_s from Poll and from the waits of the
+  /// configuration calls; period_s = 0 stops it. The drives' consumer
+  /// heartbeat (0x1016) supervises it: when the master hangs, dies or loses the
+  /// bus the heartbeat stops and each drive performs its 0x6007 action.
+  /// The first heartbeat goes out at the next Poll.
+  /// @throws atc::Error when own_node is not in 1..127 or period_s < 0.
+  void ProduceHeartbeat(std::uint8_t own_node, double period_s);
+  std::uint8_t own_node() const noexcept { return own_node_; }
+  double own_heartbeat_period_s() const noexcept { return own_heartbeat_period_s_; }
+  std::uint64_t heartbeats_sent() const noexcept { return heartbeats_sent_; }
 
   // --- cyclic (real-time) ---
   CanIoStatus SendSync() noexcept;
@@ -222,6 +233,7 @@ class CanopenMaster {
   void WriteExact(std::uint8_t node, std::uint16_t index, std::uint8_t sub,
                   const std::uint8_t* data, std::size_t size);
   void CheckHeartbeats(double now) noexcept;
+  void ProduceHeartbeatIfDue(double now) noexcept;
 
   CanTransport* transport_;
   CanopenMasterOptions options_;
@@ -235,6 +247,10 @@ class CanopenMaster {
   std::uint64_t error_frames_{0};
   std::uint64_t extended_frames_{0};
   std::uint64_t frames_received_{0};
+  std::uint8_t own_node_{0};
+  double own_heartbeat_period_s_{0.0};
+  double next_own_heartbeat_s_{0.0};
+  std::uint64_t heartbeats_sent_{0};
 };
 
 }  // namespace atc::hw

@@ -24,8 +24,9 @@ class MotorDynamics {
   explicit MotorDynamics(const MotorDynamicsParams& params = {}, double position = 0.0);
   /// Advances by dt_s (>= 0) towards `target`.
   void Step(double target, double dt_s) noexcept;
-  /// Brakes to standstill at the acceleration limit (no position target).
-  void Brake(double dt_s) noexcept;
+  /// Brakes to standstill at `deceleration` (<= 0 or above the limit: the
+  /// acceleration limit), no position target.
+  void Brake(double dt_s, double deceleration = 0.0) noexcept;
   /// Holds still at once (power stage off: no torque, the axis is assumed not
   /// to move by itself).
   void Stop() noexcept {

@@ -22,11 +22,19 @@
 ///    SYNC, through MotorDynamics in counts; software limits (0x607D),
 ///    following-error window (0x6065);
 ///  - EMCY on injected faults (code, error register 0x1001), and EMCY 0x0000
-///    after a fault reset.
+///    after a fault reset;
+///  - supervision of the master: consumer heartbeat 0x1016 (from the first
+///    heartbeat received), and on its loss EMCY 0x8130 and the abort connection
+///    option 0x6007 (0 none, 1 fault, 2 disable voltage, 3 quick stop); the
+///    stop objects 0x605B, 0x605C, 0x605E and the quick-stop deceleration 0x6085
+///    (a quick stop brakes on the node's own clock when no SYNC comes);
+///  - digital outputs 0x60FE (sub 1 outputs, sub 2 enable mask, mappable in an
+///    RPDO); they drop to 0 on heartbeat loss, on a fault and on a quick stop.
 /// Optionally it plays a drive with TMLCAN firmware instead: it ignores every
 /// CANopen frame and sends 29-bit frames now and then (synthetic payload).
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -62,6 +70,9 @@ struct SimulatedDs402NodeOptions {
   std::uint32_t following_error_window_counts{267};  ///< 0x6065 default (10 mm at 26.7 counts/mm).
   double boot_time_s{0.005};           ///< From power-on or reset to the boot-up message.
   double tmlcan_frame_period_s{0.01};  ///< 29-bit chatter of the TMLCAN variant.
+  /// The node's clock in seconds; empty: the steady clock. Tests pass a manual
+  /// clock to assert on simulated time (the thread still polls every 2 ms).
+  std::function<double()> clock{};
 
   /// Options for one stage axis: dynamics given in millimetres, converted
   /// with `scaling` (reverse ignored: the model is symmetric).
@@ -99,6 +110,14 @@ struct SimulatedNodeSnapshot {
   std::uint8_t interpolation_period_value{0};  ///< 0x60C2:01.
   std::int8_t interpolation_period_index{0};   ///< 0x60C2:02.
   bool muted{false};
+  double clock_s{0.0};               ///< Node clock at its last timer run (after it).
+  double state_entered_s{0.0};       ///< Node clock when `state` was entered.
+  std::uint32_t digital_outputs{0};  ///< 0x60FE:01 AND 0x60FE:02: the output pins.
+  std::uint32_t consumer_entry{0};   ///< 0x1016:01.
+  bool master_supervised{false};     ///< The consumer heartbeat runs (a heartbeat came).
+  double master_heartbeat_s{0.0};    ///< Node clock of the master's last heartbeat.
+  std::uint64_t master_losses{0};    ///< Consumer heartbeat events.
+  double master_lost_s{0.0};         ///< Node clock of the last event.
 };
 
 /// The node. Start() launches its thread; the destructor stops it.

@@ -57,6 +57,13 @@ class SimulatedStage final : public pipeline::MotorBus {
   void ClearFaultCondition() noexcept { persistent_ = false; }
 
   double spindle_rpm() const noexcept { return spindle_rpm_; }
+  /// What the last Write asked for (rpm > 0), accepted or not.
+  bool spindle_commanded() const noexcept { return spindle_commanded_; }
+  /// The modelled enable output: on only while commanded, accepted, active and
+  /// fault-free; a fault or Deactivate() drops it at once (JointState::spindle_on).
+  bool spindle_on() const noexcept {
+    return spindle_rpm_ > 0.0 && active_ && faults_ == pipeline::kFaultNone;
+  }
   Eigen::Vector3d commanded_mm() const noexcept { return commanded_mm_; }
   bool active() const noexcept { return active_; }
 
@@ -67,6 +74,7 @@ class SimulatedStage final : public pipeline::MotorBus {
   std::array<MotorDynamics, 3> motors_;
   Eigen::Vector3d commanded_mm_{Eigen::Vector3d::Zero()};
   double spindle_rpm_{0.0};
+  bool spindle_commanded_{false};
   std::uint32_t faults_{pipeline::kFaultNone};
   bool persistent_{false};
   bool configured_{false};

@@ -29,10 +29,23 @@
 ///    max_missed_feedback SYNCs): Activate();
 ///  - heartbeat loss or a rebooted node: Deactivate(), Configure(), Activate().
 ///
-/// Spindle: the prototype's milling device (Stryker) has its own console and
-/// no CAN interface, so the spindle command is only kept as a value
-/// (spindle_rpm()) for whoever switches the handpiece; it drops to 0 on any
-/// fault, on Deactivate() and when a setpoint is refused.
+/// Supervision of the master by the drives: the master produces a heartbeat
+/// (0x700 + master_node_id, every master_heartbeat_period_s, from every Poll);
+/// Configure() gives every drive a consumer heartbeat on it (0x1016, time
+/// drive_heartbeat_timeout_s) and the stop behaviour (0x6007 abort connection,
+/// 0x605A quick stop, 0x605B shutdown, 0x605C disable operation, 0x605E fault
+/// reaction, 0x6085 quick-stop deceleration), each written and read back. A
+/// master that hangs, dies or loses the bus is stopped by the drives.
+///
+/// Spindle: the prototype's milling device (Stryker) has its own console and no
+/// CAN interface. With `spindle` configured, one bit of a drive's digital
+/// outputs (0x60FE:01, enabled by the 0x60FE:02 mask) is wired to the
+/// console's enable input (see hw/README.md): RPDO2 of that drive carries
+/// 0x60FE:01, acting on receipt (transmission type 255). It is sent in the
+/// cycle the command changes and refreshed every spindle.refresh_cycles; a
+/// fault, Deactivate() or a refused setpoint clears it in the same cycle, and
+/// the drive clears it by itself on heartbeat loss, fault and quick stop.
+/// spindle_rpm() keeps the commanded speed; spindle_output() what was sent.
 
 #include <array>
 #include <cstdint>
@@ -51,6 +64,14 @@
 
 namespace atc::hw {
 
+/// The spindle enable: one bit of a drive's digital outputs (0x60FE).
+struct SpindleOutputOptions {
+  bool enabled{false};     ///< false: no output (the command is only kept as a value).
+  std::uint8_t node{0};    ///< Node id of the drive whose output is wired; one of node_ids.
+  int bit{16};             ///< Bit of 0x60FE:01 (16..31 are the manufacturer's outputs).
+  int refresh_cycles{10};  ///< Re-sent every this many cycles when unchanged (bus load).
+};
+
 /// Options of TechnosoftStage.
 struct TechnosoftStageOptions {
   std::array<std::uint8_t, 3> node_ids{1, 2, 3};  ///< CANopen node id of axis x, y, z.
@@ -67,13 +88,25 @@ struct TechnosoftStageOptions {
   double state_timeout_s{2.0};                      ///< DS402 transitions (yarp driveStateTimeout).
   double boot_timeout_s{2.0};                       ///< Boot-up after NMT reset node.
   double feedback_timeout_s{0.02};  ///< Per cycle of Activate/Deactivate, waiting for TPDOs.
-  int max_missed_feedback{10};      ///< Consecutive SYNCs without TPDO before a fault.
-  bool reset_nodes{true};           ///< NMT reset node during Configure().
+  /// Supervision of the master by the drives (see the file comment).
+  std::uint8_t master_node_id{127};          ///< The master's own node id (its heartbeat id).
+  double master_heartbeat_period_s{0.02};    ///< Producer period of the master.
+  double drive_heartbeat_timeout_s{0.1};     ///< Consumer time 0x1016 of every drive.
+  std::int16_t abort_connection_option{3};   ///< 0x6007: 3 = quick stop.
+  std::int16_t quick_stop_option{2};         ///< 0x605A: 2 = quick-stop ramp, then disabled.
+  std::int16_t shutdown_option{0};           ///< 0x605B: 0 = disable the power stage.
+  std::int16_t disable_operation_option{1};  ///< 0x605C: 1 = slow down, then disable.
+  std::int16_t fault_reaction_option{2};     ///< 0x605E: 2 = quick-stop ramp.
+  double quick_stop_decel_mm_per_s2{2.0e4};  ///< 0x6085, converted to counts/s^2 per axis.
+  SpindleOutputOptions spindle{};
+  int max_missed_feedback{10};  ///< Consecutive SYNCs without TPDO before a fault.
+  bool reset_nodes{true};       ///< NMT reset node during Configure().
   double bitrate_bps{1.0e6};
   double bus_load_limit{0.8};  ///< Worst-case load refused above this.
   CanopenMasterOptions master{};
   /// @throws atc::Error naming the field, value and rule.
   void Validate() const;
+  void ValidateSupervision() const;  ///< The master supervision, stop and spindle fields.
 };
 
 /// The cyclic traffic of a stage configuration (for the budget and `atc doctor`).
@@ -106,6 +139,9 @@ class TechnosoftStage final : public pipeline::MotorBus {
 
   /// Spindle command kept as a value (see the file comment), rpm.
   double spindle_rpm() const noexcept { return spindle_rpm_; }
+  /// The spindle enable as last sent to the output (false without `spindle`,
+  /// while sending is closed, and from the cycle of any fault).
+  bool spindle_output() const noexcept { return spindle_out_; }
   const BusLoadReport& bus_load() const noexcept { return bus_load_; }
   const std::array<NodeIdentity, 3>& identities() const noexcept { return identities_; }
   Ds402State axis_state(int axis) const noexcept;
@@ -117,6 +153,8 @@ class TechnosoftStage final : public pipeline::MotorBus {
   std::uint64_t sync_count() const noexcept { return sync_count_; }
   bool configured() const noexcept { return configured_; }
   bool active() const noexcept { return active_; }
+  /// Transitions into error passive that flushed the TX queue.
+  std::uint64_t error_passive_flushes() const noexcept { return error_passive_flushes_; }
   CanopenMaster& master() noexcept { return master_; }
 
  private:
@@ -135,6 +173,7 @@ class TechnosoftStage final : public pipeline::MotorBus {
     int missed{0};
     bool was_enabled{false};
     std::uint64_t boot_ups_at_configure{0};
+    std::uint64_t heartbeats_at_active{0};
     std::uint16_t last_emcy{0};
     static constexpr int kHistory = 10;                         ///< Velocity window, samples.
     std::array<std::pair<double, double>, kHistory> history{};  ///< (mm, stamp) ring.
@@ -150,6 +189,16 @@ class TechnosoftStage final : public pipeline::MotorBus {
   /// A blocking cycle of Activate/Deactivate at the SYNC period.
   void HoldCycle(double* next_tick) noexcept;
   void StopAllAxes(double now) noexcept;
+  /// Sends the spindle output when it changes or is due for a refresh.
+  void SendSpindle(bool on, bool force) noexcept;
+  /// Writes and reads back the supervision and stop objects of one axis.
+  void ConfigureSupervision(int axis);
+  void ConfigureSpindleOutput(std::uint8_t node);
+  /// Restarts the transport after a bus-off and sends the stop commands first
+  /// (spindle off, quick stop or disable voltage, SYNC). False: no restart.
+  bool RecoverBus() noexcept;
+  /// Always throws (atc::Error naming the late axes), after quick-stopping.
+  void ThrowActivateDeadline(const std::array<std::uint64_t, 3>& seen_at_request);
   std::string AxisReport(const Axis& a) const;
 
   std::unique_ptr<CanTransport> transport_;
@@ -161,12 +210,16 @@ class TechnosoftStage final : public pipeline::MotorBus {
   Eigen::Vector3d commanded_mm_{Eigen::Vector3d::Zero()};
   double max_step_mm_{0.0};
   double spindle_rpm_{0.0};
+  bool spindle_out_{false};
+  int spindle_age_{0};  ///< Cycles since the spindle output was last sent.
   std::uint32_t faults_{pipeline::kFaultNone};
   const char* fault_reason_{""};
   bool configured_{false};
   bool active_{false};
   bool needs_configure_{false};
   bool stopping_{false};
+  bool error_passive_{false};
+  std::uint64_t error_passive_flushes_{0};
   std::uint64_t sync_count_{0};
   double last_sync_t_s_{0.0};
   double internal_t_s_{0.0};  ///< Loop time used by Activate/Deactivate cycles.

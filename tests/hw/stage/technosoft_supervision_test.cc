@@ -1,0 +1,336 @@
+// TechnosoftStage and the safe state whatever happens to the master: the
+// drives' supervision objects, the spindle output, NMT states, deadlines of
+// Activate/Deactivate, bus-off recovery and error passive. Three simulated
+// drives on the in-process bus.
+#include <chrono>
+#include <functional>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "atc/common/error.h"
+#include "atc/hw/inprocess_can_bus.h"
+#include "atc/hw/simulated_ds402_node.h"
+#include "atc/hw/technosoft_stage.h"
+
+#include "hw/fake_responder.h"
+
+namespace atc::hw {
+namespace {
+
+using pipeline::HwStatus;
+using pipeline::JointState;
+using S = Ds402State;
+
+const Eigen::Vector3d kStart(1.0, -2.0, 3.5);
+constexpr std::uint32_t kSpindleBit = 1u << 16;
+
+bool SentByMaster(const CanFrame& f) {
+  if (f.error) return false;
+  return f.id == 0x000 || f.id == 0x080 || (f.id >= 0x200 && f.id < 0x400) ||
+         (f.id >= 0x600 && f.id < 0x680) || f.id == 0x77F;
+}
+
+class SupervisionTest : public ::testing::Test {
+ protected:
+  void SetUp() override { Build(Options()); }
+
+  void Build(const TechnosoftStageOptions& options) {
+    stage_.reset();
+    nodes_.clear();
+    monitor_.reset();
+    bus_ = std::make_unique<InProcessCanBus>();
+    for (int i = 0; i < 3; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      nodes_.push_back(std::make_unique<SimulatedDs402Node>(
+          bus_->CreateEndpoint("node" + std::to_string(i)),
+          SimulatedDs402NodeOptions::ForAxis(options.node_ids[k], options.scaling[k],
+                                             {0.002, 877.5, 2.0e4}, kStart[i])));
+      nodes_.back()->Start();
+    }
+    monitor_ = std::make_unique<testing::FakeResponder>(bus_->CreateEndpoint("monitor"), nullptr);
+    stage_ = std::make_unique<TechnosoftStage>(bus_->CreateEndpoint("master"), options);
+  }
+
+  static TechnosoftStageOptions Options() {
+    TechnosoftStageOptions o;
+    o.heartbeat_period_s = 0.02;
+    o.heartbeat_timeout_s = 0.5;  // Generous against scheduling stalls of a loaded CI machine.
+    o.drive_heartbeat_timeout_s = 0.5;
+    o.boot_timeout_s = 1.0;
+    o.master.sdo_timeout_s = 0.1;
+    o.state_timeout_s = 0.5;
+    o.spindle.enabled = true;
+    o.spindle.node = 1;
+    o.spindle.bit = 16;
+    return o;
+  }
+
+  void ConfigureAndActivate() {
+    ASSERT_NO_THROW(stage_->Configure());
+    ASSERT_NO_THROW(stage_->Activate());
+  }
+
+  HwStatus Cycle(const Eigen::Vector3d& setpoint, double rpm = 0.0, JointState* out = nullptr,
+                 HwStatus* write_status = nullptr) {
+    JointState s;
+    HwStatus r = HwStatus::kNoData;
+    for (int i = 0; i < 500; ++i) {
+      r = stage_->Read(t_, &s);
+      if (r != HwStatus::kNoData) break;
+      stage_->master().transport().WaitReadable(0.0001);
+    }
+    if (r == HwStatus::kError) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    t_ += 0.001;
+    const HwStatus w = stage_->Write(t_, setpoint, rpm);
+    if (write_status != nullptr) *write_status = w;
+    if (out != nullptr) *out = s;
+    return r;
+  }
+
+  bool WaitForNode(std::size_t i, const std::function<bool(const SimulatedNodeSnapshot&)>& pred) {
+    for (int k = 0; k < 3000; ++k) {
+      if (pred(nodes_[i]->snapshot())) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    return pred(nodes_[i]->snapshot());
+  }
+
+  /// Cycles with the spindle on until node 1 drives the output.
+  void SpindleOn() {
+    for (int i = 0; i < 50 && !stage_->spindle_output(); ++i) Cycle(kStart, 20000.0);
+    ASSERT_TRUE(stage_->spindle_output());
+    ASSERT_TRUE(WaitForNode(
+        0, [](const SimulatedNodeSnapshot& s) { return s.digital_outputs == kSpindleBit; }));
+  }
+
+  /// Frames the master sent since the monitor was cleared (after they arrived).
+  std::vector<CanFrame> MasterFrames(std::size_t at_least) {
+    monitor_->WaitFor([at_least](const std::vector<CanFrame>& fs) {
+      std::size_t n = 0;
+      for (const CanFrame& f : fs) n += SentByMaster(f);
+      return n >= at_least;
+    });
+    std::vector<CanFrame> out;
+    for (const CanFrame& f : monitor_->frames())
+      if (SentByMaster(f)) out.push_back(f);
+    return out;
+  }
+
+  std::unique_ptr<InProcessCanBus> bus_;
+  std::vector<std::unique_ptr<SimulatedDs402Node>> nodes_;
+  std::unique_ptr<testing::FakeResponder> monitor_;
+  std::unique_ptr<TechnosoftStage> stage_;
+  double t_{0.0};
+};
+
+TEST_F(SupervisionTest, ConfigureWritesAndReadsBackTheSupervisionObjects) {
+  ASSERT_NO_THROW(stage_->Configure());
+  CanopenMaster& m = stage_->master();
+  const std::uint32_t decel = static_cast<std::uint32_t>(std::lround(2.0e4 * 2000.0 / 75.0));
+  for (std::uint8_t n : {1, 2, 3}) {
+    SCOPED_TRACE(int{n});
+    EXPECT_EQ(m.ReadU32(n, 0x1016, 1), (127u << 16) | 500u);  // Master 127, 500 ms.
+    EXPECT_EQ(m.ReadU16(n, 0x6007, 0), 3);                    // Quick stop.
+    EXPECT_EQ(m.ReadU16(n, 0x605A, 0), 2);
+    EXPECT_EQ(m.ReadU16(n, 0x605B, 0), 0);
+    EXPECT_EQ(m.ReadU16(n, 0x605C, 0), 1);
+    EXPECT_EQ(m.ReadU16(n, 0x605E, 0), 2);
+    EXPECT_EQ(m.ReadU32(n, 0x6085, 0), decel);
+  }
+  EXPECT_EQ(m.ReadU32(1, 0x60FE, 2), kSpindleBit);
+  EXPECT_EQ(m.ReadU32(1, 0x60FE, 1), 0u);
+  // The master's heartbeat runs, so every drive supervises it.
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_TRUE(WaitForNode(i, [](const SimulatedNodeSnapshot& s) { return s.master_supervised; }));
+  }
+}
+
+TEST_F(SupervisionTest, HungMasterIsStoppedByTheDrivesAndTheSpindleOutputDrops) {
+  ConfigureAndActivate();
+  SpindleOn();
+  for (int i = 0; i < 30; ++i) Cycle(kStart + Eigen::Vector3d(0.02 * i, 0, 0), 20000.0);
+  // The loop hangs (or the process dies): no Read, no Write, no heartbeat.
+  for (std::size_t i = 0; i < 3; ++i) {
+    SCOPED_TRACE(i);
+    EXPECT_TRUE(WaitForNode(i, [](const SimulatedNodeSnapshot& s) {
+      return s.master_losses >= 1 && s.state == S::kSwitchOnDisabled;
+    }));
+    const SimulatedNodeSnapshot s = nodes_[i]->snapshot();
+    EXPECT_EQ(s.last_emcy_code, 0x8130);
+    EXPECT_EQ(s.velocity_counts_per_s, 0.0);
+    EXPECT_EQ(s.digital_outputs, 0u);
+  }
+}
+
+TEST_F(SupervisionTest, SpindleOutputFollowsTheCommandAndARefusedSetpointClearsItInTheCycle) {
+  ConfigureAndActivate();
+  JointState js;
+  Cycle(kStart, 0.0, &js);
+  EXPECT_FALSE(js.spindle_on);
+  SpindleOn();
+  Cycle(kStart, 20000.0, &js);
+  EXPECT_TRUE(js.spindle_on);
+  // Out of range: the off frame goes out before this cycle's SYNC.
+  const std::uint64_t syncs = stage_->sync_count();
+  ASSERT_TRUE(monitor_->WaitFor([syncs](const std::vector<CanFrame>& all) {
+    std::uint64_t n = 0;
+    for (const CanFrame& f : all) n += !f.error && f.id == 0x080;
+    return n >= syncs;  // Every earlier SYNC arrived: the next one is this cycle's.
+  }));
+  monitor_->Clear();
+  HwStatus w;
+  Cycle(kStart + Eigen::Vector3d(50.0, 0, 0), 20000.0, nullptr, &w);
+  EXPECT_EQ(w, HwStatus::kError);
+  EXPECT_FALSE(stage_->spindle_output());
+  const std::vector<CanFrame> fs = MasterFrames(5);
+  bool off_before_sync = false;
+  for (const CanFrame& f : fs) {
+    if (f.id == 0x080) break;
+    if (f.id == 0x301 && f.dlc == 4 && canopen::GetU32(f.data.data()) == 0) off_before_sync = true;
+  }
+  EXPECT_TRUE(off_before_sync);
+  EXPECT_TRUE(
+      WaitForNode(0, [](const SimulatedNodeSnapshot& s) { return s.digital_outputs == 0; }));
+  // Back in range: on again (at the next refresh slot).
+  SpindleOn();
+}
+
+TEST_F(SupervisionTest, DriveFaultClearsTheSpindleOutputInTheCycleItIsRead) {
+  ConfigureAndActivate();
+  SpindleOn();
+  nodes_[1]->InjectFault(0x2310);  // Over-current on y.
+  JointState js;
+  HwStatus r = HwStatus::kOk;
+  for (int i = 0; i < 500 && r != HwStatus::kError; ++i) r = Cycle(kStart, 20000.0, &js);
+  ASSERT_EQ(r, HwStatus::kError);
+  // The Read that latched the fault already sent the off frame.
+  EXPECT_FALSE(js.spindle_on);
+  EXPECT_FALSE(stage_->spindle_output());
+  EXPECT_TRUE(
+      WaitForNode(0, [](const SimulatedNodeSnapshot& s) { return s.digital_outputs == 0; }));
+  // Deactivate keeps it off.
+  stage_->Deactivate();
+  EXPECT_FALSE(stage_->spindle_output());
+}
+
+TEST_F(SupervisionTest, NmtStateChangeOfADriveLatchesTheSafeState) {
+  TechnosoftStageOptions o = Options();
+  o.max_missed_feedback = 100000;  // Only the heartbeat's NMT state can tell.
+  Build(o);
+  ConfigureAndActivate();
+  SpindleOn();
+  // Someone (a tool, a drive's own logic) puts node 2 in pre-operational.
+  auto other = bus_->CreateEndpoint("other");
+  other->Send(canopen::EncodeNmt(canopen::NmtCommand::kEnterPreOperational, 2));
+  JointState js;
+  HwStatus r = HwStatus::kOk;
+  for (int i = 0; i < 2000 && r != HwStatus::kError; ++i) r = Cycle(kStart, 20000.0, &js);
+  ASSERT_EQ(r, HwStatus::kError);
+  EXPECT_NE(js.faults & pipeline::kFaultCommunication, 0u);
+  EXPECT_STREQ(stage_->fault_reason(), "a drive left NMT operational");
+  EXPECT_FALSE(js.spindle_on);
+  EXPECT_FALSE(js.enabled);
+  EXPECT_FALSE(stage_->ResetFaults());  // Needs Activate (NMT start).
+  ASSERT_NO_THROW(stage_->Activate());
+  EXPECT_EQ(Cycle(stage_->commanded_mm(), 0.0, &js), HwStatus::kOk);
+}
+
+TEST_F(SupervisionTest, DeactivateAndActivateEndWithoutFeedbackFromADrive) {
+  ConfigureAndActivate();
+  for (int i = 0; i < 10; ++i) Cycle(kStart);
+  // Node 2 keeps its heartbeat but its TPDO1 never arrives again.
+  bus_->DropNext(1 << 30, CanFilter{0x182, 0x7FF});
+  stage_->Deactivate();  // Returns: bounded by state_timeout_s + feedback_timeout_s per phase.
+  EXPECT_FALSE(stage_->active());
+  for (std::size_t i : {std::size_t{0}, std::size_t{2}}) {
+    EXPECT_TRUE(WaitForNode(
+        i, [](const SimulatedNodeSnapshot& s) { return s.state == S::kSwitchOnDisabled; }));
+  }
+  try {
+    stage_->Activate();
+    FAIL() << "expected a throw";
+  } catch (const atc::Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("axis y, node 2"), std::string::npos) << what;
+    EXPECT_NE(what.find("no TPDO1"), std::string::npos) << what;
+    EXPECT_EQ(what.find("axis x"), std::string::npos) << what;
+  }
+  EXPECT_FALSE(stage_->active());
+  bus_->DropNext(0);
+}
+
+TEST_F(SupervisionTest, BusOffRecoverySendsTheStopCommandsFirst) {
+  ConfigureAndActivate();
+  SpindleOn();
+  for (int i = 0; i < 10; ++i) Cycle(kStart + Eigen::Vector3d(0.02 * i, 0, 0), 20000.0);
+  bus_->InjectBusOff("master");
+  JointState js;
+  Cycle(kStart, 20000.0, &js);
+  EXPECT_EQ(stage_->Read(t_, &js), HwStatus::kError);
+  EXPECT_NE(js.faults & pipeline::kFaultBusOff, 0u);
+  EXPECT_FALSE(js.spindle_on);
+  bus_->InjectControllerRestart("master");
+  std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  monitor_->Clear();
+  stage_->Deactivate();
+  // First the spindle off, then a stop controlword per axis, then the SYNC.
+  const std::vector<CanFrame> fs = MasterFrames(5);
+  ASSERT_GE(fs.size(), 5u);
+  EXPECT_EQ(fs[0].id, 0x301u);
+  EXPECT_EQ(canopen::GetU32(fs[0].data.data()), 0u);
+  for (int i = 1; i <= 3; ++i) {
+    EXPECT_EQ(fs[static_cast<std::size_t>(i)].id, 0x200u + static_cast<std::uint32_t>(i));
+    const std::uint16_t cw = canopen::GetU16(fs[static_cast<std::size_t>(i)].data.data());
+    EXPECT_TRUE(cw == controlword::kQuickStop || cw == controlword::kDisableVoltage) << cw;
+  }
+  EXPECT_EQ(fs[4].id, 0x080u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_TRUE(WaitForNode(
+        i, [](const SimulatedNodeSnapshot& s) { return s.state == S::kSwitchOnDisabled; }));
+  }
+  EXPECT_EQ(nodes_[0]->snapshot().digital_outputs, 0u);
+}
+
+TEST_F(SupervisionTest, ErrorPassiveFlushesTheQueueAndLatchesTheSafeState) {
+  ConfigureAndActivate();
+  SpindleOn();
+  const std::uint64_t flushes = stage_->master().transport().stats().flushes;
+  bus_->InjectErrorFrame(MakeErrorFrame(kCanErrController, kCanCtrlTxPassive));
+  JointState js;
+  HwStatus r = HwStatus::kOk;
+  for (int i = 0; i < 100 && r != HwStatus::kError; ++i) r = Cycle(kStart, 20000.0, &js);
+  ASSERT_EQ(r, HwStatus::kError);
+  EXPECT_STREQ(stage_->fault_reason(), "CAN error passive");
+  EXPECT_EQ(stage_->error_passive_flushes(), 1u);
+  EXPECT_GT(stage_->master().transport().stats().flushes, flushes);
+  EXPECT_FALSE(js.spindle_on);
+  EXPECT_FALSE(js.enabled);
+}
+
+TEST(SupervisionOptions, Validate) {
+  TechnosoftStageOptions o;
+  EXPECT_NO_THROW(o.Validate());
+  o.master_node_id = 2;  // A drive's id.
+  EXPECT_THROW(o.Validate(), atc::Error);
+  o = {};
+  o.drive_heartbeat_timeout_s = 1.5 * o.master_heartbeat_period_s;
+  EXPECT_THROW(o.Validate(), atc::Error);
+  o = {};
+  o.abort_connection_option = 0;  // The drives would stay enabled without a master.
+  EXPECT_THROW(o.Validate(), atc::Error);
+  o = {};
+  o.fault_reaction_option = 3;
+  EXPECT_THROW(o.Validate(), atc::Error);
+  o = {};
+  o.spindle.enabled = true;
+  o.spindle.node = 9;  // Not an axis.
+  EXPECT_THROW(o.Validate(), atc::Error);
+  o.spindle.node = 3;
+  EXPECT_NO_THROW(o.Validate());
+  o.spindle.bit = 32;
+  EXPECT_THROW(o.Validate(), atc::Error);
+}
+
+}  // namespace
+}  // namespace atc::hw
