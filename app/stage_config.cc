@@ -36,9 +36,28 @@ void CheckKeys(const json& object, const std::set<std::string>& allowed, const s
 StageConfig ParseStageConfig(const std::string& text, const std::string& source) {
   const json root = ParseExternalJson<json>(text, source, "not valid JSON");
   CheckKeys(root,
-            {"can_interface", "node_ids", "sync_period_ms", "bitrate_kbps", "bus_load_limit",
-             "max_speed_mm_per_s", "heartbeat_period_ms", "heartbeat_timeout_ms", "sdo_timeout_ms",
-             "state_timeout_ms", "boot_timeout_ms", "axes"},
+            {"can_interface",
+             "node_ids",
+             "sync_period_ms",
+             "bitrate_kbps",
+             "bus_load_limit",
+             "max_speed_mm_per_s",
+             "heartbeat_period_ms",
+             "heartbeat_timeout_ms",
+             "sdo_timeout_ms",
+             "state_timeout_ms",
+             "boot_timeout_ms",
+             "axes",
+             "master_node_id",
+             "master_heartbeat_period_ms",
+             "drive_heartbeat_timeout_ms",
+             "abort_connection_option",
+             "quick_stop_option",
+             "shutdown_option",
+             "disable_operation_option",
+             "fault_reaction_option",
+             "quick_stop_decel_mm_per_s2",
+             "spindle"},
             source);
   StageConfig c;
   c.source = source;
@@ -67,6 +86,48 @@ StageConfig ParseStageConfig(const std::string& text, const std::string& source)
   ms("sdo_timeout_ms", &o.master.sdo_timeout_s);
   ms("state_timeout_ms", &o.state_timeout_s);
   ms("boot_timeout_ms", &o.boot_timeout_s);
+  ms("master_heartbeat_period_ms", &o.master_heartbeat_period_s);
+  ms("drive_heartbeat_timeout_ms", &o.drive_heartbeat_timeout_s);
+  auto integer = [](const json& j, const std::string& where, double lo, double hi) {
+    const double v = Number(j, where);
+    ATC_THROW_UNLESS(v == static_cast<int>(v) && v >= lo && v <= hi,
+                     where << " = " << v << ": must be an integer in " << lo << ".." << hi);
+    return static_cast<int>(v);
+  };
+  if (root.contains("master_node_id")) {
+    o.master_node_id =
+        static_cast<std::uint8_t>(integer(root["master_node_id"], at + "master_node_id", 1, 127));
+  }
+  for (const auto& [key, field] : {std::pair<const char*, std::int16_t*>{
+                                       "abort_connection_option", &o.abort_connection_option},
+                                   {"quick_stop_option", &o.quick_stop_option},
+                                   {"shutdown_option", &o.shutdown_option},
+                                   {"disable_operation_option", &o.disable_operation_option},
+                                   {"fault_reaction_option", &o.fault_reaction_option}}) {
+    if (root.contains(key)) {
+      *field = static_cast<std::int16_t>(integer(root[key], at + key, -32768, 32767));
+    }
+  }
+  if (root.contains("quick_stop_decel_mm_per_s2")) {
+    o.quick_stop_decel_mm_per_s2 =
+        Number(root["quick_stop_decel_mm_per_s2"], at + "quick_stop_decel_mm_per_s2");
+  }
+  if (root.contains("spindle")) {
+    const json& sp = root["spindle"];
+    const std::string w = at + "spindle";
+    CheckKeys(sp, {"node", "output", "bit", "refresh_cycles"}, w);
+    ATC_THROW_UNLESS(sp.contains("node") && sp.contains("output"),
+                     w << ": needs \"node\" and \"output\"");
+    ATC_THROW_UNLESS(sp["output"] == "digital_output_0x60FE",
+                     w << ".output = " << sp["output"].dump()
+                       << ": the only backend is \"digital_output_0x60FE\"");
+    o.spindle.enabled = true;
+    o.spindle.node = static_cast<std::uint8_t>(integer(sp["node"], w + ".node", 1, 127));
+    if (sp.contains("bit")) o.spindle.bit = integer(sp["bit"], w + ".bit", 0, 31);
+    if (sp.contains("refresh_cycles")) {
+      o.spindle.refresh_cycles = integer(sp["refresh_cycles"], w + ".refresh_cycles", 1, 1000);
+    }
+  }
   if (root.contains("bitrate_kbps"))
     o.bitrate_bps = 1e3 * Number(root["bitrate_kbps"], at + "bitrate_kbps");
   if (root.contains("bus_load_limit")) {

@@ -15,6 +15,16 @@
 ///     "sdo_timeout_ms": 20,
 ///     "state_timeout_ms": 2000,
 ///     "boot_timeout_ms": 2000,
+///     "master_node_id": 127,            // the master's heartbeat: COB-ID 0x700 + id
+///     "master_heartbeat_period_ms": 20,
+///     "drive_heartbeat_timeout_ms": 100, // 0x1016 consumer time of every drive
+///     "abort_connection_option": 3,     // 0x6007 on heartbeat loss: 3 quick stop
+///     "quick_stop_option": 2, "shutdown_option": 0, "disable_operation_option": 1,
+///     "fault_reaction_option": 2,       // 0x605A, 0x605B, 0x605C, 0x605E
+///     "quick_stop_decel_mm_per_s2": 20000,  // 0x6085
+///     // Spindle enable: bit `bit` of 0x60FE:01 of drive `node`, wired to the
+///     // milling console's enable input (hw/README.md). Absent: no output.
+///     "spindle": {"node": 1, "output": "digital_output_0x60FE", "bit": 16},
 ///     "axes": [ { "pitch_mm_per_rev": 75, "counts_per_rev": 2000, "reverse": false,
 ///                 "offset_mm": 0, "min_mm": -12.5, "max_mm": 12.5 }, {...}, {...} ]
 ///   }

@@ -77,6 +77,42 @@ TEST(SimulatedStage, OutOfRangeTurnsTheSpindleOff) {
   EXPECT_DOUBLE_EQ(stage.spindle_rpm(), 20000.0);
 }
 
+TEST(SimulatedStage, SpindleCommandedAndActualStateAndTheSafeState) {
+  SimulatedStage stage(Options());
+  stage.Configure();
+  stage.Activate();
+  const Eigen::Vector3d p0 = Options().initial_position_mm;
+  JointState js;
+  ASSERT_EQ(stage.Write(0.0, p0, 20000.0), HwStatus::kOk);
+  EXPECT_TRUE(stage.spindle_commanded());
+  EXPECT_TRUE(stage.spindle_on());
+  stage.Read(0.001, &js);
+  EXPECT_TRUE(js.spindle_on);
+  // A refused setpoint: commanded on, actual off in the same cycle.
+  EXPECT_EQ(stage.Write(0.001, p0 + Eigen::Vector3d(30.0, 0, 0), 20000.0), HwStatus::kError);
+  EXPECT_TRUE(stage.spindle_commanded());
+  EXPECT_FALSE(stage.spindle_on());
+  ASSERT_EQ(stage.Write(0.002, p0, 20000.0), HwStatus::kOk);
+  EXPECT_TRUE(stage.spindle_on());
+  // A fault drops the actual state at once, before any Write.
+  stage.InjectFault(pipeline::kFaultOverCurrent);
+  EXPECT_FALSE(stage.spindle_on());
+  stage.Read(0.003, &js);
+  EXPECT_FALSE(js.spindle_on);
+  ASSERT_TRUE(stage.ResetFaults());
+  ASSERT_EQ(stage.Write(0.004, p0, 20000.0), HwStatus::kOk);
+  EXPECT_TRUE(stage.spindle_on());
+  stage.Deactivate();
+  EXPECT_FALSE(stage.spindle_on());
+  stage.Read(0.005, &js);
+  EXPECT_FALSE(js.spindle_on);
+  // Commanded off is off.
+  stage.Activate();
+  ASSERT_EQ(stage.Write(0.006, p0, 0.0), HwStatus::kOk);
+  EXPECT_FALSE(stage.spindle_commanded());
+  EXPECT_FALSE(stage.spindle_on());
+}
+
 TEST(SimulatedStage, InjectedFaultsStopAndReset) {
   SimulatedStage stage(Options());
   stage.Configure();

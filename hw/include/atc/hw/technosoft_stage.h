@@ -15,18 +15,22 @@
 /// its target is its actual position, so the first setpoint a drive follows
 /// equals its actual position and no request can make it jump.
 ///
-/// Faults: any latched fault (EMCY, heartbeat loss, bus-off, a drive leaving
-/// Operation Enabled, a node that rebooted, missing TPDOs) powers the spindle
-/// off and quick-stops every axis; Read/Write then return kError. Recovery:
+/// Faults: any latched fault (EMCY, heartbeat loss, bus-off, error passive, a
+/// drive leaving Operation Enabled or NMT operational, a node that rebooted,
+/// missing TPDOs) powers the spindle off and quick-stops every axis; Read/Write
+/// then return kError. Activate() and Deactivate() end within deadlines on the
+/// clock (see hw/README.md) whatever the drives answer. Recovery:
 ///  - drive faults (EMCY): ResetFaults() clears the latched bits and starts
 ///    the rising-edge fault reset and the re-enable (target seeded to the
 ///    actual position); call it every cycle until it returns true, i.e. until
 ///    every drive is back in Operation Enabled. A reset that does not complete
 ///    within state_timeout_s latches kFaultDriveState;
 ///  - bus-off: sending stays closed and nothing is sent, the transport's TX
-///    queue was dropped; only Activate() restarts the controller and re-enables;
+///    queue was dropped; only Activate() (or Deactivate()) restarts the
+///    controller, and the first frames after the restart are the stop commands;
 ///  - communication faults (EMCY 0x7500/0x81xx, TPDOs missing for
-///    max_missed_feedback SYNCs): Activate();
+///    max_missed_feedback SYNCs, a heartbeat reporting a drive out of NMT
+///    operational, the controller entering error passive): Activate();
 ///  - heartbeat loss or a rebooted node: Deactivate(), Configure(), Activate().
 ///
 /// Supervision of the master by the drives: the master produces a heartbeat
