@@ -13,6 +13,7 @@
 #include "atc/common/error.h"
 #include "atc/hw/axis_units.h"
 
+#include "simulated_ds402_od.h"
 #include "simulated_ds402_supervision.h"
 
 namespace atc::hw {
@@ -56,62 +57,12 @@ double SteadyNow() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-enum class OdType : std::uint8_t { kU8, kI8, kU16, kI16, kU32, kI32, kString };
-
-int TypeSize(OdType t) {
-  switch (t) {
-    case OdType::kU8:
-    case OdType::kI8:
-      return 1;
-    case OdType::kU16:
-    case OdType::kI16:
-      return 2;
-    case OdType::kU32:
-    case OdType::kI32:
-      return 4;
-    case OdType::kString:
-      return 0;
-  }
-  return 0;
-}
-
-std::int64_t DecodeValue(OdType t, const std::uint8_t* d) {
-  switch (t) {
-    case OdType::kU8:
-      return d[0];
-    case OdType::kI8:
-      return static_cast<std::int8_t>(d[0]);
-    case OdType::kU16:
-      return canopen::GetU16(d);
-    case OdType::kI16:
-      return static_cast<std::int16_t>(canopen::GetU16(d));
-    case OdType::kU32:
-      return canopen::GetU32(d);
-    case OdType::kI32:
-      return static_cast<std::int32_t>(canopen::GetU32(d));
-    case OdType::kString:
-      return 0;
-  }
-  return 0;
-}
-
-void EncodeValue(std::int64_t v, int size, std::uint8_t* d) {
-  const auto u = static_cast<std::uint64_t>(v);
-  for (int i = 0; i < size; ++i) d[i] = static_cast<std::uint8_t>(u >> (8 * i));
-}
-
-struct OdEntry {
-  OdType type{OdType::kU8};
-  bool writable{false};
-  bool readable{true};
-  bool mappable{false};
-  std::int64_t value{0};
-  std::string text;
-};
-
-constexpr std::uint32_t Key(std::uint16_t index, std::uint8_t sub) {
-  return (static_cast<std::uint32_t>(index) << 8) | sub;
-}
+using sim::DecodeValue;
+using sim::EncodeValue;
+using sim::Key;
+using sim::OdEntry;
+using sim::OdType;
+using sim::TypeSize;
 
 }  // namespace
 
@@ -689,18 +640,8 @@ class SimulatedDs402Node::Impl {
         if (a != 0) return a;
       }
     }
-    if (idx == 0x6060 && !(v == 1 || v == 3 || v == 6 || v == 7 || v == 8 || v == 9 || v == 10)) {
-      return canopen::kSdoAbortInvalidValue;
-    }
-    if (idx == 0x60C2 && r.sub == 1 && v < 1) return canopen::kSdoAbortValueLow;
-    if (idx == 0x60C2 && r.sub == 2 && (v < -6 || v > -1)) return canopen::kSdoAbortInvalidValue;
-    if (idx == 0x605A && (v < 0 || v > 8)) return canopen::kSdoAbortInvalidValue;
-    if (idx == 0x6007 && !sim::ValidAbortConnectionOption(v)) return canopen::kSdoAbortInvalidValue;
-    if ((idx == 0x605B || idx == 0x605C) && !sim::ValidShutdownOption(v)) {
-      return canopen::kSdoAbortInvalidValue;
-    }
-    if (idx == 0x605E && !sim::ValidFaultReactionOption(v)) return canopen::kSdoAbortInvalidValue;
-    if (idx == 0x6085 && v < 1) return canopen::kSdoAbortValueLow;
+    const std::uint32_t range = sim::ValueRangeAbort(idx, r.sub, v);
+    if (range != 0) return range;
     WriteObject(idx, r.sub, v);
     return 0;
   }

@@ -2,6 +2,8 @@
 
 #include "atc/hw/canopen_codec.h"
 
+#include "simulated_ds402_od.h"
+
 namespace atc::hw::sim {
 
 void HeartbeatConsumer::Configure(std::uint32_t entry) noexcept {
@@ -42,6 +44,22 @@ AbortConnectionAction DecodeAbortConnectionOption(std::int64_t option) noexcept 
     default:
       return AbortConnectionAction::kFault;
   }
+}
+
+std::uint32_t ValueRangeAbort(std::uint16_t idx, std::uint8_t sub, std::int64_t v) noexcept {
+  if (idx == 0x6060 && !(v == 1 || v == 3 || v == 6 || v == 7 || v == 8 || v == 9 || v == 10)) {
+    return canopen::kSdoAbortInvalidValue;
+  }
+  if (idx == 0x60C2 && sub == 1 && v < 1) return canopen::kSdoAbortValueLow;
+  if (idx == 0x60C2 && sub == 2 && (v < -6 || v > -1)) return canopen::kSdoAbortInvalidValue;
+  if (idx == 0x605A && (v < 0 || v > 8)) return canopen::kSdoAbortInvalidValue;
+  if (idx == 0x6007 && !ValidAbortConnectionOption(v)) return canopen::kSdoAbortInvalidValue;
+  if ((idx == 0x605B || idx == 0x605C) && !ValidShutdownOption(v)) {
+    return canopen::kSdoAbortInvalidValue;
+  }
+  if (idx == 0x605E && !ValidFaultReactionOption(v)) return canopen::kSdoAbortInvalidValue;
+  if (idx == 0x6085 && v < 1) return canopen::kSdoAbortValueLow;
+  return 0;
 }
 
 }  // namespace atc::hw::sim
