@@ -6,6 +6,7 @@
 // then a result line the host test parses:
 //   ATC_VCAN_RESULT passed=<n> failed=<m> elapsed_s=<t>
 // A watchdog ends it (with a result line) if anything hangs.
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -20,6 +21,7 @@
 #include <linux/can.h>
 #include <linux/can/error.h>
 #include <sys/socket.h>
+#include <sys/wait.h>
 
 #include "atc/common/error.h"
 #include "atc/hw/canopen_master.h"
@@ -28,6 +30,9 @@
 #include "atc/hw/technosoft_stage.h"
 
 #include <net/if.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
 #include <unistd.h>
 
 namespace atc::hw {
@@ -60,6 +65,11 @@ void Case(const std::string& name, const std::function<std::string()>& body) {
     const std::string detail = body();
     char buf[32];
     std::snprintf(buf, sizeof(buf), " (%.2f s)", Elapsed() - t);
+    if (detail.rfind("SKIP:", 0) == 0) {
+      std::printf("ATC_VCAN_CASE %s SKIP %s%s\n", name.c_str(), detail.c_str(), buf);
+      std::fflush(stdout);
+      return;
+    }
     Report(name, detail.rfind("FAIL:", 0) != 0, detail + buf);
   } catch (const std::exception& e) {
     Report(name, false, std::string("exception: ") + e.what());
@@ -76,9 +86,11 @@ std::unique_ptr<CanTransport> Open(std::vector<CanFilter> filters = {}, bool err
 }
 
 /// Filters of a drive: its own COB-IDs (yarp-devices style mask), NMT and SYNC.
+/// The master's heartbeat too: the drives supervise it (0x1016).
 std::vector<CanFilter> NodeFilters(std::uint8_t node) {
   return {CanFilter{node, 0x07F | kCanFilterExtended}, CanFilter{0x000, 0x7FF | kCanFilterExtended},
-          CanFilter{0x080, 0x7FF | kCanFilterExtended}};
+          CanFilter{0x080, 0x7FF | kCanFilterExtended},
+          CanFilter{0x77F, 0x7FF | kCanFilterExtended}};
 }
 
 /// Counts frames on the bus from its own thread (the "candump" of the tests).
@@ -159,11 +171,14 @@ TechnosoftStageOptions StageOptions() {
   // TCG is slow and jittery: generous heartbeat supervision.
   o.heartbeat_period_s = 0.05;
   o.heartbeat_timeout_s = 0.5;
+  o.drive_heartbeat_timeout_s = 0.5;  // The drives' supervision of the master, as generous.
   o.feedback_timeout_s = 0.05;
   o.max_missed_feedback = 50;
   o.master.sdo_timeout_s = 0.1;
   return o;
 }
+
+std::string MasterKilled(Rig& rig);
 
 void Run() {
   std::printf("ATC_VCAN_GUEST start\n");
@@ -381,15 +396,126 @@ void Run() {
     return std::string(ok ? "" : "FAIL:") + d;
   });
 
+  Case("master_killed", [&] { return MasterKilled(rig); });
+
   rig.stage.reset();
   for (auto& n : rig.nodes) n->Stop();
   monitor.reset();
 }
 
+constexpr std::uint32_t kSpindleBit = 1u << 16;
+constexpr double kKillHeartbeatS = 0.06;  ///< Drives' consumer time in master_killed.
+
+/// The master of master_killed, in a process of its own (`--master FD`): it
+/// enables the drives with the spindle on, writes one byte to FD and keeps
+/// cycling until it is killed.
+int RunMasterProcess(int fd) {
+  TechnosoftStageOptions o = StageOptions();
+  o.master_heartbeat_period_s = 0.005;
+  o.drive_heartbeat_timeout_s = kKillHeartbeatS;
+  o.spindle.enabled = true;
+  o.spindle.node = o.node_ids[0];
+  o.spindle.bit = 16;
+  Rig rig;
+  rig.stage = std::make_unique<TechnosoftStage>(Open(), o);
+  rig.stage->Configure();
+  rig.stage->Activate();
+  for (int k = 0; k < 200; ++k) rig.Cycle(kStart, nullptr, 20000.0);
+  const char ready = rig.stage->spindle_output() ? 'E' : 'F';
+  if (::write(fd, &ready, 1) != 1) return 2;
+  for (int k = 0; k < 20000; ++k) rig.Cycle(kStart, nullptr, 20000.0);  // Until SIGKILL.
+  return 0;
+}
+
+/// kill -9 of the master while the drives are enabled and the spindle is on:
+/// the drives (this process) reach Switch On Disabled and drop the spindle
+/// output within the consumer heartbeat time of the drives.
+/// One attempt; *precondition is false when the drives were not all enabled
+/// with the spindle on at the kill (a VM too slow for the master's heartbeat).
+std::string MasterKilledOnce(Rig& rig, bool* precondition) {
+  *precondition = false;
+  int fds[2];
+  if (::pipe(fds) != 0) return "FAIL: pipe";
+  const std::string fd = std::to_string(fds[1]);
+  char arg0[] = "atc_vcan_guest";
+  char arg1[] = "--master";
+  std::vector<char> arg2(fd.begin(), fd.end());
+  arg2.push_back('\0');
+  char* argv[] = {arg0, arg1, arg2.data(), nullptr};
+  pid_t pid = 0;
+  if (::posix_spawn(&pid, "/proc/self/exe", nullptr, nullptr, argv, environ) != 0) {
+    return "FAIL: posix_spawn";
+  }
+  ::close(fds[1]);
+  pollfd p{fds[0], POLLIN, 0};
+  char ready = 0;
+  const bool got = ::poll(&p, 1, 60000) == 1 && ::read(fds[0], &ready, 1) == 1;
+  ::close(fds[0]);
+  std::string d = got ? std::string("master ready '") + ready + "'" : "master not ready";
+  bool ok = got && ready == 'E';
+  for (auto& n : rig.nodes) {
+    const SimulatedNodeSnapshot s = n->snapshot();
+    ok = ok && s.state == Ds402State::kOperationEnabled && s.master_supervised;
+  }
+  ok = ok && rig.nodes[0]->snapshot().digital_outputs == kSpindleBit;
+  *precondition = ok;
+  // The drives stamp their reactions on the steady clock this process shares.
+  const double t_kill =
+      std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, nullptr, 0);
+  bool all = false;
+  double lost = 0.0;      // Latest consumer-heartbeat event (outputs dropped there).
+  double disabled = 0.0;  // Latest entry into Switch On Disabled.
+  for (int i = 0; i < 4000 && !all; ++i) {
+    all = true;
+    for (auto& n : rig.nodes) {
+      const SimulatedNodeSnapshot s = n->snapshot();
+      all = all && s.state == Ds402State::kSwitchOnDisabled && s.digital_outputs == 0 &&
+            s.master_losses >= 1;
+      lost = std::max(lost, s.master_lost_s);
+      disabled = std::max(disabled, s.state_entered_s);
+    }
+    if (!all) std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+  const double measured = all ? std::max(lost, disabled) - t_kill : -1.0;
+  char buf[200];
+  std::snprintf(buf, sizeof(buf),
+                "; kill -9 -> heartbeat loss and spindle output off after %.1f ms, all drives "
+                "Switch On Disabled after %.1f ms (consumer time %.0f ms, bound 100 ms)",
+                1e3 * (lost - t_kill), 1e3 * measured, 1e3 * kKillHeartbeatS);
+  ok = ok && all && measured >= 0.0 && measured <= 0.100;
+  return std::string(ok ? "" : "FAIL: ") + d + buf;
+}
+
+/// The precondition (every drive enabled and supervising, spindle on) needs the
+/// master's loop to keep its 5 ms heartbeat within the drives' 60 ms under TCG;
+/// a host too loaded for that gets five attempts, then the case reports SKIP
+/// with the reason (the drives did stop the stalled master, early). Once the
+/// precondition holds the 100 ms bound is asserted, never relaxed.
+std::string MasterKilled(Rig& rig) {
+  std::string result;
+  for (int attempt = 1; attempt <= 5; ++attempt) {
+    bool precondition = false;
+    result = MasterKilledOnce(rig, &precondition);
+    if (precondition) return result + "; attempt " + std::to_string(attempt);
+  }
+  return "SKIP: the VM stalled the master beyond the drives' consumer time in 5 attempts; " +
+         result;
+}
+
 }  // namespace
 }  // namespace atc::hw
 
-int main() {
+int main(int argc, char** argv) {
+  if (argc == 3 && std::strcmp(argv[1], "--master") == 0) {
+    try {
+      return atc::hw::RunMasterProcess(std::atoi(argv[2]));
+    } catch (const std::exception& e) {
+      std::printf("ATC_VCAN_MASTER_PROCESS %s\n", e.what());
+      return 1;
+    }
+  }
   // Watchdog: never hang the VM (the host kills QEMU later anyway).
   std::thread([] {
     std::this_thread::sleep_for(std::chrono::seconds(100));

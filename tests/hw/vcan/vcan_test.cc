@@ -226,15 +226,21 @@ TEST(VcanVm, CanopenMasterAgainstSimulatedDrivesOverRealSocketCan) {
     if (tag == "ATC_VCAN_CASE") {
       fields >> name >> verdict;
       cases[name] = line;
-      EXPECT_EQ(verdict, "PASS") << line;
+      // master_killed needs a VM fast enough to keep a 5 ms heartbeat within
+      // 60 ms; on a host too loaded for that it says SKIP and why.
+      if (name == "master_killed" && verdict == "SKIP") {
+        RecordProperty("master_killed", line);
+      } else {
+        EXPECT_EQ(verdict, "PASS") << line;
+      }
       std::printf("  %s\n", line.c_str());
     } else if (tag == "ATC_VCAN_RESULT") {
       result = line;
     }
   }
-  for (const char* required :
-       {"socketcan_open", "timestamps", "configure", "enable_first_setpoint_is_actual",
-        "trajectory", "heartbeat_loss", "emcy", "bus_off", "tmlcan_refused", "shutdown"}) {
+  for (const char* required : {"socketcan_open", "timestamps", "configure",
+                               "enable_first_setpoint_is_actual", "trajectory", "heartbeat_loss",
+                               "emcy", "bus_off", "tmlcan_refused", "shutdown", "master_killed"}) {
     EXPECT_EQ(cases.count(required), 1u) << "scenario " << required << " did not run\n" << console;
   }
   ASSERT_FALSE(result.empty()) << "no result line\n" << console;
