@@ -642,6 +642,7 @@ class SimulatedDs402Node::Impl {
     }
     const std::uint32_t range = sim::ValueRangeAbort(idx, r.sub, v);
     if (range != 0) return range;
+    if (o_.ack_without_storing != 0 && idx == o_.ack_without_storing) return 0;
     WriteObject(idx, r.sub, v);
     return 0;
   }

@@ -35,17 +35,18 @@ class SupervisionTest : public ::testing::Test {
  protected:
   void SetUp() override { Build(Options()); }
 
-  void Build(const TechnosoftStageOptions& options) {
+  void Build(const TechnosoftStageOptions& options, std::uint16_t node2_ignores = 0) {
     stage_.reset();
     nodes_.clear();
     monitor_.reset();
     bus_ = std::make_unique<InProcessCanBus>();
     for (int i = 0; i < 3; ++i) {
       const auto k = static_cast<std::size_t>(i);
+      SimulatedDs402NodeOptions n = SimulatedDs402NodeOptions::ForAxis(
+          options.node_ids[k], options.scaling[k], {0.002, 877.5, 2.0e4}, kStart[i]);
+      if (i == 1) n.ack_without_storing = node2_ignores;
       nodes_.push_back(std::make_unique<SimulatedDs402Node>(
-          bus_->CreateEndpoint("node" + std::to_string(i)),
-          SimulatedDs402NodeOptions::ForAxis(options.node_ids[k], options.scaling[k],
-                                             {0.002, 877.5, 2.0e4}, kStart[i])));
+          bus_->CreateEndpoint("node" + std::to_string(i)), n));
       nodes_.back()->Start();
     }
     monitor_ = std::make_unique<testing::FakeResponder>(bus_->CreateEndpoint("monitor"), nullptr);
@@ -143,6 +144,28 @@ TEST_F(SupervisionTest, ConfigureWritesAndReadsBackTheSupervisionObjects) {
   // The master's heartbeat runs, so every drive supervises it.
   for (std::size_t i = 0; i < 3; ++i) {
     EXPECT_TRUE(WaitForNode(i, [](const SimulatedNodeSnapshot& s) { return s.master_supervised; }));
+  }
+}
+
+TEST_F(SupervisionTest, ConfigureRefusesADriveThatDoesNotKeepWhatWasWritten) {
+  for (const auto& [index, name] :
+       {std::pair<std::uint16_t, const char*>{0x6007, "0x6007 abort connection option code"},
+        {0x1016, "0x1016:01 consumer heartbeat"},
+        {0x605E, "0x605E fault reaction option code"},
+        {0x6085, "0x6085 quick stop deceleration"}}) {
+    SCOPED_TRACE(name);
+    TechnosoftStageOptions o = Options();
+    o.quick_stop_decel_mm_per_s2 = 1.0e4;  // Differs from the drive's default.
+    Build(o, index);                       // Node 2 acknowledges the write but keeps its default.
+    try {
+      stage_->Configure();
+      FAIL() << "expected a throw";
+    } catch (const atc::Error& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string("node 2: ") + name + " read-back = "),
+                std::string::npos)
+          << e.what();
+    }
+    EXPECT_FALSE(stage_->configured());
   }
 }
 

@@ -70,6 +70,9 @@ struct SimulatedDs402NodeOptions {
   std::uint32_t following_error_window_counts{267};  ///< 0x6065 default (10 mm at 26.7 counts/mm).
   double boot_time_s{0.005};           ///< From power-on or reset to the boot-up message.
   double tmlcan_frame_period_s{0.01};  ///< 29-bit chatter of the TMLCAN variant.
+  /// An object the node acknowledges on download but does not store (0: none),
+  /// playing a firmware that ignores it: a master must read back what it wrote.
+  std::uint16_t ack_without_storing{0};
   /// The node's clock in seconds; empty: the steady clock. Tests pass a manual
   /// clock to assert on simulated time (the thread still polls every 2 ms).
   std::function<double()> clock{};
