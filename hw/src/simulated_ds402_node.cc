@@ -13,6 +13,9 @@
 #include "atc/common/error.h"
 #include "atc/hw/axis_units.h"
 
+#include "simulated_ds402_od.h"
+#include "simulated_ds402_supervision.h"
+
 namespace atc::hw {
 
 using canopen::NmtCommand;
@@ -54,67 +57,19 @@ double SteadyNow() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-enum class OdType : std::uint8_t { kU8, kI8, kU16, kI16, kU32, kI32, kString };
-
-int TypeSize(OdType t) {
-  switch (t) {
-    case OdType::kU8:
-    case OdType::kI8:
-      return 1;
-    case OdType::kU16:
-    case OdType::kI16:
-      return 2;
-    case OdType::kU32:
-    case OdType::kI32:
-      return 4;
-    case OdType::kString:
-      return 0;
-  }
-  return 0;
-}
-
-std::int64_t DecodeValue(OdType t, const std::uint8_t* d) {
-  switch (t) {
-    case OdType::kU8:
-      return d[0];
-    case OdType::kI8:
-      return static_cast<std::int8_t>(d[0]);
-    case OdType::kU16:
-      return canopen::GetU16(d);
-    case OdType::kI16:
-      return static_cast<std::int16_t>(canopen::GetU16(d));
-    case OdType::kU32:
-      return canopen::GetU32(d);
-    case OdType::kI32:
-      return static_cast<std::int32_t>(canopen::GetU32(d));
-    case OdType::kString:
-      return 0;
-  }
-  return 0;
-}
-
-void EncodeValue(std::int64_t v, int size, std::uint8_t* d) {
-  const auto u = static_cast<std::uint64_t>(v);
-  for (int i = 0; i < size; ++i) d[i] = static_cast<std::uint8_t>(u >> (8 * i));
-}
-
-struct OdEntry {
-  OdType type{OdType::kU8};
-  bool writable{false};
-  bool readable{true};
-  bool mappable{false};
-  std::int64_t value{0};
-  std::string text;
-};
-
-constexpr std::uint32_t Key(std::uint16_t index, std::uint8_t sub) {
-  return (static_cast<std::uint32_t>(index) << 8) | sub;
-}
+using sim::DecodeValue;
+using sim::EncodeValue;
+using sim::Key;
+using sim::OdEntry;
+using sim::OdType;
+using sim::TypeSize;
 
 }  // namespace
 
 class SimulatedDs402Node::Impl {
  public:
+  double Now() const { return o_.clock ? o_.clock() : SteadyNow(); }
+
   Impl(std::unique_ptr<CanTransport> transport, const SimulatedDs402NodeOptions& o)
       : o_(o), transport_(std::move(transport)), motor_(o.dynamics, o.initial_position_counts) {
     ResetApplication();
@@ -126,7 +81,7 @@ class SimulatedDs402Node::Impl {
     std::lock_guard<std::mutex> lock(mu_);
     if (thread_.joinable()) return;
     stop_ = false;
-    PowerOnLocked(SteadyNow());
+    PowerOnLocked(Now());
     thread_ = std::thread([this] { Run(); });
   }
 
@@ -170,6 +125,14 @@ class SimulatedDs402Node::Impl {
     s.interpolation_period_value = static_cast<std::uint8_t>(Get(0x60C2, 1));
     s.interpolation_period_index = static_cast<std::int8_t>(Get(0x60C2, 2));
     s.muted = muted_;
+    s.clock_s = timers_s_;
+    s.digital_outputs = sim::EffectiveOutputs(static_cast<std::uint32_t>(Get(0x60FE, 1)),
+                                              static_cast<std::uint32_t>(Get(0x60FE, 2)));
+    s.consumer_entry = static_cast<std::uint32_t>(Get(0x1016, 1));
+    s.master_supervised = consumer_.running() && !consumer_.lost();
+    s.master_heartbeat_s = consumer_.last_heartbeat_s();
+    s.master_losses = consumer_.losses();
+    s.master_lost_s = consumer_.lost_at_s();
     return s;
   }
 
@@ -209,6 +172,9 @@ class SimulatedDs402Node::Impl {
     Add(0x1001, 0, OdType::kU8, false, 0);
     AddString(0x1008, o_.device_name);
     AddString(0x100A, o_.firmware);
+    Add(0x1016, 0, OdType::kU8, false, 1);
+    Add(0x1016, 1, OdType::kU32, true, 0);
+    consumer_.Configure(0);
     Add(0x1017, 0, OdType::kU16, true, 0);
     Add(0x1018, 0, OdType::kU8, false, 4);
     Add(0x1018, 1, OdType::kU32, false, o_.vendor_id);
@@ -255,7 +221,15 @@ class SimulatedDs402Node::Impl {
     ResetCommunicationObjects();
     Add(0x6040, 0, OdType::kU16, true, 0, true);
     Add(0x6041, 0, OdType::kU16, false, 0, true);
+    Add(0x6007, 0, OdType::kI16, true, 0);
     Add(0x605A, 0, OdType::kI16, true, o_.quick_stop_option);
+    Add(0x605B, 0, OdType::kI16, true, 0);
+    Add(0x605C, 0, OdType::kI16, true, 1);
+    Add(0x605E, 0, OdType::kI16, true, 0);
+    Add(0x6085, 0, OdType::kU32, true, std::llround(o_.dynamics.max_acceleration));
+    Add(0x60FE, 0, OdType::kU8, false, 2);
+    Add(0x60FE, 1, OdType::kU32, true, 0, true);
+    Add(0x60FE, 2, OdType::kU32, true, 0);
     Add(0x6060, 0, OdType::kI8, true, 0, true);
     Add(0x6061, 0, OdType::kI8, false, 0, true);
     Add(0x6063, 0, OdType::kI32, false, 0, true);
@@ -303,9 +277,11 @@ class SimulatedDs402Node::Impl {
       double wait = 0.002;
       {
         std::lock_guard<std::mutex> lock(mu_);
-        const double now = SteadyNow();
+        const double now = Now();
+        now_ = now;
         ProcessRequestsLocked(now);
         TimersLocked(now);
+        timers_s_ = now;
         if (booting_) wait = std::min(wait, std::max(0.0, boot_due_ - now));
       }
       transport_->WaitReadable(wait);
@@ -315,7 +291,8 @@ class SimulatedDs402Node::Impl {
         ++snap_.frames_received;
         if (muted_ || booting_ || f.error) continue;
         if (o_.protocol == SimulatedDs402NodeOptions::Protocol::kTmlcan) continue;
-        Handle(f, SteadyNow());
+        now_ = Now();
+        Handle(f, now_);
       }
     }
   }
@@ -354,6 +331,7 @@ class SimulatedDs402Node::Impl {
       }
       return;
     }
+    SuperviseLocked(now);
     const double hb_period = static_cast<double>(Get(0x1017, 0)) * 1e-3;
     if (hb_period > 0.0 && now >= next_heartbeat_) {
       if (!muted_) Send(canopen::EncodeHeartbeat(o_.node_id, nmt_));
@@ -382,6 +360,7 @@ class SimulatedDs402Node::Impl {
 
   // ---------------- frame handling ----------------
   void Handle(const CanFrame& f, double now) {
+    if (consumer_.OnFrame(f, now)) return;
     NmtCommand cmd;
     std::uint8_t target = 0;
     if (canopen::DecodeNmt(f, &cmd, &target)) {
@@ -390,7 +369,7 @@ class SimulatedDs402Node::Impl {
     }
     if (f.extended || f.rtr) return;
     if (canopen::IsSync(f)) {
-      if (nmt_ == NmtState::kOperational) OnSync();
+      if (nmt_ == NmtState::kOperational) OnSync(now);
       return;
     }
     canopen::SdoRequest req;
@@ -661,12 +640,9 @@ class SimulatedDs402Node::Impl {
         if (a != 0) return a;
       }
     }
-    if (idx == 0x6060 && !(v == 1 || v == 3 || v == 6 || v == 7 || v == 8 || v == 9 || v == 10)) {
-      return canopen::kSdoAbortInvalidValue;
-    }
-    if (idx == 0x60C2 && r.sub == 1 && v < 1) return canopen::kSdoAbortValueLow;
-    if (idx == 0x60C2 && r.sub == 2 && (v < -6 || v > -1)) return canopen::kSdoAbortInvalidValue;
-    if (idx == 0x605A && (v < 0 || v > 8)) return canopen::kSdoAbortInvalidValue;
+    const std::uint32_t range = sim::ValueRangeAbort(idx, r.sub, v);
+    if (range != 0) return range;
+    if (o_.ack_without_storing != 0 && idx == o_.ack_without_storing) return 0;
     WriteObject(idx, r.sub, v);
     return 0;
   }
@@ -676,6 +652,7 @@ class SimulatedDs402Node::Impl {
     Set(index, sub, v);
     if (index == 0x6040) ApplyControlword(static_cast<std::uint16_t>(v));
     if (index == 0x6060) Set(0x6061, 0, v);
+    if (index == 0x1016 && sub == 1) consumer_.Configure(static_cast<std::uint32_t>(v));
     if ((index >= 0x1800 && index <= 0x1803) && sub == 1) {
       tpdo_[static_cast<std::size_t>(index - 0x1800)] = TpdoRuntime{};
     }
@@ -707,6 +684,11 @@ class SimulatedDs402Node::Impl {
     if (next == S::kOperationEnabled && state_ != S::kOperationEnabled) {
       awaiting_first_target_ = true;
       snap_.position_at_enable_counts = static_cast<std::int32_t>(std::lround(motor_.position()));
+    }
+    if (next != state_) snap_.state_entered_s = now_;
+    // Outputs drop with a quick stop or a fault (the spindle enable is wired to one).
+    if (next == S::kQuickStopActive || next == S::kFaultReactionActive || next == S::kFault) {
+      Set(0x60FE, 1, 0);
     }
     state_ = next;
     UpdateFeedbackObjects();
@@ -795,8 +777,9 @@ class SimulatedDs402Node::Impl {
     return p > 0.0 ? p : 1e-3;
   }
 
-  void OnSync() {
+  void OnSync(double now) {
     ++snap_.syncs;
+    last_sync_s_ = now;
     for (int n = 1; n <= canopen::kMaxPdos; ++n) {
       if (rpdo_[static_cast<std::size_t>(n - 1)].pending) ApplyRpdo(n);
     }
@@ -827,7 +810,7 @@ class SimulatedDs402Node::Impl {
         motor_.Brake(dt);
       }
     } else if (state_ == S::kQuickStopActive) {
-      motor_.Brake(dt);
+      motor_.Brake(dt, QuickStopDeceleration());
       if (motor_.velocity() == 0.0 && !QuickStopStays()) EnterState(S::kSwitchOnDisabled);  // 12
     } else {
       motor_.Stop();
@@ -842,6 +825,54 @@ class SimulatedDs402Node::Impl {
         rt.sync_counter = 0;
         SendTpdo(n);
       }
+    }
+  }
+
+  double QuickStopDeceleration() const { return static_cast<double>(Get(0x6085, 0)); }
+
+  /// Consumer heartbeat and the quick stop that runs without SYNC.
+  void SuperviseLocked(double now) {
+    if (consumer_.Expired(now)) OnMasterLost();
+    // A quick stop (e.g. after the master vanished) brakes on the node's own
+    // clock once the SYNCs stop: a real drive does not need them to stop.
+    if (state_ == S::kQuickStopActive && now - last_sync_s_ > 3.0 * InterpolationPeriod()) {
+      const double from = std::max(last_sync_s_, last_free_brake_s_);
+      motor_.Brake(std::max(0.0, now - from), QuickStopDeceleration());
+      last_free_brake_s_ = now;
+      if (motor_.velocity() == 0.0 && !QuickStopStays()) EnterState(S::kSwitchOnDisabled);  // 12
+      UpdateFeedbackObjects();
+    }
+  }
+
+  /// The master's heartbeat stopped: EMCY, the 0x6007 action, outputs off.
+  void OnMasterLost() {
+    Set(0x60FE, 1, 0);
+    const sim::AbortConnectionAction action = sim::DecodeAbortConnectionOption(Get(0x6007, 0));
+    if (action == sim::AbortConnectionAction::kFault) {
+      RaiseFault(sim::kEmcyHeartbeatLost, false);
+      return;
+    }
+    Set(0x1001, 0, 0x11);  // Generic + communication error.
+    canopen::EmcyMessage m;
+    m.node = o_.node_id;
+    m.code = sim::kEmcyHeartbeatLost;
+    m.error_register = 0x11;
+    Send(canopen::EncodeEmcy(m));
+    ++snap_.emcys;
+    snap_.last_emcy_code = m.code;
+    std::uint16_t command = controlword::kEnableOperation;
+    if (action == sim::AbortConnectionAction::kDisableVoltage)
+      command = controlword::kDisableVoltage;
+    if (action == sim::AbortConnectionAction::kQuickStop) command = controlword::kQuickStop;
+    if (action == sim::AbortConnectionAction::kNone) return;
+    // The stored controlword becomes the command too, so that a stale RPDO
+    // value re-applied at a later SYNC cannot undo the reaction.
+    Set(0x6040, 0, command);
+    last_free_brake_s_ = now_;
+    ApplyControlword(command);
+    if (state_ == S::kSwitchOnDisabled || state_ == S::kSwitchedOn ||
+        state_ == S::kReadyToSwitchOn) {
+      motor_.Stop();
     }
   }
 
@@ -888,6 +919,11 @@ class SimulatedDs402Node::Impl {
   bool pending_fault_persistent_{false};
   bool pending_power_cycle_{false};
   SimulatedNodeSnapshot snap_{};
+  sim::HeartbeatConsumer consumer_;
+  double now_{0.0};
+  double timers_s_{0.0};
+  double last_sync_s_{0.0};
+  double last_free_brake_s_{0.0};
 };
 
 SimulatedDs402Node::SimulatedDs402Node(std::unique_ptr<CanTransport> transport,
