@@ -1,25 +1,21 @@
-// atc experiment CONFIG --out DIR [--resume]: the whole simulated foam-block
-// experiment with a progress bar, a summary table beside the paper's, and the
-// report. Ctrl-C keeps the finished trials in DIR; --resume skips them.
+// atc experiment CONFIG --out DIR [--jobs N] [--shard K/N] [--resume]: the
+// whole simulated foam-block experiment (or one shard of it) on N threads,
+// with a progress line, a summary table beside the paper's, and the report.
+// Ctrl-C keeps the finished trials in DIR; --resume runs the others.
 #include <atomic>
 #include <chrono>
-#include <cmath>
 #include <csignal>
 #include <cstdio>
-#include <filesystem>
-#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "atc/common/error.h"
-#include "atc/datasets/reference_tables.h"
 #include "atc/experiment/experiment.h"
+#include "atc/experiment/runner.h"
 
 #include "command.h"
-
-#ifdef ATC_HAVE_REPORTS
-#include "atc/reports/report.h"
-#endif
+#include "experiment_summary.h"
 
 namespace atc::app {
 namespace {
@@ -32,92 +28,83 @@ struct ExperimentArgs {
   std::string out;
   bool resume = false;
   bool no_report = false;
+  int jobs = 0;               ///< 0: the number of cores.
+  std::string shard;          ///< "K/N"; empty: the whole experiment.
   std::string reference_dir;  ///< Empty: the tables compiled into atc_datasets.
 };
 
-// Mean rms per (geometry, mode) of the paper's tables: from --reference when
-// given, else the copies compiled into atc_datasets.
-std::map<std::string, double> PaperMeans(const std::string& dir) {
-  std::map<std::string, double> out;
-  for (const char* geometry : {"cuboid", "half_sphere"}) {
-    const datasets::ReferenceTable table =
-        dir.empty() ? datasets::PaperReferenceTable(geometry)
-                    : datasets::ReadReferenceTable(std::filesystem::path(dir) /
-                                                   datasets::ReferenceTableFileName(geometry));
-    std::map<std::string, std::pair<double, int>> acc;
-    for (const auto& row : table.rows) {
-      acc[row.mode].first += row.rms_mm;
-      acc[row.mode].second += 1;
+// One line on stderr, rewritten in place: every job's trials summed. The ETA
+// counts only the trials finished in this process (kept ones took no time).
+class ProgressLine {
+ public:
+  explicit ProgressLine(std::string prefix) : prefix_(std::move(prefix)) {}
+  void operator()(const experiment::RunProgress& p) {
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const int ran = p.done - p.kept;
+    const int width = 30;
+    const int filled = p.total > 0 ? width * p.done / p.total : width;
+    std::string bar(static_cast<std::size_t>(filled), '#');
+    bar.resize(width, '.');
+    char eta[32] = "?";
+    if (ran > 0) std::snprintf(eta, sizeof(eta), "%.0f s", elapsed / ran * (p.total - p.done));
+    if (p.done == p.total) std::snprintf(eta, sizeof(eta), "0 s");
+    std::string last;
+    if (p.last != nullptr) {
+      char buf[128];
+      std::snprintf(buf, sizeof(buf), " (last: %s %s %d rms %.3f mm, %.1f s)",
+                    p.last->geometry.c_str(), p.last->mode.c_str(), p.last->trial, p.last->rms_mm,
+                    p.last->wall_time_s);
+      last = buf;
     }
-    for (const auto& [mode, v] : acc) out[std::string(geometry) + "/" + mode] = v.first / v.second;
+    std::fprintf(
+        stderr,
+        "\r%s[%s] %d/%d trials (%d kept), %d of %d jobs running, elapsed %.0f s, ETA %s%s   ",
+        prefix_.c_str(), bar.c_str(), p.done, p.total, p.kept, p.running, p.jobs, elapsed, eta,
+        last.c_str());
+    std::fflush(stderr);
   }
-  return out;
-}
+
+ private:
+  std::string prefix_;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
 
 void RunExperimentCommand(const ExperimentArgs& args) {
   const experiment::ExperimentConfig config = experiment::LoadExperimentConfig(args.config);
+  experiment::RunnerOptions options;
+  options.jobs = args.jobs;
+  options.resume = args.resume;
+  if (!args.shard.empty()) options.shard = experiment::ParseShard(args.shard);
+  options.Validate();
+  const std::size_t total = experiment::ShardTrials(config, options.shard).size();
+  const std::string prefix =
+      options.shard.IsWhole() ? "" : "shard " + experiment::ToString(options.shard) + " ";
+  std::fprintf(stderr, "experiment '%s': %s%zu trials on up to %d jobs -> %s\n",
+               config.name.c_str(), prefix.c_str(), total, experiment::ResolveJobs(options.jobs),
+               args.out.c_str());
   g_stop = false;
   std::signal(SIGINT, OnSigint);
   std::signal(SIGTERM, OnSigint);
-  const auto start = std::chrono::steady_clock::now();
-  const int total =
-      static_cast<int>(config.geometries.size() * config.modes.size()) * config.trials;
-  std::fprintf(stderr, "experiment '%s': %d trials -> %s\n", config.name.c_str(), total,
-               args.out.c_str());
-  auto progress = [&](int done, int all, const experiment::TrialResult& last) {
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const double remaining = done > 0 ? elapsed / done * (all - done) : 0.0;
-    const int width = 30;
-    const int filled = all > 0 ? width * done / all : width;
-    std::string bar(static_cast<std::size_t>(filled), '#');
-    bar.resize(width, '.');
-    std::fprintf(
-        stderr,
-        "\r[%s] %d/%d trials, elapsed %.0f s, remaining ~%.0f s (last: %s %s %d rms %.3f mm)   ",
-        bar.c_str(), done, all, elapsed, remaining, last.geometry.c_str(), last.mode.c_str(),
-        last.trial, last.rms_mm);
-    std::fflush(stderr);
-  };
-  const auto results = experiment::RunExperiment(config, args.out, args.resume, progress, &g_stop);
+  ProgressLine line(prefix);
+  const auto results = experiment::RunExperiment(
+      config, args.out, options, [&line](const experiment::RunProgress& p) { line(p); }, &g_stop);
   std::fprintf(stderr, "\n");
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
-  if (g_stop.load()) {
-    std::fprintf(stderr, "interrupted: %zu trials kept in %s; rerun with --resume\n",
-                 results.size(), args.out.c_str());
+  if (results.size() < total) {
+    std::fprintf(stderr, "interrupted: %zu of %zu trials kept in %s; rerun with --resume\n",
+                 results.size(), total, args.out.c_str());
     throw WorkFailed("interrupted");
   }
-
-  // Summary: per trial, then mean rms per geometry and mode beside the paper.
-  std::printf("%-12s %-5s %-4s %6s %8s %8s %8s %8s\n", "geometry", "trial", "mode", "n", "rms_mm",
-              "var_mm2", "min_mm", "max_mm");
-  std::map<std::string, std::pair<double, int>> means;
-  for (const auto& r : results) {
-    std::printf("%-12s %-5d %-4s %6zu %8.3f %8.3f %8.3f %8.3f\n", r.geometry.c_str(), r.trial,
-                r.mode.c_str(), r.n, r.rms_mm, r.var_mm2, r.min_mm, r.max_mm);
-    auto& m = means[r.geometry + "/" + r.mode];
-    m.first += r.rms_mm;
-    m.second += 1;
+  if (!options.shard.IsWhole()) {
+    // A slice's means are not the experiment's: tables and report come with atc merge.
+    std::printf(
+        "shard %s: %zu trials in %s; combine every shard with: atc merge DIR... --out DIR\n",
+        experiment::ToString(options.shard).c_str(), results.size(), args.out.c_str());
+    return;
   }
-  const auto paper = PaperMeans(args.reference_dir);
-  std::printf("\n%-18s %10s %10s %8s\n", "geometry/mode", "ours_rms", "paper_rms", "diff");
-  for (const auto& [key, v] : means) {
-    const double ours = v.first / v.second;
-    const auto it = paper.find(key);
-    if (it != paper.end()) {
-      std::printf("%-18s %10.3f %10.3f %+8.3f\n", key.c_str(), ours, it->second, ours - it->second);
-    } else {
-      std::printf("%-18s %10.3f %10s %8s\n", key.c_str(), ours, "-", "-");
-    }
-  }
-#ifdef ATC_HAVE_REPORTS
-  if (!args.no_report) {
-    reports::GenerateReport(args.out);
-    std::printf("\nreport: %s/report.html\n", args.out.c_str());
-  }
-#endif
-  std::printf("results: %s/results.json\n", args.out.c_str());
+  FinishExperiment(results, args.out, args.reference_dir, args.no_report);
 }
 
 void Setup(CLI::App& root) {
@@ -133,6 +120,23 @@ void Setup(CLI::App& root) {
       ->required();
   cmd->add_flag("--resume", args->resume, "Keep the finished trials found in --out");
   cmd->add_flag("--no-report", args->no_report, "Do not write the report");
+  cmd->add_option("--jobs", args->jobs,
+                  "Trials run at once (threads); default: the number of cores. Results do not "
+                  "depend on it")
+      ->check(CLI::Range(1, experiment::RunnerOptions::kMaxJobs));
+  cmd->add_option("--shard", args->shard,
+                  "Run only the K-th of N slices of the trials (1 <= K <= N), e.g. one Slurm "
+                  "array task; combine the shard directories with atc merge")
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            try {
+              experiment::ParseShard(text);
+            } catch (const Error& e) {
+              return e.what();
+            }
+            return "";
+          },
+          "K/N"));
   cmd->add_option("--reference", args->reference_dir,
                   "Folder with reference tables (table1_cuboid.csv, table2_half_sphere.csv); "
                   "default: the paper's, compiled in");

@@ -604,23 +604,10 @@ void WriteResults(const ExperimentConfig& config, const std::vector<TrialResult>
   WriteFileAtomically(out_dir / "results.json", j.dump(2) + "\n");
 }
 
-std::vector<TrialResult> RunExperiment(const ExperimentConfig& config,
-                                       const std::filesystem::path& out_dir, bool resume,
-                                       const Progress& progress, std::atomic<bool>* stop) {
-  config.Validate();
-  struct Job {
-    std::string geometry;
-    control::Mode mode;
-    int trial;
-  };
-  std::vector<Job> jobs;
-  for (const auto& g : config.geometries) {
-    for (int t = 1; t <= config.trials; ++t) {
-      for (auto m : config.modes) jobs.push_back({g, m, t});
-    }
-  }
+std::vector<TrialResult> ReadFinishedTrials(const ExperimentConfig& config,
+                                            const std::filesystem::path& out_dir) {
   std::vector<TrialResult> done;
-  if (resume && std::filesystem::exists(out_dir / "results.json")) {
+  if (std::filesystem::exists(out_dir / "results.json")) {
     const std::filesystem::path path = out_dir / "results.json";
     const std::string src = path.string();
     const json old = ParseExternalJson<json>(ReadFileToString(path), src, "cannot resume");
@@ -672,52 +659,6 @@ std::vector<TrialResult> RunExperiment(const ExperimentConfig& config,
       ATC_THROW_UNLESS(false, src << ": cannot resume: " << e.what());
     }
   }
-  auto is_done = [&](const Job& j) {
-    for (const auto& r : done) {
-      if (r.geometry == j.geometry && r.mode == control::ToString(j.mode) && r.trial == j.trial) {
-        return true;
-      }
-    }
-    return false;
-  };
-  std::vector<Job> todo;
-  for (const auto& j : jobs) {
-    if (!is_done(j)) todo.push_back(j);
-  }
-  const int total = static_cast<int>(jobs.size());
-  std::mutex mu;
-  std::size_t next = 0;
-  std::string first_error;
-  auto worker = [&] {
-    for (;;) {
-      Job job;
-      {
-        std::lock_guard<std::mutex> lock(mu);
-        if (next >= todo.size() || !first_error.empty() || (stop != nullptr && stop->load()))
-          return;
-        job = todo[next++];
-      }
-      try {
-        TrialResult r = RunTrial(config, job.geometry, job.mode, job.trial, out_dir);
-        std::lock_guard<std::mutex> lock(mu);
-        done.push_back(r);
-        std::sort(done.begin(), done.end(), [](const TrialResult& a, const TrialResult& b) {
-          return std::tie(a.geometry, a.trial, a.mode) < std::tie(b.geometry, b.trial, b.mode);
-        });
-        WriteResults(config, done, out_dir);
-        if (progress) progress(static_cast<int>(done.size()), total, r);
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> lock(mu);
-        if (first_error.empty()) first_error = e.what();
-      }
-    }
-  };
-  const unsigned threads = std::max(1u, std::min(std::thread::hardware_concurrency(), 8u));
-  std::vector<std::thread> pool;
-  for (unsigned i = 0; i < threads; ++i) pool.emplace_back(worker);
-  for (auto& th : pool) th.join();
-  ATC_THROW_UNLESS(first_error.empty(), first_error);
-  WriteResults(config, done, out_dir);
   return done;
 }
 

@@ -108,11 +108,19 @@ using Progress = std::function<void(int done, int total, const TrialResult& last
 /// Runs every trial (in parallel on the available cores), rewriting
 /// results.json after each. With `resume`, trials present in an existing
 /// results.json (same geometry, mode, trial and seed) are kept and skipped.
-/// `stop` (optional) ends the run early after the trials in flight.
+/// `stop` (optional) ends the run early after the trials in flight. The
+/// overload with RunnerOptions (runner.h) also takes --jobs and --shard.
 /// @throws atc::Error on failure.
 std::vector<TrialResult> RunExperiment(const ExperimentConfig& config,
                                        const std::filesystem::path& out_dir, bool resume,
                                        const Progress& progress, std::atomic<bool>* stop);
+
+/// The trials of out_dir/results.json that this config would run the same way
+/// (same geometry, mode, trial and seed); none when there is no results.json.
+/// @throws atc::Error naming the file when it is corrupt or was written with
+/// another config.
+std::vector<TrialResult> ReadFinishedTrials(const ExperimentConfig& config,
+                                            const std::filesystem::path& out_dir);
 
 /// Writes results.json atomically.
 void WriteResults(const ExperimentConfig& config, const std::vector<TrialResult>& trials,
