@@ -63,20 +63,21 @@ void CheckKeptTrials(const std::vector<TrialResult>& kept, const std::vector<Tri
   }
 }
 
-// The directory's state before any trial runs: results.json with the kept
-// trials only, and the shard marker (none for a whole run).
+// The directory's state before any trial runs: the shard marker (none for a
+// whole run), then results.json with the kept trials only. The marker comes
+// first: a shard killed between the two writes still resumes as itself.
 void PrepareRunDirectory(const ExperimentConfig& config, const std::vector<TrialResult>& kept,
                          const fs::path& out_dir, const Shard& shard, std::size_t slice_size) {
-  WriteResults(config, kept, out_dir);
   const fs::path marker = out_dir / kShardFileName;
   if (shard.IsWhole()) {
     std::error_code ec;
     fs::remove(marker, ec);
     ATC_THROW_UNLESS(!ec, marker.string() << ": cannot remove: " << ec.message());
-    return;
+  } else {
+    const json j = {{"index", shard.index}, {"count", shard.count}, {"trials", slice_size}};
+    WriteFileAtomically(marker, j.dump(2) + "\n");
   }
-  const json j = {{"index", shard.index}, {"count", shard.count}, {"trials", slice_size}};
-  WriteFileAtomically(marker, j.dump(2) + "\n");
+  WriteResults(config, kept, out_dir);
 }
 
 }  // namespace
