@@ -26,3 +26,11 @@ atc_target_warnings(atc)
 if(TARGET atc_reports)
   target_compile_definitions(atc PRIVATE ATC_HAVE_REPORTS=1)
 endif()
+# mpirun -n N atc experiment ...: the trials over the ranks (app/mpi_experiment.cc);
+# OpenMPI's C API, which PCL's Debian packages already pull in.
+option(ATC_WITH_MPI "Distribute atc experiment over MPI ranks" ON)
+if(ATC_WITH_MPI)
+  find_package(MPI REQUIRED COMPONENTS C)
+  target_link_libraries(atc PRIVATE MPI::MPI_C)
+  target_compile_definitions(atc PRIVATE ATC_HAVE_MPI=1)
+endif()

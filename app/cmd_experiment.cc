@@ -16,6 +16,7 @@
 
 #include "command.h"
 #include "experiment_summary.h"
+#include "mpi_experiment.h"
 
 namespace atc::app {
 namespace {
@@ -77,6 +78,16 @@ void RunExperimentCommand(const ExperimentArgs& args) {
   options.resume = args.resume;
   if (!args.shard.empty()) options.shard = experiment::ParseShard(args.shard);
   options.Validate();
+  if (LauncherWorldSize() > 1) {
+    // Under mpirun the ranks are the parallelism: one trial per rank unless --jobs says more.
+    if (options.jobs == 0) options.jobs = 1;
+    g_stop = false;
+    std::signal(SIGINT, OnSigint);
+    std::signal(SIGTERM, OnSigint);
+    const auto merged = RunExperimentOnRanks(config, args.out, options, &g_stop);
+    if (merged) FinishExperiment(*merged, args.out, args.reference_dir, args.no_report);
+    return;
+  }
   const std::size_t total = experiment::ShardTrials(config, options.shard).size();
   const std::string prefix =
       options.shard.IsWhole() ? "" : "shard " + experiment::ToString(options.shard) + " ";

@@ -9,6 +9,14 @@ find_package(nlohmann_json REQUIRED)
 file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
 foreach(_file ${_tests})
   get_filename_component(_name ${_file} NAME_WE)
+  # The mpirun tests (label mpi) need atc built with MPI.
+  set(_props "")
+  if(_name MATCHES "_mpi_")
+    if(NOT ATC_WITH_MPI)
+      continue()
+    endif()
+    set(_props PROPERTIES LABELS mpi)
+  endif()
   set(_exe app_${_name})
   add_executable(${_exe} ${_file})
   target_link_libraries(${_exe} PRIVATE atc_app_config atc_test_utils nlohmann_json::nlohmann_json
@@ -24,5 +32,6 @@ foreach(_file ${_tests})
   gtest_discover_tests(${_exe}
     TEST_PREFIX "app/${_name}."
     DISCOVERY_MODE PRE_TEST
-    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    ${_props})
 endforeach()
