@@ -1,19 +1,30 @@
 // `atc doctor`: the CAN bus-load budget of a stage configuration and, when a
 // CAN interface is given, a probe of that interface (bus state, live nodes,
 // optionally the identification of the configured drives). Without an
-// interface it needs no hardware.
+// interface it needs no hardware. `--stage` takes a stage config
+// (app/stage_config.h) or a run config (app/run_config.h, recognised by its
+// "constraints" key): then its stage config (or the defaults), its CAN
+// interface, its loop period against the SYNC period and its calibration file
+// are checked.
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
+#include "atc/calibration/calibration_file.h"
 #include "atc/common/error.h"
+#include "atc/common/external_json.h"
+#include "atc/common/file_io.h"
 #include "atc/hw/bus_load.h"
 #include "atc/hw/canopen_master.h"
 #include "atc/hw/socketcan_transport.h"
 #include "atc/hw/technosoft_stage.h"
 
 #include "command.h"
+#include "run_config.h"
 #include "stage_config.h"
 
 namespace atc::app {
@@ -75,9 +86,51 @@ bool Probe(const StageConfig& config, const DoctorArgs& args) {
   return ok;
 }
 
+// A run config names its stage config (relative to itself) and calibration;
+// both are read and checked here as `atc run` would before enabling anything.
+StageConfig ReadRunConfigStage(const std::string& path) {
+  const RunConfig run = ReadRunConfig(path);
+  const std::filesystem::path base = std::filesystem::path(path).parent_path();
+  auto rel = [&](const std::string& p) {
+    return std::filesystem::path(p).is_absolute() ? std::filesystem::path(p) : base / p;
+  };
+  StageConfig stage = run.stage_config ? ReadStageConfig(rel(*run.stage_config)) : StageConfig{};
+  std::printf("run config %s: motors %s, stage config %s\n", path.c_str(),
+              run.motors == MotorBackend::kSim ? "sim" : ("socketcan:" + run.can_interface).c_str(),
+              stage.source.c_str());
+  if (run.motors == MotorBackend::kSocketCan) {
+    stage.can_interface = run.can_interface;
+    CheckLoopMatchesSync(run, stage.options.sync_period_s, stage.source);
+    std::printf("loop period %.3f ms = SYNC period: OK\n", 1e3 * run.period_s);
+  }
+  if (run.calibration) {
+    const auto cal = calibration::ReadCalibrationFile(rel(*run.calibration));
+    std::printf(
+        "calibration %s: OK (registration rms %.3f mm, pivot rms %.3f mm, burr radius %.3f mm, "
+        "homing offsets [%.3f %.3f %.3f] mm)\n",
+        rel(*run.calibration).string().c_str(), cal.registration_rms_mm, cal.pivot_rms_mm,
+        cal.burr_radius_mm, cal.homing_offsets_mm.x(), cal.homing_offsets_mm.y(),
+        cal.homing_offsets_mm.z());
+  } else {
+    std::printf("calibration: none (atc run refuses a CAN stage without one)\n");
+  }
+  return stage;
+}
+
+bool IsRunConfig(const std::string& path) {
+  // Malformed JSON is reported by the stage config reader.
+  try {
+    const auto j = ParseExternalJson<nlohmann::json>(ReadFileToString(path), path);
+    return j.is_object() && j.contains("constraints");
+  } catch (const atc::Error&) {
+    return false;
+  }
+}
+
 void Run(const DoctorArgs& args) {
-  const StageConfig config =
-      args.stage_file.empty() ? StageConfig{} : ReadStageConfig(args.stage_file);
+  const StageConfig config = args.stage_file.empty()        ? StageConfig{}
+                             : IsRunConfig(args.stage_file) ? ReadRunConfigStage(args.stage_file)
+                                                            : ReadStageConfig(args.stage_file);
   const hw::TechnosoftStageOptions& o = config.options;
   std::printf("stage: Technosoft CANopen, nodes %d,%d,%d (%s)\n", o.node_ids[0], o.node_ids[1],
               o.node_ids[2], config.source.c_str());
@@ -110,7 +163,8 @@ void Setup(CLI::App& root) {
   auto args = std::make_shared<DoctorArgs>();
   CLI::App* cmd = root.add_subcommand(
       "doctor", "Check the CAN bus-load budget of a stage configuration; probe a CAN interface");
-  cmd->add_option("--stage", args->stage_file, "Stage configuration (JSON); defaults otherwise")
+  cmd->add_option("--stage", args->stage_file,
+                  "Stage configuration or run configuration (JSON); defaults otherwise")
       ->check(CLI::ExistingFile);
   cmd->add_option("--can", args->can_interface, "CAN interface to probe, e.g. can0 or vcan0");
   cmd->add_option("--listen-ms", args->listen_ms, "How long the probe listens (ms)")

@@ -33,6 +33,7 @@
 
 #include "command.h"
 #include "run_config.h"
+#include "run_homing.h"
 #include "stage_config.h"
 #include <poll.h>
 #include <unistd.h>
@@ -143,6 +144,7 @@ void Run(const RunArgs& args) {
   // Calibration (optional) and kinematics.
   pipeline::PipelineCalibration calibration;
   double radius = cfg.radius_mm;
+  HomingRecord homing_record;
   if (cfg.calibration) {
     const fs::path cal_path = rel(*cfg.calibration);
     const auto cal = calibration::ReadCalibrationFile(cal_path);
@@ -157,6 +159,7 @@ void Run(const RunArgs& args) {
     calibration.X_CD = cal.X_CA;
     calibration.p_DH_D = cal.r_A_mm;
     radius = cal.burr_radius_mm;
+    homing_record = {cal, cal_path.string()};
   }
   kinematics::XyzStageOptions stage_kin;
   stage_kin.p_DH_D = calibration.X_CD * calibration.p_DH_D;
@@ -166,12 +169,9 @@ void Run(const RunArgs& args) {
   std::unique_ptr<pipeline::MotorBus> motors;
   std::string bus_load = "bus n/a";  // Simulated stage: no CAN traffic.
   switch (cfg.motors) {
-    case MotorBackend::kSim: {
-      hw::SimulatedStageOptions o;
-      o.initial_position_mm = model.home_joints();
-      motors = std::make_unique<hw::SimulatedStage>(o);
+    case MotorBackend::kSim:
+      motors = MakeSimulatedStage(model.home_joints());
       break;
-    }
     case MotorBackend::kSocketCan: {
       const StageConfig stage =
           cfg.stage_config ? ReadStageConfig(rel(*cfg.stage_config)) : StageConfig{};
@@ -243,6 +243,7 @@ void Run(const RunArgs& args) {
   pipeline::TelemetryWriter telemetry(telemetry_path);
   motors->Configure();
   motors->Activate();
+  HomeBeforeRun(*motors, cfg.motors == MotorBackend::kSim, homing_record, model.home_joints());
   tracker->Start();
   atc.set_telemetry(&telemetry);
   std::atomic<long> ticks{0}, powered{0};

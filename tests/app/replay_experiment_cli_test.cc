@@ -193,6 +193,8 @@ TEST_F(CliTest, RunSimulatedStageWritesCompleteTelemetry) {
 TEST_F(CliTest, RunRefusesARadiusThatDisagreesWithTheCalibration) {
   calibration::CalibrationData cal;
   cal.burr_radius_mm = 3.0;
+  // atc run homes the simulated stage and checks its switches against the record.
+  cal.homing_offsets_mm = Eigen::Vector3d::Constant(-14.0);
   cal.created = calibration::CurrentUtcTimestamp();
   calibration::WriteCalibrationFile(dir_ / "cal.json", cal);
   const std::string files =

@@ -99,6 +99,9 @@ class Homing {
     for (int missed = 0;; ++missed) {
       const HwStatus status = bus_.Read(t_, &state_);
       if (status == HwStatus::kOk) return;
+      // The stages report a latched fault as kError with the state filled in
+      // (its fault bits say which): that is feedback, judged by the caller.
+      if (status == HwStatus::kError && state_.faults != pipeline::kFaultNone) return;
       if (status == HwStatus::kError) Fail("bus read error " + context);
       if (missed >= options_.max_missed_reads) {
         Fail("no joint feedback for " + std::to_string(missed + 1) + " cycles " + context);
@@ -111,7 +114,8 @@ class Homing {
   // One period: command the current setpoint, wait, read feedback.
   void Cycle(const std::string& context) {
     t_ += options_.period_s;
-    if (bus_.Write(t_, setpoint_, 0.0) != HwStatus::kOk) Fail("bus write error " + context);
+    // kNoData: accepted while a drive is still re-enabling after a reset.
+    if (bus_.Write(t_, setpoint_, 0.0) == HwStatus::kError) Fail("bus write error " + context);
     clock_.SleepUntil(t_);
     ReadFeedback(context);
   }

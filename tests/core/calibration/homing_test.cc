@@ -47,6 +47,9 @@ class FakeMotorBus final : public pipeline::MotorBus {
   int overcurrent_after_writes{-1};
   int no_data_after_writes{-1};
   int write_error_after_writes{-1};
+  // Like SimulatedStage and TechnosoftStage: while a fault is latched, Read
+  // returns kError (state filled in) and Write refuses the setpoint.
+  bool error_status_while_faulted{false};
 
   // Records.
   int writes{0};
@@ -68,6 +71,7 @@ class FakeMotorBus final : public pipeline::MotorBus {
     state->stamp_s = t_s;
     state->faults = latched;
     state->enabled = enabled;
+    if (error_status_while_faulted && latched != pipeline::kFaultNone) return HwStatus::kError;
     return HwStatus::kOk;
   }
 
@@ -75,6 +79,7 @@ class FakeMotorBus final : public pipeline::MotorBus {
                  double spindle_rpm) noexcept override {
     ++writes;
     if (write_error_after_writes >= 0 && writes > write_error_after_writes) return HwStatus::kError;
+    if (error_status_while_faulted && latched != pipeline::kFaultNone) return HwStatus::kError;
     setpoints.push_back(setpoint);
     write_times.push_back(t_s);
     max_spindle_rpm = std::max(max_spindle_rpm, spindle_rpm);
@@ -84,7 +89,8 @@ class FakeMotorBus final : public pipeline::MotorBus {
       if (!switch_missing[i] && target <= switch_mm[i]) {
         // The hard stop a little past the switch.
         target = std::max(target, switch_mm[i] - 0.5);
-        latched |= pipeline::kFaultLimitSwitch;
+        // Edge-triggered in the stages' mode (the drive reports the switch once).
+        if (!(error_status_while_faulted && pressed[i])) latched |= pipeline::kFaultLimitSwitch;
         pressed[i] = true;
       }
       position[i] = target;
@@ -281,6 +287,28 @@ TEST(Homing, OptionsValidateNamesTheField) {
   FakeMotorBus bus;
   EXPECT_THAT(ErrorOf(bus, {.speed_mm_per_s = -5.0}), HasSubstr("speed_mm_per_s"));
   EXPECT_EQ(bus.writes, 0);  // nothing moved
+}
+
+// The real stages answer Read with kError while a fault is latched (the fault
+// bits filled in) and refuse Write until the reset: the limit-switch fault is
+// still the switch, not a read error.
+TEST(Homing, HomesABusThatReportsLatchedFaultsAsErrors) {
+  FakeMotorBus bus;
+  bus.error_status_while_faulted = true;
+  FakeClock clock;
+  const HomingOptions options;
+  const HomingResult r = HomeAxes(bus, clock, options);
+  const double step = options.speed_mm_per_s * options.period_s;
+  EXPECT_TRUE(CompareMatrices(r.offsets_mm, bus.switch_mm, step + 1e-12));
+  EXPECT_TRUE(
+      CompareMatrices(r.final_position_mm, r.offsets_mm + Eigen::Vector3d::Constant(2.0), 1e-12));
+  EXPECT_FALSE(bus.deactivated);
+  // Any other latched fault still stops the procedure in the safe state.
+  FakeMotorBus overcurrent;
+  overcurrent.error_status_while_faulted = true;
+  overcurrent.overcurrent_after_writes = 10;
+  EXPECT_THAT(ErrorOf(overcurrent), HasSubstr("over-current"));
+  EXPECT_TRUE(overcurrent.deactivated);
 }
 
 }  // namespace
