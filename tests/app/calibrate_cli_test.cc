@@ -273,7 +273,7 @@ TEST_F(CalibrateCli, DoctorAcceptsTheTableTopRunConfig) {
   const auto r = Run("doctor --stage datasets/hw/table-top.json");
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("run config datasets/hw/table-top.json: motors socketcan:can0"));
-  EXPECT_THAT(r.out, HasSubstr("calibration datasets/hw/cal.json: OK"));
+  EXPECT_THAT(r.out, HasSubstr("calibration datasets/hw/calibration/cal.json: OK"));
   EXPECT_THAT(r.out, HasSubstr("budget: OK"));
 }
 
@@ -287,7 +287,7 @@ TEST_F(CalibrateCli, ShippedCalibrationIsMadeFromTheShippedRecords) {
   ASSERT_EQ(Run("calibrate burr --radius-mm 2.5 --calibration " + cal).code, 0);
   ASSERT_EQ(Run("calibrate homing --offsets-mm -14,-14,-14 --calibration " + cal).code, 0);
   const auto made = calibration::ReadCalibrationFile(cal);
-  const auto shipped = calibration::ReadCalibrationFile("datasets/hw/cal.json");
+  const auto shipped = calibration::ReadCalibrationFile("datasets/hw/calibration/cal.json");
   EXPECT_EQ(made.X_CA.rotation(), shipped.X_CA.rotation());
   EXPECT_EQ(made.X_CA.translation(), shipped.X_CA.translation());
   EXPECT_EQ(made.registration_rms_mm, shipped.registration_rms_mm);

@@ -402,7 +402,7 @@ TEST(RunConfig, ShippedConfigsParseAndRoundTrip) {
   EXPECT_EQ(tt.igtl_port, 18944);
   EXPECT_EQ(tt.igtl_device, "Tool");
   EXPECT_EQ(tt.igtl_bone, "Reference");
-  EXPECT_EQ(tt.calibration, "cal.json");
+  EXPECT_EQ(tt.calibration, "calibration/cal.json");
   EXPECT_EQ(tt.telemetry, "table-top.atctlm");
   EXPECT_EQ(tt.hand, "");
 

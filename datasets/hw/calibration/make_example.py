@@ -2,7 +2,7 @@
 """Regenerates the example calibration of the table-top config.
 
 Writes synthetic tracker records from a known ground truth plus noise
-(deterministic seed), then makes datasets/hw/cal.json from them with the
+(deterministic seed), then makes datasets/hw/calibration/cal.json from them with the
 `atc calibrate` commands, as a user would with real records:
 
   pivot.csv     device-marker poses X_WD (t_s,qw,qx,qy,qz,x_mm,y_mm,z_mm) while
@@ -78,7 +78,7 @@ def main():
         rows.append(f"{a[0]:.4f},{a[1]:.4f},{a[2]:.4f},{c[0]:.4f},{c[1]:.4f},{c[2]:.4f}")
     (HERE / "register.csv").write_text("\n".join(rows) + "\n")
 
-    cal = str(HERE.parent / "cal.json")
+    cal = str(HERE / "cal.json")
     for args in (["pivot", str(HERE / "pivot.csv"), "--out", cal],
                  ["register", str(HERE / "register.csv"), "--calibration", cal],
                  ["burr", "--radius-mm", BURR_RADIUS_MM, "--calibration", cal],
