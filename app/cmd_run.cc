@@ -20,7 +20,6 @@
 #include "atc/common/error.h"
 #include "atc/control/modes.h"
 #include "atc/geometry/collision_world.h"
-#include "atc/hw/simulated_stage.h"
 #include "atc/hw/socketcan_transport.h"
 #include "atc/hw/technosoft_stage.h"
 #include "atc/hw/tracking/igtl_tracker_source.h"
@@ -161,6 +160,7 @@ void Run(const RunArgs& args) {
     radius = cal.burr_radius_mm;
     homing_record = {cal, cal_path.string()};
   }
+  CheckHomingRecord(cfg.motors == MotorBackend::kSim, homing_record);
   kinematics::XyzStageOptions stage_kin;
   stage_kin.p_DH_D = calibration.X_CD * calibration.p_DH_D;
   const kinematics::XyzStage model(stage_kin);

@@ -144,13 +144,19 @@ std::unique_ptr<pipeline::MotorBus> MakeSimulatedStage(const Eigen::Vector3d& st
   return std::make_unique<SimulatedStageWithSwitches>(o);
 }
 
+void CheckHomingRecord(bool simulated, const HomingRecord& record) {
+  ATC_THROW_UNLESS(simulated || record.calibration,
+                   "homing: the stage is not enabled without a homing record: give the run "
+                   "config a \"calibration\" (atc calibrate ... writes one, with "
+                   "homing_offsets_mm)");
+}
+
 calibration::HomingResult HomeBeforeRun(pipeline::MotorBus& bus, bool simulated,
                                         const HomingRecord& record,
                                         const Eigen::Vector3d& home_joints_mm) {
   if (!simulated && !record.calibration) {
-    Refuse(bus,
-           "the stage is not enabled without a homing record: give the run config a "
-           "\"calibration\" (atc calibrate ... writes one, with homing_offsets_mm)");
+    bus.Deactivate();
+    CheckHomingRecord(simulated, record);
   }
   const calibration::HomingOptions options;
   // Simulated: an hour before the loop clock's present (homing takes seconds).

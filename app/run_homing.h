@@ -51,6 +51,10 @@ struct HomingRecord {
   std::string source{};  ///< Calibration file path (for messages).
 };
 
+/// Refuses, before any hardware is opened, a real stage without a homing
+/// record. @throws atc::Error saying so.
+void CheckHomingRecord(bool simulated, const HomingRecord& record);
+
 /// Homes the activated `bus` and brings it back to `home_joints_mm` (steps
 /// 1-3 of the file comment). `simulated` selects the simulated clock.
 /// Prints one line on stderr with the offsets found.

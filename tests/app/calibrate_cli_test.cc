@@ -269,6 +269,21 @@ TEST_F(CalibrateCli, RunHomesAndChecksTheHomingRecord) {
   EXPECT_THAT(right.err, HasSubstr("homed, limit switches at [-14.000 -14.000 -14.000] mm"));
 }
 
+// Without a calibration a CAN stage has no homing record: refused before the
+// CAN interface is opened (the test machine has none named so).
+TEST_F(CalibrateCli, RunRefusesACanStageWithoutAHomingRecord) {
+  WriteFileAtomically(dir_ / "can.json",
+                      "{\"constraints\": [\"" +
+                          fs::absolute("datasets/replay/cuboid_pocket.obj").string() +
+                          "\"], \"motors\": \"socketcan:atcnone0\", \"tracker\": "
+                          "\"igtl:127.0.0.1:1\"}");
+  const auto r =
+      Run("run --config " + P("can.json") + " --duration-s 0.1 --telemetry " + P("c.atctlm"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("not enabled without a homing record"));
+  EXPECT_THAT(r.err, ::testing::Not(HasSubstr("atcnone0")));  // never opened
+}
+
 TEST_F(CalibrateCli, DoctorAcceptsTheTableTopRunConfig) {
   const auto r = Run("doctor --stage datasets/hw/table-top.json");
   EXPECT_EQ(r.code, 0) << r.err;
