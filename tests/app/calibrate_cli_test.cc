@@ -19,6 +19,7 @@
 #include "atc/calibration/calibration_file.h"
 #include "atc/common/file_io.h"
 
+#include "utils/cli_runner.h"
 #include <unistd.h>
 
 namespace atc {
@@ -27,9 +28,8 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-struct RunResult {
-  int code{-1};
-  std::string out, err;
+using RunResult = ::atc::testing::CliResult;
+std::string out, err;
 };
 
 class CalibrateCli : public ::testing::Test {
@@ -42,13 +42,9 @@ class CalibrateCli : public ::testing::Test {
     fs::create_directories(dir_);
   }
   void TearDown() override { fs::remove_all(dir_); }
+  // Runs `atc <args>` (a command-line fragment, single-quoted paths).
   RunResult Run(const std::string& args) {
-    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    const std::string cmd = std::string("'") + ATC_BINARY + "' " + args + " >'" + out.string() +
-                            "' 2>'" + err.string() + "' </dev/null";
-    const int status = std::system(cmd.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadFileToString(out),
-            ReadFileToString(err)};
+    return ::atc::testing::RunCommandLine(ATC_BINARY, args);
   }
   std::string P(const std::string& name) const { return (dir_ / name).string(); }
   fs::path dir_;

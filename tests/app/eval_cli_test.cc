@@ -20,6 +20,7 @@
 #include "atc/eval/fit/sphere_fit.h"
 #include "atc/geometry/rigid_transform.h"
 
+#include "utils/cli_runner.h"
 #include "utils/test_meshes.h"
 #include <unistd.h>
 
@@ -31,11 +32,7 @@ using nlohmann::json;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
-struct RunResult {
-  int code{-1};
-  std::string out;
-  std::string err;
-};
+using RunResult = ::atc::testing::CliResult;
 
 class EvalCliTest : public ::testing::Test {
  protected:
@@ -49,17 +46,9 @@ class EvalCliTest : public ::testing::Test {
   void TearDown() override { fs::remove_all(dir_); }
 
   // Runs `atc <args>` with stdout and stderr captured in files.
+  // Runs `atc <args>` (a command-line fragment, single-quoted paths).
   RunResult Run(const std::string& args) {
-    const fs::path out = dir_ / "stdout.txt";
-    const fs::path err = dir_ / "stderr.txt";
-    const std::string cmd = std::string("'") + ATC_BINARY + "' " + args + " >'" + out.string() +
-                            "' 2>'" + err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    RunResult r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = ReadFileToString(out);
-    r.err = ReadFileToString(err);
-    return r;
+    return ::atc::testing::RunCommandLine(ATC_BINARY, args);
   }
 
   std::string Path(const std::string& name) const { return "'" + (dir_ / name).string() + "'"; }

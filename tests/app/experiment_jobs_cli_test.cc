@@ -19,6 +19,7 @@
 
 #include "atc/common/file_io.h"
 
+#include "utils/cli_runner.h"
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -39,9 +40,8 @@ constexpr const char* kSixConfig =
     R"({"name": "twelve", "geometries": ["cuboid"], "modes": ["PCM", "EM", "SM"], "trials": 4,
         "min_points": 200, "max_points": 200, "resolution_mm": 0.2, "rate_hz": 250})";
 
-struct RunResult {
-  int code{-1};
-  std::string out, err;
+using RunResult = ::atc::testing::CliResult;
+std::string out, err;
 };
 
 json Results(const fs::path& dir) { return json::parse(ReadFileToString(dir / "results.json")); }
@@ -68,13 +68,9 @@ class ExperimentJobsCliTest : public ::testing::Test {
     WriteFileAtomically(dir_ / "six.json", kSixConfig);
   }
   void TearDown() override { fs::remove_all(dir_); }
+  // Runs `atc <args>` (a command-line fragment, single-quoted paths).
   RunResult Run(const std::string& args) {
-    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    const std::string cmd = std::string("'") + ATC_BINARY + "' " + args + " >'" + out.string() +
-                            "' 2>'" + err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadFileToString(out),
-            ReadFileToString(err)};
+    return ::atc::testing::RunCommandLine(ATC_BINARY, args);
   }
   std::string Tiny() const { return (dir_ / "tiny.json").string(); }
   std::string Six() const { return (dir_ / "six.json").string(); }

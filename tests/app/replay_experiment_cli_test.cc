@@ -17,6 +17,7 @@
 #include "atc/geometry/collision_world.h"
 #include "atc/geometry/triangle_mesh.h"
 
+#include "utils/cli_runner.h"
 #include <unistd.h>
 
 namespace atc {
@@ -25,9 +26,8 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-struct RunResult {
-  int code{-1};
-  std::string out, err;
+using RunResult = ::atc::testing::CliResult;
+std::string out, err;
 };
 
 class CliTest : public ::testing::Test {
@@ -40,13 +40,9 @@ class CliTest : public ::testing::Test {
     fs::create_directories(dir_);
   }
   void TearDown() override { fs::remove_all(dir_); }
+  // Runs `atc <args>` (a command-line fragment, single-quoted paths).
   RunResult Run(const std::string& args) {
-    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    const std::string cmd = std::string("'") + ATC_BINARY + "' " + args + " >'" + out.string() +
-                            "' 2>'" + err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadFileToString(out),
-            ReadFileToString(err)};
+    return ::atc::testing::RunCommandLine(ATC_BINARY, args);
   }
   fs::path dir_;
 };

@@ -14,6 +14,7 @@
 
 #include "atc/common/error.h"
 
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::app {
@@ -29,12 +30,7 @@ const char* kMinimal = R"({"constraints": ["pocket.obj"], "hand": "home.csv")";
 std::string With(const std::string& extra) { return std::string(kMinimal) + extra + "}"; }
 
 std::string ErrorOf(const std::string& text) {
-  try {
-    ParseRunConfig(text, "cfg.json");
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return ::atc::testing::ErrorOf([&] { ParseRunConfig(text, "cfg.json"); });
 }
 
 TEST(RunConfig, EveryFieldHasItsDefault) {

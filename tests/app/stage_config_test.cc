@@ -5,16 +5,13 @@
 
 #include "atc/common/error.h"
 
+#include "utils/error_of.h"
+
 namespace atc::app {
 namespace {
 
 std::string ErrorOf(const std::string& text) {
-  try {
-    ParseStageConfig(text, "stage.json");
-  } catch (const atc::Error& e) {
-    return e.what();
-  }
-  return "";
+  return ::atc::testing::ErrorOf([&] { ParseStageConfig(text, "stage.json"); });
 }
 
 TEST(StageConfigSupervision, ShippedExampleParses) {

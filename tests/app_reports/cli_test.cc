@@ -13,10 +13,7 @@
 #include "atc/geometry/triangle_mesh.h"
 
 #include "synthetic_results.h"
-#include <fcntl.h>
-#include <spawn.h>
-
-extern char** environ;
+#include "utils/cli_runner.h"
 
 namespace atc {
 namespace {
@@ -25,48 +22,11 @@ namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
+using Result = ::atc::testing::CliResult;
 
 // Runs atc with `args`; `env` replaces the environment when non-empty.
 Result Atc(const std::vector<std::string>& args, const std::vector<std::string>& env = {}) {
-  static int counter = 0;
-  const fs::path base = fs::temp_directory_path() / ("atc-cli-test-" + std::to_string(::getpid()) +
-                                                     "-" + std::to_string(counter++));
-  const std::string out = base.string() + ".out", err = base.string() + ".err";
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&actions, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  std::vector<std::string> argv_s{ATC_BINARY};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  std::vector<std::string> env_s = env;
-  std::vector<char*> envp;
-  for (auto& e : env_s) envp.push_back(e.data());
-  envp.push_back(nullptr);
-  pid_t pid = 0;
-  Result r;
-  const int rc = posix_spawn(&pid, ATC_BINARY, &actions, nullptr, argv.data(),
-                             env.empty() ? environ : envp.data());
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) {
-    ADD_FAILURE() << "cannot start " << ATC_BINARY;
-    return r;
-  }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = ReadFileToString(out);
-  r.err = ReadFileToString(err);
-  fs::remove(out);
-  fs::remove(err);
-  return r;
+  return ::atc::testing::RunProgram(ATC_BINARY, args, env);
 }
 
 class CliTest : public ::testing::Test {

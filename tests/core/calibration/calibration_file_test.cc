@@ -11,6 +11,7 @@
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
 
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::calibration {
@@ -41,12 +42,7 @@ std::filesystem::path TempDir() {
 }
 
 std::string ErrorOf(const std::string& text) {
-  try {
-    CalibrationFromJson(text, "cal.json");
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "no error";
+  return ::atc::testing::ErrorOf([&] { CalibrationFromJson(text, "cal.json"); });
 }
 
 // The sample document with one member replaced (or removed when `value` is

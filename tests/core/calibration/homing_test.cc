@@ -9,6 +9,7 @@
 
 #include "atc/common/error.h"
 
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::calibration {
@@ -117,12 +118,7 @@ class FakeMotorBus final : public pipeline::MotorBus {
 
 std::string ErrorOf(FakeMotorBus& bus, const HomingOptions& options = {}) {
   FakeClock clock;
-  try {
-    HomeAxes(bus, clock, options);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "no error";
+  return ::atc::testing::ErrorOf([&] { HomeAxes(bus, clock, options); });
 }
 
 TEST(Homing, FindsEverySwitchAndBacksOff) {

@@ -11,6 +11,7 @@
 
 #include "atc/common/error.h"
 
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::calibration {
@@ -54,12 +55,7 @@ std::vector<geometry::RigidTransform> PivotPoses(int n, double tilt_rad, std::mt
 
 std::string ErrorOf(const std::vector<geometry::RigidTransform>& poses,
                     const PivotOptions& options = {}) {
-  try {
-    PivotCalibration(poses, options);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "no error";
+  return ::atc::testing::ErrorOf([&] { PivotCalibration(poses, options); });
 }
 
 TEST(Pivot, ExactWithoutNoise) {

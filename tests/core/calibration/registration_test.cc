@@ -10,6 +10,7 @@
 
 #include "atc/common/error.h"
 
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::calibration {
@@ -38,12 +39,7 @@ double RotationAngle(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).ang
 
 std::string ErrorOf(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& c,
                     const RegistrationOptions& options = {}) {
-  try {
-    RegisterPointPairs(a, c, options);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "no error";
+  return ::atc::testing::ErrorOf([&] { RegisterPointPairs(a, c, options); });
 }
 
 TEST(Registration, ExactWithoutNoise) {

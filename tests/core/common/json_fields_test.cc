@@ -2,7 +2,6 @@
 // value it accepts, the values it refuses and the exact wording of the error.
 #include "atc/common/json_fields.h"
 
-#include <functional>
 #include <limits>
 #include <string>
 
@@ -13,19 +12,14 @@
 #include "atc/common/error.h"
 #include "atc/common/external_json.h"
 
+#include "utils/error_of.h"
+
 namespace atc {
 namespace {
 
 using nlohmann::json;
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "no error";
-}
+using ::atc::testing::ErrorOf;
 
 const json kDoc = json::parse(R"({
   "radius_mm": 2.5, "count": 3, "big": 18446744073709551615, "neg": -4, "flag": true,

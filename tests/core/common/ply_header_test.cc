@@ -18,6 +18,7 @@
 
 #include "atc/common/error.h"
 
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc {
@@ -26,12 +27,7 @@ namespace {
 using ::testing::HasSubstr;
 
 std::string ErrorOf(const std::string& bytes) {
-  try {
-    ParsePlyHeader(bytes, "h.ply");
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return ::atc::testing::ErrorOf([&] { ParsePlyHeader(bytes, "h.ply"); });
 }
 
 TEST(PlyHeader, ReadsElementsPropertiesCommentsAndTheDataOffset) {

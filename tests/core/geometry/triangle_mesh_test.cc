@@ -11,6 +11,8 @@
 #include "atc/common/file_io.h"
 #include "atc/geometry/primitives.h"
 
+#include "utils/error_of.h"
+
 namespace atc::geometry {
 namespace {
 
@@ -32,12 +34,7 @@ class MeshIo : public ::testing::Test {
     return dir_ / name;
   }
   std::string ErrorOf(const fs::path& p) {
-    try {
-      LoadMesh(p);
-    } catch (const Error& e) {
-      return e.what();
-    }
-    return "";
+    return ::atc::testing::ErrorOf([&] { LoadMesh(p); });
   }
   fs::path dir_;
 };

@@ -12,21 +12,15 @@
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
 
+#include "utils/error_of.h"
+
 namespace atc::eval {
 namespace {
 
 using ::testing::HasSubstr;
 
 // The error message of `fn`, or "" when it does not throw atc::Error.
-template <typename Fn>
-std::string ErrorOf(Fn fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using ::atc::testing::ErrorOf;
 
 TEST(OperatorProfile, DefaultsAreTheFeasibilityFit) {
   const OperatorProfile p;

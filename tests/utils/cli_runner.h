@@ -1,0 +1,35 @@
+#pragma once
+// Running the built `atc` binary from the command-line tests: one runner for
+// every test directory, stdin from /dev/null (so `atc run`'s operator input
+// never waits on the test's terminal), stdout and stderr captured whole.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace atc::testing {
+
+/// Exit code (-1 when the process did not exit normally), stdout, stderr.
+struct CliResult {
+  int code{-1};
+  std::string out;
+  std::string err;
+};
+
+/// Runs `program` with `args` (no shell: each element is one argument) in the
+/// current directory; `env`, when non-empty, replaces the environment.
+CliResult RunProgram(const std::string& program, const std::vector<std::string>& args,
+                     const std::vector<std::string>& env = {});
+
+/// Splits a command-line fragment into arguments as a POSIX shell would for
+/// words, single quotes and double quotes (no expansion, no redirection):
+/// "eval plane 'a b.csv' --json" -> {"eval", "plane", "a b.csv", "--json"}.
+std::vector<std::string> SplitArguments(const std::string& fragment);
+
+/// RunProgram(program, SplitArguments(fragment)).
+CliResult RunCommandLine(const std::string& program, const std::string& fragment);
+
+/// A fresh scratch directory for one test: <tmp>/<prefix>_<test name>_<pid>.
+std::filesystem::path MakeTestScratchDir(const std::string& prefix);
+
+}  // namespace atc::testing
