@@ -1,5 +1,18 @@
 # atc_core: geometry, behaviour control, kinematics, calibration and the ATC
 # pipeline. Depends on Eigen and CGAL only (never on hw, eval or reports).
+# The source revision, taken at configure time (reconfigure to refresh it):
+# "unknown" outside a git checkout or without git.
+set(ATC_GIT_DESCRIBE "unknown")
+find_package(Git QUIET)
+if(GIT_FOUND)
+  execute_process(COMMAND ${GIT_EXECUTABLE} describe --always --dirty --tags
+                  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                  OUTPUT_VARIABLE _atc_git_describe OUTPUT_STRIP_TRAILING_WHITESPACE
+                  RESULT_VARIABLE _atc_git_result ERROR_QUIET)
+  if(_atc_git_result EQUAL 0 AND NOT _atc_git_describe STREQUAL "")
+    set(ATC_GIT_DESCRIBE "${_atc_git_describe}")
+  endif()
+endif()
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/version.h.in
                ${CMAKE_CURRENT_BINARY_DIR}/generated/atc/common/version.h @ONLY)
 atc_add_library(core DEPS Eigen3::Eigen PRIVATE_DEPS CGAL::CGAL)

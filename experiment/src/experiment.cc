@@ -22,19 +22,20 @@
 #include "atc/eval/cloud_io.h"
 #include "atc/eval/digitize/digitizer.h"
 #include "atc/eval/fit/deviation_stats.h"
-#include "atc/eval/fit/min_zone.h"
-#include "atc/eval/fit/plane_fit.h"
-#include "atc/eval/fit/sphere_fit.h"
+#include "atc/eval/fit/library_versions.h"
 #include "atc/eval/milling/dexel_block.h"
 #include "atc/eval/milling/nominal_surface.h"
 #include "atc/eval/operator/burr_spindle.h"
 #include "atc/eval/operator/operator.h"
 #include "atc/eval/operator/operator_profile.h"
+#include "atc/experiment/trial_evaluation.h"
 #include "atc/geometry/primitives.h"
 #include "atc/hw/simulated_stage.h"
 #include "atc/hw/tracking/simulated_camera.h"
 #include "atc/kinematics/xyz_stage.h"
 #include "atc/pipeline/atc_pipeline.h"
+
+#include "trial_setup.h"
 
 namespace atc::experiment {
 namespace {
@@ -405,41 +406,25 @@ TrialResult RunTrial(const ExperimentConfig& config, const std::string& geometry
   // is the origin of D, the shaft its z axis), stage, camera, pipeline.
   const geometry::CollisionWorld world(ConstraintMesh(geometry));
   const kinematics::XyzStage model{kinematics::XyzStageOptions{}};
-  hw::SimulatedStageOptions stage_options;
-  stage_options.dynamics.time_constant_s = config.stage_time_constant_s;
-  stage_options.dynamics.max_acceleration = config.stage_max_accel_mm_per_s2;
-  hw::SimulatedStage stage(stage_options);
+  internal::TrialSetup setup = internal::MakeTrialSetup(config, mode);
+  hw::SimulatedStage stage(setup.stage);
   stage.Configure();
   stage.Activate();
   HandHistory history(dt);
-  hw::SimulatedCameraOptions cam;
-  cam.rate_hz = config.camera_rate_hz;
-  cam.latency_s = config.camera_latency_s;
-  cam.position_noise_mm = config.camera_noise_mm;
-  cam.seed = res.seed ^ 0x5eedull;
+  setup.camera.seed = res.seed ^ 0x5eedull;
   hw::SimulatedCamera camera(
-      cam, [&](pipeline::TrackedBody body, double t) -> std::optional<geometry::RigidTransform> {
+      setup.camera,
+      [&](pipeline::TrackedBody body, double t) -> std::optional<geometry::RigidTransform> {
         if (body == pipeline::TrackedBody::kBone) return geometry::RigidTransform();
         return history.At(t);
       });
   camera.Start();
-  pipeline::PipelineOptions po;
-  po.mode = mode;
-  po.radius_mm = r;
-  po.recover_hold_s = 0.02;
-  po.tracker_timeout_s = 0.25;
   pipeline::PipelineCalibration calibration;  // X_CD = identity, p_DH_D = 0.
-  pipeline::AtcPipeline atc(&world, &model, &stage, &camera, calibration, po);
-  eval::BurrSpindleOptions spindle_options;
-  spindle_options.spin_up_s = config.spin_up_s;
-  spindle_options.spin_down_s = config.spin_down_s;
-  spindle_options.dead_time_s = config.dead_time_s;
-  eval::BurrSpindle spindle(spindle_options);
+  pipeline::AtcPipeline atc(&world, &model, &stage, &camera, calibration, setup.pipeline);
+  eval::BurrSpindle spindle(setup.spindle);
   spindle.Reset(0.0);
 
-  eval::DexelBlockOptions block_options;
-  block_options.resolution = config.resolution_mm;
-  eval::DexelBlock block(block_options);
+  eval::DexelBlock block(setup.block);
 
   // Simulation.
   const std::int64_t steps =
@@ -473,52 +458,23 @@ TrialResult RunTrial(const ExperimentConfig& config, const std::string& geometry
   res.overflows = block.stats().overflows;
 
   // Digitize, fit, statistics.
-  eval::DigitizerOptions dig;
-  dig.min_points = config.min_points;
-  dig.max_points = config.max_points;
-  dig.noise_sigma = config.pointer_sigma_mm;
   std::unique_ptr<eval::NominalSurface> nominal;
   if (geometry == "cuboid") {
-    eval::PocketFloorOptions f;
-    f.margin = config.floor_margin_mm;
-    nominal = std::make_unique<eval::PocketFloor>(f);
+    nominal = std::make_unique<eval::PocketFloor>(setup.floor);
   } else {
-    eval::HemisphereOptions h;
-    h.max_polar_angle = config.half_sphere_max_polar_deg * M_PI / 180.0;
-    nominal = std::make_unique<eval::Hemisphere>(h);
+    nominal = std::make_unique<eval::Hemisphere>(setup.hemisphere);
   }
-  const eval::DigitizedCloud cloud = eval::Digitize(block, *nominal, dig, rng);
+  const eval::DigitizedCloud cloud = eval::Digitize(block, *nominal, setup.digitizer, rng);
+  res.digitizer = {cloud.requested, cloud.attempts, cloud.misses, cloud.started_inside,
+                   static_cast<int>(cloud.points_K.size())};
   Eigen::Matrix3Xd pts(3, static_cast<Eigen::Index>(cloud.points_K.size()));
   for (std::size_t i = 0; i < cloud.points_K.size(); ++i)
     pts.col(static_cast<Eigen::Index>(i)) = cloud.points_K[i];
-  std::vector<double> d(cloud.points_K.size());
-  json model_json;
-  if (geometry == "cuboid") {
-    eval::PlaneFitOptions fo;
-    fo.outward_hint = Vector3d::UnitZ();  // Out of the material, into the pocket.
-    const eval::PlaneFitResult fit = eval::FitPlane(pts, fo);
-    for (std::size_t i = 0; i < d.size(); ++i) d[i] = fit.plane.SignedDistance(cloud.points_K[i]);
-    const auto mz = eval::ComputePlaneMinZone(pts, fit.plane.normal);
-    res.pv_minzone_mm = mz.pv_mm;
-    model_json = {
-        {"type", "plane"},
-        {"normal", {fit.plane.normal.x(), fit.plane.normal.y(), fit.plane.normal.z()}},
-        {"offset_mm", fit.plane.offset_mm},
-        {"normal_sigma", {fit.normal_sigma.x(), fit.normal_sigma.y(), fit.normal_sigma.z()}},
-        {"offset_sigma_mm", fit.offset_sigma_mm}};
-  } else {
-    const eval::SphereFitResult fit = eval::FitSphereGivenRadius(pts, 15.0);
-    for (std::size_t i = 0; i < d.size(); ++i) d[i] = fit.sphere.SignedDistance(cloud.points_K[i]);
-    const auto mz = eval::ComputeSphereMinZone(pts, fit.sphere.center_mm);
-    res.pv_minzone_mm = mz.pv_mm;
-    const auto& c = fit.sphere.center_mm;
-    model_json = {{"type", "sphere"},
-                  {"center_mm", {c.x(), c.y(), c.z()}},
-                  {"radius_mm", fit.sphere.radius_mm},
-                  {"center_sigma_mm",
-                   {fit.center_sigma_mm.x(), fit.center_sigma_mm.y(), fit.center_sigma_mm.z()}}};
-  }
-  const eval::DeviationStats stats = eval::ComputeDeviationStats(d);
+  const CloudEvaluation evaluation = EvaluateCloud(geometry, pts);
+  const std::vector<double>& d = evaluation.d_mm;
+  const eval::DeviationStats& stats = evaluation.stats;
+  res.pv_minzone_mm = evaluation.pv_minzone_mm;
+  res.fit = evaluation.fit;
   res.n = stats.n;
   res.rms_mm = stats.rms;
   res.var_mm2 = stats.var;
@@ -526,7 +482,7 @@ TrialResult RunTrial(const ExperimentConfig& config, const std::string& geometry
   res.max_mm = stats.max;
   res.mean_mm = stats.mean;
   res.pv_mm = stats.pv;
-  res.model_json = model_json.dump();
+  res.model_json = evaluation.model_json;
 
   // Files.
   res.dir = "trials/" + geometry + "_" + res.mode + "_" + std::to_string(trial);
@@ -543,63 +499,93 @@ TrialResult RunTrial(const ExperimentConfig& config, const std::string& geometry
   }
   eval::WritePcdBinary(dir / "cloud.pcd", pts, d, "d");
   // Deviation map of the milled surface from the nominal, on a 0.25 mm grid.
-  std::string map = "x_mm,y_mm,d_mm\n";
-  const double step = 0.25;
-  char line[96];
-  for (double y = -15 + step / 2; y < 15; y += step) {
-    for (double x = -15 + step / 2; x < 15; x += step) {
-      const auto top = block.TopHeight(x, y, eval::ProbeMode::kDexel);
-      if (!top) continue;
-      double dev;
-      if (geometry == "cuboid") {
-        if (std::abs(x) > 15 - config.floor_margin_mm || std::abs(y) > 15 - config.floor_margin_mm)
-          continue;
-        dev = *top + 15.0;
-      } else {
-        if (x * x + y * y > 14.0 * 14.0) continue;
-        dev = 15.0 - Vector3d(x, y, *top).norm();  // > 0: material left inside the bowl.
-      }
-      std::snprintf(line, sizeof(line), "%.4f,%.4f,%.5f\n", x, y, dev);
-      map += line;
-    }
-  }
+  const std::string map = DeviationMapCsv(block, geometry, config.floor_margin_mm);
   WriteFileAtomically(dir / "deviation_map.csv", map);
   res.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   return res;
 }
 
+namespace {
+
+json LibraryVersionsJson() {
+  const eval::LibraryVersions v = eval::CompiledLibraryVersions();
+  return {{"eigen", v.eigen}, {"ceres", v.ceres},       {"cgal", v.cgal},
+          {"pcl", v.pcl},     {"compiler", v.compiler}, {"standard_library", v.standard_library}};
+}
+
+// The "fit" and "digitizer" records of a trial of an earlier results.json;
+// false when there is no "fit" record. @throws json::exception on wrong types.
+bool ReadFitAndDigitizer(const json& t, const std::string& src, TrialResult* r) {
+  if (!t.contains("fit") || !t.at("fit").is_object()) return false;
+  const json& f = t.at("fit");
+  r->fit.converged = f.at("converged").get<bool>();
+  r->fit.termination = f.at("termination").get<std::string>();
+  GetInteger(f, "iterations", &r->fit.iterations, src);
+  r->fit.message = f.value("message", "");
+  if (const auto it = t.find("digitizer"); it != t.end() && it->is_object()) {
+    GetInteger(*it, "requested", &r->digitizer.requested, src);
+    GetInteger(*it, "attempts", &r->digitizer.attempts, src);
+    GetInteger(*it, "misses", &r->digitizer.misses, src);
+    GetInteger(*it, "started_inside", &r->digitizer.started_inside, src);
+    GetInteger(*it, "points", &r->digitizer.points, src);
+  }
+  return true;
+}
+
+json TrialJson(const TrialResult& t) {
+  return {{"geometry", t.geometry == "cuboid" ? "cuboid" : "half_sphere"},
+          {"trial", t.trial},
+          {"mode", t.mode},
+          {"operator", t.operator_name},
+          {"seed", t.seed},
+          {"n", t.n},
+          {"rms_mm", t.rms_mm},
+          {"var_mm2", t.var_mm2},
+          {"min_mm", t.min_mm},
+          {"max_mm", t.max_mm},
+          {"mean_mm", t.mean_mm},
+          {"pv_mm", t.pv_mm},
+          {"pv_minzone_mm", t.pv_minzone_mm},
+          {"model", json::parse(t.model_json)},
+          {"milling_time_s", t.milling_time_s},
+          {"wall_time_s", t.wall_time_s},
+          {"ticks", t.ticks},
+          {"powered_ticks", t.powered_ticks},
+          {"safe_ticks", t.safe_ticks},
+          {"interval_overflows", t.overflows},
+          {"files",
+           {{"deviations_csv", t.dir + "/deviations.csv"},
+            {"cloud_pcd", t.dir + "/cloud.pcd"},
+            {"deviation_map_csv", t.dir + "/deviation_map.csv"}}},
+          {"fit",
+           {{"converged", t.fit.converged},
+
+            {"termination", t.fit.termination},
+            {"iterations", t.fit.iterations},
+            {"message", t.fit.message}}},
+          {"digitizer",
+           {{"requested", t.digitizer.requested},
+            {"attempts", t.digitizer.attempts},
+            {"misses", t.digitizer.misses},
+            {"started_inside", t.digitizer.started_inside},
+            {"points", t.digitizer.points}}}};
+}
+
+}  // namespace
+
 void WriteResults(const ExperimentConfig& config, const std::vector<TrialResult>& trials,
-                  const std::filesystem::path& out_dir) {
+                  const std::filesystem::path& out_dir, const RunnerInfo& runner) {
   json j;
   j["toolkit_version"] = kVersion;
+  j["git_describe"] = kGitDescribe;
+  j["library_versions"] = LibraryVersionsJson();
   j["config"] = json::parse(ExperimentConfigToJson(config));
+  j["options"] = internal::TrialSetupJson(internal::MakeTrialSetup(config, control::Mode::kEm));
+  j["options"]["runner"] = {{"threads", runner.threads}, {"resumed", runner.resumed}};
   j["trials"] = json::array();
   for (const auto& t : trials) {
-    j["trials"].push_back({{"geometry", t.geometry == "cuboid" ? "cuboid" : "half_sphere"},
-                           {"trial", t.trial},
-                           {"mode", t.mode},
-                           {"operator", t.operator_name},
-                           {"seed", t.seed},
-                           {"n", t.n},
-                           {"rms_mm", t.rms_mm},
-                           {"var_mm2", t.var_mm2},
-                           {"min_mm", t.min_mm},
-                           {"max_mm", t.max_mm},
-                           {"mean_mm", t.mean_mm},
-                           {"pv_mm", t.pv_mm},
-                           {"pv_minzone_mm", t.pv_minzone_mm},
-                           {"model", json::parse(t.model_json)},
-                           {"milling_time_s", t.milling_time_s},
-                           {"wall_time_s", t.wall_time_s},
-                           {"ticks", t.ticks},
-                           {"powered_ticks", t.powered_ticks},
-                           {"safe_ticks", t.safe_ticks},
-                           {"interval_overflows", t.overflows},
-                           {"files",
-                            {{"deviations_csv", t.dir + "/deviations.csv"},
-                             {"cloud_pcd", t.dir + "/cloud.pcd"},
-                             {"deviation_map_csv", t.dir + "/deviation_map.csv"}}}});
+    j["trials"].push_back(TrialJson(t));
   }
   WriteFileAtomically(out_dir / "results.json", j.dump(2) + "\n");
 }
@@ -663,6 +649,9 @@ std::vector<TrialResult> RunExperiment(const ExperimentConfig& config,
         GetInteger(t, "powered_ticks", &r.powered_ticks, src);
         GetInteger(t, "safe_ticks", &r.safe_ticks, src);
         GetInteger(t, "interval_overflows", &r.overflows, src);
+        // A trial without a fit record predates the half-sphere sign of the
+        // contract: it is run again rather than mixed into this run.
+        if (!ReadFitAndDigitizer(t, src, &r)) continue;
         r.dir = "trials/" + r.geometry + "_" + r.mode + "_" + std::to_string(r.trial);
         done.push_back(r);
       }
@@ -685,6 +674,8 @@ std::vector<TrialResult> RunExperiment(const ExperimentConfig& config,
     if (!is_done(j)) todo.push_back(j);
   }
   const int total = static_cast<int>(jobs.size());
+  const unsigned threads = std::max(1u, std::min(std::thread::hardware_concurrency(), 8u));
+  const RunnerInfo runner{static_cast<int>(threads), !done.empty()};
   std::mutex mu;
   std::size_t next = 0;
   std::string first_error;
@@ -704,7 +695,7 @@ std::vector<TrialResult> RunExperiment(const ExperimentConfig& config,
         std::sort(done.begin(), done.end(), [](const TrialResult& a, const TrialResult& b) {
           return std::tie(a.geometry, a.trial, a.mode) < std::tie(b.geometry, b.trial, b.mode);
         });
-        WriteResults(config, done, out_dir);
+        WriteResults(config, done, out_dir, runner);
         if (progress) progress(static_cast<int>(done.size()), total, r);
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lock(mu);
@@ -712,12 +703,11 @@ std::vector<TrialResult> RunExperiment(const ExperimentConfig& config,
       }
     }
   };
-  const unsigned threads = std::max(1u, std::min(std::thread::hardware_concurrency(), 8u));
   std::vector<std::thread> pool;
   for (unsigned i = 0; i < threads; ++i) pool.emplace_back(worker);
   for (auto& th : pool) th.join();
   ATC_THROW_UNLESS(first_error.empty(), first_error);
-  WriteResults(config, done, out_dir);
+  WriteResults(config, done, out_dir, runner);
   return done;
 }
 

@@ -312,19 +312,28 @@ std::string ModeSummaryHtml(const ComparisonTable& t) {
   return h.str();
 }
 
+// A trial's fit status: converged, not converged (flagged), or not recorded.
+std::string FitCell(const TrialResult& t) {
+  if (!t.fit) return "<td class=\"na\">not recorded</td>";
+  const std::string what =
+      HtmlEscape(t.fit->termination.empty() ? std::string("-") : t.fit->termination) + ", " +
+      std::to_string(t.fit->iterations) + " iterations";
+  return std::string("<td class=\"") + (t.fit->converged ? "ok" : "warn") + "\">" + what + "</td>";
+}
+
 std::string TrialsHtml(const std::vector<TrialData>& data) {
   std::ostringstream h;
   h << "<table class=\"trials\"><thead><tr><th>#</th><th>geometry</th><th>trial</th><th>mode</th>"
        "<th>operator</th><th>seed</th><th>n</th><th>check against deviations</th>"
-       "<th>model</th><th>files</th></tr></thead><tbody>\n";
+       "<th>fit</th><th>model</th><th>files</th></tr></thead><tbody>\n";
   for (const auto& d : data) {
     const TrialResult& t = *d.trial;
     h << "<tr><td>" << t.index << "</td><td>" << Pretty(t.geometry) << "</td><td>" << t.trial
       << "</td><td class=\"mode " << t.mode << "\">" << t.mode << "</td><td>"
       << HtmlEscape(t.operator_name) << "</td><td><code>" << t.seed << "</code></td><td>" << t.n
       << "</td><td class=\"" << (d.consistency == "consistent" ? "ok" : "warn") << "\">"
-      << HtmlEscape(d.consistency.empty() ? "no deviations file" : d.consistency)
-      << "</td><td><code>" << HtmlEscape(t.model_json.empty() ? "-" : t.model_json)
+      << HtmlEscape(d.consistency.empty() ? "no deviations file" : d.consistency) << "</td>"
+      << FitCell(t) << "<td><code>" << HtmlEscape(t.model_json.empty() ? "-" : t.model_json)
       << "</code></td><td><ul class=\"files\">";
     for (const auto& f : d.files) {
       h << "<li class=\""
@@ -406,6 +415,15 @@ ReportSummary GenerateReport(const fs::path& dir, const ReportOptions& options) 
   }
   std::vector<TrialData> data;
   for (const auto& t : run.trials) data.push_back(LoadTrialData(dir, t, options, &warnings));
+  for (const auto& t : run.trials) {
+    if (t.fit && !t.fit->converged) {
+      warnings.push_back(
+          Label(t) + ": the fit did not converge (" +
+          (t.fit->termination.empty() ? "no termination given" : t.fit->termination) + " after " +
+          std::to_string(t.fit->iterations) +
+          " iterations); its deviations are not from a least-squares reference");
+    }
+  }
 
   // Figures.
   std::vector<internal::FigureJob> jobs;
@@ -479,6 +497,8 @@ ReportSummary GenerateReport(const fs::path& dir, const ReportOptions& options) 
        "figure is inline.</p>\n";
   h << "<dl class=\"meta\"><dt>results</dt><dd>" << HtmlEscape(results_path.string())
     << "</dd><dt>run toolkit version</dt><dd>" << HtmlEscape(run.toolkit_version)
+    << "</dd><dt>run source revision</dt><dd>"
+    << HtmlEscape(run.git_describe.empty() ? "(not recorded)" : run.git_describe)
     << "</dd><dt>report toolkit version</dt><dd>ATC " << kVersion << "</dd><dt>seed</dt><dd>"
     << (run.config_seed ? std::to_string(*run.config_seed) : std::string("(config has no seed)"))
     << "; per trial in <a href=\"#trials\">Trials</a></dd><dt>trials</dt><dd>"

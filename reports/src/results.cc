@@ -126,6 +126,19 @@ TrialResult ParseTrial(const json& t, const std::string& where, std::size_t inde
     r.files.mesh_ply = OptionalPath(*it, fw, "mesh_ply");
     r.files.cloud_pcd = OptionalPath(*it, fw, "cloud_pcd");
   }
+  if (const auto it = t.find("fit"); it != t.end() && !it->is_null()) {
+    const std::string fw = where + ".fit";
+    if (!it->is_object()) Fail(fw, "expected an object, got " + Kind(*it));
+    TrialFit fit;
+    const json& converged = Require(*it, fw, "converged");
+    if (!converged.is_boolean()) {
+      Fail(fw + ".converged", "expected true or false, got " + Kind(converged));
+    }
+    fit.converged = converged.get<bool>();
+    if (it->contains("termination")) fit.termination = String(*it, fw, "termination");
+    if (it->contains("iterations")) fit.iterations = Integer(*it, fw, "iterations");
+    r.fit = fit;
+  }
   return r;
 }
 
@@ -145,6 +158,7 @@ RunResults ParseRunResults(std::string_view json_text, const std::string& source
   RunResults run;
   run.source = source_name;
   run.toolkit_version = String(doc, source_name, "toolkit_version");
+  if (doc.contains("git_describe")) run.git_describe = String(doc, source_name, "git_describe");
   const json& config = Require(doc, source_name, "config");
   run.config_json = config.dump(2);
   if (config.is_object()) {

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "atc/common/error.h"
+#include "atc/common/random.h"
 
 namespace atc::eval {
 
@@ -30,12 +31,11 @@ DigitizedCloud Digitize(const DexelBlock& block, const NominalSurface& surface,
                         const DigitizerOptions& options, std::mt19937_64& rng) {
   options.Validate();
   DigitizedCloud cloud;
-  std::uniform_int_distribution<int> count(options.min_points, options.max_points);
-  cloud.requested = count(rng);
+  cloud.requested = random::UniformInt(rng, options.min_points, options.max_points);
   cloud.points_K.reserve(cloud.requested);
   cloud.contact_points_K.reserve(cloud.requested);
   cloud.nominal.reserve(cloud.requested);
-  std::normal_distribution<double> noise(0.0, 1.0);
+  random::NormalSampler noise(0.0, 1.0);
   const long long max_attempts =
       static_cast<long long>(cloud.requested) * options.max_attempts_per_point;
   while (static_cast<int>(cloud.points_K.size()) < cloud.requested &&

@@ -4,6 +4,7 @@
 #include <numbers>
 
 #include "atc/common/error.h"
+#include "atc/common/random.h"
 
 namespace atc::eval {
 
@@ -26,11 +27,10 @@ PocketFloor::PocketFloor(const PocketFloorOptions& options) : options_(options) 
 }
 
 SurfacePoint PocketFloor::Sample(std::mt19937_64& rng) const {
-  std::uniform_real_distribution<double> ux(-half_x_, half_x_);
-  std::uniform_real_distribution<double> uy(-half_y_, half_y_);
+  // The project's own uniform transform: the same draw on every standard library.
   SurfacePoint s;
-  const double x = ux(rng);
-  const double y = uy(rng);
+  const double x = random::UniformReal(rng, -half_x_, half_x_);
+  const double y = random::UniformReal(rng, -half_y_, half_y_);
   s.p_K = options_.centre_K + Eigen::Vector3d(x, y, 0.0);
   s.n_K = Eigen::Vector3d::UnitZ();
   return s;
@@ -66,10 +66,8 @@ Hemisphere::Hemisphere(const HemisphereOptions& options) : options_(options) {
 
 SurfacePoint Hemisphere::Sample(std::mt19937_64& rng) const {
   // Uniform by area on a spherical cap: cos(theta) uniform in [cos(max), 1].
-  std::uniform_real_distribution<double> uc(std::cos(options_.max_polar_angle), 1.0);
-  std::uniform_real_distribution<double> uphi(0.0, 2.0 * std::numbers::pi);
-  const double c = uc(rng);
-  const double phi = uphi(rng);
+  const double c = random::UniformReal(rng, std::cos(options_.max_polar_angle), 1.0);
+  const double phi = random::UniformReal(rng, 0.0, 2.0 * std::numbers::pi);
   const double s = std::sqrt(std::max(0.0, 1.0 - c * c));
   const Eigen::Vector3d u(s * std::cos(phi), s * std::sin(phi), -c);  // centre -> surface
   SurfacePoint out;

@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "atc/common/error.h"
+#include "atc/common/random.h"
 #include "atc/eval/milling/dexel_block.h"
 
 namespace atc::eval {
@@ -44,16 +45,15 @@ NoiseModel MakeNoise(const HandNoiseOptions& o, std::mt19937_64& rng) {
                              o.tremor_lateral_rms / std::sqrt(2.0), o.tremor_axial_rms},
                             {o.drift_lateral_rms / std::sqrt(2.0),
                              o.drift_lateral_rms / std::sqrt(2.0), o.drift_axial_rms}};
-  std::uniform_real_distribution<double> phase(0.0, kTwoPi);
+  // The project's own uniform transform: the same draws on every standard library.
   for (int b = 0; b < 2; ++b) {
-    std::uniform_real_distribution<double> freq(lo_hz[b], hi_hz[b]);
     for (int a = 0; a < 3; ++a) {
       Band& band = m.bands[b][a];
       // Each sinusoid has rms A / sqrt(2); n independent ones add in power.
       band.amplitude = rms[b][a] * std::sqrt(2.0 / o.components);
       for (int k = 0; k < o.components; ++k) {
-        band.freq_hz.push_back(freq(rng));
-        band.phase.push_back(phase(rng));
+        band.freq_hz.push_back(random::UniformReal(rng, lo_hz[b], hi_hz[b]));
+        band.phase.push_back(random::UniformReal(rng, 0.0, kTwoPi));
       }
     }
   }

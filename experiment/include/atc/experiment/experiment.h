@@ -10,8 +10,9 @@
 /// geometry and trial only, so PCM, EM and SM of one trial see the same hand:
 /// the modes differ only in the controller.
 ///
-/// Outputs in the run directory: results.json = {"toolkit_version", "config",
-/// "trials": [...]} (contract in reports/README.md), and per trial under
+/// Outputs in the run directory: results.json = {"toolkit_version",
+/// "git_describe", "library_versions", "config", "options", "trials": [...]}
+/// (contract in reports/README.md), and per trial under
 /// trials/<geometry>_<mode>_<trial>/: deviations.csv (x_mm,y_mm,z_mm,d_mm),
 /// cloud.pcd, deviation_map.csv (x_mm,y_mm,d_mm) and telemetry-free summary.
 /// results.json is rewritten atomically after every trial, so an interrupted
@@ -27,6 +28,7 @@
 
 #include "atc/control/modes.h"
 #include "atc/eval/operator/operator_profile.h"
+#include "atc/experiment/trial_evaluation.h"
 
 namespace atc::experiment {
 
@@ -94,7 +96,20 @@ struct TrialResult {
   double milling_time_s{0};
   double wall_time_s{0};
   std::int64_t ticks{0}, powered_ticks{0}, safe_ticks{0}, overflows{0};
-  std::string dir;  ///< Relative to the run directory.
+  std::string dir;   ///< Relative to the run directory.
+  FitQuality fit{};  ///< Whether the fit converged and its numbers may be used.
+  /// The digitizer's counters (eval::DigitizedCloud): points requested, probe
+  /// rays cast, rays that found no material, rays that started inside it, and
+  /// the points obtained (n).
+  struct Digitizer {
+    int requested{0}, attempts{0}, misses{0}, started_inside{0}, points{0};
+  } digitizer{};
+};
+
+/// How the runner ran, recorded in results.json "options.runner".
+struct RunnerInfo {
+  int threads{0};       ///< Worker threads (0: not recorded).
+  bool resumed{false};  ///< Trials of an earlier results.json were kept.
 };
 
 /// Runs one trial and writes its files under out_dir/trials/...
@@ -114,8 +129,10 @@ std::vector<TrialResult> RunExperiment(const ExperimentConfig& config,
                                        const std::filesystem::path& out_dir, bool resume,
                                        const Progress& progress, std::atomic<bool>* stop);
 
-/// Writes results.json atomically.
+/// Writes results.json atomically: toolkit_version, git_describe,
+/// library_versions, config, options (every pipeline, hardware, material and
+/// digitizer option the trials ran with, and `runner`) and trials.
 void WriteResults(const ExperimentConfig& config, const std::vector<TrialResult>& trials,
-                  const std::filesystem::path& out_dir);
+                  const std::filesystem::path& out_dir, const RunnerInfo& runner = {});
 
 }  // namespace atc::experiment

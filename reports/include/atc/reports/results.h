@@ -22,6 +22,13 @@ struct TrialFiles {
   std::string cloud_pcd{};          ///< Digitized point cloud.
 };
 
+/// How a trial's fit ended (results.json "fit", optional).
+struct TrialFit {
+  bool converged{true};       ///< False: the solver stopped without a minimum.
+  std::string termination{};  ///< e.g. "converged", "no_convergence", "failure".
+  std::int64_t iterations{0};
+};
+
 /// One milled and measured trial (one row of Table 1 or 2).
 struct TrialResult {
   std::size_t index{0};    ///< Position in results.json's "trials" array.
@@ -40,12 +47,14 @@ struct TrialResult {
   std::optional<double> milling_time_s{};  ///< Simulated or measured milling time.
   std::string model_json{};                ///< The fitted model as compact JSON ("" if absent).
   TrialFiles files{};
+  std::optional<TrialFit> fit{};  ///< Absent in runs that do not record it.
 };
 
 /// A whole run.
 struct RunResults {
   std::string source{};  ///< File the results came from.
   std::string toolkit_version{};
+  std::string git_describe{};                  ///< Source revision of the run ("" if not recorded).
   std::string config_json{};                   ///< "config", pretty-printed JSON.
   std::optional<std::uint64_t> config_seed{};  ///< config.seed when it is a non-negative integer.
   std::vector<TrialResult> trials{};

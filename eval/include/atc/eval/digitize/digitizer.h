@@ -22,7 +22,9 @@
 /// cloud has fewer points than requested (counted, never hidden).
 /// Every random draw comes from the generator passed in, in a fixed order
 /// (count, then per attempt: position, and per accepted point: 3 noise draws),
-/// so a run is reproducible from its seed.
+/// so a run is reproducible from its seed. The draws use the project's own
+/// transforms (atc/common/random.h), not std:: distributions, so the cloud is
+/// the same on every standard library.
 
 #include <random>
 #include <vector>

@@ -1,0 +1,114 @@
+#include "atc/experiment/trial_evaluation.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include <nlohmann/json.hpp>
+
+#include "atc/common/error.h"
+#include "atc/eval/fit/min_zone.h"
+#include "atc/eval/fit/plane_fit.h"
+#include "atc/eval/fit/sphere_fit.h"
+
+namespace atc::experiment {
+namespace {
+
+using Eigen::Vector3d;
+using nlohmann::json;
+
+FitQuality Quality(const eval::FitSummary& s) {
+  FitQuality q;
+  q.converged = s.IsUsable();
+  q.termination = std::string(eval::ToString(s.termination));
+  q.iterations = s.iterations;
+  q.message = s.message;
+  return q;
+}
+
+// A failed solve can leave NaN parameters: there is then no number to report
+// (results.json holds finite numbers only), so the trial fails, naming why.
+void RequireFinite(const std::vector<double>& d, const std::string& geometry,
+                   const eval::FitSummary& s) {
+  for (double x : d) {
+    ATC_THROW_UNLESS(std::isfinite(x), geometry << " fit: non-finite deviations (termination "
+                                                << eval::ToString(s.termination) << ", "
+                                                << s.iterations << " iterations: " << s.message
+                                                << ")");
+  }
+}
+
+}  // namespace
+
+CloudEvaluation EvaluateCloud(const std::string& geometry,
+                              const Eigen::Ref<const Eigen::Matrix3Xd>& points_K) {
+  ATC_THROW_UNLESS(geometry == "cuboid" || geometry == "half_sphere",
+                   "EvaluateCloud: geometry '" << geometry << "' (expected cuboid or half_sphere)");
+  CloudEvaluation out;
+  const auto n = static_cast<std::size_t>(points_K.cols());
+  out.d_mm.resize(n);
+  if (geometry == "cuboid") {
+    eval::PlaneFitOptions fo;
+    fo.outward_hint = Vector3d::UnitZ();  // Out of the material, into the pocket.
+    const eval::PlaneFitResult fit = eval::FitPlane(points_K, fo);
+    for (std::size_t i = 0; i < n; ++i) {
+      out.d_mm[i] = fit.plane.SignedDistance(points_K.col(static_cast<Eigen::Index>(i)));
+    }
+    RequireFinite(out.d_mm, geometry, fit.summary);
+    out.fit = Quality(fit.summary);
+    out.pv_minzone_mm = eval::ComputePlaneMinZone(points_K, fit.plane.normal).pv_mm;
+    out.model_json =
+        json{{"type", "plane"},
+             {"normal", {fit.plane.normal.x(), fit.plane.normal.y(), fit.plane.normal.z()}},
+             {"offset_mm", fit.plane.offset_mm},
+             {"normal_sigma", {fit.normal_sigma.x(), fit.normal_sigma.y(), fit.normal_sigma.z()}},
+             {"offset_sigma_mm", fit.offset_sigma_mm}}
+            .dump();
+  } else {
+    const eval::SphereFitResult fit = eval::FitSphereGivenRadius(points_K, kHalfSphereRadiusMm);
+    // Inside the bowl the free side is toward the centre: d = R - |p - c|,
+    // the negative of the sphere's outward signed distance.
+    for (std::size_t i = 0; i < n; ++i) {
+      out.d_mm[i] = -fit.sphere.SignedDistance(points_K.col(static_cast<Eigen::Index>(i)));
+    }
+    RequireFinite(out.d_mm, geometry, fit.summary);
+    out.fit = Quality(fit.summary);
+    out.pv_minzone_mm = eval::ComputeSphereMinZone(points_K, fit.sphere.center_mm).pv_mm;
+    const auto& c = fit.sphere.center_mm;
+    out.model_json =
+        json{{"type", "sphere"},
+             {"center_mm", {c.x(), c.y(), c.z()}},
+             {"radius_mm", fit.sphere.radius_mm},
+             {"center_sigma_mm",
+              {fit.center_sigma_mm.x(), fit.center_sigma_mm.y(), fit.center_sigma_mm.z()}}}
+            .dump();
+  }
+  out.stats = eval::ComputeDeviationStats(out.d_mm);
+  return out;
+}
+
+std::string DeviationMapCsv(const eval::DexelBlock& block, const std::string& geometry,
+                            double floor_margin_mm) {
+  std::string map = "x_mm,y_mm,d_mm\n";
+  const double step = 0.25;
+  char line[96];
+  for (double y = -15 + step / 2; y < 15; y += step) {
+    for (double x = -15 + step / 2; x < 15; x += step) {
+      const auto top = block.TopHeight(x, y, eval::ProbeMode::kDexel);
+      if (!top) continue;
+      double dev;
+      if (geometry == "cuboid") {
+        if (std::abs(x) > 15 - floor_margin_mm || std::abs(y) > 15 - floor_margin_mm) continue;
+        dev = *top + 15.0;  // > 0: material left above the floor.
+      } else {
+        if (x * x + y * y > 14.0 * 14.0) continue;
+        // > 0: material left inside the bowl (toward the centre).
+        dev = kHalfSphereRadiusMm - Vector3d(x, y, *top).norm();
+      }
+      std::snprintf(line, sizeof(line), "%.4f,%.4f,%.5f\n", x, y, dev);
+      map += line;
+    }
+  }
+  return map;
+}
+
+}  // namespace atc::experiment
