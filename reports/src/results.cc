@@ -158,7 +158,11 @@ RunResults ParseRunResults(std::string_view json_text, const std::string& source
   RunResults run;
   run.source = source_name;
   run.toolkit_version = String(doc, source_name, "toolkit_version");
-  if (doc.contains("git_describe")) run.git_describe = String(doc, source_name, "git_describe");
+  if (const auto it = doc.find("git_describe"); it != doc.end()) {
+    if (!it->is_string())
+      Fail(source_name + ": git_describe", "expected a string, got " + Kind(*it));
+    run.git_describe = it->get<std::string>();
+  }
   const json& config = Require(doc, source_name, "config");
   run.config_json = config.dump(2);
   if (config.is_object()) {

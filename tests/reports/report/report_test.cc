@@ -252,6 +252,27 @@ TEST_F(ReportTest, DisagreeingStatisticsAreWarned) {
   EXPECT_THAT(summary.warnings[0], HasSubstr("n "));
 }
 
+TEST_F(ReportTest, UnconvergedFitsAreListedAsInconsistentInputs) {
+  testing::WriteSyntheticRun(dir_, {.seed = 4, .geometries = {"cuboid"}, .trials = 1});
+  auto doc = nlohmann::json::parse(Read("results.json"));
+  doc["git_describe"] = "abc1234-dirty";
+  doc["trials"][0]["fit"] = {{"converged", true}, {"termination", "converged"}, {"iterations", 3}};
+  doc["trials"][1]["fit"] = {
+      {"converged", false}, {"termination", "no_convergence"}, {"iterations", 200}};
+  WriteFileAtomically(dir_ / "results.json", doc.dump());
+  const ReportSummary summary = GenerateReport(dir_);
+  ASSERT_EQ(summary.warnings.size(), 1u);
+  const std::string label = doc["trials"][1]["geometry"].get<std::string>() + " trial " +
+                            std::to_string(doc["trials"][1]["trial"].get<int>()) + " " +
+                            doc["trials"][1]["mode"].get<std::string>();
+  EXPECT_THAT(summary.warnings[0], HasSubstr(label + ": the fit did not converge"));
+  EXPECT_THAT(summary.warnings[0], HasSubstr("no_convergence after 200 iterations"));
+  const std::string html = Read("report.html");
+  EXPECT_THAT(html, HasSubstr("no_convergence after 200 iterations"));  // Inputs section.
+  EXPECT_THAT(html, HasSubstr("abc1234-dirty"));
+  EXPECT_THAT(html, HasSubstr("converged, 3 iterations"));  // Trials table.
+}
+
 TEST_F(ReportTest, MalformedResultsNameTheFieldAndWriteNothing) {
   testing::WriteSyntheticRun(dir_, {.seed = 5, .geometries = {"cuboid"}, .trials = 1});
   auto doc = nlohmann::json::parse(Read("results.json"));

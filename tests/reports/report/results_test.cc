@@ -66,6 +66,21 @@ TEST(ResultsTest, ParsesTheContract) {
   EXPECT_EQ(run.trials[1].index, 1u);
   EXPECT_EQ(run.Trials("half_sphere").size(), 1u);
   EXPECT_EQ(run.Trials("cuboid").size(), 1u);
+  EXPECT_FALSE(t.fit.has_value());  // Optional: runs that do not record it.
+  EXPECT_TRUE(run.git_describe.empty());
+}
+
+TEST(ResultsTest, ParsesTheFitRecordAndRevision) {
+  json doc = ValidDoc();
+  doc["git_describe"] = "v0.1-3-gabc1234-dirty";
+  doc["trials"][1]["fit"] = {
+      {"converged", false}, {"termination", "no_convergence"}, {"iterations", 200}};
+  const RunResults run = ParseRunResults(doc.dump(), "results.json");
+  EXPECT_EQ(run.git_describe, "v0.1-3-gabc1234-dirty");
+  ASSERT_TRUE(run.trials[1].fit.has_value());
+  EXPECT_FALSE(run.trials[1].fit->converged);
+  EXPECT_EQ(run.trials[1].fit->termination, "no_convergence");
+  EXPECT_EQ(run.trials[1].fit->iterations, 200);
 }
 
 struct Mutation {
@@ -108,6 +123,21 @@ TEST(ResultsTest, ErrorsNameTheField) {
        "trials[0].files: expected an object"},
       {"file path type", [](json& d) { d["trials"][0]["files"]["mesh_ply"] = 1; },
        "trials[0].files.mesh_ply: expected a path string or null"},
+      {"fit type", [](json& d) { d["trials"][0]["fit"] = 1; }, "trials[0].fit: expected an object"},
+      {"fit converged missing", [](json& d) { d["trials"][0]["fit"] = json::object(); },
+       "trials[0].fit: missing field 'converged'"},
+      {"fit converged type",
+       [](json& d) {
+         d["trials"][0]["fit"] = {{"converged", 1}};
+       },
+       "trials[0].fit.converged: expected true or false"},
+      {"fit iterations type",
+       [](json& d) {
+         d["trials"][0]["fit"] = {{"converged", true}, {"iterations", "3"}};
+       },
+       "trials[0].fit.iterations: expected an integer"},
+      {"git_describe type", [](json& d) { d["git_describe"] = 3; },
+       "git_describe: expected a string"},
       {"model type", [](json& d) { d["trials"][0]["model"] = 1; }, "trials[0].model: expected"},
       {"time negative", [](json& d) { d["trials"][0]["milling_time_s"] = -1; },
        "trials[0].milling_time_s: must be >= 0"},

@@ -1,0 +1,110 @@
+// Golden values of one short trial: the whole chain (operator, camera,
+// pipeline, stage, spindle, material removal, digitizer, fit) must give these
+// numbers bit for bit. They were computed on the reference toolchain (GCC 12,
+// libstdc++, glibc, x86-64); the random variates are the project's own
+// (atc/common/random.h), so a standard library cannot change them, but a libm
+// with other sin/cos/log roundings can: elsewhere the test is skipped.
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "atc/common/file_io.h"
+#include "atc/experiment/experiment.h"
+
+namespace atc::experiment {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Hex(double x) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%a", x);
+  return buf;
+}
+
+class TrialGoldenTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ =
+        fs::temp_directory_path() /
+        ("atc_trial_golden_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+         "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+ExperimentConfig ShortConfig() {
+  ExperimentConfig c;  // The paper experiment's defaults, seed 1 ...
+  c.min_points = 300;  // ... with a fixed, small cloud and a coarser block.
+  c.max_points = 400;
+  c.resolution_mm = 0.1;
+  return c;
+}
+
+TEST_F(TrialGoldenTest, HalfSphereEmTrialOne) {
+#if !(defined(__GLIBCXX__) && defined(__GLIBC__) && defined(__x86_64__))
+  GTEST_SKIP() << "golden values are of the reference toolchain (libstdc++, glibc, x86-64)";
+#endif
+  const TrialResult r = RunTrial(ShortConfig(), "half_sphere", control::Mode::kEm, 1, dir_);
+  EXPECT_TRUE(r.fit.converged) << r.fit.message;
+  EXPECT_EQ(r.fit.iterations, 6);
+  EXPECT_EQ(r.seed, 1000003ull + 101ull + 7ull);
+  EXPECT_EQ(r.digitizer.requested, 321);
+  EXPECT_EQ(r.digitizer.attempts, 321);
+  EXPECT_EQ(r.n, 321u);
+  EXPECT_EQ(r.ticks, 83939);
+  EXPECT_EQ(r.powered_ticks, 83889);
+  EXPECT_EQ(Hex(r.rms_mm), "0x1.82d3ace360812p-2");
+  EXPECT_EQ(Hex(r.min_mm), "-0x1.15c1ee176fd6p+0");
+  EXPECT_EQ(Hex(r.max_mm), "0x1.2889627707ad8p+0");
+  EXPECT_EQ(Hex(r.mean_mm), "-0x1.a18eaed7f2f4fp-5");
+}
+
+// results.json records how the run was made, and a trial written before the
+// fit record (and the half-sphere sign) existed is run again on resume.
+TEST_F(TrialGoldenTest, ResultsRecordProvenanceAndResumeRerunsOldTrials) {
+  ExperimentConfig c = ShortConfig();
+  c.geometries = {"half_sphere"};
+  c.modes = {control::Mode::kEm};
+  c.trials = 1;
+  RunExperiment(c, dir_, /*resume=*/false, {}, nullptr);
+  auto j = nlohmann::json::parse(ReadFileToString(dir_ / "results.json"));
+  EXPECT_FALSE(j.at("git_describe").get<std::string>().empty());
+  for (const char* k : {"eigen", "ceres", "cgal", "pcl", "compiler", "standard_library"}) {
+    EXPECT_FALSE(j.at("library_versions").at(k).get<std::string>().empty()) << k;
+  }
+  const auto& o = j.at("options");
+  EXPECT_EQ(o.at("pipeline").at("smoothing").at("amplitude_mm"), 1.25);
+  EXPECT_EQ(o.at("pipeline").at("smoothing").at("frequency_hz"), 10.0);
+  EXPECT_EQ(o.at("pipeline").at("recover_hold_s"), 0.02);
+  EXPECT_EQ(o.at("camera").at("latency_s"), c.camera_latency_s);
+  EXPECT_EQ(o.at("digitizer").at("noise_sigma_mm"), c.pointer_sigma_mm);
+  EXPECT_GE(o.at("runner").at("threads").get<int>(), 1);
+  EXPECT_EQ(o.at("runner").at("resumed"), false);
+  auto& t = j.at("trials").at(0);
+  EXPECT_EQ(t.at("fit").at("converged"), true);
+  EXPECT_EQ(t.at("fit").at("termination"), "converged");
+  EXPECT_EQ(t.at("digitizer").at("points"), t.at("n"));
+  const double min_mm = t.at("min_mm");
+
+  // As an older runner wrote it: no fit record, the opposite half-sphere sign.
+  t.erase("fit");
+  t["min_mm"] = -t.at("max_mm").get<double>();
+  t["max_mm"] = -min_mm;
+  WriteFileAtomically(dir_ / "results.json", j.dump(2));
+  RunExperiment(c, dir_, /*resume=*/true, {}, nullptr);
+  const auto again = nlohmann::json::parse(ReadFileToString(dir_ / "results.json"));
+  EXPECT_EQ(again.at("trials").size(), 1u);
+  EXPECT_TRUE(again.at("trials").at(0).contains("fit"));
+  EXPECT_EQ(again.at("trials").at(0).at("min_mm"), min_mm);
+}
+
+}  // namespace
+}  // namespace atc::experiment
