@@ -499,7 +499,7 @@ TrialResult RunTrial(const ExperimentConfig& config, const std::string& geometry
   }
   eval::WritePcdBinary(dir / "cloud.pcd", pts, d, "d");
   // Deviation map of the milled surface from the nominal, on a 0.25 mm grid.
-  const std::string map = DeviationMapCsv(block, geometry, config.floor_margin_mm);
+  const std::string map = DeviationMapCsv(block, *nominal);
   WriteFileAtomically(dir / "deviation_map.csv", map);
   res.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "atc/common/error.h"
+#include "atc/eval/digitize/digitizer.h"
 #include "atc/eval/fit/min_zone.h"
 #include "atc/eval/fit/plane_fit.h"
 #include "atc/eval/fit/sphere_fit.h"
@@ -86,25 +87,22 @@ CloudEvaluation EvaluateCloud(const std::string& geometry,
   return out;
 }
 
-std::string DeviationMapCsv(const eval::DexelBlock& block, const std::string& geometry,
-                            double floor_margin_mm) {
+std::string DeviationMapCsv(const eval::DexelBlock& block, const eval::NominalSurface& nominal) {
+  // The digitizer's probe (DigitizerOptions' standoff and depth), on dexels:
+  // their error across a column (< resolution / 2) is far below a map cell.
+  const eval::DigitizerOptions probe;
   std::string map = "x_mm,y_mm,d_mm\n";
   const double step = 0.25;
   char line[96];
   for (double y = -15 + step / 2; y < 15; y += step) {
     for (double x = -15 + step / 2; x < 15; x += step) {
-      const auto top = block.TopHeight(x, y, eval::ProbeMode::kDexel);
-      if (!top) continue;
-      double dev;
-      if (geometry == "cuboid") {
-        if (std::abs(x) > 15 - floor_margin_mm || std::abs(y) > 15 - floor_margin_mm) continue;
-        dev = *top + 15.0;  // > 0: material left above the floor.
-      } else {
-        if (x * x + y * y > 14.0 * 14.0) continue;
-        // > 0: material left inside the bowl (toward the centre).
-        dev = kHalfSphereRadiusMm - Vector3d(x, y, *top).norm();
-      }
-      std::snprintf(line, sizeof(line), "%.4f,%.4f,%.5f\n", x, y, dev);
+      const auto s = nominal.AtXY(x, y);
+      if (!s) continue;
+      const Vector3d start = s->p_K + probe.standoff * s->n_K;
+      const eval::ProbeHit hit = block.FirstHit(start, -s->n_K, probe.standoff + probe.max_depth,
+                                                eval::ProbeMode::kDexel);
+      if (!hit.hit || hit.distance <= 0.0) continue;
+      std::snprintf(line, sizeof(line), "%.4f,%.4f,%.5f\n", x, y, probe.standoff - hit.distance);
       map += line;
     }
   }

@@ -67,11 +67,15 @@ eval::DigitizedCloud Digitize(const eval::DexelBlock& block, const eval::Nominal
 // (a) a groove 0.5 mm too deep at y = 0, x in [-3, 3] when `overcut`, and
 // (b) a patch |x|, |y| < 3 left 0.5 mm high when `left` (its passes run
 // 0.5 mm higher; the neighbouring passes end 3.5 mm away, out of its reach).
-void MillPocket(eval::DexelBlock* block, bool overcut, bool left) {
+// With `overhang` the two top layers skip the lines within 3.5 mm of
+// y = -8: a slab of material about 3 mm thick stays under the block top there,
+// over a milled floor (the burr reached under it from the side).
+void MillPocket(eval::DexelBlock* block, bool overcut, bool left, bool overhang = false) {
   // Layers from the top down to the floor layer (ball centres 2.5 mm above
   // the floor), lines 0.5 mm apart (scallops of 0.013 mm).
   for (double z : {1.5, -2.0, -5.5, -9.0, -12.5}) {
     for (double y = -12.5; y <= 12.5 + 1e-9; y += 0.5) {
+      if (overhang && z > -3.0 && std::abs(y + 8.0) <= 3.5) continue;
       if (left && z == -12.5 && std::abs(y) <= 3.0) {
         block->Cut({-12.5, y, z}, {-3.5, y, z}, kBurr, true);
         block->Cut({-3.5, y, z + 0.5}, {3.5, y, z + 0.5}, kBurr, true);
@@ -110,7 +114,7 @@ TEST(TrialEvaluation, CuboidOvercutIsNegativeAndMaterialLeftPositive) {
   EXPECT_GT(e.stats.max, 0.4);
   // The map (nominal floor z = -15): the same signs at the same places.
   int groove_cells = 0, patch_cells = 0;
-  for (const MapCell& c : ParseMap(DeviationMapCsv(block, "cuboid", 3.0))) {
+  for (const MapCell& c : ParseMap(DeviationMapCsv(block, floor))) {
     if (std::abs(c.x) < 2.5 && std::abs(c.y - 8.0) < 0.8) {
       EXPECT_LT(c.d, -0.2) << c.x << " " << c.y;
       ++groove_cells;
@@ -121,6 +125,24 @@ TEST(TrialEvaluation, CuboidOvercutIsNegativeAndMaterialLeftPositive) {
   }
   EXPECT_GT(groove_cells, 20);
   EXPECT_GT(patch_cells, 4);
+}
+
+TEST(TrialEvaluation, CuboidMapSeesTheFloorUnderAnOverhang) {
+  eval::DexelBlock block = MakeBlock();
+  MillPocket(&block, /*overcut=*/false, /*left=*/false, /*overhang=*/true);
+  // Seen from above, the overhang hides the floor (a map of top heights
+  // would read it as 12 mm of material left).
+  ASSERT_GT(*block.TopHeight(0.0, -8.0, eval::ProbeMode::kDexel), -5.0);
+  const eval::PocketFloor floor{eval::PocketFloorOptions{}};
+  const eval::DigitizedCloud cloud = Digitize(block, floor);
+  const CloudEvaluation e = EvaluateCloud("cuboid", Columns(cloud.points_K));
+  EXPECT_LT(e.stats.max, 0.05);  // The pointer touches the floor ...
+  int under = 0;
+  for (const MapCell& c : ParseMap(DeviationMapCsv(block, floor))) {
+    EXPECT_LT(std::abs(c.d), 0.05) << c.x << " " << c.y;  // ... and so does the map.
+    if (std::abs(c.y + 8.0) < 1.0) ++under;
+  }
+  EXPECT_GT(under, 500);
 }
 
 TEST(TrialEvaluation, HalfSphereOvercutIsNegativeInPointsAndMap) {
@@ -153,7 +175,7 @@ TEST(TrialEvaluation, HalfSphereOvercutIsNegativeInPointsAndMap) {
   EXPECT_LT(e.stats.max, 0.05);
   // The map against the nominal bowl: negative at the overcut too.
   int checked = 0;
-  for (const MapCell& c : ParseMap(DeviationMapCsv(block, "half_sphere", 3.0))) {
+  for (const MapCell& c : ParseMap(DeviationMapCsv(block, bowl))) {
     if (c.x * c.x + c.y * c.y < 0.7 * 0.7) {
       EXPECT_LT(c.d, -0.2) << c.x << " " << c.y;
       ++checked;

@@ -19,6 +19,7 @@
 
 #include "atc/eval/fit/deviation_stats.h"
 #include "atc/eval/milling/dexel_block.h"
+#include "atc/eval/milling/nominal_surface.h"
 
 namespace atc::experiment {
 
@@ -55,10 +56,16 @@ CloudEvaluation EvaluateCloud(const std::string& geometry,
                               const Eigen::Ref<const Eigen::Matrix3Xd>& points_K);
 
 /// The deviation map of the milled surface from the nominal one as CSV
-/// (x_mm,y_mm,d_mm) on a 0.25 mm grid over the evaluated region (the pocket
-/// floor inside `floor_margin_mm` of the walls; the bowl within 14 mm of its
-/// axis), sign as in the file comment.
-std::string DeviationMapCsv(const eval::DexelBlock& block, const std::string& geometry,
-                            double floor_margin_mm);
+/// (x_mm,y_mm,d_mm) on a 0.25 mm grid over the region the table evaluates
+/// (where `nominal` has a point: the pocket floor inside its margin, the bowl
+/// up to its polar limit). Each cell is probed as the digitizer probes a
+/// point: from 3 mm out along the nominal normal, inward, to the first
+/// material (dexel probe); d = 3 mm - the distance travelled, the material's
+/// height above the nominal surface along its normal (sign as in the file
+/// comment). So material overhanging the pocket or the bowl, which the
+/// pointer never touches, does not show as floor. Cells whose probe finds no
+/// material within 5 mm beyond the nominal, or starts inside material, are
+/// left out.
+std::string DeviationMapCsv(const eval::DexelBlock& block, const eval::NominalSurface& nominal);
 
 }  // namespace atc::experiment
