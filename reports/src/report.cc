@@ -3,10 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <optional>
 #include <sstream>
 #include <system_error>
+
+#include <nlohmann/json.hpp>
 
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
@@ -15,6 +18,7 @@
 #include "atc/geometry/triangle_mesh.h"
 #include "atc/reports/deviations.h"
 #include "atc/reports/gnuplot.h"
+#include "atc/reports/map_consistency.h"
 #include "atc/reports/results.h"
 #include "atc/reports/tables.h"
 
@@ -89,6 +93,68 @@ fs::path Resolve(const fs::path& dir, const std::string& given) {
   return p.is_absolute() ? p : dir / p;
 }
 
+// The maps' full range and the share of cells beyond the colour scale
+// (drawn in its end colours), so that a saturated scale is stated.
+std::string MapRangeNote(const std::vector<const DeviationMap*>& maps, double limit) {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  std::size_t cells = 0, beyond = 0;
+  for (const DeviationMap* m : maps) {
+    for (double d : m->d_mm) {
+      if (!std::isfinite(d)) continue;
+      lo = std::min(lo, d);
+      hi = std::max(hi, d);
+      ++cells;
+      beyond += std::abs(d) > limit;
+    }
+  }
+  if (cells == 0) return "";
+  return "; the maps span " + Fixed(lo, 2) + " to " + Fixed(hi, 2) + " mm, " +
+         std::to_string(beyond) + " of " + std::to_string(cells) + " cells (" +
+         Fixed(100.0 * static_cast<double>(beyond) / static_cast<double>(cells), 1) +
+         " %) lie beyond the scale and show its end colours";
+}
+
+// A half sphere's fitted centre from its model ({"center_mm": [x, y, z]} or
+// "centre_mm"), if it has one.
+std::optional<std::array<double, 3>> SphereCentre(const TrialResult& t) {
+  if (t.geometry != "half_sphere" || t.model_json.empty()) return std::nullopt;
+  const nlohmann::json m = nlohmann::json::parse(t.model_json, nullptr, false);
+  for (const char* key : {"center_mm", "centre_mm"}) {
+    if (!m.is_object() || !m.contains(key)) continue;
+    const nlohmann::json& c = m.at(key);
+    if (c.is_array() && c.size() == 3 && c[0].is_number() && c[1].is_number() && c[2].is_number()) {
+      return std::array<double, 3>{c[0].get<double>(), c[1].get<double>(), c[2].get<double>()};
+    }
+  }
+  return std::nullopt;
+}
+
+// The map against the trial's digitized points (map_consistency.h): the
+// result goes into the map's file status, a disagreement into the warnings.
+void CheckMap(const fs::path& dir, const TrialResult& t, TrialData* data, FileStatus* map,
+              std::vector<std::string>* warnings) {
+  std::optional<MapPointConsistency> c;
+  try {
+    c = CheckMapAgainstDeviationsFile(*data->map, Resolve(dir, t.files.deviations_csv), 1.0,
+                                      SphereCentre(t));
+  } catch (const std::exception& e) {
+    warnings->push_back(Label(t) + ": map check: " + e.what());
+    return;
+  }
+  if (!c) return;  // No x_mm, y_mm columns: nothing to compare.
+  const std::string what = std::to_string(c->compared) + " of " + std::to_string(c->points) +
+                           " points on the map, offset " + Fixed(c->offset_mm, 3) +
+                           " mm, 95% within " + Fixed(c->p95_abs_mm, 3) + " mm, " +
+                           std::to_string(c->outliers) + " beyond " + Fixed(c->tolerance_mm, 1) +
+                           " mm";
+  map->detail += "; vs points: " + what;
+  if (c->Consistent()) return;
+  warnings->push_back(Label(t) + ": deviation_map_csv disagrees with its points (" + what +
+                      "; worst at (" + Fixed(c->worst_x_mm, 2) + ", " + Fixed(c->worst_y_mm, 2) +
+                      "): point d " + Fixed(c->worst_point_d_mm, 3) + " mm, map d " +
+                      Fixed(c->worst_map_d_mm, 3) + " mm)");
+}
+
 // Reads every optional file of a trial; problems become warnings.
 TrialData LoadTrialData(const fs::path& dir, const TrialResult& t, const ReportOptions& options,
                         std::vector<std::string>* warnings) {
@@ -152,6 +218,7 @@ TrialData LoadTrialData(const fs::path& dir, const TrialResult& t, const ReportO
     }
   }
   data.map_note = map.state == "ok" ? "" : "no deviation map (" + map.state + ")";
+  if (data.map && !data.deviations.empty()) CheckMap(dir, t, &data, &map, warnings);
   FileStatus& mesh = status("mesh_ply", t.files.mesh_ply);
   if (mesh.state.empty()) {
     try {
@@ -472,7 +539,8 @@ ReportSummary GenerateReport(const fs::path& dir, const ReportOptions& options) 
                          "): signed deviation d of the milled surface from the nominal surface "
                          "over x, y (red: d > 0, material left above the nominal surface; blue: "
                          "d < 0, cut below it), one colour scale of +-" +
-                         Fixed(limit, 2) + " mm (99th percentile of |d|) for all panels.";
+                         Fixed(limit, 2) + " mm (99th percentile of |d|) for all panels" +
+                         MapRangeNote(maps, limit) + ".";
   }
   const auto svgs = RenderFigures(jobs, gnuplot, dir, options, &summary.files);
 

@@ -273,6 +273,30 @@ TEST_F(ReportTest, UnconvergedFitsAreListedAsInconsistentInputs) {
   EXPECT_THAT(html, HasSubstr("converged, 3 iterations"));  // Trials table.
 }
 
+TEST_F(ReportTest, AMapThatContradictsItsPointsIsListed) {
+  testing::WriteSyntheticRun(dir_, {.seed = 4, .geometries = {"cuboid"}, .trials = 1});
+  const auto doc = nlohmann::json::parse(Read("results.json"));
+  ASSERT_TRUE(GenerateReport(dir_).warnings.empty());  // Synthetic maps agree with their points.
+  // Material seen where the pointer touched the floor: 12 mm on every cell
+  // with x > 5 (about a third of the points).
+  const std::string map_file = doc["trials"][0]["files"]["deviation_map_csv"];
+  std::istringstream in(Read(map_file));
+  std::string line, out;
+  std::getline(in, line);
+  out = line + "\n";
+  while (std::getline(in, line)) {
+    double x, y, d;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf", &x, &y, &d), 3);
+    out += x > 5 ? std::to_string(x) + "," + std::to_string(y) + ",12\n" : line + "\n";
+  }
+  WriteFileAtomically(dir_ / map_file, out);
+  const ReportSummary summary = GenerateReport(dir_);
+  ASSERT_EQ(summary.warnings.size(), 1u);
+  EXPECT_THAT(summary.warnings[0], HasSubstr("deviation_map_csv disagrees with its points"));
+  EXPECT_THAT(summary.warnings[0], HasSubstr("map d 12.000 mm"));
+  EXPECT_THAT(Read("report.html"), HasSubstr("disagrees with its points"));
+}
+
 TEST_F(ReportTest, MalformedResultsNameTheFieldAndWriteNothing) {
   testing::WriteSyntheticRun(dir_, {.seed = 5, .geometries = {"cuboid"}, .trials = 1});
   auto doc = nlohmann::json::parse(Read("results.json"));

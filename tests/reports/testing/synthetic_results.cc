@@ -34,6 +34,14 @@ std::vector<SyntheticTrial> WriteSyntheticRun(const std::filesystem::path& dir,
         std::normal_distribution<double> noise(0.0, sigma);
         std::uniform_real_distribution<double> unit(0.0, 1.0);
         const int n = count(rng);
+        // The milled surface's deviation pattern: the map samples it, the
+        // points carry it plus pointer noise (0.15 mm) and rare outliers, so
+        // the map agrees with its points as a run's does (rms about sigma).
+        const double phase = 2 * M_PI * unit(rng);
+        auto surface = [&](double x, double y) {
+          return 2 * sigma * std::sin(x / 3 + phase) * std::cos(y / 4);
+        };
+        std::normal_distribution<double> pointer(0.0, 0.15);
         std::string csv = "x_mm,y_mm,z_mm,d_mm\n";
         std::vector<double> d(n);
         for (int i = 0; i < n; ++i) {
@@ -48,7 +56,8 @@ std::vector<SyntheticTrial> WriteSyntheticRun(const std::filesystem::path& dir,
             y = -13 + 26 * unit(rng);
             z = -15;
           }
-          d[i] = noise(rng) + (unit(rng) < 0.01 ? 4 * sigma * (unit(rng) < 0.5 ? -1 : 1) : 0.0);
+          d[i] = surface(x, y) + pointer(rng) +
+                 (unit(rng) < 0.005 ? 4 * sigma * (unit(rng) < 0.5 ? -1 : 1) : 0.0);
           csv += FormatDouble(x) + "," + FormatDouble(y) + "," + FormatDouble(z) + "," +
                  FormatDouble(d[i]) + "\n";
         }
@@ -72,13 +81,11 @@ std::vector<SyntheticTrial> WriteSyntheticRun(const std::filesystem::path& dir,
           st.deviation_map_csv = stem + "_map.csv";
           WriteFileAtomically(dir / st.deviations_csv, csv);
           std::string map = "x_mm,y_mm,d_mm\n";
-          const double phase = 2 * M_PI * unit(rng);
           for (int j = 0; j <= 60; ++j) {
             for (int i = 0; i <= 60; ++i) {
               const double x = -15 + 0.5 * i, y = -15 + 0.5 * j;
               const bool outside = sphere && x * x + y * y > 225;
-              const double v = sigma * std::sin(x / 3 + phase) * std::cos(y / 4) +
-                               0.1 * sigma * noise(rng) / sigma;
+              const double v = surface(x, y) + 0.1 * noise(rng);
               map += FormatDouble(x) + "," + FormatDouble(y) + "," +
                      (outside ? std::string("nan") : FormatDouble(v)) + "\n";
             }
