@@ -99,8 +99,8 @@ std::string DeviationMapCsv(const eval::DexelBlock& block, const eval::NominalSu
       const auto s = nominal.AtXY(x, y);
       if (!s) continue;
       const Vector3d start = s->p_K + probe.standoff * s->n_K;
-      const eval::ProbeHit hit = block.FirstHit(start, -s->n_K, probe.standoff + probe.max_depth,
-                                                eval::ProbeMode::kDexel);
+      const eval::ProbeHit hit =
+          block.FirstHit(start, -s->n_K, probe.standoff + probe.max_depth, eval::ProbeMode::kDexel);
       if (!hit.hit || hit.distance <= 0.0) continue;
       std::snprintf(line, sizeof(line), "%.4f,%.4f,%.5f\n", x, y, probe.standoff - hit.distance);
       map += line;
