@@ -4,21 +4,130 @@
 #include <cmath>
 
 #include <Eigen/Geometry>
-#include <Eigen/SVD>
 
 #include "atc/common/error.h"
+#include "atc/geometry/tolerances.h"
 
 namespace atc::control {
 namespace {
 
 using geometry::SweepStatus;
-constexpr int kMaxRows = ControlOutput::kMaxNormals + 3;
-using RestrictionMatrix = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor, kMaxRows, 3>;
-// Normals closer than ~1.4e-7 rad are the same normal (coplanar neighbours);
-// anything wider stays distinct so the special cases can see it.
-constexpr double kSameNormalCos = 1.0 - 1e-14;
+namespace tol = geometry::tolerances;
 // Below this the sweep cache would be refilled in nearly every iteration.
 constexpr double kMinCacheMarginMm = 1e-3;
+
+// Pushes d out of every plane n_k . d >= 0 that it enters as computed (by
+// rounding or by up to the feasibility slack), a little beyond the plane so
+// that the recomputed dot product is not negative. Returns false when a few
+// rounds do not settle it (then the candidate is not used).
+bool PushOut(const Eigen::Vector3d* n, int count, Eigen::Vector3d* d) {
+  for (int round = 0; round < 4; ++round) {
+    bool clean = true;
+    for (int k = 0; k < count; ++k) {
+      const double v = n[k].dot(*d);
+      if (v < 0.0) {
+        *d += (tol::kPushOutRel * d->norm() - v) * n[k];
+        clean = false;
+      }
+    }
+    if (clean) return true;
+  }
+  for (int k = 0; k < count; ++k) {
+    if (n[k].dot(*d) < 0.0) return false;
+  }
+  return true;
+}
+
+// Rank of the normals that m enters (n . m < 0): what the paper's standard
+// path would project onto.
+int EnteredRank(const Eigen::Vector3d& m, const Eigen::Vector3d* n, int count) {
+  int idx[ControlOutput::kMaxNormals];
+  int e = 0;
+  for (int k = 0; k < count; ++k) {
+    if (n[k].dot(m) < 0.0) idx[e++] = k;
+  }
+  if (e == 0) return 0;
+  int rank = 1;
+  for (int i = 0; i < e; ++i) {
+    for (int j = i + 1; j < e; ++j) {
+      const Eigen::Vector3d u = n[idx[i]].cross(n[idx[j]]);
+      if (u.norm() <= tol::kParallelSin) continue;
+      rank = 2;
+      for (int k = 0; k < e; ++k) {
+        if (std::abs(u.dot(n[idx[k]])) > tol::kParallelSin * u.norm()) return 3;
+      }
+    }
+  }
+  return rank;
+}
+
+// An edge or vertex contact whose point lies in the plane of a face contact
+// of the same sweep (a coplanar neighbour's edge next to the face the burr
+// rests on) adds nothing: a move that keeps the burr on its side of that
+// plane keeps it at least r from every point of the plane. Its linearisation,
+// tilted by (distance of the burr's foot from the edge) / r, would push the
+// burr sideways by that angle times the press at every iteration.
+bool ImpliedByAFace(const geometry::SweepResult& sweep, int i) {
+  const geometry::SweepContact& c = sweep.contacts[i];
+  if (c.feature == geometry::ContactFeature::kFace) return false;
+  const double in_plane =
+      tol::kCoplanarPointMm + tol::kCoordinateRoundingRel * c.point.cwiseAbs().maxCoeff();
+  for (int j = 0; j < sweep.num_contacts; ++j) {
+    const geometry::SweepContact& f = sweep.contacts[j];
+    if (f.feature != geometry::ContactFeature::kFace) continue;
+    if (std::abs(f.eta.dot(c.point - f.point)) <= in_plane) return true;
+  }
+  return false;
+}
+
+struct Projection {
+  Eigen::Vector3d d{Eigen::Vector3d::Zero()};
+  int rank{3};
+};
+
+// argmin |d - m| subject to n_k . d >= 0 for k < count: the projection of m
+// onto the cone of allowed directions. The optimum is the projection of m onto
+// the span of one face of the cone (the cone itself, a plane, the line of two
+// planes or the apex), so the closest candidate that is allowed is the exact
+// solution; candidates are tested with a slack (tol::kFeasibleRel) and then
+// pushed out, see docs/controller.md.
+Projection ProjectOntoCone(const Eigen::Vector3d& m, const Eigen::Vector3d* n, int count) {
+  const double slack = tol::kFeasibleRel * m.norm();
+  Projection best;  // The zero move: always allowed.
+  double best_dist2 = m.squaredNorm();
+  auto consider = [&](Eigen::Vector3d d, int rank) {
+    for (int k = 0; k < count; ++k) {
+      if (n[k].dot(d) < -slack) return;
+    }
+    if (!PushOut(n, count, &d)) return;
+    const double dist2 = (d - m).squaredNorm();
+    // Lower ranks first and kept on ties: a plane move of length 0 is a
+    // plane contact, not a corner.
+    if (dist2 < best_dist2 || (dist2 == best_dist2 && rank < best.rank)) {
+      best_dist2 = dist2;
+      best.d = d;
+      best.rank = rank;
+    }
+  };
+  consider(m, 0);
+  if (best.rank == 0 && best_dist2 == 0.0) return best;
+  for (int i = 0; i < count; ++i) consider(m - m.dot(n[i]) * n[i], 1);
+  for (int i = 0; i < count; ++i) {
+    for (int j = i + 1; j < count; ++j) {
+      const Eigen::Vector3d c = n[i].cross(n[j]);
+      const double c_len = c.norm();
+      if (c_len <= tol::kParallelSin) continue;  // One plane as far as rounding can tell.
+      // The computed line direction errs by ~eps / c_len; removing its n_i
+      // component keeps that error out of the two planes (it then lies within
+      // them to a few eps, whatever the angle).
+      Eigen::Vector3d u = c / c_len;
+      u -= u.dot(n[i]) * n[i];
+      u.normalize();
+      consider(m.dot(u) * u, 2);
+    }
+  }
+  return best;
+}
 
 // Validates before the cache allocates its capacity.
 int ValidatedCacheCapacity(const PositionControllerOptions& options) {
@@ -48,9 +157,9 @@ void PositionControllerOptions::Validate() const {
   ATC_THROW_UNLESS(
       std::isfinite(radius_mm) && radius_mm > 0.0 && radius_mm <= 100.0,
       "PositionControllerOptions: field 'radius_mm' = " << radius_mm << " must be in (0, 100]");
-  ATC_THROW_UNLESS(std::isfinite(rank_tolerance) && rank_tolerance > 0.0 && rank_tolerance < 1.0,
-                   "PositionControllerOptions: field 'rank_tolerance' = " << rank_tolerance
-                                                                          << " must be in (0, 1)");
+  ATC_THROW_UNLESS(
+      max_sweeps >= 2 && max_sweeps <= 64,
+      "PositionControllerOptions: field 'max_sweeps' = " << max_sweeps << " must be in [2, 64]");
   ATC_THROW_UNLESS(
       std::isfinite(near_contact_mm) && near_contact_mm >= 0.0 && near_contact_mm <= 1e-3,
       "PositionControllerOptions: field 'near_contact_mm' = " << near_contact_mm
@@ -130,68 +239,44 @@ const ControlOutput& PositionController::Step(const Eigen::Vector3d& home) noexc
     return out;
   }
 
-  // l moves (by at most near_contact_mm) when a near contact is taken as s = 0.
   Eigen::Vector3d l = last_valid_;
-  Eigen::Vector3d m = home - l;
+  const Eigen::Vector3d start = l;
+  RefillCache(l, &out);
+  const geometry::SweepCache* cache = cache_.valid() ? &cache_ : nullptr;
 
-  // Refill the sweep cache once l has moved half its margin from the gather.
-  const geometry::SweepCache* cache = nullptr;
-  if (options_.cache_margin_mm > 0.0) {
-    const double touch = radius + sweep_options.contact_tolerance_mm;
-    const double margin = cache_.radius_mm() - touch;
-    if (!cache_.valid() || (l - cache_.centre()).norm() > 0.5 * margin) {
-      out.gathered = true;
-      // The margin adapts to the density of the triangles near l: halved when a
-      // gather overflows, doubled back (up to the option) when one fills less
-      // than a quarter of the capacity, so a dense mesh does not pay for a
-      // failed gather in every refill. At the smallest margin one attempt per
-      // iteration is made (the hierarchy answers meanwhile).
-      while (true) {
-        if (world_->Gather(l, touch + cache_margin_mm_, &cache_)) {
-          if (4 * cache_.size() < cache_.capacity()) {
-            cache_margin_mm_ = std::min(options_.cache_margin_mm, 2.0 * cache_margin_mm_);
-          }
-          break;
-        }
-        if (cache_margin_mm_ <= kMinCacheMarginMm) break;
-        cache_margin_mm_ = std::max(kMinCacheMarginMm, 0.5 * cache_margin_mm_);
-      }
-    }
-    if (cache_.valid()) cache = &cache_;
-  }
-  auto sweep = [&](const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
-    world_->SweepSphere(from, to, radius, cache, &sweep_, sweep_options);
-    ++out.sweeps;
-    out.cached_sweeps += sweep_.from_cache ? 1 : 0;
-    out.triangles_tested += sweep_.triangles_tested;
-  };
-
-  // Adds a distinct move plane normal; returns false when full.
+  // Constraints touched at l: move plane normals that the next move must not
+  // enter. Only normals equal up to rounding are merged (tol::kSameNormal).
   auto add_normal = [&](const Eigen::Vector3d& eta) {
     for (int i = 0; i < out.num_normals; ++i) {
-      if (out.normals[i].dot(eta) > kSameNormalCos) return true;
+      if ((out.normals[i] - eta).squaredNorm() <= tol::kSameNormal * tol::kSameNormal) {
+        // The lexicographically smallest represents the group, so the
+        // projection does not depend on the order of the contacts.
+        if (std::lexicographical_compare(eta.data(), eta.data() + 3, out.normals[i].data(),
+                                         out.normals[i].data() + 3)) {
+          out.normals[i] = eta;
+        }
+        return true;
+      }
     }
     if (out.num_normals >= ControlOutput::kMaxNormals) return false;
     out.normals[out.num_normals++] = eta;
     return true;
   };
 
-  // Standard path (Fig. 6 / Fig. 8).
-  Eigen::Matrix3d restriction = Eigen::Matrix3d::Zero();  // Columns: N_(k-1).
-  int w_prev = 0;
-  Eigen::Vector3d r_k = home;
-  Eigen::Vector3d standard_target = l;
-  double standard_s = 0.0;
-  bool reached_home_directly = false;
-  bool stuck = false;
-  for (int k = 0; k < 3; ++k) {
-    if ((r_k - l).norm() <= options_.min_move_mm) {
-      standard_target = l;
-      standard_s = 1.0;
-      break;
-    }
-    sweep(l, r_k);
+  Eigen::Vector3d d = home - l;
+  bool reached_home = d.norm() <= options_.min_move_mm;
+  // The position after the first move of more than near_contact_mm, and the
+  // number of such moves: with two or more the path is a polyline.
+  Eigen::Vector3d first_stop = l;
+  int moves = 0;
+  while (!reached_home && d.norm() > options_.min_move_mm && out.phases < options_.max_sweeps) {
+    // The unprojected move ends at home itself (no rounding of l + (home - l)).
+    const Eigen::Vector3d to = out.phases == 0 ? home : Eigen::Vector3d(l + d);
+    world_->SweepSphere(l, to, radius, cache, &sweep_, sweep_options);
+    ++out.sweeps;
     ++out.phases;
+    out.cached_sweeps += sweep_.from_cache ? 1 : 0;
+    out.triangles_tested += sweep_.triangles_tested;
     if (sweep_.status == SweepStatus::kPenetrating || sweep_.status == SweepStatus::kInvalidInput) {
       // l was valid when it was set; this happens only if the constraints moved
       // under it. Fall to the safe state and restart from a free home.
@@ -202,119 +287,97 @@ const ControlOutput& PositionController::Step(const Eigen::Vector3d& home) noexc
       has_last_valid_ = false;
       return out;
     }
+    const double travel = (sweep_.status == SweepStatus::kFree ? 1.0 : sweep_.s) * d.norm();
+    if (travel > options_.near_contact_mm && moves++ == 0) {
+      first_stop =
+          sweep_.status == SweepStatus::kFree ? to : Eigen::Vector3d(l + sweep_.s * (to - l));
+    }
     if (sweep_.status == SweepStatus::kFree) {
-      standard_target = r_k;
-      standard_s = 1.0;
-      reached_home_directly = (k == 0);
+      l = to;
+      out.s = 1.0;
+      reached_home = out.phases == 1;
+      if (out.phases == 1) out.rank = 0;
       break;
     }
-    if (sweep_.s * (r_k - l).norm() > options_.near_contact_mm) {
-      standard_target = l + sweep_.s * (r_k - l);
-      standard_s = sweep_.s;
-      break;
-    }
-    // s_min = 0 (or within near_contact_mm of l: then l steps onto the contact
-    // first, so no gap is left): Lambda_k, then SVD((Lambda_k N_(k-1))^T).
+    out.s = sweep_.s;
+    // A first contact after more than near_contact_mm of travel: slide on from
+    // it with the constraints touched there. Closer than that it counts as
+    // s = 0 (a burr lifted by rounding): l steps onto it and the constraints
+    // of l are kept.
     if (sweep_.s > 0.0) {
-      l = l + sweep_.s * (r_k - l);
-      m = home - l;
+      if (travel > options_.near_contact_mm) out.num_normals = 0;
+      l = l + sweep_.s * (to - l);
     }
-    // Zero rows pad the matrix to at least 3 rows; they change no singular vector.
-    RestrictionMatrix rows =
-        RestrictionMatrix::Zero(std::min(sweep_.num_contacts, ControlOutput::kMaxNormals) + 3, 3);
-    int num_rows = 0;
-    for (int i = 0; i < sweep_.num_contacts && num_rows < ControlOutput::kMaxNormals; ++i) {
-      const Eigen::Vector3d& eta = sweep_.contacts[i].eta;
-      add_normal(eta);
-      rows.row(num_rows++) = eta.transpose();
+    // Only the contacts tied with the first one: the sweep may report a few
+    // more within the tie window of an earlier, larger s, depending on the
+    // order it met them in (the cache and the hierarchy differ there).
+    const double tie_s = d.norm() > 0.0 ? sweep_options.tie_tolerance_mm / d.norm() : 0.0;
+    bool full = false;
+    for (int i = 0; i < sweep_.num_contacts; ++i) {
+      if (sweep_.contacts[i].s > sweep_.s + tie_s || ImpliedByAFace(sweep_, i)) continue;
+      full |= !add_normal(sweep_.contacts[i].eta);
     }
-    for (int j = 0; j < w_prev; ++j) rows.row(num_rows++) = restriction.col(j).transpose();
-    Eigen::JacobiSVD<RestrictionMatrix> svd(rows, Eigen::ComputeFullV);
-    const Eigen::Vector3d sigma = svd.singularValues();
-    int w = 0;
-    for (int i = 0; i < 3; ++i) {
-      if (sigma[i] > options_.rank_tolerance * sigma[0]) ++w;
-    }
-    w = std::min(w, 3);
-    restriction.leftCols(w) = svd.matrixV().leftCols(w);
-    w_prev = w;
-    out.rank = w;
-    if (w >= 3) {
-      stuck = true;
-      standard_target = l;
-      standard_s = 0.0;
-      break;
-    }
-    Eigen::Vector3d projected_move;
-    if (w == 1) {
-      const Eigen::Vector3d v0 = restriction.col(0);
-      projected_move = m - m.dot(v0) * v0;
-    } else {
-      const Eigen::Vector3d u = restriction.col(0).cross(restriction.col(1)).normalized();
-      projected_move = m.dot(u) * u;
-    }
-    r_k = l + projected_move;
-    standard_target = l;  // Until a later phase moves.
-    standard_s = 0.0;
-    if (k == 2) stuck = true;  // Three phases used, still blocked at s = 0.
+    if (full) break;  // More constraints than the projection holds: stay (allowed).
+    const Eigen::Vector3d m = home - l;
+    const Projection proj = ProjectOntoCone(m, out.normals.data(), out.num_normals);
+    out.rank = proj.rank;
+    out.special_case |= proj.rank < EnteredRank(m, out.normals.data(), out.num_normals);
+    d = proj.d;
   }
+  if (moves >= 2) l = ChordTarget(start, first_stop, l, home, cache, &out);
 
-  Eigen::Vector3d best_target = standard_target;
-  double best_length = (standard_target - l).norm();
-  double best_s = standard_s;
-
-  // Special cases (Sec. 2.5.4): single constraints, and pairs with >= 3 normals.
-  if (options_.special_cases && !reached_home_directly && out.num_normals >= 2) {
-    const int n = out.num_normals;
-    auto try_candidate = [&](const Eigen::Vector3d& d) {
-      const double len = d.norm();
-      if (!(len > best_length) || !(len > options_.min_move_mm)) return;
-      // Cheap pre-check: a candidate entering a known constraint would stop at s = 0.
-      for (int j = 0; j < n; ++j) {
-        if (d.dot(out.normals[j]) < -sweep_options.inward_tolerance_mm) return;
-      }
-      sweep(l, l + d);
-      if (sweep_.status == SweepStatus::kPenetrating ||
-          sweep_.status == SweepStatus::kInvalidInput) {
-        return;
-      }
-      const double s = sweep_.status == SweepStatus::kFree ? 1.0 : sweep_.s;
-      if (s * len > best_length) {
-        best_length = s * len;
-        best_target = l + s * d;
-        best_s = s;
-        out.special_case = true;
-      }
-    };
-    for (int i = 0; i < n; ++i) {
-      const Eigen::Vector3d& eta = out.normals[i];
-      try_candidate(m - m.dot(eta) * eta);
-    }
-    if (n >= 3) {
-      for (int i = 0; i < n; ++i) {
-        for (int j = i + 1; j < n; ++j) {
-          const Eigen::Vector3d u = out.normals[i].cross(out.normals[j]);
-          const double un = u.norm();
-          if (un <= options_.rank_tolerance) continue;  // Parallel pair: no line.
-          const Eigen::Vector3d dir = u / un;
-          try_candidate(m.dot(dir) * dir);
-        }
-      }
-    }
-  }
-
-  out.target = best_target;
-  out.s = best_s;
-  last_valid_ = best_target;
-  if (reached_home_directly) {
+  out.target = l;
+  last_valid_ = l;
+  if (reached_home) {
     out.status = ControlStatus::kFree;
-  } else if (best_length <= options_.min_move_mm && m.norm() > options_.min_move_mm &&
-             (stuck || out.num_normals > 0)) {
+  } else if ((l - start).norm() <= options_.min_move_mm) {
     out.status = ControlStatus::kStuck;
   } else {
     out.status = ControlStatus::kContact;
   }
   return out;
+}
+
+Eigen::Vector3d PositionController::ChordTarget(
+    const Eigen::Vector3d& start, const Eigen::Vector3d& first_stop, const Eigen::Vector3d& end,
+    const Eigen::Vector3d& home, const geometry::SweepCache* cache, ControlOutput* out) noexcept {
+  // The stage moves straight from the last target to the next, not along the
+  // polyline the slide took: around a convex edge the chord cuts the corner.
+  // It is swept too; when it is not free, the target is the better (closer to
+  // home) of the chord's own first contact and the first stop (whose straight
+  // path from start was swept).
+  world_->SweepSphere(start, end, options_.radius_mm, cache, &sweep_, options_.sweep);
+  ++out->sweeps;
+  out->cached_sweeps += sweep_.from_cache ? 1 : 0;
+  out->triangles_tested += sweep_.triangles_tested;
+  if (sweep_.status == SweepStatus::kFree) return end;
+  if (sweep_.status != SweepStatus::kHit) return first_stop;
+  const Eigen::Vector3d cut = start + sweep_.s * (end - start);
+  return (cut - home).squaredNorm() < (first_stop - home).squaredNorm() ? cut : first_stop;
+}
+
+void PositionController::RefillCache(const Eigen::Vector3d& l, ControlOutput* out) noexcept {
+  if (options_.cache_margin_mm <= 0.0) return;
+  // Refill the sweep cache once l has moved half its margin from the gather.
+  const double touch = options_.radius_mm + options_.sweep.contact_tolerance_mm;
+  const double margin = cache_.radius_mm() - touch;
+  if (cache_.valid() && (l - cache_.centre()).norm() <= 0.5 * margin) return;
+  out->gathered = true;
+  // The margin adapts to the density of the triangles near l: halved when a
+  // gather overflows, doubled back (up to the option) when one fills less
+  // than a quarter of the capacity, so a dense mesh does not pay for a
+  // failed gather in every refill. At the smallest margin one attempt per
+  // iteration is made (the hierarchy answers meanwhile).
+  while (true) {
+    if (world_->Gather(l, touch + cache_margin_mm_, &cache_)) {
+      if (4 * cache_.size() < cache_.capacity()) {
+        cache_margin_mm_ = std::min(options_.cache_margin_mm, 2.0 * cache_margin_mm_);
+      }
+      break;
+    }
+    if (cache_margin_mm_ <= kMinCacheMarginMm) break;
+    cache_margin_mm_ = std::max(kMinCacheMarginMm, 0.5 * cache_margin_mm_);
+  }
 }
 
 }  // namespace atc::control

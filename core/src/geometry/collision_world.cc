@@ -12,6 +12,7 @@
 #endif
 
 #include "atc/common/error.h"
+#include "atc/geometry/tolerances.h"
 
 namespace atc::geometry {
 namespace {
@@ -109,6 +110,37 @@ Closest ClosestOnTriangle(const Eigen::Vector3d& q, const Eigen::Vector3d& a,
   }
   const double denom = 1.0 / (va + vb + vc);
   return {a + ab * (vb * denom) + ac * (vc * denom), ContactFeature::kFace};
+}
+
+// Whether the segment diff + s m, s in [0, 1] (the sphere centre relative to
+// a contact point on an edge or a vertex of pr), comes closer than `reach` to
+// that edge's line or to the vertex.
+template <typename PrimT>
+bool EntersFeature(const Eigen::Vector3d& diff, const Eigen::Vector3d& m,
+                   const Eigen::Vector3d& point, const PrimT& pr, double reach) {
+  Eigen::Vector3d w = diff, v = m;
+  // The edge the point lies on (nearest line; for a vertex, the point itself).
+  const Eigen::Vector3d* corners[3] = {&pr.a, &pr.b, &pr.c};
+  double best = kInf;
+  Eigen::Vector3d dir = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d e = *corners[(k + 1) % 3] - *corners[k];
+    const double ee = e.squaredNorm();
+    if (!(ee > 0.0)) continue;
+    const double off = (point - *corners[k]).cross(e).squaredNorm() / ee;
+    if (off < best) {
+      best = off;
+      dir = e / std::sqrt(ee);
+    }
+  }
+  const bool vertex = point == pr.a || point == pr.b || point == pr.c;
+  if (!vertex) {
+    w -= w.dot(dir) * dir;
+    v -= v.dot(dir) * dir;
+  }
+  const double vv = v.squaredNorm();
+  const double s = vv > 0.0 ? std::clamp(-w.dot(v) / vv, 0.0, 1.0) : 0.0;
+  return (w + s * v).squaredNorm() < reach * reach;
 }
 
 // Entry time of the ray l + t m into a sphere of radius r around centre, for
@@ -928,6 +960,10 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   const double touch = r + options.contact_tolerance_mm;
   const double deep = r - options.penetration_tolerance_mm;
   const double inflate = touch;
+  // Scaled by the coordinates and the move (see tolerances.h): the
+  // controller's tangent moves p = l + d must not turn inward through the
+  // rounding of p - l.
+  const double inward = tolerances::InwardToleranceMm(options.inward_tolerance_mm, l, p, m_len);
 
   double s_best = kInf;
   // The factors [s_from, s_cap] the current pass searches for a first contact
@@ -1070,7 +1106,13 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
         const Eigen::Vector3d eta = cl.feature == ContactFeature::kFace
                                         ? Eigen::Vector3d((pd > 0.0 ? 1.0 : -1.0) * pr.n)
                                         : Eigen::Vector3d(diff / d);
-        if (m.dot(eta) < -options.inward_tolerance_mm) {
+        // An edge or vertex is entered only when the move comes closer to it
+        // than the start by more than the graze depth that CastShell ignores
+        // from outside: a burr resting on a face within contact_tolerance of a
+        // coplanar neighbour's edge slides past that edge.
+        if (m.dot(eta) < -inward &&
+            (cl.feature == ContactFeature::kFace ||
+             EntersFeature(diff, m, cl.point, pr, std::min(d, r) - options.contact_tolerance_mm))) {
           add_contact(0.0, eta, cl.point, pr.id, cl.feature);
         }
         // Leaving or grazing: the shell is convex, so the move never enters it.
@@ -1083,8 +1125,8 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
   // comes in time.
   auto finish_cast = [&](std::size_t index) {
     const Prim& pr = prims_[index];
-    const Cast cast = CastShell(pr.a, pr.b, pr.c, pr.n, l, m, r, options.inward_tolerance_mm,
-                                options.contact_tolerance_mm);
+    const Cast cast =
+        CastShell(pr.a, pr.b, pr.c, pr.n, l, m, r, inward, options.contact_tolerance_mm);
     if (cast.t > std::min(s_cap, s_best + tie_s)) return;
     const double pd = pr.n.dot(l - pr.a);
     const Eigen::Vector3d centre = l + cast.t * m;
@@ -1150,7 +1192,7 @@ void CollisionWorld::SweepImpl(const Eigen::Vector3d& l, const Eigen::Vector3d& 
         n[lane] = pr.n.data();
       }
       double t[4];
-      CastShell4(a, b, c, n, l, m, r, options.inward_tolerance_mm, options.contact_tolerance_mm, t);
+      CastShell4(a, b, c, n, l, m, r, inward, options.contact_tolerance_mm, t);
       // The slack only lets a few more lanes through to CastShell, which decides
       // exactly; the answer does not rest on the two casts agreeing to the bit.
       const double lim = std::min(s_cap, s_best + tie_s) + 1e-9;

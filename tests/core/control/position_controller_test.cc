@@ -87,7 +87,10 @@ TEST(PositionController, Fig5aStopsAtFirstContact) {
 TEST(PositionController, Fig5bProjectsOntoTheTouchedPlaneThenStopsAtTheNext) {
   Scene s(FloorAndWall());
   const auto& o = s.From({0, 0, kR}, {10, 0, 0});
-  EXPECT_EQ(o.phases, 2);
+  // The paper stops at the wall (two sweeps); the controller slides on from a
+  // contact at s > 0 (docs/controller.md), so a third sweep tries the wall's
+  // plane, enters the floor at s = 0 and the corner allows no move.
+  EXPECT_EQ(o.phases, 3);
   EXPECT_TRUE(atc::testing::CompareMatrices(o.target, Vector3d(2.5, 0, kR), 1e-12));
   s.ExpectValid({0, 0, kR}, o.target);
 }
@@ -353,7 +356,7 @@ TEST(PositionController, RejectsBadOptions) {
   o.radius_mm = -1;
   EXPECT_THROW(PositionController(&world, o), std::exception);
   o = {};
-  o.rank_tolerance = 0;
+  o.max_sweeps = 1;
   EXPECT_THROW(PositionController(&world, o), std::exception);
   o = {};
   o.cache_margin_mm = -0.1;

@@ -3,30 +3,31 @@
 /// The position control algorithm of the behaviour controller (Sec. 2.5 of the
 /// paper). Each iteration moves the burr sphere from the last valid position l
 /// toward the home position r without penetrating any constraint, sliding along
-/// the constraints it touches:
+/// the constraints it touches (docs/controller.md has the full argument):
 ///
-///  phase k = 0..2: sweep l -> r_k (r_0 = r). Free: the target is r_k. First
-///  contact at s > 0: the target is l + s (r_k - l). Contact at s = 0: the move
-///  plane normals Lambda_k of the contacts at s = 0 and the restriction basis
-///  N_(k-1) of the earlier phases form (Lambda_k N_(k-1))^T; its SVD gives W
-///  right-singular vectors with singular values above `rank_tolerance` times the
-///  largest. W = 1: the move m = r - l is projected onto the plane, W = 2 onto
-///  the line v0 x v1, W = 3: stuck. The projected home is r_(k+1).
+///  Every move is swept. A sweep l -> l + d that is free ends the iteration.
+///  One that first touches at s > 0 moves l to the contact (l + s d) and keeps
+///  the normals touched there; one that enters touched constraints at s = 0
+///  adds their move plane normals to the set. The next move d is then the
+///  exact solution of the small problem over the set of touched normals n_i:
 ///
-///  Special cases (Sec. 2.5.4): the move is also projected onto each individual
-///  touched constraint and, with three or more distinct normals, onto the line of
-///  each pair. Each candidate is itself swept; the longest allowed move wins.
-///  Deviation from the paper, for safety and robustness: (a) the special cases are
-///  evaluated whenever two or more distinct normals are touched, also when the
-///  rank tolerance merged near-parallel normals into W = 1; (b) later phases do
-///  not skip the triangles of earlier phases -- they are swept again, and the
-///  sweep reports a touched triangle only when the projected move points into it,
-///  so projections that drift by rounding can never enter an earlier constraint.
+///      minimise |d - (r - l)|  subject to  n_i . d >= 0  for every i,
 ///
-/// Rank tolerance: for two unit normals at angle theta the singular values are
-/// sqrt(2) cos(theta/2) and sqrt(2) sin(theta/2), so the default 1e-4 treats
-/// normals closer than 2e-4 rad (0.011 deg) as one plane: a tessellation error
-/// of 1e-6 rad never produces a spurious line.
+///  i.e. the projection of the remaining move onto the cone of allowed
+///  directions. It is solved by enumerating the cone's faces (the move itself,
+///  each plane, the line of each non-parallel pair, the zero move): the
+///  paper's plane (W = 1), line (W = 2) and corner (W = 3) cases and the
+///  special cases of Sec. 2.5.4 are its solutions. Near-parallel planes are
+///  never averaged; a candidate is pushed out of any plane it enters by
+///  rounding, so that the next sweep cannot report that plane again. The rule
+///  is "closest to home"; for untruncated projections it equals the paper's
+///  "longest allowed move" (Pythagoras: |d|^2 = |m|^2 - |m - d|^2).
+///  Deviation from the paper: the iteration does not end at the first contact
+///  with s > 0 but slides on from it (up to `max_sweeps` sweeps), so a burr
+///  crossing a crease or a rounded internal edge follows home in the same
+///  iteration instead of lagging one iteration per edge. The straight path
+///  from the last target to the new one (what the stage moves along) is then
+///  swept as well, and cut at its first contact when it is not free.
 ///
 /// Step() is noexcept and allocation-free (all storage is fixed-size).
 
@@ -53,15 +54,16 @@ const char* ToString(ControlStatus status);
 
 /// Options of PositionController (mm).
 struct PositionControllerOptions {
-  double radius_mm{2.5};        ///< Burr radius.
-  double rank_tolerance{1e-4};  ///< Relative singular-value threshold (see file comment).
-  double min_move_mm{1e-12};    ///< |r_k - l| at or below this ends the iteration (step 2).
+  double radius_mm{2.5};  ///< Burr radius.
+  /// Sweeps one iteration may run (>= 2: a move onto a plane and the slide).
+  /// When they are used up the target is the last swept position.
+  int max_sweeps{16};
+  double min_move_mm{1e-12};  ///< |r_k - l| at or below this ends the iteration (step 2).
   /// A first contact reached after at most this travel counts as s = 0, so a
   /// burr lifted off a surface by rounding (e.g. by a special-case projection
   /// onto a slightly tilted edge normal) slides on instead of stalling for an
   /// iteration. Every resulting move is still swept.
   double near_contact_mm{1e-7};
-  bool special_cases{true};  ///< Sec. 2.5.4 projections.
   /// The controller gathers the triangles within r + cache_margin_mm of l into a
   /// geometry::SweepCache and answers its sweeps from it while l stays within
   /// half the margin of the gather (0 disables). Only speed depends on it: a
@@ -79,18 +81,22 @@ struct PositionControllerOptions {
 
 /// What one iteration produced.
 struct ControlOutput {
-  static constexpr int kMaxNormals = 16;
+  static constexpr int kMaxNormals = geometry::SweepResult::kMaxContacts;
   Eigen::Vector3d target{Eigen::Vector3d::Zero()};  ///< New burr centre (mm, constraint frame).
   double s{1.0};  ///< Contact factor of the chosen move (1 when it reached its projected home).
   ControlStatus status{ControlStatus::kFree};
-  int phases{0};             ///< Phases of the standard path that ran a sweep (0..3).
-  int rank{0};               ///< W of the last phase (0 when no contact at s = 0).
-  int sweeps{0};             ///< Sweeps run in this iteration (standard path and special cases).
-  int cached_sweeps{0};      ///< Of those, answered from the sweep cache (statistics).
-  int triangles_tested{0};   ///< Narrow-phase tests of those sweeps (statistics).
-  bool gathered{false};      ///< The sweep cache was refilled in this iteration (statistics).
-  bool special_case{false};  ///< The chosen move came from Sec. 2.5.4.
-  int num_normals{0};        ///< Distinct move plane normals touched at s = 0.
+  int phases{0};  ///< Sweeps of the move in this iteration (0..max_sweeps).
+  /// W of the last projection: 1 plane, 2 line, 3 no allowed move; 0 when the
+  /// iteration needed none.
+  int rank{0};
+  int sweeps{0};            ///< Sweeps run in this iteration (with the start check).
+  int cached_sweeps{0};     ///< Of those, answered from the sweep cache (statistics).
+  int triangles_tested{0};  ///< Narrow-phase tests of those sweeps (statistics).
+  bool gathered{false};     ///< The sweep cache was refilled in this iteration (statistics).
+  /// A projection left some of the planes its move entered (W below their
+  /// rank): a case that the paper's Sec. 2.5.4 handles specially.
+  bool special_case{false};
+  int num_normals{0};  ///< Move plane normals of the last projection.
   std::array<Eigen::Vector3d, kMaxNormals> normals{};
   double penetration_mm{0.0};  ///< When kPenetrating.
 };
@@ -124,6 +130,13 @@ class PositionController {
   const PositionControllerOptions& options() const { return options_; }
 
  private:
+  /// Refills the sweep cache when l has left its inner half (see cache_margin_mm).
+  void RefillCache(const Eigen::Vector3d& l, ControlOutput* out) noexcept;
+  /// The target whose straight path from `start` is free (see the .cc).
+  Eigen::Vector3d ChordTarget(const Eigen::Vector3d& start, const Eigen::Vector3d& first_stop,
+                              const Eigen::Vector3d& end, const Eigen::Vector3d& home,
+                              const geometry::SweepCache* cache, ControlOutput* out) noexcept;
+
   const geometry::CollisionWorld* world_;
   PositionControllerOptions options_;
   bool has_last_valid_{false};
