@@ -98,6 +98,29 @@ std::string_view ToString(Mode mode) noexcept {
   return "unknown";
 }
 
+void PcmPowerOptions::Validate() const {
+  ATC_THROW_UNLESS(std::isfinite(contact_tolerance_mm) && contact_tolerance_mm >= 0.0,
+                   "PcmPowerOptions: contact_tolerance_mm = " << contact_tolerance_mm
+                                                              << " must be finite and >= 0");
+  ATC_THROW_UNLESS(
+      std::isfinite(release_band_mm) && release_band_mm >= 0.0 && release_band_mm <= 5.0,
+      "PcmPowerOptions: release_band_mm = " << release_band_mm << " must be in [0, 5]");
+}
+
+PcmPowerGate::PcmPowerGate(const PcmPowerOptions& options) : options_(options) {
+  options_.Validate();
+}
+
+bool PcmPowerGate::Update(double clearance_mm) noexcept {
+  // Written so that NaN counts as touching: !(x > limit) holds for NaN.
+  if (!(clearance_mm > options_.contact_tolerance_mm)) {
+    touching_ = true;
+  } else if (touching_ && clearance_mm > options_.contact_tolerance_mm + options_.release_band_mm) {
+    touching_ = false;
+  }
+  return touching_;
+}
+
 OscillationPattern ParseOscillationPattern(std::string_view text) {
   const std::string word = NormalisedWord(text);
   if (word == "circle") return OscillationPattern::kCircle;

@@ -173,3 +173,57 @@ TEST(SmoothingOscillator, OffsetNoAlloc) {
 
 }  // namespace
 }  // namespace atc::control
+
+namespace atc::control {
+namespace {
+
+// A clearance hovering at the threshold (tremor 0.02 mm at 10 Hz plus noise,
+// sampled at 1 kHz) switches the power off once and never back on inside the
+// band; the power goes off at every sample at or below the threshold.
+TEST(PcmPowerGate, HysteresisStopsChatterButNeverDelaysPowerOff) {
+  PcmPowerGate gate;
+  const double tol = gate.options().contact_tolerance_mm;
+  const double band = gate.options().release_band_mm;
+  auto rng = atc::testing::MakeRng(5);
+  std::normal_distribution<double> noise(0.0, 0.005);
+  int switches = 0, single_threshold_switches = 0;
+  bool last = gate.touching(), last_single = false;
+  for (int i = 0; i < 5000; ++i) {
+    const double clearance = 0.02 * std::sin(2 * kPi * 10 * i * 1e-3) + noise(rng);
+    const bool touching = gate.Update(clearance);
+    if (clearance <= tol) {
+      EXPECT_TRUE(touching) << i;
+    }
+    const bool single = clearance <= tol;
+    switches += touching != last ? 1 : 0;
+    single_threshold_switches += single != last_single ? 1 : 0;
+    last = touching;
+    last_single = single;
+  }
+  EXPECT_EQ(switches, 1);
+  EXPECT_GT(single_threshold_switches, 50);  // What the band prevents.
+  // Power comes back once the hand moves beyond the band, and not before.
+  EXPECT_TRUE(gate.Update(tol + 0.99 * band));
+  EXPECT_FALSE(gate.Update(tol + 1.01 * band));
+  EXPECT_FALSE(gate.Update(tol + 0.5 * band));  // Inside the band from above: stays on.
+  EXPECT_TRUE(gate.Update(std::nan("")));       // Unknown clearance: off.
+  gate.Reset();
+  EXPECT_FALSE(gate.touching());
+}
+
+TEST(PcmPowerGate, RejectsBadOptions) {
+  PcmPowerOptions o;
+  o.release_band_mm = -0.1;
+  EXPECT_THROW(PcmPowerGate{o}, atc::Error);
+  o = {};
+  o.contact_tolerance_mm = NAN;
+  try {
+    PcmPowerGate gate(o);
+    ADD_FAILURE() << "no throw";
+  } catch (const atc::Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("contact_tolerance_mm"));
+  }
+}
+
+}  // namespace
+}  // namespace atc::control

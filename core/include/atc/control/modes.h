@@ -31,6 +31,46 @@ Mode ParseMode(std::string_view text);
 /// "PCM", "EM" or "SM".
 std::string_view ToString(Mode mode) noexcept;
 
+/// Parameters of PcmPowerGate (mm).
+///
+/// Why a band: in PCM the power follows the clearance of the burr at home
+/// (distance to the nearest constraint minus the radius). A single threshold
+/// switches on every crossing, and at the boundary the hand's tremor (about
+/// 0.2 mm at 8-12 Hz) and the tracker's noise (a few hundredths of a mm) cross
+/// it many times a second: the spindle (50 ms dead time and spin-up) would
+/// chatter. With the band the power goes off at the threshold but comes back
+/// only once the clearance exceeds threshold + band, so a switch needs a
+/// deliberate move of the hand away from the surface. 0.05 mm is above the
+/// tracking noise and well below what the operator sees; it never delays the
+/// power-off (safety), only the power-on.
+struct PcmPowerOptions {
+  /// The burr touches (power off) when the clearance is at most this.
+  double contact_tolerance_mm{1e-6};
+  /// The power comes back only above contact_tolerance_mm + release_band_mm.
+  double release_band_mm{0.05};
+  /// @throws atc::Error naming the field, its value and the rule it breaks.
+  void Validate() const;
+};
+
+/// The power decision of PCM with hysteresis (see PcmPowerOptions).
+class PcmPowerGate {
+ public:
+  /// @throws atc::Error if options.Validate() fails.
+  explicit PcmPowerGate(const PcmPowerOptions& options = {});
+  /// Updates the state with the clearance of the burr at home (mm; NaN counts
+  /// as touching) and returns true while the burr counts as touching (power
+  /// off). Real-time safe.
+  bool Update(double clearance_mm) noexcept;
+  /// Back to "not touching" (e.g. when the mode changes).
+  void Reset() noexcept { touching_ = false; }
+  bool touching() const { return touching_; }
+  const PcmPowerOptions& options() const { return options_; }
+
+ private:
+  PcmPowerOptions options_;
+  bool touching_{false};
+};
+
 /// Path traced by the smoothing oscillation in the plane normal to the shaft.
 enum class OscillationPattern : std::uint8_t {
   kCircle = 0,       ///< (A cos wt, A sin wt).
