@@ -305,8 +305,11 @@ const ControlOutput& PositionController::Step(const Eigen::Vector3d& home) noexc
     // s = 0 (a burr lifted by rounding): l steps onto it and the constraints
     // of l are kept.
     if (sweep_.s > 0.0) {
-      if (travel > options_.near_contact_mm) out.num_normals = 0;
       l = l + sweep_.s * (to - l);
+      if (travel > options_.near_contact_mm) {
+        if (!options_.slide_after_contact) break;
+        out.num_normals = 0;
+      }
     }
     // Only the contacts tied with the first one: the sweep may report a few
     // more within the tie window of an earlier, larger s, depending on the

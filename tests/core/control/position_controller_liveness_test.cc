@@ -6,6 +6,12 @@
 // oracle: the exact sliding target, i.e. the projection of home onto the
 // feasible set of burr centres, which for these convex cases is the
 // intersection of the triangles' planes offset by the burr radius.
+//
+// Both settings of PositionControllerOptions::slide_after_contact are run: no
+// iteration may be stuck with either. The distance to the exact target is
+// checked with sliding on: the paper's rule (off, the default) ends an
+// iteration at its first contact with s > 0, so it lags by up to that
+// iteration's remaining travel (e.g. 2 mm after a jump onto the surface).
 #include <cmath>
 #include <random>
 #include <string>
@@ -153,10 +159,12 @@ struct LivenessStats {
 // oracle answer). A tick is stuck when the target did not move although the
 // exact target is more than 1 um away.
 LivenessStats RunLiveness(const TriangleMesh& mesh, const std::vector<HalfSpace>& hs,
-                          const Vector3d& start, const std::vector<Vector3d>& homes,
+                          const Vector3d& start, const std::vector<Vector3d>& homes, bool slide,
                           int jump_period = 0) {
   const CollisionWorld world(mesh);
-  PositionController ctrl(&world, PositionControllerOptions{});
+  PositionControllerOptions options;
+  options.slide_after_contact = slide;
+  PositionController ctrl(&world, options);
   LivenessStats st;
   EXPECT_EQ(ctrl.Step(start).status, ControlStatus::kFree);
   Vector3d last = start;
@@ -202,7 +210,7 @@ Eigen::Matrix3d RandomRotation(std::mt19937_64& rng) {
 // A plane through `offset` with normal rot * z, tessellated in square cells,
 // stored as float32; home presses `press` mm into it while stroking.
 LivenessStats RunPlane(double cell_mm, const Vector3d& offset, const Eigen::Matrix3d& rot,
-                       double press, double speed, bool float32) {
+                       double press, double speed, bool float32, bool slide) {
   const double half_u = 10.0, half_v = 4.0;
   const int nu = static_cast<int>(std::lround(2 * half_u / cell_mm));
   const int nv = static_cast<int>(std::lround(2 * half_v / cell_mm));
@@ -216,7 +224,7 @@ LivenessStats RunPlane(double cell_mm, const Vector3d& offset, const Eigen::Matr
   const Stroke s{offset + (kR - press) * n, rot.col(0), rot.col(1), speed, 300};
   std::vector<Vector3d> homes;
   for (int t = 0; t < kTicks; ++t) homes.push_back(StrokePoint(s, t));
-  return RunLiveness(mesh, hs, offset + (kR + 1.0) * n, homes);
+  return RunLiveness(mesh, hs, offset + (kR + 1.0) * n, homes, slide);
 }
 
 // The mechanism of the stuck burr, reduced to two triangles: coplanar
@@ -250,10 +258,15 @@ TEST(PositionControllerLiveness, TwoTrianglesCoplanarOrCreasedNeverStick) {
         homes.push_back(rot * Vector3d(x, y, kR - 0.5) + offset);
       }
       const Vector3d start = rot * Vector3d(gap, -4.0, kR + 0.5) + offset;
-      const LivenessStats st = RunLiveness(mesh, hs, start, homes);
-      EXPECT_EQ(st.stuck, 0) << "crease " << crease << " gap " << gap << " first stuck tick "
-                             << st.first_stuck;
-      EXPECT_LE(st.max_error, 1e-6) << "crease " << crease << " gap " << gap << ", " << Worst(st);
+      for (bool slide : {false, true}) {
+        const LivenessStats st = RunLiveness(mesh, hs, start, homes, slide);
+        EXPECT_EQ(st.stuck, 0) << "crease " << crease << " gap " << gap << " slide " << slide
+                               << " first stuck tick " << st.first_stuck;
+        if (slide) {
+          EXPECT_LE(st.max_error, 1e-6)
+              << "crease " << crease << " gap " << gap << ", " << Worst(st);
+        }
+      }
     }
   }
 }
@@ -273,11 +286,15 @@ TEST(PositionControllerLiveness, Float32TiltedPlanesFollowTheExactTarget) {
   for (const Case& c : cases) {
     const Eigen::Matrix3d rot = RandomRotation(rng);
     const Vector3d offset = c.distance * atc::testing::RandomUnitVector(rng);
-    const LivenessStats st = RunPlane(c.cell, offset, rot, c.press, c.speed, true);
-    EXPECT_EQ(st.stuck, 0) << "cell " << c.cell << " at " << c.distance << " mm, first stuck tick "
-                           << st.first_stuck;
-    EXPECT_LE(st.max_error, 0.01) << "cell " << c.cell << " at " << c.distance << " mm"
-                                  << ", " << Worst(st);
+    for (bool slide : {false, true}) {
+      const LivenessStats st = RunPlane(c.cell, offset, rot, c.press, c.speed, true, slide);
+      EXPECT_EQ(st.stuck, 0) << "cell " << c.cell << " at " << c.distance << " mm, slide " << slide
+                             << ", first stuck tick " << st.first_stuck;
+      if (slide) {
+        EXPECT_LE(st.max_error, 0.01) << "cell " << c.cell << " at " << c.distance << " mm"
+                                      << ", " << Worst(st);
+      }
+    }
   }
 }
 
@@ -288,9 +305,13 @@ TEST(PositionControllerLiveness, CoplanarTessellationsAreExact) {
   for (double cell : {0.1, 0.7, 4.0}) {
     const Eigen::Matrix3d rot = RandomRotation(rng);
     const Vector3d offset = 200.0 * atc::testing::RandomUnitVector(rng);
-    const LivenessStats st = RunPlane(cell, offset, rot, 0.7, 18.0, false);
-    EXPECT_EQ(st.stuck, 0) << "cell " << cell;
-    EXPECT_LE(st.max_error, 1e-6) << "cell " << cell << ", " << Worst(st);
+    for (bool slide : {false, true}) {
+      const LivenessStats st = RunPlane(cell, offset, rot, 0.7, 18.0, false, slide);
+      EXPECT_EQ(st.stuck, 0) << "cell " << cell << " slide " << slide;
+      if (slide) {
+        EXPECT_LE(st.max_error, 1e-6) << "cell " << cell << ", " << Worst(st);
+      }
+    }
   }
 }
 
@@ -332,14 +353,18 @@ TEST(PositionControllerLiveness, LatLongBowlsAndShallowDishesNeverStick) {
       homes.push_back(centre + rho * dir);
     }
     const Vector3d start = centre + Vector3d(0, 0, -(c.radius - kR - 1.0));
-    const LivenessStats st = RunLiveness(mesh, hs, start, homes, 400);
-    EXPECT_EQ(st.stuck, 0) << "R " << c.radius << " first stuck tick " << st.first_stuck;
-    // The creases of the mesh are concave, but float32 rounding makes a few
-    // slightly convex: there the straight path to the slid target is cut at
-    // its contact and the target lags by at most one iteration's travel. On
-    // average the target is the exact one to a fraction of a micrometre.
-    EXPECT_LE(st.max_error, c.speed * 1e-3) << "R " << c.radius << ", " << Worst(st);
-    EXPECT_LE(st.sum_error / st.ticks, 1e-4) << "R " << c.radius;
+    for (bool slide : {false, true}) {
+      const LivenessStats st = RunLiveness(mesh, hs, start, homes, slide, 400);
+      EXPECT_EQ(st.stuck, 0) << "R " << c.radius << " slide " << slide << " first stuck tick "
+                             << st.first_stuck;
+      if (!slide) continue;
+      // The creases of the mesh are concave, but float32 rounding makes a few
+      // slightly convex: there the straight path to the slid target is cut at
+      // its contact and the target lags by at most one iteration's travel. On
+      // average the target is the exact one to a fraction of a micrometre.
+      EXPECT_LE(st.max_error, c.speed * 1e-3) << "R " << c.radius << ", " << Worst(st);
+      EXPECT_LE(st.sum_error / st.ticks, 1e-4) << "R " << c.radius;
+    }
   }
 }
 

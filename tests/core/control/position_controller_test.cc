@@ -87,12 +87,17 @@ TEST(PositionController, Fig5aStopsAtFirstContact) {
 TEST(PositionController, Fig5bProjectsOntoTheTouchedPlaneThenStopsAtTheNext) {
   Scene s(FloorAndWall());
   const auto& o = s.From({0, 0, kR}, {10, 0, 0});
-  // The paper stops at the wall (two sweeps); the controller slides on from a
-  // contact at s > 0 (docs/controller.md), so a third sweep tries the wall's
-  // plane, enters the floor at s = 0 and the corner allows no move.
-  EXPECT_EQ(o.phases, 3);
+  EXPECT_EQ(o.phases, 2);
   EXPECT_TRUE(atc::testing::CompareMatrices(o.target, Vector3d(2.5, 0, kR), 1e-12));
   s.ExpectValid({0, 0, kR}, o.target);
+  // Sliding on from the wall contact (docs/controller.md): a third sweep tries
+  // the wall's plane, enters the floor at s = 0, and the corner allows no move.
+  PositionControllerOptions slide;
+  slide.slide_after_contact = true;
+  Scene t(FloorAndWall(), slide);
+  const auto& p = t.From({0, 0, kR}, {10, 0, 0});
+  EXPECT_EQ(p.phases, 3);
+  EXPECT_TRUE(atc::testing::CompareMatrices(p.target, Vector3d(2.5, 0, kR), 1e-12));
 }
 
 TEST(PositionController, Fig5cTwoContactsProjectOntoTheirLine) {

@@ -6,8 +6,8 @@
 /// the constraints it touches (docs/controller.md has the full argument):
 ///
 ///  Every move is swept. A sweep l -> l + d that is free ends the iteration.
-///  One that first touches at s > 0 moves l to the contact (l + s d) and keeps
-///  the normals touched there; one that enters touched constraints at s = 0
+///  One that first touches at s > 0 moves l to the contact (l + s d) and ends
+///  the iteration (see below for sliding on); one that enters touched constraints at s = 0
 ///  adds their move plane normals to the set. The next move d is then the
 ///  exact solution of the small problem over the set of touched normals n_i:
 ///
@@ -22,12 +22,13 @@
 ///  rounding, so that the next sweep cannot report that plane again. The rule
 ///  is "closest to home"; for untruncated projections it equals the paper's
 ///  "longest allowed move" (Pythagoras: |d|^2 = |m|^2 - |m - d|^2).
-///  Deviation from the paper: the iteration does not end at the first contact
-///  with s > 0 but slides on from it (up to `max_sweeps` sweeps), so a burr
-///  crossing a crease or a rounded internal edge follows home in the same
-///  iteration instead of lagging one iteration per edge. The straight path
-///  from the last target to the new one (what the stage moves along) is then
-///  swept as well, and cut at its first contact when it is not free.
+///  By default the iteration ends at the first contact with s > 0, as in the
+///  paper. With `slide_after_contact` it slides on from there (up to
+///  `max_sweeps` sweeps), so a burr crossing a crease or a rounded internal
+///  edge follows home in the same iteration instead of lagging one iteration
+///  per edge; the straight path from the last target to the new one (what the
+///  stage moves along) is then swept as well, and cut at its first contact
+///  when it is not free.
 ///
 /// Step() is noexcept and allocation-free (all storage is fixed-size).
 
@@ -58,6 +59,11 @@ struct PositionControllerOptions {
   /// Sweeps one iteration may run (>= 2: a move onto a plane and the slide).
   /// When they are used up the target is the last swept position.
   int max_sweeps{16};
+  /// Slide on from a first contact at s > 0 (true) or end the iteration there
+  /// as the paper does (false). Sliding reaches the exact target in every
+  /// iteration but costs about 2.5x the sweeps per iteration on the benchmark
+  /// (docs/controller.md).
+  bool slide_after_contact{false};
   double min_move_mm{1e-12};  ///< |r_k - l| at or below this ends the iteration (step 2).
   /// A first contact reached after at most this travel counts as s = 0, so a
   /// burr lifted off a surface by rounding (e.g. by a special-case projection
