@@ -238,6 +238,29 @@ void BM_Sweep_Brute(benchmark::State& state) {
   });
 }
 
+// True when the iteration from l left the target where it was although home
+// is more than 1 um away and a 0.02 mm slide toward home is free: straight
+// toward home, or along the plane of one of the move plane normals the
+// iteration touched (a lower bound of the stuck iterations: lines of two
+// planes are not tried). Outside the timed part of the benchmark.
+bool StuckIteration(const atc::geometry::CollisionWorld& world, double radius, const Vector3d& l,
+                    const Vector3d& home, const atc::control::ControlOutput& o,
+                    atc::geometry::SweepResult* probe) {
+  const Vector3d m = home - l;
+  if ((o.target - l).norm() > 1e-9 || m.norm() <= 1e-3) return false;
+  auto free_slide = [&](const Vector3d& d) {
+    const double len = d.norm();
+    if (!(len > 1e-12) || d.dot(m) <= 0.0) return false;
+    world.SweepSphere(l, l + (0.02 / len) * d, radius, probe);
+    return probe->status == atc::geometry::SweepStatus::kFree;
+  };
+  if (free_slide(m)) return true;
+  for (int k = 0; k < o.num_normals; ++k) {
+    if (free_slide(m - m.dot(o.normals[k]) * o.normals[k])) return true;
+  }
+  return false;
+}
+
 void ControllerIteration(benchmark::State& state, const Scene& scene,
                          const atc::control::PositionControllerOptions& options = {}) {
   atc::control::PositionController ctrl(scene.world.get(), options);
@@ -246,12 +269,15 @@ void ControllerIteration(benchmark::State& state, const Scene& scene,
   us.reserve(1 << 16);
   tested_counts.reserve(1 << 16);
   std::size_t i = 0;
-  double sweeps = 0, cached = 0, gathers = 0, contact = 0, special = 0, tested = 0;
+  double sweeps = 0, cached = 0, gathers = 0, contact = 0, special = 0, tested = 0, stuck = 0;
+  atc::geometry::SweepResult probe;
   for (auto _ : state) {
     const Vector3d& home = scene.homes[i++ % scene.homes.size()];
+    const Vector3d l = ctrl.last_valid();
     const auto t0 = std::chrono::steady_clock::now();
     const auto& o = ctrl.Step(home);
     const auto t1 = std::chrono::steady_clock::now();
+    stuck += StuckIteration(*scene.world, options.radius_mm, l, home, o, &probe);
     benchmark::DoNotOptimize(o.target);
     sweeps += o.sweeps;
     cached += o.cached_sweeps;
@@ -278,6 +304,9 @@ void ControllerIteration(benchmark::State& state, const Scene& scene,
   // and those whose move came from the special cases of Sec. 2.5.4.
   state.counters["contact_fraction"] = contact / n;
   state.counters["special_case_fraction"] = special / n;
+  // Iterations whose target stayed put although a 0.02 mm slide toward home
+  // was free (0 expected; see StuckIteration).
+  state.counters["stuck_fraction"] = stuck / n;
 }
 
 // With the 6 mm jumps of the sweep queries.
