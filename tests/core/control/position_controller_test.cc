@@ -90,6 +90,14 @@ TEST(PositionController, Fig5bProjectsOntoTheTouchedPlaneThenStopsAtTheNext) {
   EXPECT_EQ(o.phases, 2);
   EXPECT_TRUE(atc::testing::CompareMatrices(o.target, Vector3d(2.5, 0, kR), 1e-12));
   s.ExpectValid({0, 0, kR}, o.target);
+  // Sliding on from the wall contact (docs/controller.md): a third sweep tries
+  // the wall's plane, enters the floor at s = 0, and the corner allows no move.
+  PositionControllerOptions slide;
+  slide.slide_after_contact = true;
+  Scene t(FloorAndWall(), slide);
+  const auto& p = t.From({0, 0, kR}, {10, 0, 0});
+  EXPECT_EQ(p.phases, 3);
+  EXPECT_TRUE(atc::testing::CompareMatrices(p.target, Vector3d(2.5, 0, kR), 1e-12));
 }
 
 TEST(PositionController, Fig5cTwoContactsProjectOntoTheirLine) {
@@ -353,7 +361,7 @@ TEST(PositionController, RejectsBadOptions) {
   o.radius_mm = -1;
   EXPECT_THROW(PositionController(&world, o), std::exception);
   o = {};
-  o.rank_tolerance = 0;
+  o.max_sweeps = 1;
   EXPECT_THROW(PositionController(&world, o), std::exception);
   o = {};
   o.cache_margin_mm = -0.1;
