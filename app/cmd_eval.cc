@@ -25,6 +25,7 @@
 #include "atc/eval/fit/plane_fit.h"
 #include "atc/eval/fit/sphere_fit.h"
 
+#include "cmd_eval_mesh.h"
 #include "command.h"
 #include <glog/logging.h>
 
@@ -327,6 +328,7 @@ void Setup(CLI::App& root) {
   CLI::App* eval = root.add_subcommand(
       "eval", "Fit planes and spheres to digitised clouds; deviation statistics (Tables 1, 2)");
   eval->require_subcommand(1);
+  AddEvalMeshCommand(*eval);
 
   auto plane_args = std::make_shared<EvalArgs>();
   CLI::App* plane = eval->add_subcommand("plane", "Orthogonal least-squares regression plane");

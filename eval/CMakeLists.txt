@@ -18,3 +18,5 @@ set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/milling/dexel_kernel
 # Height and deviation map images (milling/surface_export).
 find_package(PNG REQUIRED)
 target_link_libraries(atc_eval PRIVATE PNG::PNG)
+# Exact closest points on the nominal mesh (surface_deviation: AABB tree).
+target_link_libraries(atc_eval PRIVATE CGAL::CGAL)

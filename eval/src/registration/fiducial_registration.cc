@@ -1,0 +1,74 @@
+#include "atc/eval/registration/fiducial_registration.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Eigenvalues>
+
+#include "atc/common/error.h"
+#include "atc/eval/cloud_io.h"
+
+namespace atc::eval::registration {
+namespace {
+
+// RMS distance of the points from their best-fit line (the two smallest
+// eigenvalues of the scatter), the same measure RegisterPointPairs uses;
+// checked here first so that the message names the file.
+double LineRms(const std::vector<Eigen::Vector3d>& p) {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& x : p) centroid += x;
+  centroid /= static_cast<double>(p.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& x : p) scatter += (x - centroid) * (x - centroid).transpose();
+  const Eigen::Vector3d lambda =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvalues();
+  return std::sqrt(std::max(0.0, lambda[0] + lambda[1]) / static_cast<double>(p.size()));
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3d> ReadFiducials(const std::filesystem::path& path) {
+  const PointCloud cloud = ReadPointCloud(path);
+  std::vector<Eigen::Vector3d> p;
+  p.reserve(static_cast<std::size_t>(cloud.points_mm.cols()));
+  for (Eigen::Index i = 0; i < cloud.points_mm.cols(); ++i) p.push_back(cloud.points_mm.col(i));
+  return p;
+}
+
+FiducialRegistration RegisterFiducials(const std::vector<Eigen::Vector3d>& p_K,
+                                       const std::vector<Eigen::Vector3d>& p_S,
+                                       const std::string& nominal_name,
+                                       const std::string& cloud_name,
+                                       const calibration::RegistrationOptions& options) {
+  options.Validate();
+  ATC_THROW_UNLESS(p_K.size() == p_S.size(),
+                   "fiducials: " << nominal_name << " has " << p_K.size() << " points but "
+                                 << cloud_name << " has " << p_S.size()
+                                 << "; they must list the same fiducials in the same order");
+  ATC_THROW_UNLESS(p_K.size() >= 3, "fiducials: " << nominal_name << " and " << cloud_name
+                                                  << " hold " << p_K.size()
+                                                  << " pairs; at least 3 are needed");
+  for (const auto& [p, name] : {std::pair{&p_K, &nominal_name}, std::pair{&p_S, &cloud_name}}) {
+    const double line_rms = LineRms(*p);
+    ATC_THROW_UNLESS(line_rms >= options.min_line_deviation_mm,
+                     *name << ": the fiducials are collinear (RMS distance " << line_rms
+                           << " mm from their best-fit line, minimum "
+                           << options.min_line_deviation_mm
+                           << " mm); the rotation about that line is undetermined");
+  }
+  calibration::RegistrationResult r;
+  try {
+    r = calibration::RegisterPointPairs(p_S, p_K, options);
+  } catch (const Error& e) {
+    // p_A is the cloud's file, p_C the plan's.
+    throw Error("fiducials " + nominal_name + " (p_C) and " + cloud_name + " (p_A): " + e.what());
+  }
+  FiducialRegistration out;
+  out.X_KS = r.X_CA;
+  out.fre_mm = r.rms_mm;
+  out.max_residual_mm = r.max_residual_mm;
+  out.residuals_mm = r.residuals_mm;
+  return out;
+}
+
+}  // namespace atc::eval::registration
