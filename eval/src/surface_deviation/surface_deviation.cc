@@ -263,6 +263,12 @@ SurfaceDeviationResult ComputeSurfaceDeviation(const SignedSurfaceDistance& surf
                    surface.source_name()
                        << ": " << regions.face_region.size() << " region labels for "
                        << surface.mesh().num_triangles() << " faces");
+  for (const BoxRegion& b : options.boxes) {
+    ATC_THROW_UNLESS(
+        std::find(regions.names.begin(), regions.names.end(), b.name) == regions.names.end(),
+        "box region " << b.name << ": " << surface.source_name()
+                      << " already has a region of that name");
+  }
   const auto n = static_cast<std::size_t>(p_KQ.cols());
   ATC_THROW_UNLESS(n > 0, cloud_name << ": the cloud has no points");
   SurfaceDeviationResult r;

@@ -185,6 +185,10 @@ TEST(SurfaceDeviation, OutliersAreCountedAndExcludedAndRegionsSplit) {
   EXPECT_NEAR(r.regions.at("walls").mean_mm, 0.2, 1e-12);
   EXPECT_EQ(r.regions.at("left").n, 10u);  // The wall points only (floor points have x >= -10).
   EXPECT_THAT(r.empty_regions, ::testing::ElementsAre("nowhere"));
+  // A box may not reuse a plan region's name.
+  SurfaceDeviationOptions clash;
+  clash.boxes.push_back({"floor", Eigen::Vector3d(-1, -1, -1), Eigen::Vector3d(1, 1, 1)});
+  EXPECT_THROW(ComputeSurfaceDeviation(s, regions, p, clash, "scan.csv"), Error);
   // Every point an outlier is an error naming the cloud.
   o.max_distance_mm = 0.1;
   try {
