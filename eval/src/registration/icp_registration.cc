@@ -100,7 +100,8 @@ IcpResult RefineByIcp(const SignedSurfaceDistance& surface, const Eigen::Matrix3
       m << cloud_name << ": ICP is ill-conditioned (eigenvalue ratio " << conditioning << " below "
         << options.min_conditioning
         << "): the used surface does not fix all six degrees of freedom (a single plane leaves "
-           "three free); choose a region with non-parallel faces";
+           "three free, a sphere its rotations about the centre); register with fiducials "
+           "alone or choose regions that fix the pose";
       r.message = m.str();
       return r;
     }

@@ -15,9 +15,10 @@
 /// surface (outliers) are left out at every iteration.
 ///
 /// A region that fixes fewer than the six degrees of freedom (a single plane
-/// leaves two translations and one rotation free) makes the normal equations
-/// singular; that is reported (IcpResult::converged false, with the reason),
-/// never papered over.
+/// leaves two translations and one rotation free, a spherical bowl its three
+/// rotations about the centre, a bowl with the block top still the rotation
+/// about the axis) makes the normal equations singular; that is reported (IcpResult::converged
+/// false, with the reason), never papered over.
 
 #include <cstddef>
 #include <string>
@@ -38,8 +39,11 @@ struct IcpOptions {
   /// Converged when an update moves every used point by less than this, mm.
   double tolerance_mm{1e-7};
   /// Smallest accepted ratio of the smallest to the largest eigenvalue of the
-  /// (scaled) normal equations; below it the pose is not determined.
-  double min_conditioning{1e-8};
+  /// (scaled) normal equations; below it the pose is not determined. Not near
+  /// rounding level: a tessellated sphere leaves its three rotations about the
+  /// centre fixed only by the facet tilt (ratio about 1e-4), which is noise, not
+  /// information, and would let ICP drift without converging.
+  double min_conditioning{1e-3};
   std::size_t min_points{6};
 
   /// @throws atc::Error naming the field, its value and the rule it breaks.
