@@ -209,6 +209,7 @@ void ExperimentConfig::Validate() const {
   range("rate_hz", rate_hz, 0, true, 1e5);
   range("camera_rate_hz", camera_rate_hz, 0, true, 1e4);
   range("camera_noise_mm", camera_noise_mm, 0, false, 10);
+  range("pcm_release_band_mm", pcm_release_band_mm, 0, false, 5);
   range("spin_up_s", spin_up_s, 0, false, 10);
   range("spin_down_s", spin_down_s, 0, false, 10);
   range("dead_time_s", dead_time_s, 0, false, 10);
@@ -253,6 +254,7 @@ ExperimentConfig ParseExperimentConfig(std::string_view text, const std::string&
                                  "camera_rate_hz",
                                  "camera_latency_s",
                                  "camera_noise_mm",
+                                 "pcm_release_band_mm",
                                  "spin_up_s",
                                  "spin_down_s",
                                  "dead_time_s",
@@ -326,6 +328,7 @@ ExperimentConfig ParseExperimentConfig(std::string_view text, const std::string&
   GetNumber(j, "camera_rate_hz", &c.camera_rate_hz, src);
   GetNumber(j, "camera_latency_s", &c.camera_latency_s, src);
   GetNumber(j, "camera_noise_mm", &c.camera_noise_mm, src);
+  GetNumber(j, "pcm_release_band_mm", &c.pcm_release_band_mm, src);
   GetNumber(j, "spin_up_s", &c.spin_up_s, src);
   GetNumber(j, "spin_down_s", &c.spin_down_s, src);
   GetNumber(j, "dead_time_s", &c.dead_time_s, src);
@@ -365,6 +368,7 @@ std::string ExperimentConfigToJson(const ExperimentConfig& c) {
   j["camera_rate_hz"] = c.camera_rate_hz;
   j["camera_latency_s"] = c.camera_latency_s;
   j["camera_noise_mm"] = c.camera_noise_mm;
+  j["pcm_release_band_mm"] = c.pcm_release_band_mm;
   j["spin_up_s"] = c.spin_up_s;
   j["spin_down_s"] = c.spin_down_s;
   j["dead_time_s"] = c.dead_time_s;

@@ -26,8 +26,8 @@ json PipelineJson(const pipeline::PipelineOptions& p) {
       {"rigid_tolerance", p.rigid_tolerance},
       {"following_error_limit_mm", p.following_error_limit_mm},
       {"recover_hold_s", p.recover_hold_s},
-      {"fault_reset_interval_s", p.fault_reset_interval_s},
-      {"pcm_contact_tolerance_mm", p.pcm_contact_tolerance_mm},
+      {"pcm_contact_tolerance_mm", p.pcm.contact_tolerance_mm},
+      {"pcm_release_band_mm", p.pcm.release_band_mm},
       {"speed",
        {{"max_rpm", p.speed.max_rpm}, {"min_rpm", p.speed.min_rpm}, {"ramp_mm", p.speed.ramp_mm}}},
       {"smoothing",
@@ -42,10 +42,10 @@ json PipelineJson(const pipeline::PipelineOptions& p) {
         {"reference_direction_D", Vec(sm.reference_direction_D)}}},
       {"controller",
        {{"radius_mm", pc.radius_mm},
-        {"rank_tolerance", pc.rank_tolerance},
+        {"max_sweeps", pc.max_sweeps},
+        {"slide_after_contact", pc.slide_after_contact},
         {"min_move_mm", pc.min_move_mm},
         {"near_contact_mm", pc.near_contact_mm},
-        {"special_cases", pc.special_cases},
         {"cache_margin_mm", pc.cache_margin_mm},
         {"cache_capacity", pc.cache_capacity},
         {"sweep", SweepJson(pc.sweep)}}}};
@@ -123,6 +123,7 @@ TrialSetup MakeTrialSetup(const ExperimentConfig& config, control::Mode mode) {
   s.pipeline.radius_mm = config.burr_radius_mm;
   s.pipeline.recover_hold_s = 0.02;
   s.pipeline.tracker_timeout_s = 0.25;
+  s.pipeline.pcm.release_band_mm = config.pcm_release_band_mm;
   s.spindle.spin_up_s = config.spin_up_s;
   s.spindle.spin_down_s = config.spin_down_s;
   s.spindle.dead_time_s = config.dead_time_s;

@@ -29,8 +29,6 @@ namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
 using RunResult = ::atc::testing::CliResult;
-std::string out, err;
-};
 
 class CalibrateCli : public ::testing::Test {
  protected:

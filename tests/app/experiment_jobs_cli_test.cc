@@ -41,8 +41,6 @@ constexpr const char* kSixConfig =
         "min_points": 200, "max_points": 200, "resolution_mm": 0.2, "rate_hz": 250})";
 
 using RunResult = ::atc::testing::CliResult;
-std::string out, err;
-};
 
 json Results(const fs::path& dir) { return json::parse(ReadFileToString(dir / "results.json")); }
 // The trials of DIR/results.json (a value: a range-for over Results(dir)["trials"]

@@ -27,8 +27,6 @@ namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
 using RunResult = ::atc::testing::CliResult;
-std::string out, err;
-};
 
 class CliTest : public ::testing::Test {
  protected:

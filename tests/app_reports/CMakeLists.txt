@@ -3,7 +3,7 @@
 # usage, 1 failed work).
 find_package(nlohmann_json REQUIRED)
 add_executable(app_reports_cli_test cli_test.cc)
-target_link_libraries(app_reports_cli_test PRIVATE atc::core atc_reports_test_utils
+target_link_libraries(app_reports_cli_test PRIVATE atc::core atc_reports_test_utils atc_test_utils
                       nlohmann_json::nlohmann_json GTest::gmock GTest::gtest_main)
 target_compile_definitions(app_reports_cli_test PRIVATE ATC_BINARY="$<TARGET_FILE:atc>")
 add_dependencies(app_reports_cli_test atc)

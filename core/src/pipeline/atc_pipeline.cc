@@ -93,9 +93,7 @@ void PipelineOptions::Validate() const {
   non_negative("frozen_pose_timeout_s", frozen_pose_timeout_s);
   non_negative("max_pose_jump_mm", max_pose_jump_mm);
   non_negative("max_pose_jump_rad", max_pose_jump_rad);
-  ATC_THROW_UNLESS(std::isfinite(pcm_contact_tolerance_mm) && pcm_contact_tolerance_mm >= 0,
-                   "pipeline: field 'pcm_contact_tolerance_mm' = " << pcm_contact_tolerance_mm
-                                                                   << " must be >= 0");
+  pcm.Validate();
   speed.Validate();
   smoothing.Validate();
 }
@@ -119,7 +117,8 @@ AtcPipeline::AtcPipeline(const geometry::CollisionWorld* world,
       options_((options.Validate(), options)),
       controller_(world, WithRadius(options.controller, options.radius_mm)),
       speed_(options.speed),
-      oscillator_(options.smoothing) {
+      oscillator_(options.smoothing),
+      pcm_gate_(options.pcm) {
   ATC_THROW_UNLESS(model_ != nullptr && motors_ != nullptr && tracker_ != nullptr,
                    "pipeline: model, motors and tracker are required");
   ATC_THROW_UNLESS(calibration_.X_CD.IsRigid(1e-6), "pipeline: calibration X_CD is not rigid");
@@ -306,16 +305,18 @@ const TickResult& AtcPipeline::Tick(double t_s) noexcept {
     // 3. Behaviour controller.
     Eigen::Vector3d target_K = p_KH;
     if (options_.mode == control::Mode::kPcm) {
-      // No deflection: power off while the burr at home touches a constraint.
+      // No deflection: power off while the burr at home touches a constraint,
+      // back on only beyond the hysteresis band (no chatter at the boundary).
       const double r = options_.radius_mm;
-      const double tol = options_.pcm_contact_tolerance_mm;
-      pcm_touching = world_->Distance(p_KH, r + tol + 1.0) <= r + tol;
+      const double reach = options_.pcm.contact_tolerance_mm + options_.pcm.release_band_mm + 1.0;
+      pcm_touching = pcm_gate_.Update(world_->Distance(p_KH, r + reach) - r);
       rec.bc_status = static_cast<std::uint8_t>(pcm_touching ? control::ControlStatus::kContact
                                                              : control::ControlStatus::kFree);
       // Switching to EM later starts from the burr (no deflection in PCM).
       controller_.Reset();
       need_reseed_ = true;
     } else {
+      pcm_gate_.Reset();
       bool seeded = true;
       if (need_reseed_) {
         seeded = controller_.ResetAt(p_K_meas);

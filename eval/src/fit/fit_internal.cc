@@ -1,6 +1,9 @@
 #include "fit/fit_internal.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <vector>
 
 #include <Eigen/Eigenvalues>
 #include <ceres/sphere_manifold.h>
@@ -60,6 +63,31 @@ ceres::Solver::Options MakeSolverOptions(const FitSolverOptions& options) {
   o.num_threads = 1;
   o.logging_type = ceres::SILENT;
   o.minimizer_progress_to_stdout = false;
+  return o;
+}
+
+ceres::Solver::Options MakeSolverOptionsFor(const FitSolverOptions& options,
+                                            ceres::Problem* problem) {
+  ceres::Solver::Options o = MakeSolverOptions(options);
+  double cost = 0;
+  std::vector<double> residuals;
+  ceres::CRSMatrix jacobian;
+  if (!problem->Evaluate(ceres::Problem::EvaluateOptions(), &cost, &residuals, nullptr,
+                         &jacobian)) {
+    return o;  // The solve reports the failing evaluation itself.
+  }
+  std::vector<double> column_sum(static_cast<std::size_t>(jacobian.num_cols), 0.0);
+  for (int row = 0; row < jacobian.num_rows; ++row) {
+    const double r = std::abs(residuals[static_cast<std::size_t>(row)]);
+    for (int k = jacobian.rows[row]; k < jacobian.rows[row + 1]; ++k) {
+      column_sum[static_cast<std::size_t>(jacobian.cols[k])] += std::abs(jacobian.values[k]) * r;
+    }
+  }
+  double rounding = 0;
+  for (const double s : column_sum) rounding = std::max(rounding, s);
+  constexpr double kUlps = 64.0;
+  o.gradient_tolerance =
+      std::max(o.gradient_tolerance, kUlps * std::numeric_limits<double>::epsilon() * rounding);
   return o;
 }
 

@@ -45,6 +45,16 @@ bool OrientNormal(Eigen::Vector3d* normal, const Eigen::Vector3d* hint);
 
 ceres::Solver::Options MakeSolverOptions(const FitSolverOptions& options);
 
+/// Solver options for `problem` at its current parameters: MakeSolverOptions,
+/// with the gradient tolerance raised to the rounding level of the gradient
+/// itself (a few ulps of sum_i |J_ij r_i|). Below that level the computed
+/// gradient is noise: a start at the optimum (the closed-form plane, which
+/// FitPlane uses) would otherwise make only steps whose predicted decrease is
+/// rounding, which Ceres counts as invalid until it gives up with FAILURE on a
+/// fit that is already exact (clouds with large residuals, e.g. wall points).
+ceres::Solver::Options MakeSolverOptionsFor(const FitSolverOptions& options,
+                                            ceres::Problem* problem);
+
 /// A new loss function (owned by the caller / the Problem), or nullptr for L2.
 ceres::LossFunction* MakeLoss(const FitSolverOptions& options);
 

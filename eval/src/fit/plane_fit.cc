@@ -117,7 +117,7 @@ PlaneFitResult FitPlane(const Eigen::Ref<const Eigen::Matrix3Xd>& points_mm,
   }
   problem.SetManifold(n.data(), new ceres::SphereManifold<3>());
   ceres::Solver::Summary ceres_summary;
-  ceres::Solve(internal::MakeSolverOptions(options.solver), &problem, &ceres_summary);
+  ceres::Solve(internal::MakeSolverOptionsFor(options.solver, &problem), &problem, &ceres_summary);
 
   PlaneFitResult out;
   out.summary = internal::ToFitSummary(ceres_summary);

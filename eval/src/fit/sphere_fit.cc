@@ -159,7 +159,7 @@ SphereFitResult FitSphereImpl(const Eigen::Ref<const Eigen::Matrix3Xd>& points_m
     for (Eigen::Index i = 0; i < n_pts; ++i) add_block(i, 1, internal::MakeLoss(options.solver));
   }
   ceres::Solver::Summary ceres_summary;
-  ceres::Solve(internal::MakeSolverOptions(options.solver), &problem, &ceres_summary);
+  ceres::Solve(internal::MakeSolverOptionsFor(options.solver, &problem), &problem, &ceres_summary);
 
   SphereFitResult out;
   out.summary = internal::ToFitSummary(ceres_summary);

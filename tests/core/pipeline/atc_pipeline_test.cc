@@ -157,17 +157,31 @@ TEST(AtcPipeline, SpeedLawFollowsTheDeflection) {
 
 TEST(AtcPipeline, PcmStaysAtHomeAndPowersOffOnContact) {
   Rig rig(Floor(), SweepPath, control::Mode::kPcm);
-  int off = 0, on = 0;
+  // The power follows the brute-force clearance of the burr at home with the
+  // hysteresis band of PcmPowerOptions: off at contact, on again only beyond
+  // contact + band, as an independent state machine over the same ticks.
+  const control::PcmPowerOptions pcm = rig.options().pcm;
+  ASSERT_GT(pcm.release_band_mm, 0.0);
+  int off = 0, on = 0, held_by_the_band = 0;
+  bool touching = false;
   for (int i = 0; i < 2000; ++i) {
     const auto& r = rig.pipeline().Tick(i * kDt);
+    const double clearance = rig.brute().Distance(V(r.record.home_K)) - kR;
+    if (clearance <= pcm.contact_tolerance_mm) {
+      touching = true;
+    } else if (clearance > pcm.contact_tolerance_mm + pcm.release_band_mm) {
+      if (touching && i * kDt >= rig.options().recover_hold_s + kDt) touching = false;
+    } else if (touching) {
+      ++held_by_the_band;
+    }
     if (i * kDt < rig.options().recover_hold_s + kDt) continue;           // Start-up hold.
     EXPECT_LT((V(r.record.target_K) - V(r.record.home_K)).norm(), 1e-9);  // No deflection.
-    const bool touching = rig.brute().Distance(V(r.record.home_K)) <= kR + 1e-6;
-    EXPECT_EQ(r.powered, !touching) << i;
+    EXPECT_EQ(r.powered, !touching) << i << ", clearance " << clearance;
     (r.powered ? on : off)++;
   }
   EXPECT_GT(off, 1000);
   EXPECT_GT(on, 300);
+  EXPECT_GT(held_by_the_band, 0);  // The path leaves the surface through the band.
 }
 
 TEST(AtcPipeline, SmOscillatesAroundTheShaft) {

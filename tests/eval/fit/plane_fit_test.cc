@@ -313,3 +313,28 @@ TEST(PlaneFit, ThreePointsFitExactlyWithoutUncertainty) {
 
 }  // namespace
 }  // namespace atc::eval
+
+namespace atc::eval {
+namespace {
+
+// A floor with a wall still in the cloud: the residuals are large (mm), the
+// closed-form start is already the minimum, and every step Ceres tries
+// predicts a decrease at the rounding level. The fit must still report a
+// converged minimum, the closed-form plane, not a failure.
+TEST(PlaneFit, LargeResidualsAtTheOptimumStillConverge) {
+  for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+    auto rng = atc::testing::MakeRng(seed);
+    std::uniform_real_distribution<double> u(-15.0, 15.0), h(0.0, 15.0);
+    std::normal_distribution<double> g(0.0, 0.02);
+    Eigen::Matrix3Xd p(3, 1800);
+    for (int i = 0; i < 1500; ++i) p.col(i) = Eigen::Vector3d(u(rng), u(rng), g(rng));
+    for (int i = 1500; i < 1800; ++i) p.col(i) = Eigen::Vector3d(15.0 + g(rng), u(rng), h(rng));
+    const PlaneFitResult fit = FitPlane(p);
+    ASSERT_TRUE(fit.summary.IsUsable()) << "seed " << seed << ": " << fit.summary.message;
+    const Plane closed = FitPlaneClosedForm(p);
+    EXPECT_NEAR(std::abs(fit.plane.normal.dot(closed.normal)), 1.0, 1e-12) << seed;
+  }
+}
+
+}  // namespace
+}  // namespace atc::eval

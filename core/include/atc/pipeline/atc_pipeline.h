@@ -99,9 +99,10 @@ struct PipelineOptions {
   double max_pose_jump_mm{0.0};
   /// Same for the rotation between consecutive frames (rad); 0 disables.
   double max_pose_jump_rad{0.0};
-  /// In PCM the burr counts as touching when the sphere at home comes within
-  /// this of a constraint (mm).
-  double pcm_contact_tolerance_mm{1e-6};
+  /// PCM's power switch with its hysteresis band (control/modes.h): off when
+  /// the burr at home comes within `contact_tolerance_mm` of a constraint,
+  /// on again only beyond `contact_tolerance_mm + release_band_mm`.
+  control::PcmPowerOptions pcm{};
   control::SpeedLawOptions speed{};
   control::SmoothingOscillatorOptions smoothing{};
   control::PositionControllerOptions controller{};  ///< radius_mm is overridden.
@@ -188,6 +189,7 @@ class AtcPipeline {
   control::PositionController controller_;
   control::SpeedLaw speed_;
   control::SmoothingOscillator oscillator_;
+  control::PcmPowerGate pcm_gate_;
   TelemetryWriter* telemetry_{nullptr};
 
   TickResult result_{};

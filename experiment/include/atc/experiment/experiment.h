@@ -52,6 +52,10 @@ struct ExperimentConfig {
   double camera_rate_hz{30.0};
   double camera_latency_s{0.030};
   double camera_noise_mm{0.0};
+  // PCM's power switch: the band beyond contact the burr must leave before the
+  // power returns (control/modes.h PcmPowerOptions). 0 is the paper's PCM,
+  // which switched at the contact itself; `atc run` uses 0.05 mm.
+  double pcm_release_band_mm{0.0};
   // Burr spindle (see eval/operator/burr_spindle.h).
   double spin_up_s{0.05};
   double spin_down_s{0.05};
