@@ -6,7 +6,6 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -31,27 +30,57 @@ std::string ReadFile(const fs::path& path) {
   return text.str();
 }
 
+// The names between backticks in `text`, in order.
+std::vector<std::string> BacktickNames(const std::string& text) {
+  std::vector<std::string> names;
+  std::size_t pos = 0;
+  while ((pos = text.find('`', pos)) != std::string::npos) {
+    const std::size_t end = text.find('`', pos + 1);
+    if (end == std::string::npos) break;
+    names.push_back(text.substr(pos + 1, end - pos - 1));
+    pos = end + 1;
+  }
+  return names;
+}
+
 // Parses the rows of the "## Allowed edges" table: | `dir` | `a`, `b` | why |.
+// (No std::regex: GCC 12 warns inside it under ASan, and warnings are errors.)
 Rules ParseRules(const std::string& markdown, std::string* error) {
   Rules rules;
   std::istringstream lines(markdown);
   std::string line;
   bool in_section = false;
-  const std::regex row(R"(^\|\s*`([a-z_/]+)`\s*\|([^|]*)\|)");
-  const std::regex name("`([a-z_]+)`");
   while (std::getline(lines, line)) {
     if (line.rfind("## ", 0) == 0) in_section = (line == "## Allowed edges");
-    std::smatch m;
-    if (!in_section || !std::regex_search(line, m, row)) continue;
-    std::set<std::string>& allowed = rules[m[1].str()];
-    const std::string cell = m[2].str();
-    for (auto it = std::sregex_iterator(cell.begin(), cell.end(), name);
-         it != std::sregex_iterator(); ++it) {
-      allowed.insert((*it)[1].str());
+    if (!in_section || line.rfind("| `", 0) != 0) continue;
+    const std::size_t first = line.find('|', 1);
+    const std::size_t second = first == std::string::npos ? first : line.find('|', first + 1);
+    if (second == std::string::npos) continue;
+    const std::vector<std::string> dir = BacktickNames(line.substr(1, first - 1));
+    if (dir.size() != 1) continue;
+    std::set<std::string>& allowed = rules[dir[0]];
+    for (const auto& name : BacktickNames(line.substr(first + 1, second - first - 1))) {
+      allowed.insert(name);
     }
   }
   if (rules.empty()) *error = "no row in the section '## Allowed edges'";
   return rules;
+}
+
+// The <dir> of a line `#include "atc/<dir>/..."` or `#include <atc/<dir>/...>`,
+// or empty.
+std::string IncludedAtcDir(const std::string& line) {
+  std::size_t i = line.find_first_not_of(" \t");
+  if (i == std::string::npos || line[i] != '#') return {};
+  i = line.find_first_not_of(" \t", i + 1);
+  if (i == std::string::npos || line.compare(i, 7, "include") != 0) return {};
+  i = line.find_first_not_of(" \t", i + 7);
+  if (i == std::string::npos || (line[i] != '"' && line[i] != '<')) return {};
+  if (line.compare(i + 1, 4, "atc/") != 0) return {};
+  const std::size_t begin = i + 5;
+  const std::size_t end = line.find('/', begin);
+  if (end == std::string::npos || end == begin) return {};
+  return line.substr(begin, end - begin);
 }
 
 // "atc/<dir>" -> the module whose <module>/include/atc/<dir> exists.
@@ -93,7 +122,6 @@ bool RuleFor(const std::string& dir, const Rules& rules, std::string* self,
 // Every crossing include of the tree below `root`, as "file:line: message".
 std::vector<std::string> CheckTree(const fs::path& root, const Rules& rules) {
   const auto owners = IncludeOwners(root, rules);
-  const std::regex include(R"(^\s*#\s*include\s*["<]atc/([A-Za-z0-9_]+)/)");
   std::vector<std::string> violations;
   std::set<std::string> dirs;
   for (const auto& [dir, allowed] : rules) {
@@ -117,16 +145,16 @@ std::vector<std::string> CheckTree(const fs::path& root, const Rules& rules) {
       std::istringstream lines(ReadFile(entry.path()));
       std::string line;
       for (int number = 1; std::getline(lines, line); ++number) {
-        std::smatch m;
-        if (!std::regex_search(line, m, include)) continue;
+        const std::string atc_dir = IncludedAtcDir(line);
+        if (atc_dir.empty()) continue;
         const std::string where =
             fs::relative(entry.path(), root).string() + ":" + std::to_string(number) + ": ";
-        auto owner = owners.find(m[1].str());
+        auto owner = owners.find(atc_dir);
         if (owner == owners.end()) {
-          violations.push_back(where + "atc/" + m[1].str() + " belongs to no module");
+          violations.push_back(where + "atc/" + atc_dir + " belongs to no module");
         } else if (owner->second != self && !allowed.count(owner->second)) {
           violations.push_back(where + dir + " may not include " + owner->second + " (atc/" +
-                               m[1].str() + ")");
+                               atc_dir + ")");
         }
       }
     }
