@@ -20,6 +20,7 @@
 #include "atc/common/error.h"
 #include "atc/control/modes.h"
 #include "atc/geometry/collision_world.h"
+#include "atc/hw/igtl_live_view.h"
 #include "atc/hw/socketcan_transport.h"
 #include "atc/hw/technosoft_stage.h"
 #include "atc/hw/tracking/igtl_tracker_source.h"
@@ -52,6 +53,8 @@ struct RunArgs {
   std::string config;
   double duration_s = 0;
   std::string telemetry;
+  int slicer_port = -1;  // -1: no live view.
+  std::string slicer_bind = "127.0.0.1";
 };
 
 // A scripted hand: home positions (t_s,x_mm,y_mm,z_mm, constraint frame),
@@ -241,6 +244,16 @@ void Run(const RunArgs& args) {
   // Everything that can reject the configuration comes before the hardware is enabled.
   pipeline::AtcPipeline atc(&world, &model, motors.get(), tracker.get(), calibration, po);
   pipeline::LoopRunner runner(lo);
+  // The Slicer live view listens before the drives are enabled (a port in use
+  // refuses the run) and only reads the newest tick (docs/slicer.md).
+  std::unique_ptr<hw::IgtlLiveView> live_view;
+  if (args.slicer_port >= 0) {
+    hw::LiveViewOptions lv;
+    lv.port = args.slicer_port;
+    lv.bind_address = args.slicer_bind;
+    live_view = std::make_unique<hw::IgtlLiveView>(lv, std::vector<geometry::TriangleMesh>{mesh});
+    std::fprintf(stderr, "atc run: %s (docs/slicer.md)\n", live_view->Describe().c_str());
+  }
   pipeline::TelemetryWriter telemetry(telemetry_path);
   motors->Configure();
   motors->Activate();
@@ -258,6 +271,7 @@ void Run(const RunArgs& args) {
           const double late_us = 1e6 * (pipeline::MonotonicSeconds() - t);
           if (late_us > worst_latency_us.load()) worst_latency_us.store(late_us);
           const auto& r = atc.Tick(t);
+          if (live_view) live_view->Publish(r.record);
           ticks.fetch_add(1);
           powered.fetch_add(r.powered ? 1 : 0);
           cause.store(static_cast<int>(r.safe_cause));
@@ -333,6 +347,13 @@ void Setup(CLI::App& root) {
   cmd->add_option("--duration-s", args->duration_s, "Stop after this many seconds (0: Ctrl-C)")
       ->check(CLI::Range(0.0, 1e7));
   cmd->add_option("--telemetry", args->telemetry, "Telemetry file (overrides the config)");
+  cmd->add_option("--slicer-port", args->slicer_port,
+                  "Serve a live view for 3D Slicer over OpenIGTLink on this TCP port "
+                  "(18944 is OpenIGTLink's; 0 picks a free one; docs/slicer.md)")
+      ->check(CLI::Range(0, 65535));
+  cmd->add_option("--slicer-bind", args->slicer_bind,
+                  "Address the live view listens on (0.0.0.0 for another machine)")
+      ->capture_default_str();
   cmd->callback([args] { Run(*args); });
 }
 
