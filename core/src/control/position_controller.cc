@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include <Eigen/Geometry>
 
@@ -201,7 +202,61 @@ bool PositionController::ResetAt(const Eigen::Vector3d& p) noexcept {
   return true;
 }
 
+// The state of one iteration's slide from the last valid position toward
+// home (Step's loop over sweeps).
+struct PositionController::Slide {
+  Eigen::Vector3d l;  ///< The burr centre after the sweeps so far.
+  Eigen::Vector3d d;  ///< The next move (home - l, projected after a contact).
+  bool reached_home{false};
+  /// The position after the first move of more than near_contact_mm, and the
+  /// number of such moves: with two or more the path is a polyline.
+  Eigen::Vector3d first_stop;
+  int moves{0};
+};
+
+// How one sweep of the slide ended.
+enum class PositionController::PhaseEnd : std::uint8_t {
+  kContinue,     ///< Projected along the constraints touched: sweep again.
+  kStop,         ///< Free, at a first contact, or out of room for normals.
+  kPenetrating,  ///< The output is the safe state; nothing more to do.
+};
+
 const ControlOutput& PositionController::Step(const Eigen::Vector3d& home) noexcept {
+  ControlOutput& out = out_;
+  ResetOutput();
+  if (!home.allFinite()) {
+    out.status = ControlStatus::kInvalidInput;
+    out.target = has_last_valid_ ? last_valid_ : out.target;
+    return out;
+  }
+  if (!has_last_valid_) return StartAt(home);
+
+  const Eigen::Vector3d start = last_valid_;
+  RefillCache(start, &out);
+  const geometry::SweepCache* cache = cache_.valid() ? &cache_ : nullptr;
+  Slide slide{start, home - start, false, start, 0};
+  slide.reached_home = slide.d.norm() <= options_.min_move_mm;
+  while (!slide.reached_home && slide.d.norm() > options_.min_move_mm &&
+         out.phases < options_.max_sweeps) {
+    const PhaseEnd end = SlidePhase(home, cache, &slide);
+    if (end == PhaseEnd::kPenetrating) return out;
+    if (end == PhaseEnd::kStop) break;
+  }
+  if (slide.moves >= 2) slide.l = ChordTarget(start, slide.first_stop, slide.l, home, cache, &out);
+
+  out.target = slide.l;
+  last_valid_ = slide.l;
+  if (slide.reached_home) {
+    out.status = ControlStatus::kFree;
+  } else if ((slide.l - start).norm() <= options_.min_move_mm) {
+    out.status = ControlStatus::kStuck;
+  } else {
+    out.status = ControlStatus::kContact;
+  }
+  return out;
+}
+
+void PositionController::ResetOutput() noexcept {
   ControlOutput& out = out_;
   out.s = 1.0;
   out.phases = 0;
@@ -213,132 +268,118 @@ const ControlOutput& PositionController::Step(const Eigen::Vector3d& home) noexc
   out.special_case = false;
   out.num_normals = 0;
   out.penetration_mm = 0.0;
-  const double radius = options_.radius_mm;
-  const auto& sweep_options = options_.sweep;
+}
 
-  if (!home.allFinite()) {
-    out.status = ControlStatus::kInvalidInput;
-    out.target = has_last_valid_ ? last_valid_ : out.target;
+// Start (or restart after a penetration): home must be free of the
+// constraints; until it is, the target follows home with the power off.
+const ControlOutput& PositionController::StartAt(const Eigen::Vector3d& home) noexcept {
+  ControlOutput& out = out_;
+  world_->SweepSphere(home, home, options_.radius_mm, &sweep_, options_.sweep);
+  ++out.sweeps;
+  out.target = home;
+  if (sweep_.status == SweepStatus::kPenetrating) {
+    out.status = ControlStatus::kPenetrating;
+    out.penetration_mm = sweep_.penetration_mm;
+    out.s = 0.0;
     return out;
   }
-  if (!has_last_valid_) {
-    // Start (or restart after a penetration): home must be free of the
-    // constraints; until it is, the target follows home with the power off.
-    world_->SweepSphere(home, home, radius, &sweep_, sweep_options);
-    ++out.sweeps;
-    out.target = home;
-    if (sweep_.status == SweepStatus::kPenetrating) {
-      out.status = ControlStatus::kPenetrating;
-      out.penetration_mm = sweep_.penetration_mm;
-      out.s = 0.0;
-      return out;
-    }
-    last_valid_ = home;
-    has_last_valid_ = true;
-    out.status = ControlStatus::kFree;
-    return out;
-  }
-
-  Eigen::Vector3d l = last_valid_;
-  const Eigen::Vector3d start = l;
-  RefillCache(l, &out);
-  const geometry::SweepCache* cache = cache_.valid() ? &cache_ : nullptr;
-
-  // Constraints touched at l: move plane normals that the next move must not
-  // enter. Only normals equal up to rounding are merged (tol::kSameNormal).
-  auto add_normal = [&](const Eigen::Vector3d& eta) {
-    for (int i = 0; i < out.num_normals; ++i) {
-      if ((out.normals[i] - eta).squaredNorm() <= tol::kSameNormal * tol::kSameNormal) {
-        // The lexicographically smallest represents the group, so the
-        // projection does not depend on the order of the contacts.
-        if (std::lexicographical_compare(eta.data(), eta.data() + 3, out.normals[i].data(),
-                                         out.normals[i].data() + 3)) {
-          out.normals[i] = eta;
-        }
-        return true;
-      }
-    }
-    if (out.num_normals >= ControlOutput::kMaxNormals) return false;
-    out.normals[out.num_normals++] = eta;
-    return true;
-  };
-
-  Eigen::Vector3d d = home - l;
-  bool reached_home = d.norm() <= options_.min_move_mm;
-  // The position after the first move of more than near_contact_mm, and the
-  // number of such moves: with two or more the path is a polyline.
-  Eigen::Vector3d first_stop = l;
-  int moves = 0;
-  while (!reached_home && d.norm() > options_.min_move_mm && out.phases < options_.max_sweeps) {
-    // The unprojected move ends at home itself (no rounding of l + (home - l)).
-    const Eigen::Vector3d to = out.phases == 0 ? home : Eigen::Vector3d(l + d);
-    world_->SweepSphere(l, to, radius, cache, &sweep_, sweep_options);
-    ++out.sweeps;
-    ++out.phases;
-    out.cached_sweeps += sweep_.from_cache ? 1 : 0;
-    out.triangles_tested += sweep_.triangles_tested;
-    if (sweep_.status == SweepStatus::kPenetrating || sweep_.status == SweepStatus::kInvalidInput) {
-      // l was valid when it was set; this happens only if the constraints moved
-      // under it. Fall to the safe state and restart from a free home.
-      out.status = ControlStatus::kPenetrating;
-      out.penetration_mm = sweep_.penetration_mm;
-      out.target = home;
-      out.s = 0.0;
-      has_last_valid_ = false;
-      return out;
-    }
-    const double travel = (sweep_.status == SweepStatus::kFree ? 1.0 : sweep_.s) * d.norm();
-    if (travel > options_.near_contact_mm && moves++ == 0) {
-      first_stop =
-          sweep_.status == SweepStatus::kFree ? to : Eigen::Vector3d(l + sweep_.s * (to - l));
-    }
-    if (sweep_.status == SweepStatus::kFree) {
-      l = to;
-      out.s = 1.0;
-      reached_home = out.phases == 1;
-      if (out.phases == 1) out.rank = 0;
-      break;
-    }
-    out.s = sweep_.s;
-    // A first contact after more than near_contact_mm of travel: slide on from
-    // it with the constraints touched there. Closer than that it counts as
-    // s = 0 (a burr lifted by rounding): l steps onto it and the constraints
-    // of l are kept.
-    if (sweep_.s > 0.0) {
-      l = l + sweep_.s * (to - l);
-      if (travel > options_.near_contact_mm) {
-        if (!options_.slide_after_contact) break;
-        out.num_normals = 0;
-      }
-    }
-    // Only the contacts tied with the first one: the sweep may report a few
-    // more within the tie window of an earlier, larger s, depending on the
-    // order it met them in (the cache and the hierarchy differ there).
-    const double tie_s = d.norm() > 0.0 ? sweep_options.tie_tolerance_mm / d.norm() : 0.0;
-    bool full = false;
-    for (int i = 0; i < sweep_.num_contacts; ++i) {
-      if (sweep_.contacts[i].s > sweep_.s + tie_s || ImpliedByAFace(sweep_, i)) continue;
-      full |= !add_normal(sweep_.contacts[i].eta);
-    }
-    if (full) break;  // More constraints than the projection holds: stay (allowed).
-    const Eigen::Vector3d m = home - l;
-    const Projection proj = ProjectOntoCone(m, out.normals.data(), out.num_normals);
-    out.rank = proj.rank;
-    out.special_case |= proj.rank < EnteredRank(m, out.normals.data(), out.num_normals);
-    d = proj.d;
-  }
-  if (moves >= 2) l = ChordTarget(start, first_stop, l, home, cache, &out);
-
-  out.target = l;
-  last_valid_ = l;
-  if (reached_home) {
-    out.status = ControlStatus::kFree;
-  } else if ((l - start).norm() <= options_.min_move_mm) {
-    out.status = ControlStatus::kStuck;
-  } else {
-    out.status = ControlStatus::kContact;
-  }
+  last_valid_ = home;
+  has_last_valid_ = true;
+  out.status = ControlStatus::kFree;
   return out;
+}
+
+// One sweep of the slide along slide->d, then the projection of the rest of
+// the way home onto the constraints touched where it stopped.
+PositionController::PhaseEnd PositionController::SlidePhase(const Eigen::Vector3d& home,
+                                                            const geometry::SweepCache* cache,
+                                                            Slide* slide) noexcept {
+  ControlOutput& out = out_;
+  Eigen::Vector3d& l = slide->l;
+  const Eigen::Vector3d& d = slide->d;
+  // The unprojected move ends at home itself (no rounding of l + (home - l)).
+  const Eigen::Vector3d to = out.phases == 0 ? home : Eigen::Vector3d(l + d);
+  world_->SweepSphere(l, to, options_.radius_mm, cache, &sweep_, options_.sweep);
+  ++out.sweeps;
+  ++out.phases;
+  out.cached_sweeps += sweep_.from_cache ? 1 : 0;
+  out.triangles_tested += sweep_.triangles_tested;
+  if (sweep_.status == SweepStatus::kPenetrating || sweep_.status == SweepStatus::kInvalidInput) {
+    // l was valid when it was set; this happens only if the constraints moved
+    // under it. Fall to the safe state and restart from a free home.
+    out.status = ControlStatus::kPenetrating;
+    out.penetration_mm = sweep_.penetration_mm;
+    out.target = home;
+    out.s = 0.0;
+    has_last_valid_ = false;
+    return PhaseEnd::kPenetrating;
+  }
+  const double travel = (sweep_.status == SweepStatus::kFree ? 1.0 : sweep_.s) * d.norm();
+  if (travel > options_.near_contact_mm && slide->moves++ == 0) {
+    slide->first_stop =
+        sweep_.status == SweepStatus::kFree ? to : Eigen::Vector3d(l + sweep_.s * (to - l));
+  }
+  if (sweep_.status == SweepStatus::kFree) {
+    l = to;
+    out.s = 1.0;
+    slide->reached_home = out.phases == 1;
+    if (out.phases == 1) out.rank = 0;
+    return PhaseEnd::kStop;
+  }
+  out.s = sweep_.s;
+  // A first contact after more than near_contact_mm of travel: slide on from
+  // it with the constraints touched there. Closer than that it counts as
+  // s = 0 (a burr lifted by rounding): l steps onto it and the constraints
+  // of l are kept.
+  if (sweep_.s > 0.0) {
+    l = l + sweep_.s * (to - l);
+    if (travel > options_.near_contact_mm) {
+      if (!options_.slide_after_contact) return PhaseEnd::kStop;
+      out.num_normals = 0;
+    }
+  }
+  // More constraints than the projection holds: stay (allowed).
+  if (!AddContactNormals(d.norm())) return PhaseEnd::kStop;
+  const Eigen::Vector3d m = home - l;
+  const Projection proj = ProjectOntoCone(m, out.normals.data(), out.num_normals);
+  out.rank = proj.rank;
+  out.special_case |= proj.rank < EnteredRank(m, out.normals.data(), out.num_normals);
+  slide->d = proj.d;
+  return PhaseEnd::kContinue;
+}
+
+// Only the contacts tied with the first one: the sweep may report a few more
+// within the tie window of an earlier, larger s, depending on the order it
+// met them in (the cache and the hierarchy differ there). False when the
+// normals do not fit.
+bool PositionController::AddContactNormals(double move_mm) noexcept {
+  const double tie_s = move_mm > 0.0 ? options_.sweep.tie_tolerance_mm / move_mm : 0.0;
+  bool full = false;
+  for (int i = 0; i < sweep_.num_contacts; ++i) {
+    if (sweep_.contacts[i].s > sweep_.s + tie_s || ImpliedByAFace(sweep_, i)) continue;
+    full |= !AddNormal(sweep_.contacts[i].eta);
+  }
+  return !full;
+}
+
+// Constraints touched at l: move plane normals that the next move must not
+// enter. Only normals equal up to rounding are merged (tol::kSameNormal).
+bool PositionController::AddNormal(const Eigen::Vector3d& eta) noexcept {
+  ControlOutput& out = out_;
+  for (int i = 0; i < out.num_normals; ++i) {
+    if ((out.normals[i] - eta).squaredNorm() <= tol::kSameNormal * tol::kSameNormal) {
+      // The lexicographically smallest represents the group, so the
+      // projection does not depend on the order of the contacts.
+      if (std::lexicographical_compare(eta.data(), eta.data() + 3, out.normals[i].data(),
+                                       out.normals[i].data() + 3)) {
+        out.normals[i] = eta;
+      }
+      return true;
+    }
+  }
+  if (out.num_normals >= ControlOutput::kMaxNormals) return false;
+  out.normals[out.num_normals++] = eta;
+  return true;
 }
 
 Eigen::Vector3d PositionController::ChordTarget(

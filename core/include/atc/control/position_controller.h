@@ -136,6 +136,15 @@ class PositionController {
   const PositionControllerOptions& options() const { return options_; }
 
  private:
+  struct Slide;
+  enum class PhaseEnd : std::uint8_t;
+  // The steps of Step() (see the .cc).
+  void ResetOutput() noexcept;
+  const ControlOutput& StartAt(const Eigen::Vector3d& home) noexcept;
+  PhaseEnd SlidePhase(const Eigen::Vector3d& home, const geometry::SweepCache* cache,
+                      Slide* slide) noexcept;
+  bool AddContactNormals(double move_mm) noexcept;
+  bool AddNormal(const Eigen::Vector3d& eta) noexcept;
   /// Refills the sweep cache when l has left its inner half (see cache_margin_mm).
   void RefillCache(const Eigen::Vector3d& l, ControlOutput* out) noexcept;
   /// The target whose straight path from `start` is free (see the .cc).

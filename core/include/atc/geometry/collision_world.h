@@ -87,6 +87,11 @@ struct SweepResult {
 };
 
 class CollisionWorld;
+namespace internal {
+class Gatherer;
+class HierarchyBuilder;
+class Sweeper;
+}  // namespace internal
 
 /// The triangles of one CollisionWorld within a ball, gathered once and reused
 /// by the sweeps that stay inside the ball (CollisionWorld::Gather). The burr
@@ -115,6 +120,8 @@ class SweepCache {
 
  private:
   friend class CollisionWorld;
+  friend class internal::Gatherer;
+  friend class internal::Sweeper;
   const CollisionWorld* world_{nullptr};
   Eigen::Vector3d centre_{Eigen::Vector3d::Zero()};
   double radius_mm_{0.0};
@@ -180,6 +187,10 @@ class CollisionWorld {
   std::size_t num_nodes() const { return nodes_.size(); }
 
  private:
+  // The hierarchy build, the gather and the sweep (core/src/geometry).
+  friend class internal::HierarchyBuilder;
+  friend class internal::Gatherer;
+  friend class internal::Sweeper;
   struct Node {
     float lo[3];
     float hi[3];
