@@ -327,6 +327,14 @@ void BM_ControllerIteration_ScalarCasts(benchmark::State& state) {
   options.sweep.vector_casts = false;
   ControllerIteration(state, GetScene(static_cast<int>(state.range(0)), true), options);
 }
+// The same iterations with PositionControllerOptions::slide_after_contact on
+// (the slide goes on after a first contact with s > 0): its cost against
+// BM_ControllerIteration in the same run.
+void BM_ControllerIteration_SlideAfterContact(benchmark::State& state) {
+  atc::control::PositionControllerOptions options;
+  options.slide_after_contact = true;
+  ControllerIteration(state, GetScene(static_cast<int>(state.range(0)), true), options);
+}
 // The same hand without jumps: sliding and turning only (30 mm/s, tremor).
 void BM_ControllerIteration_Slide(benchmark::State& state) {
   ControllerIteration(state, GetScene(static_cast<int>(state.range(0)), false));
@@ -577,6 +585,7 @@ BENCHMARK(BM_ControllerIteration_NoCache)
     ->Arg(1000000)
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ControllerIteration_Slide)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ControllerIteration_SlideAfterContact)->Arg(100000)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ControllerIteration_ScalarCasts)
     ->Arg(100000)
     ->Arg(1000000)
