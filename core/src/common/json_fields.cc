@@ -1,5 +1,6 @@
 #include "atc/common/json_fields.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <sstream>
@@ -25,6 +26,28 @@ std::string JoinKeys(const std::vector<std::string>& keys) {
   std::string out;
   for (const auto& k : keys) out += (out.empty() ? "" : ", ") + k;
   return out;
+}
+
+// Levenshtein distance, capped: only "is it within two edits" matters.
+std::size_t EditDistance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] != b[j - 1])});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+std::string IntegerExpected(std::int64_t lo, std::int64_t hi) {
+  return hi == std::numeric_limits<std::int64_t>::max()
+             ? "an integer >= " + std::to_string(lo)
+             : "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
 }
 
 }  // namespace
@@ -69,6 +92,11 @@ std::string JsonFields::Where(std::string_view key) const {
 }
 
 bool JsonFields::Has(std::string_view key) const { return Find(key) != nullptr; }
+
+bool JsonFields::HasValue(std::string_view key) const {
+  const nlohmann::json* v = Find(key);
+  return v != nullptr && !v->is_null();
+}
 
 const nlohmann::json* JsonFields::Find(std::string_view key) const {
   const auto it = object_->find(key);
@@ -141,9 +169,18 @@ void JsonFields::RejectUnknown(const std::vector<std::string>& known) const {
     if (!ok) {
       const std::string shown = Shown(nlohmann::json(item.key()));
       const bool printable = shown.front() == '\'';
+      std::string hint;
+      std::size_t best = 3;
+      for (const auto& k : known) {
+        const std::size_t d = printable ? EditDistance(item.key(), k) : best;
+        if (d < best) {
+          best = d;
+          hint = "; did you mean '" + k + "'?";
+        }
+      }
       throw Error(file_ + ": unknown field " +
                   (printable ? "'" + PathOf(item.key()) + "'" : shown) +
-                  " (expected one of: " + JoinKeys(known) + ")");
+                  " (expected one of: " + JoinKeys(known) + hint + ")");
     }
   }
 }
@@ -169,8 +206,7 @@ double JsonFields::Number(std::string_view key, double fallback, const FieldRang
 
 std::int64_t JsonFields::Integer(std::string_view key, std::int64_t lo, std::int64_t hi) const {
   const nlohmann::json& v = Require(key);
-  const std::string expected =
-      "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+  const std::string expected = IntegerExpected(lo, hi);
   // get<int64_t>() of an out-of-range unsigned or of a float is not checked by
   // the library: test the kind and the range on the stored representation.
   if (v.is_number_unsigned()) {
@@ -188,6 +224,64 @@ std::int64_t JsonFields::Integer(std::string_view key, std::int64_t lo, std::int
 std::int64_t JsonFields::Integer(std::string_view key, std::int64_t fallback, std::int64_t lo,
                                  std::int64_t hi) const {
   return Has(key) ? Integer(key, lo, hi) : fallback;
+}
+
+std::int64_t JsonFields::WholeOf(const nlohmann::json& v, const std::string& key, std::int64_t lo,
+                                 std::int64_t hi) const {
+  const std::string expected = IntegerExpected(lo, hi);
+  if (!v.is_number()) Expected(key, expected, v);
+  if (v.is_number_integer()) {
+    // Checked on the stored representation, as Integer() does.
+    if (v.is_number_unsigned()) {
+      const auto u = v.get<std::uint64_t>();
+      if (hi < 0 || u > static_cast<std::uint64_t>(hi) || static_cast<std::int64_t>(u) < lo) {
+        Expected(key, expected, v);
+      }
+      return static_cast<std::int64_t>(u);
+    }
+    const auto i = v.get<std::int64_t>();
+    if (i < lo || i > hi) Expected(key, expected, v);
+    return i;
+  }
+  const double x = v.get<double>();
+  // The bounds as doubles are exact for any |bound| <= 2^53, the only ones used.
+  if (!std::isfinite(x) || x != std::floor(x) || x < static_cast<double>(lo) ||
+      x > static_cast<double>(hi)) {
+    Expected(key, expected, v);
+  }
+  return static_cast<std::int64_t>(x);
+}
+
+std::int64_t JsonFields::WholeNumber(std::string_view key, std::int64_t lo, std::int64_t hi) const {
+  return WholeOf(Require(key), std::string(key), lo, hi);
+}
+
+std::int64_t JsonFields::WholeNumber(std::string_view key, std::int64_t fallback, std::int64_t lo,
+                                     std::int64_t hi) const {
+  return Has(key) ? WholeNumber(key, lo, hi) : fallback;
+}
+
+std::vector<std::int64_t> JsonFields::WholeNumbers(std::string_view key, std::size_t n,
+                                                   std::int64_t lo, std::int64_t hi) const {
+  const nlohmann::json& v = Require(key);
+  if (!v.is_array() || v.size() != n) {
+    Fail(key, "expected an array of " + std::to_string(n) + " integers, got " +
+                  (v.is_array() ? "an array of " + std::to_string(v.size()) : Shown(v)));
+  }
+  std::vector<std::int64_t> out;
+  for (std::size_t i = 0; i < n; ++i) {
+    out.push_back(WholeOf(v[i], std::string(key) + "[" + std::to_string(i) + "]", lo, hi));
+  }
+  return out;
+}
+
+std::uint64_t JsonFields::Unsigned(std::string_view key) const {
+  const nlohmann::json& v = Require(key);
+  if (v.is_number_unsigned()) return v.get<std::uint64_t>();
+  if (v.is_number_integer() && v.get<std::int64_t>() >= 0) {
+    return static_cast<std::uint64_t>(v.get<std::int64_t>());
+  }
+  Expected(key, "a non-negative integer", v);
 }
 
 bool JsonFields::Bool(std::string_view key) const {
@@ -272,6 +366,12 @@ JsonFields JsonFields::Object(std::string_view key) const {
 
 std::optional<JsonFields> JsonFields::OptionalObject(std::string_view key) const {
   if (!Has(key)) return std::nullopt;
+  return Object(key);
+}
+
+JsonFields JsonFields::ObjectOrEmpty(std::string_view key) const {
+  static const nlohmann::json kEmpty = nlohmann::json::object();
+  if (!Has(key)) return JsonFields(kEmpty, file_, PathOf(key));
   return Object(key);
 }
 

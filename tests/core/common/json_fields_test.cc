@@ -2,8 +2,10 @@
 // value it accepts, the values it refuses and the exact wording of the error.
 #include "atc/common/json_fields.h"
 
+#include <cstdint>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -73,6 +75,76 @@ TEST(JsonFields, IntegersAreCheckedOnTheirStoredKind) {
             "f.json: field 'big': expected an integer in [0, 1000], got 18446744073709551615");
   EXPECT_EQ(ErrorOf([&] { f.Integer("neg", 0, 10); }),
             "f.json: field 'neg': expected an integer in [0, 10], got -4");
+}
+
+TEST(JsonFields, UnsignedAcceptsTheWholeRangeOfSeeds) {
+  const JsonFields f(kDoc, "f.json");
+  EXPECT_EQ(f.Unsigned("big"), std::numeric_limits<std::uint64_t>::max());
+  EXPECT_EQ(f.Unsigned("count"), 3u);
+  EXPECT_EQ(ErrorOf([&] { f.Unsigned("neg"); }),
+            "f.json: field 'neg': expected a non-negative integer, got -4");
+  EXPECT_EQ(ErrorOf([&] { f.Unsigned("radius_mm"); }),
+            "f.json: field 'radius_mm': expected a non-negative integer, got 2.5");
+  EXPECT_EQ(ErrorOf([&] { f.Unsigned("missing"); }), "f.json: missing field 'missing'");
+  // Without an upper bound the range reads as one.
+  EXPECT_EQ(ErrorOf([&] { f.Integer("neg", 0, std::numeric_limits<std::int64_t>::max()); }),
+            "f.json: field 'neg': expected an integer >= 0, got -4");
+}
+
+TEST(JsonFields, WholeNumbersMayBeStoredAsFloats) {
+  const json doc = json::parse(R"({"a": 3, "b": 3.0, "c": 2.5, "d": 1e300, "e": "3",
+                                   "ids": [1, 2.0, 3], "bad": [1, 2, 200]})");
+  const JsonFields f(doc, "f.json");
+  EXPECT_EQ(f.WholeNumber("a", 1, 5), 3);
+  EXPECT_EQ(f.WholeNumber("b", 1, 5), 3);
+  EXPECT_EQ(f.WholeNumber("absent", 4, 1, 5), 4);
+  EXPECT_EQ(ErrorOf([&] { f.WholeNumber("c", 1, 5); }),
+            "f.json: field 'c': expected an integer in [1, 5], got 2.5");
+  EXPECT_EQ(ErrorOf([&] { f.WholeNumber("d", 1, 5); }),
+            "f.json: field 'd': expected an integer in [1, 5], got 1e+300");
+  EXPECT_EQ(ErrorOf([&] { f.WholeNumber("e", 1, 5); }),
+            "f.json: field 'e': expected an integer in [1, 5], got '3'");
+  EXPECT_EQ(ErrorOf([&] { f.WholeNumber("a", 4, 5); }),
+            "f.json: field 'a': expected an integer in [4, 5], got 3");
+  EXPECT_EQ(f.WholeNumbers("ids", 3, 1, 127), (std::vector<std::int64_t>{1, 2, 3}));
+  EXPECT_EQ(ErrorOf([&] { f.WholeNumbers("bad", 3, 1, 127); }),
+            "f.json: field 'bad[2]': expected an integer in [1, 127], got 200");
+  EXPECT_EQ(ErrorOf([&] { f.WholeNumbers("ids", 2, 1, 127); }),
+            "f.json: field 'ids': expected an array of 2 integers, got an array of 3");
+}
+
+TEST(JsonFields, UnknownFieldsSuggestTheClosestKnownOne) {
+  const json doc = json::parse(R"({"moters": 1})");
+  const JsonFields f(doc, "f.json");
+  EXPECT_EQ(ErrorOf([&] {
+              f.RejectUnknown({"mode", "motors", "meters_x"});
+            }),
+            "f.json: unknown field 'moters' (expected one of: mode, motors, meters_x; did you "
+            "mean 'motors'?)");
+  // More than two edits away: no guess.
+  EXPECT_EQ(ErrorOf([&] {
+              f.RejectUnknown({"tracker", "hand"});
+            }),
+            "f.json: unknown field 'moters' (expected one of: tracker, hand)");
+}
+
+TEST(JsonFields, AnAbsentObjectIsEmptyAtItsPath) {
+  const JsonFields f(kDoc, "f.json");
+  const JsonFields absent = f.ObjectOrEmpty("camera");
+  EXPECT_EQ(absent.Number("rate_hz", 60.0, FieldRange::Any()), 60.0);
+  EXPECT_EQ(absent.Where("rate_hz"), "f.json: field 'camera.rate_hz'");
+  EXPECT_EQ(f.ObjectOrEmpty("stage").Number("period_s", FieldRange::Any()), 0.001);
+  EXPECT_EQ(ErrorOf([&] { f.ObjectOrEmpty("name"); }),
+            "f.json: field 'name': expected an object, got 'burr'");
+}
+
+TEST(JsonFields, NullCountsAsNotGivenForHasValue) {
+  const json doc = json::parse(R"({"a": null, "b": 0})");
+  const JsonFields f(doc, "f.json");
+  EXPECT_TRUE(f.Has("a"));
+  EXPECT_FALSE(f.HasValue("a"));
+  EXPECT_TRUE(f.HasValue("b"));
+  EXPECT_FALSE(f.HasValue("c"));
 }
 
 TEST(JsonFields, StringsChoicesAndBooleans) {

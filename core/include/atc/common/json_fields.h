@@ -63,17 +63,31 @@ class JsonFields {
   /// The place of `key` in the document: "axes[1].gear_ratio".
   std::string PathOf(std::string_view key) const;
   bool Has(std::string_view key) const;
+  /// Present and not null: for optional fields where null means "not given".
+  bool HasValue(std::string_view key) const;
 
-  /// @throws atc::Error for the first key of the object not in `known`.
+  /// @throws atc::Error for the first key of the object not in `known`; a key
+  /// within two edits of a known one adds "; did you mean '<known>'?".
   void RejectUnknown(std::initializer_list<std::string_view> known) const;
   void RejectUnknown(const std::vector<std::string>& known) const;
 
   /// A required field (missing: error) and an optional one (absent: the fallback).
   double Number(std::string_view key, const FieldRange& range) const;
   double Number(std::string_view key, double fallback, const FieldRange& range) const;
+  /// hi = INT64_MAX reads "an integer >= lo" in the error.
   std::int64_t Integer(std::string_view key, std::int64_t lo, std::int64_t hi) const;
   std::int64_t Integer(std::string_view key, std::int64_t fallback, std::int64_t lo,
                        std::int64_t hi) const;
+  /// A number with a whole value in [lo, hi], stored as an integer or not
+  /// (2 and 2.0 alike): for files that have always accepted both.
+  std::int64_t WholeNumber(std::string_view key, std::int64_t lo, std::int64_t hi) const;
+  std::int64_t WholeNumber(std::string_view key, std::int64_t fallback, std::int64_t lo,
+                           std::int64_t hi) const;
+  /// An array of exactly `n` such numbers.
+  std::vector<std::int64_t> WholeNumbers(std::string_view key, std::size_t n, std::int64_t lo,
+                                         std::int64_t hi) const;
+  /// A non-negative integer up to 2^64 - 1 (seeds): "expected a non-negative integer".
+  std::uint64_t Unsigned(std::string_view key) const;
   bool Bool(std::string_view key) const;
   bool Bool(std::string_view key, bool fallback) const;
   std::string String(std::string_view key) const;
@@ -89,6 +103,9 @@ class JsonFields {
   /// A nested object, and an array of objects.
   JsonFields Object(std::string_view key) const;
   std::optional<JsonFields> OptionalObject(std::string_view key) const;
+  /// The nested object, or an empty one at the same path when absent: its
+  /// fields' fallbacks apply, and a later check still names "key.field".
+  JsonFields ObjectOrEmpty(std::string_view key) const;
   std::vector<JsonFields> Objects(std::string_view key) const;
   /// The raw value of a required field, for shapes the typed getters do not cover.
   const nlohmann::json& Value(std::string_view key) const;
@@ -111,6 +128,8 @@ class JsonFields {
   const nlohmann::json* Find(std::string_view key) const;
   const nlohmann::json& Require(std::string_view key) const;
   double NumberOf(const nlohmann::json& v, const std::string& path, const FieldRange& range) const;
+  std::int64_t WholeOf(const nlohmann::json& v, const std::string& key, std::int64_t lo,
+                       std::int64_t hi) const;
 
   const nlohmann::json* object_;
   std::string file_;
