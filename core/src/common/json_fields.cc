@@ -169,11 +169,15 @@ void JsonFields::RejectUnknown(const std::vector<std::string>& known) const {
     if (!ok) {
       const std::string shown = Shown(nlohmann::json(item.key()));
       const bool printable = shown.front() == '\'';
+      // The closest known key within two edits (and fewer edits than half
+      // the key, so that "pin" does not become "bit"), or one that is the key
+      // with its unit left off ("sync_period" for "sync_period_ms").
       std::string hint;
       std::size_t best = 3;
       for (const auto& k : known) {
-        const std::size_t d = printable ? EditDistance(item.key(), k) : best;
-        if (d < best) {
+        if (!printable) break;
+        const std::size_t d = k.rfind(item.key() + "_", 0) == 0 ? 0 : EditDistance(item.key(), k);
+        if (d < best && 2 * d < item.key().size()) {
           best = d;
           hint = "; did you mean '" + k + "'?";
         }
@@ -244,12 +248,15 @@ std::int64_t JsonFields::WholeOf(const nlohmann::json& v, const std::string& key
     return i;
   }
   const double x = v.get<double>();
-  // The bounds as doubles are exact for any |bound| <= 2^53, the only ones used.
-  if (!std::isfinite(x) || x != std::floor(x) || x < static_cast<double>(lo) ||
-      x > static_cast<double>(hi)) {
+  // [-2^63, 2^63) holds exactly the doubles that convert to int64; the range
+  // is then checked on the integer (hi as a double could round up).
+  constexpr double kTwo63 = 9223372036854775808.0;
+  if (!std::isfinite(x) || x != std::floor(x) || x < -kTwo63 || x >= kTwo63) {
     Expected(key, expected, v);
   }
-  return static_cast<std::int64_t>(x);
+  const auto i = static_cast<std::int64_t>(x);
+  if (i < lo || i > hi) Expected(key, expected, v);
+  return i;
 }
 
 std::int64_t JsonFields::WholeNumber(std::string_view key, std::int64_t lo, std::int64_t hi) const {
@@ -302,6 +309,19 @@ std::string JsonFields::String(std::string_view key) const {
 
 std::string JsonFields::String(std::string_view key, const std::string& fallback) const {
   return Has(key) ? String(key) : fallback;
+}
+
+std::vector<std::string> JsonFields::Strings(std::string_view key) const {
+  const nlohmann::json& v = Require(key);
+  if (!v.is_array()) Expected(key, "an array of strings", v);
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (!v[i].is_string()) {
+      Expected(std::string(key) + "[" + std::to_string(i) + "]", "a string", v[i]);
+    }
+    out.push_back(v[i].get<std::string>());
+  }
+  return out;
 }
 
 std::string JsonFields::Choice(std::string_view key,

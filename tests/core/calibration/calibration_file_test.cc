@@ -172,7 +172,8 @@ TEST(CalibrationFile, WrongTypesAndShapesAreNamed) {
       {"version", "2", "field 'version': expected 1 (the only version this toolkit reads), got 2"},
       {"burr_radius", "2.5",
        "unknown field 'burr_radius' (expected one of: format, version, created, X_CA, "
-       "registration_rms_mm, r_A_mm, pivot_rms_mm, burr_radius_mm, homing_offsets_mm)"},
+       "registration_rms_mm, r_A_mm, pivot_rms_mm, burr_radius_mm, homing_offsets_mm; did you "
+       "mean 'burr_radius_mm'?)"},
   };
   for (const auto& c : cases) {
     const std::string message = ErrorOf(Mutated(c.field, c.value));

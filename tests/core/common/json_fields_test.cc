@@ -106,6 +106,13 @@ TEST(JsonFields, WholeNumbersMayBeStoredAsFloats) {
             "f.json: field 'e': expected an integer in [1, 5], got '3'");
   EXPECT_EQ(ErrorOf([&] { f.WholeNumber("a", 4, 5); }),
             "f.json: field 'a': expected an integer in [4, 5], got 3");
+  // 2^63 as a float is one past INT64_MAX: refused, not wrapped.
+  const json huge = json::parse(R"({"x": 9223372036854775808.0, "y": 4611686018427387904.0})");
+  const JsonFields h(huge, "h.json");
+  const std::int64_t max = std::numeric_limits<std::int64_t>::max();
+  EXPECT_EQ(ErrorOf([&] { h.WholeNumber("x", 0, max); }),
+            "h.json: field 'x': expected an integer >= 0, got 9.223372036854776e+18");
+  EXPECT_EQ(h.WholeNumber("y", 0, max), std::int64_t{1} << 62);
   EXPECT_EQ(f.WholeNumbers("ids", 3, 1, 127), (std::vector<std::int64_t>{1, 2, 3}));
   EXPECT_EQ(ErrorOf([&] { f.WholeNumbers("bad", 3, 1, 127); }),
             "f.json: field 'bad[2]': expected an integer in [1, 127], got 200");
@@ -136,6 +143,16 @@ TEST(JsonFields, AnAbsentObjectIsEmptyAtItsPath) {
   EXPECT_EQ(f.ObjectOrEmpty("stage").Number("period_s", FieldRange::Any()), 0.001);
   EXPECT_EQ(ErrorOf([&] { f.ObjectOrEmpty("name"); }),
             "f.json: field 'name': expected an object, got 'burr'");
+}
+
+TEST(JsonFields, ArraysOfStrings) {
+  const json doc = json::parse(R"({"g": ["cuboid", "half_sphere"], "e": [], "bad": ["a", 3]})");
+  const JsonFields f(doc, "f.json");
+  EXPECT_EQ(f.Strings("g"), (std::vector<std::string>{"cuboid", "half_sphere"}));
+  EXPECT_TRUE(f.Strings("e").empty());
+  EXPECT_EQ(ErrorOf([&] { f.Strings("bad"); }), "f.json: field 'bad[1]': expected a string, got 3");
+  EXPECT_EQ(ErrorOf([&] { JsonFields(kDoc, "k.json").Strings("name"); }),
+            "k.json: field 'name': expected an array of strings, got 'burr'");
 }
 
 TEST(JsonFields, NullCountsAsNotGivenForHasValue) {

@@ -67,7 +67,8 @@ class JsonFields {
   bool HasValue(std::string_view key) const;
 
   /// @throws atc::Error for the first key of the object not in `known`; a key
-  /// within two edits of a known one adds "; did you mean '<known>'?".
+  /// within two edits of a known one (fewer than half its length), or a known
+  /// key's start before a '_', adds "; did you mean '<known>'?".
   void RejectUnknown(std::initializer_list<std::string_view> known) const;
   void RejectUnknown(const std::vector<std::string>& known) const;
 
@@ -92,6 +93,8 @@ class JsonFields {
   bool Bool(std::string_view key, bool fallback) const;
   std::string String(std::string_view key) const;
   std::string String(std::string_view key, const std::string& fallback) const;
+  /// An array of strings (any length): "field 'names[2]': expected a string, got 3".
+  std::vector<std::string> Strings(std::string_view key) const;
   /// A string out of `choices`: "expected one of: PCM, EM, SM, got 'XX'".
   std::string Choice(std::string_view key, std::initializer_list<std::string_view> choices) const;
   /// An array of exactly `n` numbers, each in `range` (n = 0: any length >= 1).
