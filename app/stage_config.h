@@ -43,7 +43,9 @@ struct StageConfig {
   hw::TechnosoftStageOptions options{};
 };
 
-/// Parses JSON text. @throws atc::Error "<source>: <key>: <what>".
+/// Parses JSON text. @throws atc::Error in the JsonFields wording ("<source>:
+/// field 'axes[1].reverse': expected true or false, got 1"), or "<source>: "
+/// and the message of TechnosoftStageOptions::Validate.
 StageConfig ParseStageConfig(const std::string& text, const std::string& source);
 /// Reads and parses a file. @throws atc::Error naming the file.
 StageConfig ReadStageConfig(const std::filesystem::path& path);

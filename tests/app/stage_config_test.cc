@@ -1,6 +1,7 @@
 // The stage config keys of the drives' supervision, the stop behaviour and the spindle output.
 #include "stage_config.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "atc/common/error.h"
@@ -38,34 +39,65 @@ TEST(StageConfigSupervision, DefaultsHaveNoSpindleOutput) {
   EXPECT_DOUBLE_EQ(c.options.drive_heartbeat_timeout_s, 0.1);
 }
 
+// The file's own fields are read by JsonFields (file, field path, expected
+// type or range); the options' cross-checks (Validate) name the option.
 TEST(StageConfigSupervision, BadValuesNameTheKey) {
-  EXPECT_NE(ErrorOf(R"({"spindle": {"node": 1, "output": "relay"}})")
-                .find("stage.json: spindle.output = \"relay\": the only backend is "
-                      "\"digital_output_0x60FE\""),
-            std::string::npos);
-  EXPECT_NE(ErrorOf(R"({"spindle": {"output": "digital_output_0x60FE"}})")
-                .find("spindle: needs \"node\" and \"output\""),
-            std::string::npos);
+  EXPECT_EQ(ErrorOf(R"({"spindle": {"node": 1, "output": "relay"}})"),
+            "stage.json: field 'spindle.output': expected one of: digital_output_0x60FE, got "
+            "'relay'");
+  EXPECT_EQ(ErrorOf(R"({"spindle": {"output": "digital_output_0x60FE"}})"),
+            "stage.json: missing field 'spindle.node'");
   EXPECT_NE(ErrorOf(R"({"spindle": {"node": 9, "output": "digital_output_0x60FE"}})")
                 .find("spindle.node = 9: must be one of the axes' node ids"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(R"({"spindle": {"node": 1, "output": "digital_output_0x60FE", "bit": 40}})")
-                .find("spindle.bit = 40: must be an integer in 0..31"),
-            std::string::npos);
-  EXPECT_NE(ErrorOf(R"({"spindle": {"node": 1, "output": "digital_output_0x60FE", "pin": 4}})")
-                .find("spindle: unknown key 'pin'"),
-            std::string::npos);
+  EXPECT_EQ(ErrorOf(R"({"spindle": {"node": 1, "output": "digital_output_0x60FE", "bit": 40}})"),
+            "stage.json: field 'spindle.bit': expected an integer in [0, 31], got 40");
+  EXPECT_EQ(ErrorOf(R"({"spindle": {"node": 1, "output": "digital_output_0x60FE", "pin": 4}})"),
+            "stage.json: unknown field 'spindle.pin' (expected one of: node, output, bit, "
+            "refresh_cycles)");
   EXPECT_NE(ErrorOf(R"({"abort_connection_option": 0})").find("abort_connection_option = 0"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(R"({"abort_connection_option": 2.5})")
-                .find("abort_connection_option = 2.5: must be an integer"),
-            std::string::npos);
+  EXPECT_EQ(ErrorOf(R"({"abort_connection_option": 2.5})"),
+            "stage.json: field 'abort_connection_option': expected an integer in [-32768, 32767], "
+            "got 2.5");
   EXPECT_NE(ErrorOf(R"({"master_node_id": 2})").find("master_node_id = 2: used by a drive"),
             std::string::npos);
   EXPECT_NE(
       ErrorOf(R"({"drive_heartbeat_timeout_ms": 30})")
           .find("drive_heartbeat_timeout_s = 0.03: must be in [2 x master_heartbeat_period_s"),
       std::string::npos);
+}
+
+TEST(StageConfigFields, TypesAndShapesNameTheField) {
+  EXPECT_EQ(ErrorOf(R"({"node_ids": [1, 2, 200]})"),
+            "stage.json: field 'node_ids[2]': expected an integer in [1, 127], got 200");
+  EXPECT_EQ(ErrorOf(R"({"node_ids": [1, 2]})"),
+            "stage.json: field 'node_ids': expected an array of 3 integers, got an array of 2");
+  EXPECT_EQ(ErrorOf(R"({"sync_period_ms": "1"})"),
+            "stage.json: field 'sync_period_ms': expected a finite number, got '1'");
+  EXPECT_EQ(ErrorOf(R"({"axes": [{}, {}]})"),
+            "stage.json: field 'axes': expected an array of 3 axis objects, got an array of 2");
+  EXPECT_EQ(ErrorOf(R"({"axes": [{}, {"reverse": 1}, {}]})"),
+            "stage.json: field 'axes[1].reverse': expected true or false, got 1");
+  EXPECT_EQ(ErrorOf(R"({"can_interface": 0})"),
+            "stage.json: field 'can_interface': expected a string, got 0");
+  EXPECT_EQ(ErrorOf("[]"), "stage.json: expected a JSON object at the top level, found an array");
+  EXPECT_THAT(ErrorOf(R"({"sync_period": 1})"),
+              ::testing::EndsWith("; did you mean 'sync_period_ms'?)"));
+}
+
+// Whole numbers written as 2.0 have always been accepted where an integer is
+// meant; they still are.
+TEST(StageConfigFields, WholeNumbersMayBeWrittenWithAFraction) {
+  const StageConfig c = ParseStageConfig(
+      R"({"node_ids": [4.0, 5, 6], "master_node_id": 100.0, "quick_stop_option": 6.0,
+          "spindle": {"node": 5.0, "output": "digital_output_0x60FE", "bit": 17.0}})",
+      "stage.json");
+  EXPECT_EQ(c.options.node_ids[0], 4);
+  EXPECT_EQ(c.options.master_node_id, 100);
+  EXPECT_EQ(c.options.quick_stop_option, 6);
+  EXPECT_EQ(c.options.spindle.node, 5);
+  EXPECT_EQ(c.options.spindle.bit, 17);
 }
 
 }  // namespace
