@@ -30,6 +30,9 @@
 #include "atc/eval/fit/sphere_fit.h"
 
 #include "cli_checks.h"
+#ifdef ATC_HAVE_REPORTS
+#include "atc/reports/results.h"
+#endif
 #include "cmd_eval_mesh.h"
 #include "command.h"
 #include "eval_support.h"
@@ -558,9 +561,22 @@ void AddCommonOptions(CLI::App* cmd, const std::shared_ptr<EvalArgs>& a) {
   cmd->add_option("--robust-scale-mm", a->robust_scale_mm, "Scale of the robust loss")
       ->check(PositiveValue())
       ->capture_default_str();
-  cmd->add_option("--geometry", a->geometry,
-                  "Geometry of the trials in results.json (default: cuboid for plane, "
-                  "half_sphere for sphere)");
+  CLI::Option* geometry =
+      cmd->add_option("--geometry", a->geometry,
+                      "Geometry of the trials in results.json, any name of letters, digits, _ "
+                      "and - (default: cuboid for plane, half_sphere for sphere)");
+#ifdef ATC_HAVE_REPORTS
+  // Refused here rather than by atc report: the name becomes file names there.
+  geometry->check(CLI::Validator(
+      [](std::string& text) {
+        return reports::IsGeometryName(text)
+                   ? std::string()
+                   : std::string("expected ") + reports::kGeometryNameRule + ", got '" + text + "'";
+      },
+      "NAME", "NAME"));
+#else
+  (void)geometry;
+#endif
   cmd->add_option("--mode", a->mode, "Mode of the trials in results.json")
       ->check(CLI::IsMember({"PCM", "EM", "SM"}))
       ->capture_default_str();

@@ -32,7 +32,9 @@ namespace {
 namespace fs = std::filesystem;
 using internal::HtmlEscape;
 
-constexpr const char* kGeometries[] = {"cuboid", "half_sphere"};
+// The paper's geometries: always laid out (the report puts the run beside the
+// paper's Tables 1 and 2); any other geometry of the run follows them.
+constexpr const char* kPaperGeometries[] = {"cuboid", "half_sphere"};
 
 // A private scratch folder for gnuplot, removed on every exit path.
 class ScratchDir {
@@ -84,8 +86,24 @@ std::string Label(const TrialResult& t) {
   return t.geometry + " trial " + std::to_string(t.trial) + " " + t.mode;
 }
 
+// "half_sphere" -> "half sphere"; a geometry name (IsGeometryName) needs no
+// other escaping in HTML, file names or gnuplot titles.
 std::string Pretty(std::string_view geometry) {
-  return geometry == "cuboid" ? "cuboid" : "half sphere";
+  std::string out(geometry);
+  std::replace(out.begin(), out.end(), '_', ' ');
+  return out;
+}
+
+// The paper's figure numbers for its two geometries, a generic name otherwise
+// ("boxplot_<geometry>" cannot collide with the paper's "fig12_"/"fig13_").
+std::string BoxplotStem(std::string_view geometry) {
+  if (geometry == "cuboid") return "fig12_cuboid_boxplot";
+  if (geometry == "half_sphere") return "fig13_half_sphere_boxplot";
+  return "boxplot_" + std::string(geometry);
+}
+
+std::string MapStem(std::string_view geometry) {
+  return "fig11_" + std::string(geometry) + "_deviation_maps";
 }
 
 fs::path Resolve(const fs::path& dir, const std::string& given) {
@@ -301,8 +319,8 @@ std::string ComparisonHtml(const ComparisonTable& t) {
   std::ostringstream h;
   h << "<table class=\"cmp\"><caption>" << HtmlEscape(t.caption) << "</caption>\n<thead><tr>"
     << "<th rowspan=\"2\">Trial</th><th rowspan=\"2\">Mode</th>"
-    << "<th colspan=\"8\" class=\"run\">This run</th><th colspan=\"5\" class=\"paper\">Paper, "
-    << PaperTableName(t.geometry) << "</th></tr>\n<tr>"
+    << "<th colspan=\"8\" class=\"run\">This run</th><th colspan=\"5\" class=\"paper\">"
+    << HtmlEscape(PaperColumnsHeading(t.geometry)) << "</th></tr>\n<tr>"
     << "<th>n</th><th>&delta;<sub>rms</sub> [mm]</th><th>&delta;<sub>var</sub> [mm&sup2;]</th>"
     << "<th>&delta;<sub>min</sub> [mm]</th><th>&delta;<sub>max</sub> [mm]</th><th>mean [mm]</th>"
     << "<th>PV<sub>MZ</sub> [mm]</th><th>milling time [s]</th>"
@@ -454,106 +472,183 @@ void ReportOptions::Validate() const {
       "ReportOptions.reference_dir '" << reference_dir.string() << "' is not a directory");
 }
 
-ReportSummary GenerateReport(const fs::path& dir, const ReportOptions& options) {
+namespace {
+
+struct LoadedRun {
+  fs::path results_path;
+  RunResults run;
+  fs::path gnuplot;
+};
+
+// Step 1: the run's results and the renderer, both before anything is written.
+LoadedRun LoadRun(const fs::path& dir, const ReportOptions& options) {
   options.Validate();
   ATC_THROW_UNLESS(fs::is_directory(dir), dir.string() << ": not a directory");
-  const fs::path results_path = dir / "results.json";
-  ATC_THROW_UNLESS(fs::is_regular_file(results_path),
-                   results_path.string() << ": no such file (the run's results, see "
-                                            "reports/README.md)");
-  const RunResults run = LoadRunResults(results_path);
-  // Before anything is written: a report without figures is not a report.
-  const fs::path gnuplot = FindGnuplot(options.gnuplot);
+  LoadedRun loaded;
+  loaded.results_path = dir / "results.json";
+  ATC_THROW_UNLESS(fs::is_regular_file(loaded.results_path),
+                   loaded.results_path.string() << ": no such file (the run's results, see "
+                                                   "reports/README.md)");
+  loaded.run = LoadRunResults(loaded.results_path);
+  // A report without figures is not a report.
+  loaded.gnuplot = FindGnuplot(options.gnuplot);
+  return loaded;
+}
 
-  ReportSummary summary;
-  auto& warnings = summary.warnings;
-  if (run.toolkit_version != kVersion) {
-    warnings.push_back("results.json was written by ATC " + run.toolkit_version +
-                       ", this report by ATC " + kVersion);
+// The paper's two geometries, then the run's others in order of appearance.
+std::vector<std::string> ReportGeometries(const RunResults& run) {
+  std::vector<std::string> out(std::begin(kPaperGeometries), std::end(kPaperGeometries));
+  for (const auto& g : run.Geometries()) {
+    if (std::find(out.begin(), out.end(), g) == out.end()) out.push_back(g);
   }
+  return out;
+}
+
+// Step 2: one comparison table per geometry; only the paper's geometries have
+// paper (or --reference) columns.
+std::vector<ComparisonTable> BuildTables(const RunResults& run, const ReportOptions& options) {
   std::vector<ComparisonTable> tables;
-  for (const char* g : kGeometries) {
-    const datasets::ReferenceTable reference =
-        options.reference_dir.empty()
-            ? datasets::PaperReferenceTable(g)
-            : datasets::ReadReferenceTable(options.reference_dir /
-                                           datasets::ReferenceTableFileName(g));
+  for (const auto& g : ReportGeometries(run)) {
+    datasets::ReferenceTable reference;
+    if (!PaperTableName(g).empty()) {
+      reference = options.reference_dir.empty()
+                      ? datasets::PaperReferenceTable(g)
+                      : datasets::ReadReferenceTable(options.reference_dir /
+                                                     datasets::ReferenceTableFileName(g));
+    }
     tables.push_back(BuildComparison(run, g, reference));
   }
+  return tables;
+}
+
+// Step 3: every trial's files (their problems become warnings), after the
+// warning about the toolkit version and before those about the fits.
+std::vector<TrialData> LoadAllTrialData(const fs::path& dir, const RunResults& run,
+                                        const ReportOptions& options,
+                                        std::vector<std::string>* warnings) {
+  if (run.toolkit_version != kVersion) {
+    warnings->push_back("results.json was written by ATC " + run.toolkit_version +
+                        ", this report by ATC " + kVersion);
+  }
   std::vector<TrialData> data;
-  for (const auto& t : run.trials) data.push_back(LoadTrialData(dir, t, options, &warnings));
+  for (const auto& t : run.trials) data.push_back(LoadTrialData(dir, t, options, warnings));
   for (const auto& t : run.trials) {
     if (t.fit && !t.fit->converged) {
-      warnings.push_back(
+      warnings->push_back(
           Label(t) + ": the fit did not converge (" +
           (t.fit->termination.empty() ? "no termination given" : t.fit->termination) + " after " +
           std::to_string(t.fit->iterations) +
           " iterations); its deviations are not from a least-squares reference");
     }
   }
+  return data;
+}
 
-  // Figures.
+struct FigurePlan {
   std::vector<internal::FigureJob> jobs;
   std::map<std::string, std::string> captions;
-  for (std::size_t gi = 0; gi < 2; ++gi) {
-    const std::string g = kGeometries[gi];
-    const ComparisonTable& table = tables[gi];
-    std::vector<internal::BoxCategory> boxes;
-    std::vector<internal::MapPanel> panels;
-    std::vector<const DeviationMap*> maps;
-    for (const auto& row : table.rows) {
-      if (!row.run) continue;
-      const TrialData* d = nullptr;
-      for (const auto& x : data) {
-        if (x.trial->index == row.run->index) d = &x;
-      }
-      internal::BoxCategory box{row.trial, row.mode, d->deviations, std::nullopt, std::nullopt};
-      if (row.paper) {
-        box.paper_min_mm = row.paper->min_mm;
-        box.paper_max_mm = row.paper->max_mm;
-      }
-      boxes.push_back(std::move(box));
-      panels.push_back({row.trial, row.mode, d->map ? &*d->map : nullptr, d->map_note});
-      if (d->map) maps.push_back(&*d->map);
-    }
-    if (boxes.empty()) continue;
-    const bool cuboid = g == "cuboid";
-    const std::string box_stem = cuboid ? "fig12_cuboid_boxplot" : "fig13_half_sphere_boxplot";
-    const std::string box_title =
-        cuboid ? "Deviations to the regression plane per trial and mode (cuboid; cf. paper Fig. 12)"
-               : "Deviations after the sphere fit, R from CAD, centre fitted (half sphere; cf. "
-                 "paper Fig. 13)";
-    jobs.push_back(internal::BoxplotFigure(box_stem, box_title, PaperTableName(g), boxes));
-    captions[box_stem] =
-        std::string(cuboid ? "Fig. 12" : "Fig. 13") +
-        " of this run: boxplots of the signed deviation of every digitized point (box: 25th to "
-        "75th percentile, line: median, whiskers: most extreme points within 1.5 IQR, crosses: "
-        "outliers); triangles: the paper's min and max of the same trial and mode.";
-    const std::string map_stem = "fig11_" + g + "_deviation_maps";
-    const double limit = internal::MapColourLimit(maps);
-    jobs.push_back(internal::MapFigure(map_stem,
-                                       "Signed deviation of the milled " + Pretty(g) +
-                                           " from the nominal surface (cf. paper Fig. 11)",
-                                       panels, limit));
-    captions[map_stem] = "Fig. 11 of this run (" + Pretty(g) +
-                         "): signed deviation d of the milled surface from the nominal surface "
-                         "over x, y (red: d > 0, material left above the nominal surface; blue: "
-                         "d < 0, cut below it), one colour scale of +-" +
-                         Fixed(limit, 2) + " mm (99th percentile of |d|) for all panels" +
-                         MapRangeNote(maps, limit) + ".";
-  }
-  const auto svgs = RenderFigures(jobs, gnuplot, dir, options, &summary.files);
+};
 
-  // Tables.
+// Step 4: the boxplot (cf. Figs. 12, 13) and the deviation maps (cf. Fig. 11)
+// of one geometry; nothing when the run has no trials of it.
+void AddGeometryFigures(const ComparisonTable& table, const std::vector<TrialData>& data,
+                        FigurePlan* plan) {
+  const std::string& g = table.geometry;
+  std::vector<internal::BoxCategory> boxes;
+  std::vector<internal::MapPanel> panels;
+  std::vector<const DeviationMap*> maps;
+  for (const auto& row : table.rows) {
+    if (!row.run) continue;
+    const TrialData* d = nullptr;
+    for (const auto& x : data) {
+      if (x.trial->index == row.run->index) d = &x;
+    }
+    internal::BoxCategory box{row.trial, row.mode, d->deviations, std::nullopt, std::nullopt};
+    if (row.paper) {
+      box.paper_min_mm = row.paper->min_mm;
+      box.paper_max_mm = row.paper->max_mm;
+    }
+    boxes.push_back(std::move(box));
+    panels.push_back({row.trial, row.mode, d->map ? &*d->map : nullptr, d->map_note});
+    if (d->map) maps.push_back(&*d->map);
+  }
+  if (boxes.empty()) return;
+  const std::string box_stem = BoxplotStem(g);
+  std::string box_title, figure;
+  if (g == "cuboid") {
+    box_title = "Deviations to the regression plane per trial and mode (cuboid; cf. paper Fig. 12)";
+    figure = "Fig. 12 of this run";
+  } else if (g == "half_sphere") {
+    box_title =
+        "Deviations after the sphere fit, R from CAD, centre fitted (half sphere; cf. paper "
+        "Fig. 13)";
+    figure = "Fig. 13 of this run";
+  } else {
+    box_title = "Deviations per trial and mode (" + Pretty(g) + ")";
+    figure = "Boxplots of this run (" + Pretty(g) + ")";
+  }
+  plan->jobs.push_back(internal::BoxplotFigure(box_stem, box_title, PaperTableName(g), boxes));
+  plan->captions[box_stem] =
+      figure +
+      ": boxplots of the signed deviation of every digitized point (box: 25th to "
+      "75th percentile, line: median, whiskers: most extreme points within 1.5 IQR, crosses: "
+      "outliers)" +
+      (PaperTableName(g).empty() ? ""
+                                 : "; triangles: the paper's min and max of the same trial "
+                                   "and mode") +
+      ".";
+  const std::string map_stem = MapStem(g);
+  const double limit = internal::MapColourLimit(maps);
+  plan->jobs.push_back(internal::MapFigure(map_stem,
+                                           "Signed deviation of the milled " + Pretty(g) +
+                                               " from the nominal surface (cf. paper Fig. 11)",
+                                           panels, limit));
+  plan->captions[map_stem] = "Fig. 11 of this run (" + Pretty(g) +
+                             "): signed deviation d of the milled surface from the nominal "
+                             "surface over x, y (red: d > 0, material left above the nominal "
+                             "surface; blue: d < 0, cut below it), one colour scale of +-" +
+                             Fixed(limit, 2) + " mm (99th percentile of |d|) for all panels" +
+                             MapRangeNote(maps, limit) + ".";
+}
+
+// Step 5: tables.md, tables.csv and tables.tex.
+void WriteTables(const fs::path& dir, const std::vector<ComparisonTable>& tables,
+                 std::vector<fs::path>* written) {
   const std::pair<const char*, std::string> table_files[] = {{"tables.md", TablesMarkdown(tables)},
                                                              {"tables.csv", TablesCsv(tables)},
                                                              {"tables.tex", TablesLatex(tables)}};
   for (const auto& [name, text] : table_files) {
     WriteFileAtomically(dir / name, text);
-    summary.files.push_back(dir / name);
+    written->push_back(dir / name);
   }
+}
 
-  // HTML.
+std::string MetaHtml(const LoadedRun& loaded, const std::vector<ComparisonTable>& tables) {
+  const RunResults& run = loaded.run;
+  std::ostringstream h;
+  h << "<dl class=\"meta\"><dt>results</dt><dd>" << HtmlEscape(loaded.results_path.string())
+    << "</dd><dt>run toolkit version</dt><dd>" << HtmlEscape(run.toolkit_version)
+    << "</dd><dt>run source revision</dt><dd>"
+    << HtmlEscape(run.git_describe.empty() ? "(not recorded)" : run.git_describe)
+    << "</dd><dt>report toolkit version</dt><dd>ATC " << kVersion << "</dd><dt>seed</dt><dd>"
+    << (run.config_seed ? std::to_string(*run.config_seed) : std::string("(config has no seed)"))
+    << "; per trial in <a href=\"#trials\">Trials</a></dd><dt>trials</dt><dd>";
+  for (std::size_t i = 0; i < tables.size(); ++i) {
+    h << (i ? ", " : "") << run.Trials(tables[i].geometry).size() << " "
+      << HtmlEscape(Pretty(tables[i].geometry));
+  }
+  h << "</dd></dl>\n";
+  return h.str();
+}
+
+// Step 6: the self-contained page.
+std::string ReportHtml(const LoadedRun& loaded, const std::vector<ComparisonTable>& tables,
+                       const std::vector<TrialData>& data, const std::vector<std::string>& warnings,
+                       const FigurePlan& plan, const std::map<std::string, std::string>& svgs) {
+  const auto caption = [&](const std::string& stem) {
+    const auto it = plan.captions.find(stem);
+    return it == plan.captions.end() ? std::string() : it->second;
+  };
   std::ostringstream h;
   h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n"
     << "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data:; "
@@ -563,15 +658,7 @@ ReportSummary GenerateReport(const fs::path& dir, const ReportOptions& options) 
   h << "<h1>ATC accuracy report</h1>\n<p class=\"note\">Foam block tests of the paper (Sec. 2.8.1, "
        "Tables 1 and 2, Figs. 11 to 13) as measured in this run. Self-contained page: every "
        "figure is inline.</p>\n";
-  h << "<dl class=\"meta\"><dt>results</dt><dd>" << HtmlEscape(results_path.string())
-    << "</dd><dt>run toolkit version</dt><dd>" << HtmlEscape(run.toolkit_version)
-    << "</dd><dt>run source revision</dt><dd>"
-    << HtmlEscape(run.git_describe.empty() ? "(not recorded)" : run.git_describe)
-    << "</dd><dt>report toolkit version</dt><dd>ATC " << kVersion << "</dd><dt>seed</dt><dd>"
-    << (run.config_seed ? std::to_string(*run.config_seed) : std::string("(config has no seed)"))
-    << "; per trial in <a href=\"#trials\">Trials</a></dd><dt>trials</dt><dd>"
-    << run.Trials("cuboid").size() << " cuboid, " << run.Trials("half_sphere").size()
-    << " half sphere</dd></dl>\n";
+  h << MetaHtml(loaded, tables);
   h << "<h2 id=\"warnings\">Missing or inconsistent inputs</h2>\n";
   if (warnings.empty()) {
     h << "<p>None: every file named in results.json was read and agrees with it.</p>\n";
@@ -589,25 +676,43 @@ ReportSummary GenerateReport(const fs::path& dir, const ReportOptions& options) 
   for (const auto& t : tables) h << ComparisonHtml(t) << ModeSummaryHtml(t);
   h << "<h2 id=\"boxplots\">Figs. 12 and 13: deviations per trial and mode</h2>\n";
   bool any_box = false;
-  for (const char* stem : {"fig12_cuboid_boxplot", "fig13_half_sphere_boxplot"}) {
-    const std::string f = FigureHtml(svgs, stem, captions[stem]);
+  for (const auto& t : tables) {
+    const std::string stem = BoxplotStem(t.geometry);
+    const std::string f = FigureHtml(svgs, stem, caption(stem));
     any_box |= !f.empty();
     h << f;
   }
   if (!any_box) h << "<p>No trials.</p>\n";
   h << "<h2 id=\"maps\">Fig. 11: deviation maps of the milled surfaces</h2>\n";
-  for (const char* g : kGeometries) {
-    const std::string stem = std::string("fig11_") + g + "_deviation_maps";
-    const std::string f = FigureHtml(svgs, stem, captions[stem]);
-    h << (f.empty() ? "<p>No " + Pretty(g) + " trials.</p>\n" : f);
+  for (const auto& t : tables) {
+    const std::string stem = MapStem(t.geometry);
+    const std::string f = FigureHtml(svgs, stem, caption(stem));
+    h << (f.empty() ? "<p>No " + HtmlEscape(Pretty(t.geometry)) + " trials.</p>\n" : f);
   }
   h << "<h2 id=\"trials\">Trials</h2>\n" << TrialsHtml(data);
-  h << "<h2 id=\"config\">Configuration</h2>\n<pre>" << HtmlEscape(run.config_json) << "</pre>\n";
+  h << "<h2 id=\"config\">Configuration</h2>\n<pre>" << HtmlEscape(loaded.run.config_json)
+    << "</pre>\n";
   h << "<p class=\"note\">Generated by <code>atc report</code> (ATC " << kVersion
-    << "); figures rendered by gnuplot (" << HtmlEscape(gnuplot.string())
+    << "); figures rendered by gnuplot (" << HtmlEscape(loaded.gnuplot.string())
     << "); scripts and data in figures/gnuplot/.</p>\n";
   h << "<script>" << kScript << "</script>\n</body></html>\n";
-  WriteFileAtomically(dir / "report.html", h.str());
+  return h.str();
+}
+
+}  // namespace
+
+ReportSummary GenerateReport(const fs::path& dir, const ReportOptions& options) {
+  const LoadedRun loaded = LoadRun(dir, options);
+  const RunResults& run = loaded.run;
+  ReportSummary summary;
+  const std::vector<ComparisonTable> tables = BuildTables(run, options);
+  const std::vector<TrialData> data = LoadAllTrialData(dir, run, options, &summary.warnings);
+  FigurePlan plan;
+  for (const auto& table : tables) AddGeometryFigures(table, data, &plan);
+  const auto svgs = RenderFigures(plan.jobs, loaded.gnuplot, dir, options, &summary.files);
+  WriteTables(dir, tables, &summary.files);
+  WriteFileAtomically(dir / "report.html",
+                      ReportHtml(loaded, tables, data, summary.warnings, plan, svgs));
   summary.files.push_back(dir / "report.html");
   return summary;
 }

@@ -73,19 +73,28 @@ std::string TexEscape(const std::string& s) {
 std::string PaperTableName(std::string_view geometry) {
   if (geometry == "cuboid") return "Table 1";
   if (geometry == "half_sphere") return "Table 2";
-  ATC_THROW_UNLESS(false, "unknown geometry '" << geometry << "'");
   return {};
+}
+
+std::string PaperColumnsHeading(std::string_view geometry) {
+  const std::string name = PaperTableName(geometry);
+  return name.empty() ? "Paper (no table for this geometry)" : "Paper, " + name;
 }
 
 ComparisonTable BuildComparison(const RunResults& run, std::string_view geometry,
                                 const datasets::ReferenceTable& reference) {
   ComparisonTable table;
   table.geometry = std::string(geometry);
-  table.caption = geometry == "cuboid"
-                      ? "Table 1: deviations to the regression plane of the pocket floor (cuboid "
-                        "30 x 30 x 15 mm)"
-                      : "Table 2: deviations after a sphere fit, radius from CAD (15 mm), centre "
-                        "fitted (half sphere)";
+  if (geometry == "cuboid") {
+    table.caption =
+        "Table 1: deviations to the regression plane of the pocket floor (cuboid 30 x 30 x 15 mm)";
+  } else if (geometry == "half_sphere") {
+    table.caption =
+        "Table 2: deviations after a sphere fit, radius from CAD (15 mm), centre fitted (half "
+        "sphere)";
+  } else {
+    table.caption = std::string(geometry) + ": deviations of this run's trials (no paper table)";
+  }
   std::map<std::pair<int, int>, ComparisonRow> rows;
   for (const TrialResult* t : run.Trials(geometry)) {
     auto& row = rows[{t->trial, ModeOrder(t->mode)}];
@@ -162,8 +171,8 @@ std::string TablesLatex(const std::vector<ComparisonTable>& tables) {
     out << "\\caption{" << TexEscape(t.caption) << "}\n";
     out << "\\label{tab:atc-" << TexEscape(t.geometry) << "}\n";
     out << "\\begin{tabular}{rl rrrrrrrr rrrrr}\n\\toprule\n";
-    out << " & & \\multicolumn{8}{c}{This run} & \\multicolumn{5}{c}{Paper, "
-        << PaperTableName(t.geometry) << "} \\\\\n";
+    out << " & & \\multicolumn{8}{c}{This run} & \\multicolumn{5}{c}{"
+        << PaperColumnsHeading(t.geometry) << "} \\\\\n";
     out << "\\cmidrule(lr){3-10}\\cmidrule(lr){11-15}\n";
     out << "Trial & Mode & $n$ & $\\delta_\\mathrm{rms}$ & $\\delta_\\mathrm{var}$ & "
            "$\\delta_\\mathrm{min}$ & $\\delta_\\mathrm{max}$ & mean & PV$_\\mathrm{MZ}$ & "

@@ -539,6 +539,57 @@ TEST_F(EvalCliTest, EvalOutFeedsReport) {
   EXPECT_TRUE(fs::is_regular_file(dir_ / "run" / "report.html"));
 }
 
+// A geometry of the user's own (not the paper's cuboid or half sphere): the
+// report lays it out with its own table and generic figure names, next to the
+// paper's two tables (which then have paper columns only).
+TEST_F(EvalCliTest, EvalOutWithAnyGeometryFeedsReport) {
+  eval::WriteCloudCsv(dir_ / "t1.csv", PlanePoints(400, 0.15, 37));
+  eval::WriteCloudCsv(dir_ / "t2.csv", PlanePoints(300, 0.2, 38));
+  const RunResult r = Run("eval plane " + Path("t1.csv") + " " + Path("t2.csv") +
+                          " --geometry floor_plate-2 --out " + Path("run") + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json fits = json::parse(r.out);
+  const json doc = json::parse(ReadFileToString(dir_ / "run" / "results.json"));
+  ASSERT_EQ(doc["trials"].size(), 2u);
+  EXPECT_EQ(doc["trials"][0]["geometry"], "floor_plate-2");
+  const RunResult rep = Run("report " + Path("run"));
+  ASSERT_EQ(rep.code, 0) << rep.err;
+  EXPECT_THAT(rep.out, HasSubstr("0 warnings"));
+  const fs::path run = dir_ / "run";
+  for (const char* f :
+       {"figures/boxplot_floor_plate-2.svg", "figures/boxplot_floor_plate-2.png",
+        "figures/boxplot_floor_plate-2.pdf", "figures/fig11_floor_plate-2_deviation_maps.svg",
+        "figures/gnuplot/boxplot_floor_plate-2.gp"}) {
+    EXPECT_TRUE(fs::is_regular_file(run / f)) << f;
+  }
+  // No trials of the paper's geometries: no paper figures.
+  EXPECT_FALSE(fs::exists(run / "figures" / "fig12_cuboid_boxplot.svg"));
+  EXPECT_FALSE(fs::exists(run / "figures" / "fig13_half_sphere_boxplot.svg"));
+  // tables.csv: the run's rows under its geometry, numbers as eval printed them.
+  const std::string csv = ReadFileToString(run / "tables.csv");
+  for (int i = 0; i < 2; ++i) {
+    const json& s = fits[i];
+    std::ostringstream row;
+    row << "floor_plate-2," << i + 1 << ",EM," << s["n"].get<int>() << ",";
+    EXPECT_THAT(csv, HasSubstr(row.str())) << csv;
+  }
+  EXPECT_THAT(csv, HasSubstr("\ncuboid,1,PCM,,,,,,,,,"));  // the paper's rows stay
+  const std::string md = ReadFileToString(run / "tables.md");
+  EXPECT_THAT(md, HasSubstr("### floor_plate-2: deviations of this run's trials (no paper table)"));
+  EXPECT_THAT(md, HasSubstr("### Table 1: "));
+  EXPECT_THAT(ReadFileToString(run / "tables.tex"), HasSubstr("\\label{tab:atc-floor\\_plate-2}"));
+  const std::string html = ReadFileToString(run / "report.html");
+  EXPECT_THAT(html, HasSubstr("<figure id=\"boxplot_floor_plate-2\">"));
+  EXPECT_THAT(html, HasSubstr("<figure id=\"fig11_floor_plate-2_deviation_maps\">"));
+  EXPECT_THAT(html, HasSubstr("Paper (no table for this geometry)"));
+  EXPECT_THAT(html, HasSubstr("0 cuboid, 0 half sphere, 2 floor plate-2"));
+  // A name that cannot be a file name or a table label is refused up front.
+  const RunResult bad =
+      Run("eval plane " + Path("t1.csv") + " --geometry 'a/b' --out " + Path("bad"));
+  EXPECT_EQ(bad.code, 2) << bad.err;
+  EXPECT_THAT(bad.err, HasSubstr("--geometry"));
+}
+
 TEST_F(EvalCliTest, FreeRadiusNeedsNoRadius) {
   eval::WriteCloudCsv(dir_ / "cup.csv",
                       HemispherePoints(800, 15.0, 0.1, 36, Eigen::Vector3d(3, 4, 5)));

@@ -164,7 +164,9 @@ TEST_F(CliTest, ReportErrorsAndExitCodes) {
   WriteFileAtomically(dir_ / "bad" / "results.json", doc.dump());
   const Result bad = Atc({"report", (dir_ / "bad").string()});
   EXPECT_EQ(bad.code, 1);
-  EXPECT_THAT(bad.err, HasSubstr("results.json: trials[0].mode: 'FAST'"));
+  EXPECT_THAT(
+      bad.err,
+      HasSubstr("results.json: field 'trials[0].mode': expected one of: PCM, EM, SM, got 'FAST'"));
 
   // No gnuplot on PATH: a clear error naming the Debian package, nothing written.
   const Result no_gnuplot = Atc({"report", dir_.string()}, {"PATH=/nonexistent"});

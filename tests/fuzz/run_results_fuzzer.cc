@@ -1,6 +1,6 @@
 // atc::reports::ParseRunResults (reports/include/atc/reports/results.h): the
-// results.json that `atc report` reads. What parses holds trials of known
-// geometries and modes with ordered statistics.
+// results.json that `atc report` reads. What parses holds trials of geometry
+// names fit for file names, known modes and ordered statistics.
 #include <cstddef>
 #include <cstdint>
 
@@ -18,10 +18,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   FUZZ_CHECK(!run.trials.empty());
   std::size_t by_geometry = 0;
-  for (const char* g : {"cuboid", "half_sphere"}) by_geometry += run.Trials(g).size();
+  for (const auto& g : run.Geometries()) {
+    FUZZ_CHECK(atc::reports::IsGeometryName(g));
+    by_geometry += run.Trials(g).size();
+  }
   FUZZ_CHECK(by_geometry == run.trials.size());
   for (const auto& t : run.trials) {
     FUZZ_CHECK(t.trial >= 1 && t.n >= 0 && t.rms_mm >= 0 && t.min_mm <= t.max_mm);
+    FUZZ_CHECK(t.mode == "PCM" || t.mode == "EM" || t.mode == "SM");
   }
   return 0;
 }

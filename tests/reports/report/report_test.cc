@@ -306,7 +306,9 @@ TEST_F(ReportTest, MalformedResultsNameTheFieldAndWriteNothing) {
     GenerateReport(dir_);
     FAIL() << "no error";
   } catch (const std::exception& e) {
-    EXPECT_THAT(e.what(), HasSubstr("results.json: trials[1].rms_mm: expected a number"));
+    EXPECT_THAT(
+        e.what(),
+        HasSubstr("results.json: field 'trials[1].rms_mm': expected a number >= 0, got 'big'"));
   }
   EXPECT_FALSE(fs::exists(dir_ / "report.html"));
   EXPECT_FALSE(fs::exists(dir_ / "figures"));

@@ -89,60 +89,73 @@ struct Mutation {
   const char* expected;  // Substring of the error.
 };
 
-TEST(ResultsTest, ErrorsNameTheField) {
+// The messages are JsonFields' (the same wording as every other config and
+// results file): the file, the field's path and what was expected.
+TEST(ResultsTest, ErrorsNameTheFileAndTheField) {
   const Mutation cases[] = {
       {"no version", [](json& d) { d.erase("toolkit_version"); },
        "missing field 'toolkit_version'"},
       {"no config", [](json& d) { d.erase("config"); }, "missing field 'config'"},
       {"no trials", [](json& d) { d.erase("trials"); }, "missing field 'trials'"},
-      {"trials object", [](json& d) { d["trials"] = json::object(); }, "trials: expected an array"},
-      {"trials empty", [](json& d) { d["trials"] = json::array(); }, "trials: is empty"},
-      {"trial not object", [](json& d) { d["trials"][1] = 3; }, "trials[1]: expected an object"},
+      {"trials object", [](json& d) { d["trials"] = json::object(); },
+       "field 'trials': expected an array of objects, got an object"},
+      {"trials empty", [](json& d) { d["trials"] = json::array(); },
+       "field 'trials': expected a non-empty array of trial objects (nothing to report)"},
+      {"trial not object", [](json& d) { d["trials"][1] = 3; },
+       "field 'trials[1]': expected an object, got 3"},
       {"rms string", [](json& d) { d["trials"][1]["rms_mm"] = "0.3"; },
-       "trials[1].rms_mm: expected a number, got a string"},
+       "field 'trials[1].rms_mm': expected a number >= 0, got '0.3'"},
       {"rms missing", [](json& d) { d["trials"][0].erase("rms_mm"); },
-       "trials[0]: missing field 'rms_mm'"},
-      {"geometry", [](json& d) { d["trials"][0]["geometry"] = "cube"; },
-       "trials[0].geometry: 'cube' is not"},
-      {"mode", [](json& d) { d["trials"][1]["mode"] = "XM"; }, "trials[1].mode: 'XM'"},
-      {"trial 0", [](json& d) { d["trials"][0]["trial"] = 0; }, "trials[0].trial: must be in"},
+       "missing field 'trials[0].rms_mm'"},
+      {"geometry", [](json& d) { d["trials"][0]["geometry"] = "cube 1"; },
+       "field 'trials[0].geometry': expected a geometry name (a letter, then up to 63 letters, "
+       "digits, '_' or '-'), got 'cube 1'"},
+      {"geometry type", [](json& d) { d["trials"][0]["geometry"] = 1; },
+       "field 'trials[0].geometry': expected a string, got 1"},
+      {"mode", [](json& d) { d["trials"][1]["mode"] = "XM"; },
+       "field 'trials[1].mode': expected one of: PCM, EM, SM, got 'XM'"},
+      {"trial 0", [](json& d) { d["trials"][0]["trial"] = 0; },
+       "field 'trials[0].trial': expected an integer in [1, 1000000], got 0"},
       {"trial float", [](json& d) { d["trials"][0]["trial"] = 1.5; },
-       "trials[0].trial: expected an integer"},
+       "field 'trials[0].trial': expected an integer in [1, 1000000], got 1.5"},
       {"seed negative", [](json& d) { d["trials"][0]["seed"] = -3; },
-       "trials[0].seed: expected a non-negative integer"},
-      {"n negative", [](json& d) { d["trials"][0]["n"] = -1; }, "trials[0].n: must be >= 0"},
+       "field 'trials[0].seed': expected a non-negative integer, got -3"},
+      {"n negative", [](json& d) { d["trials"][0]["n"] = -1; },
+       "field 'trials[0].n': expected an integer >= 0, got -1"},
       {"var negative", [](json& d) { d["trials"][0]["var_mm2"] = -0.1; },
-       "trials[0].var_mm2: must be >= 0"},
+       "field 'trials[0].var_mm2': expected a number >= 0, got -0.1"},
       {"min > max", [](json& d) { d["trials"][0]["min_mm"] = 2.0; },
-       "trials[0].min_mm: exceeds max_mm"},
+       "field 'trials[0].min_mm': exceeds max_mm"},
       {"mean outside", [](json& d) { d["trials"][0]["mean_mm"] = 5.0; },
-       "trials[0].mean_mm: lies outside"},
+       "field 'trials[0].mean_mm': lies outside [min_mm, max_mm]"},
       {"operator", [](json& d) { d["trials"][0]["operator"] = 7; },
-       "trials[0].operator: expected a string"},
+       "field 'trials[0].operator': expected a string, got 7"},
       {"files type", [](json& d) { d["trials"][0]["files"] = "x"; },
-       "trials[0].files: expected an object"},
+       "field 'trials[0].files': expected an object, got 'x'"},
       {"file path type", [](json& d) { d["trials"][0]["files"]["mesh_ply"] = 1; },
-       "trials[0].files.mesh_ply: expected a path string or null"},
-      {"fit type", [](json& d) { d["trials"][0]["fit"] = 1; }, "trials[0].fit: expected an object"},
+       "field 'trials[0].files.mesh_ply': expected a path string or null, got 1"},
+      {"fit type", [](json& d) { d["trials"][0]["fit"] = 1; },
+       "field 'trials[0].fit': expected an object, got 1"},
       {"fit converged missing", [](json& d) { d["trials"][0]["fit"] = json::object(); },
-       "trials[0].fit: missing field 'converged'"},
+       "missing field 'trials[0].fit.converged'"},
       {"fit converged type",
        [](json& d) {
          d["trials"][0]["fit"] = {{"converged", 1}};
        },
-       "trials[0].fit.converged: expected true or false"},
+       "field 'trials[0].fit.converged': expected true or false, got 1"},
       {"fit iterations type",
        [](json& d) {
          d["trials"][0]["fit"] = {{"converged", true}, {"iterations", "3"}};
        },
-       "trials[0].fit.iterations: expected an integer"},
+       "field 'trials[0].fit.iterations': expected an integer >= 0, got '3'"},
       {"git_describe type", [](json& d) { d["git_describe"] = 3; },
-       "git_describe: expected a string"},
-      {"model type", [](json& d) { d["trials"][0]["model"] = 1; }, "trials[0].model: expected"},
+       "field 'git_describe': expected a string, got 3"},
+      {"model type", [](json& d) { d["trials"][0]["model"] = 1; },
+       "field 'trials[0].model': expected an object, got 1"},
       {"time negative", [](json& d) { d["trials"][0]["milling_time_s"] = -1; },
-       "trials[0].milling_time_s: must be >= 0"},
+       "field 'trials[0].milling_time_s': expected a number >= 0, got -1"},
       {"duplicate", [](json& d) { d["trials"][1]["geometry"] = "cuboid"; },
-       "trials[1]: duplicate entry for geometry cuboid, trial 1, mode EM"},
+       "field 'trials[1]': duplicate entry for geometry cuboid, trial 1, mode EM"},
   };
   for (const auto& c : cases) {
     json doc = ValidDoc();
@@ -151,9 +164,26 @@ TEST(ResultsTest, ErrorsNameTheField) {
       ParseRunResults(doc.dump(), "run/results.json");
       ADD_FAILURE() << c.name << ": no error";
     } catch (const std::exception& e) {
-      EXPECT_THAT(e.what(), HasSubstr("run/results.json: ")) << c.name;
+      EXPECT_THAT(e.what(), ::testing::StartsWith("run/results.json: ")) << c.name;
       EXPECT_THAT(e.what(), HasSubstr(c.expected)) << c.name;
     }
+  }
+}
+
+// Any identifier-like geometry is a run's own (atc eval --geometry); the
+// paper's two are not special to the reader.
+TEST(ResultsTest, AnyGeometryNameIsAccepted) {
+  json doc = ValidDoc();
+  doc["trials"][0]["geometry"] = "plate-2";
+  doc["trials"][1]["geometry"] = "Bowl_R20";
+  const RunResults run = ParseRunResults(doc.dump(), "r.json");
+  EXPECT_EQ(run.trials[0].geometry, "plate-2");
+  EXPECT_EQ(run.Geometries(), (std::vector<std::string>{"plate-2", "Bowl_R20"}));
+  EXPECT_TRUE(IsGeometryName("a"));
+  EXPECT_TRUE(IsGeometryName(std::string(64, 'g')));
+  EXPECT_FALSE(IsGeometryName(std::string(65, 'g')));
+  for (const char* bad : {"", "1cube", "_x", "a b", "a/b", "a.b", "h\u00e9"}) {
+    EXPECT_FALSE(IsGeometryName(bad)) << bad;
   }
 }
 

@@ -32,7 +32,7 @@ struct TrialFit {
 /// One milled and measured trial (one row of Table 1 or 2).
 struct TrialResult {
   std::size_t index{0};    ///< Position in results.json's "trials" array.
-  std::string geometry{};  ///< "cuboid" or "half_sphere".
+  std::string geometry{};  ///< IsGeometryName; the paper's are "cuboid" and "half_sphere".
   int trial{0};            ///< >= 1.
   std::string mode{};      ///< "PCM", "EM" or "SM".
   std::string operator_name{};
@@ -61,12 +61,23 @@ struct RunResults {
 
   /// The trials of one geometry, in file order.
   std::vector<const TrialResult*> Trials(std::string_view geometry) const;
+  /// The geometries of the trials, each once, in order of first appearance.
+  std::vector<std::string> Geometries() const;
 };
 
+/// What a geometry name must be, as the error says it.
+inline constexpr const char* kGeometryNameRule =
+    "a geometry name (a letter, then up to 63 letters, digits, '_' or '-')";
+
+/// True for a name usable in file names, table labels and LaTeX: a letter,
+/// then letters, digits, '_' or '-', at most 64 characters.
+bool IsGeometryName(std::string_view name);
+
 /// Parses results.json text.
-/// @throws atc::Error "<source>: <field path>: <what>" (e.g. "results.json:
-///         trials[3].rms_mm: expected a number, got a string") on malformed JSON,
-///         a missing or mistyped field, an unknown geometry or mode, trial < 1,
+/// @throws atc::Error in the JsonFields wording (e.g. "results.json: field
+///         'trials[3].rms_mm': expected a number >= 0, got 'x'") on malformed JSON,
+///         a missing or mistyped field, a geometry that is not IsGeometryName, an
+///         unknown mode, trial < 1,
 ///         n < 0, negative rms or variance, min > max, mean outside [min, max],
 ///         or a duplicate (geometry, trial, mode).
 RunResults ParseRunResults(std::string_view json_text, const std::string& source_name);

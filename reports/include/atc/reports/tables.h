@@ -1,7 +1,7 @@
 #pragma once
 /// @file
 /// Tables 1 and 2 of a run beside the paper's, as Markdown, CSV and LaTeX
-/// (booktabs).
+/// (booktabs); a geometry the paper has no table of gets the run's columns only.
 
 #include <optional>
 #include <string>
@@ -23,13 +23,18 @@ struct ComparisonRow {
 
 /// The comparison table of one geometry.
 struct ComparisonTable {
-  std::string geometry{};  ///< "cuboid" or "half_sphere".
+  std::string geometry{};  ///< "cuboid", "half_sphere" or another of the run's.
   std::string caption{};   ///< e.g. "Table 1: deviations to the regression plane (cuboid)".
   std::vector<ComparisonRow> rows{};
 };
 
-/// "Table 1" for "cuboid", "Table 2" for "half_sphere".
+/// "Table 1" for "cuboid", "Table 2" for "half_sphere", "" for a geometry the
+/// paper has no table of.
 std::string PaperTableName(std::string_view geometry);
+
+/// The heading of the paper's columns: "Paper, Table 1", or "Paper (no table
+/// for this geometry)".
+std::string PaperColumnsHeading(std::string_view geometry);
 
 /// Rows for every (trial, mode) in the run or the reference, ordered by trial,
 /// then PCM, EM, SM.
