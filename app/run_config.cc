@@ -10,6 +10,7 @@
 #include "atc/common/error.h"
 #include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
+#include "atc/common/json_fields.h"
 
 namespace atc::app {
 namespace {
@@ -18,111 +19,28 @@ using nlohmann::json;
 
 // Keys of the top level and of the nested objects, in the order
 // FormatRunConfig writes them.
-const std::initializer_list<const char*> kTopKeys = {
+const std::initializer_list<std::string_view> kTopKeys = {
     "comment", "constraints", "mode",   "radius_mm",   "calibration", "motors",    "stage_config",
     "tracker", "hand",        "camera", "igtl_bodies", "period_s",    "telemetry", "checks"};
-const std::initializer_list<const char*> kCameraKeys = {"rate_hz", "latency_s", "noise_mm"};
-const std::initializer_list<const char*> kBodyKeys = {"device", "bone"};
-const std::initializer_list<const char*> kCheckKeys = {
+const std::initializer_list<std::string_view> kCameraKeys = {"rate_hz", "latency_s", "noise_mm"};
+const std::initializer_list<std::string_view> kBodyKeys = {"device", "bone"};
+const std::initializer_list<std::string_view> kCheckKeys = {
     "tracker_timeout_s",        "future_stamp_tolerance_s", "max_pose_skew_s",
     "frozen_pose_timeout_s",    "max_pose_jump_mm",         "max_pose_jump_rad",
     "joint_feedback_timeout_s", "enable_timeout_s",         "following_error_limit_mm"};
 
-// Reads one JSON object's fields, naming "<source>: field '<prefix><key>'" in errors.
-class Fields {
- public:
-  Fields(const json& object, std::string source, std::string prefix)
-      : object_(object), source_(std::move(source)), prefix_(std::move(prefix)) {}
-
-  // Throws for a key that is not in `known` (a typo must not be ignored).
-  void CheckKnown(std::initializer_list<const char*> known) const {
-    for (const auto& [key, value] : object_.items()) {
-      (void)value;
-      bool found = false;
-      for (const char* k : known) found = found || key == k;
-      if (found) continue;
-      std::ostringstream list;
-      for (const char* k : known) list << (list.tellp() > 0 ? ", " : "") << k;
-      ATC_THROW_UNLESS(false, source_ << ": unknown field '" << prefix_ << Shorten(key)
-                                      << "' (expected one of " << list.str() << ")");
-    }
+// A string that is not empty (unless `allow_empty`) and has no NUL
+// character, or `fallback` when absent.
+std::string TextField(const JsonFields& f, const char* key, const std::string& fallback,
+                      bool allow_empty = false) {
+  if (!f.Has(key)) return fallback;
+  const std::string s = f.String(key);
+  if (!allow_empty && s.empty()) f.Expected(key, "a non-empty string", f.Value(key));
+  if (s.find('\0') != std::string::npos) {
+    f.Expected(key, "a string without NUL characters", f.Value(key));
   }
-
-  bool Has(const char* key) const { return object_.contains(key); }
-
-  // "<source>: field '<prefix><key>'".
-  std::string Where(const char* key) const { return source_ + ": field '" + prefix_ + key + "'"; }
-
-  // A finite number in [lo, hi] (open at the ends flagged), or `def` when absent.
-  double Number(const char* key, double def, double lo, bool lo_open, double hi, bool hi_open,
-                const char* rule) const {
-    if (!Has(key)) return def;
-    const json& j = object_.at(key);
-    ATC_THROW_UNLESS(j.is_number(), Where(key) << " must be a number, got " << Kind(j));
-    const double v = j.get<double>();
-    const bool ok =
-        std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
-    ATC_THROW_UNLESS(ok, Where(key) << " = " << v << ": must be " << rule);
-    return v;
-  }
-
-  // A string without NUL characters; non-empty unless `allow_empty`.
-  std::string String(const char* key, const std::string& def, bool allow_empty = false) const {
-    if (!Has(key)) return def;
-    return StringValue(object_.at(key), Where(key), allow_empty);
-  }
-
-  // A nested object (an empty one when absent).
-  Fields Object(const char* key) const {
-    static const json kEmpty = json::object();
-    if (!Has(key)) return Fields(kEmpty, source_, prefix_ + key + ".");
-    const json& j = object_.at(key);
-    ATC_THROW_UNLESS(j.is_object(), Where(key) << " must be an object, got " << Kind(j));
-    return Fields(j, source_, prefix_ + key + ".");
-  }
-
-  const json& at(const char* key) const { return object_.at(key); }
-
-  static std::string StringValue(const json& j, const std::string& where, bool allow_empty) {
-    ATC_THROW_UNLESS(j.is_string(), where << " must be a string, got " << Kind(j));
-    std::string s = j.get<std::string>();
-    ATC_THROW_UNLESS(allow_empty || !s.empty(), where << " must not be empty");
-    ATC_THROW_UNLESS(s.find('\0') == std::string::npos, where << " contains a NUL character");
-    return s;
-  }
-
-  // The type of a JSON value, for "must be a number, got a string".
-  static const char* Kind(const json& j) {
-    switch (j.type()) {
-      case json::value_t::null:
-        return "null";
-      case json::value_t::object:
-        return "an object";
-      case json::value_t::array:
-        return "an array";
-      case json::value_t::string:
-        return "a string";
-      case json::value_t::boolean:
-        return "a boolean";
-      case json::value_t::binary:
-        return "binary data";
-      case json::value_t::discarded:
-        return "nothing";
-      default:
-        return "a number";
-    }
-  }
-
-  // At most 40 characters of user text in a message.
-  static std::string Shorten(std::string_view s) {
-    return s.size() <= 40 ? std::string(s) : std::string(s.substr(0, 40)) + "...";
-  }
-
- private:
-  const json& object_;
-  std::string source_;
-  std::string prefix_;
-};
+  return s;
+}
 
 // Linux network interface names (dev_valid_name): 1..15 bytes, not "." or
 // "..", no '/', ':' or whitespace.
@@ -147,142 +65,151 @@ bool IsHostName(std::string_view s) {
 }
 
 // "checks": the ranges are those PipelineOptions::Validate accepts, bounded
-// above so that a typo (seconds for milliseconds) cannot switch a check off.
-void ParseChecks(const Fields& f, RunConfig* c) {
-  const Fields k = f.Object("checks");
-  k.CheckKnown(kCheckKeys);
+// above so that a typo (seconds for milliseconds) cannot switch a check off
+// (0 switches off the frozen-pose and pose-jump checks).
+void ParseChecks(const JsonFields& f, RunConfig* c) {
+  const JsonFields k = f.ObjectOrEmpty("checks");
+  k.RejectUnknown(kCheckKeys);
   RunChecksConfig& x = c->checks;
   x.tracker_timeout_s =
-      k.Number("tracker_timeout_s", x.tracker_timeout_s, 0, true, 10, false, "in (0, 10] s");
-  x.future_stamp_tolerance_s = k.Number("future_stamp_tolerance_s", x.future_stamp_tolerance_s, 0,
-                                        false, 1, false, "in [0, 1] s");
-  x.max_pose_skew_s =
-      k.Number("max_pose_skew_s", x.max_pose_skew_s, 0, true, 1, false, "in (0, 1] s");
+      k.Number("tracker_timeout_s", x.tracker_timeout_s, FieldRange::AboveUpTo(0, 10));
+  x.future_stamp_tolerance_s =
+      k.Number("future_stamp_tolerance_s", x.future_stamp_tolerance_s, FieldRange::Closed(0, 1));
+  x.max_pose_skew_s = k.Number("max_pose_skew_s", x.max_pose_skew_s, FieldRange::AboveUpTo(0, 1));
   const double frozen_default =
       c->tracker == TrackerBackend::kIgtl ? kIgtlFrozenPoseTimeoutS : x.frozen_pose_timeout_s;
-  x.frozen_pose_timeout_s = k.Number("frozen_pose_timeout_s", frozen_default, 0, false, 60, false,
-                                     "in [0, 60] s (0 = off)");
-  x.max_pose_jump_mm = k.Number("max_pose_jump_mm", x.max_pose_jump_mm, 0, false, 1000, false,
-                                "in [0, 1000] mm (0 = off)");
-  x.max_pose_jump_rad = k.Number("max_pose_jump_rad", x.max_pose_jump_rad, 0, false, 3.14159, false,
-                                 "in [0, 3.14159] rad (0 = off)");
-  x.joint_feedback_timeout_s = k.Number("joint_feedback_timeout_s", x.joint_feedback_timeout_s, 0,
-                                        true, 10, false, "in (0, 10] s");
-  ATC_THROW_UNLESS(x.joint_feedback_timeout_s > c->period_s,
-                   k.Where("joint_feedback_timeout_s")
-                       << " = " << x.joint_feedback_timeout_s
-                       << " s: must exceed field 'period_s' = " << c->period_s
-                       << " s (the drives answer once per tick)");
+  x.frozen_pose_timeout_s =
+      k.Number("frozen_pose_timeout_s", frozen_default, FieldRange::Closed(0, 60));
+  x.max_pose_jump_mm =
+      k.Number("max_pose_jump_mm", x.max_pose_jump_mm, FieldRange::Closed(0, 1000));
+  x.max_pose_jump_rad =
+      k.Number("max_pose_jump_rad", x.max_pose_jump_rad, FieldRange::Closed(0, 3.14159));
+  x.joint_feedback_timeout_s = k.Number("joint_feedback_timeout_s", x.joint_feedback_timeout_s,
+                                        FieldRange::AboveUpTo(0, 10));
+  if (!(x.joint_feedback_timeout_s > c->period_s)) {
+    std::ostringstream what;
+    what << "expected more than field 'period_s' = " << c->period_s
+         << " s (the drives answer once per tick), got " << x.joint_feedback_timeout_s;
+    k.Fail("joint_feedback_timeout_s", what.str());
+  }
   x.enable_timeout_s =
-      k.Number("enable_timeout_s", x.enable_timeout_s, 0, true, 60, false, "in (0, 60] s");
-  x.following_error_limit_mm = k.Number("following_error_limit_mm", x.following_error_limit_mm, 0,
-                                        true, 100, false, "in (0, 100] mm");
+      k.Number("enable_timeout_s", x.enable_timeout_s, FieldRange::AboveUpTo(0, 60));
+  x.following_error_limit_mm = k.Number("following_error_limit_mm", x.following_error_limit_mm,
+                                        FieldRange::AboveUpTo(0, 100));
+}
+
+void ParseConstraints(const JsonFields& f, RunConfig* c) {
+  ATC_THROW_UNLESS(f.Has("constraints"),
+                   f.file() << ": missing field 'constraints' (name at least one mesh file)");
+  const json& list = f.Value("constraints");
+  if (!list.is_array() || list.empty()) {
+    f.Fail("constraints", std::string("expected a non-empty array of mesh files, got ") +
+                              (list.is_array() ? "an empty array" : JsonFields::Shown(list)));
+  }
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const std::string key = "constraints[" + std::to_string(i) + "]";
+    const json& v = list[i];
+    if (!v.is_string()) f.Expected(key, "a string", v);
+    const std::string& s = v.get_ref<const std::string&>();
+    if (s.empty()) f.Expected(key, "a non-empty string", v);
+    if (s.find('\0') != std::string::npos) f.Expected(key, "a string without NUL characters", v);
+    c->constraints.push_back(s);
+  }
+}
+
+void ParseMotors(const JsonFields& f, RunConfig* c) {
+  const std::string motors = TextField(f, "motors", "sim");
+  if (motors == "sim") {
+    c->motors = MotorBackend::kSim;
+  } else if (motors.rfind("socketcan:", 0) == 0) {
+    c->motors = MotorBackend::kSocketCan;
+    c->can_interface = motors.substr(10);
+    if (!IsInterfaceName(c->can_interface)) {
+      f.Expected("motors",
+                 "socketcan:IFACE with an interface name of 1..15 characters, none of them '/', "
+                 "':' or blank",
+                 f.Value("motors"));
+    }
+  } else {
+    f.Expected("motors", "sim or socketcan:IFACE", f.Value("motors"));
+  }
+}
+
+void ParseTracker(const JsonFields& f, RunConfig* c) {
+  const std::string tracker = TextField(f, "tracker", "sim");
+  if (tracker == "sim") {
+    c->tracker = TrackerBackend::kSim;
+    return;
+  }
+  if (tracker.rfind("igtl:", 0) != 0)
+    f.Expected("tracker", "sim or igtl:HOST:PORT", f.Value("tracker"));
+  c->tracker = TrackerBackend::kIgtl;
+  const std::string host_port = tracker.substr(5);
+  const std::size_t colon = host_port.rfind(':');
+  if (colon == std::string::npos) f.Expected("tracker", "igtl:HOST:PORT", f.Value("tracker"));
+  std::string host = host_port.substr(0, colon);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
+    host = host.substr(1, host.size() - 2);  // [IPv6]
+  }
+  if (!IsHostName(host)) {
+    f.Expected("tracker", "igtl:HOST:PORT with a host name or address", f.Value("tracker"));
+  }
+  const std::string_view port = std::string_view(host_port).substr(colon + 1);
+  int value = 0;
+  const auto [end, ec] = std::from_chars(port.data(), port.data() + port.size(), value);
+  if (port.empty() || ec != std::errc() || end != port.data() + port.size() || value < 1 ||
+      value > 65535) {
+    f.Expected("tracker", "igtl:HOST:PORT with a port in 1..65535", f.Value("tracker"));
+  }
+  c->igtl_host = host;
+  c->igtl_port = value;
 }
 
 }  // namespace
 
 RunConfig ParseRunConfig(std::string_view text, const std::string& source) {
   const json root = ParseExternalJson<json>(text, source);
-  ATC_THROW_UNLESS(root.is_object(), source << ": expected a JSON object");
-  const Fields f(root, source, "");
-  f.CheckKnown(kTopKeys);
+  const JsonFields f(root, source);
+  f.RejectUnknown(kTopKeys);
   RunConfig c;
   c.source = source;
-  c.comment = f.String("comment", "", /*allow_empty=*/true);
-
-  ATC_THROW_UNLESS(f.Has("constraints"), f.Where("constraints")
-                                             << " is missing: name at least one mesh file");
-  const json& constraints = f.at("constraints");
-  ATC_THROW_UNLESS(constraints.is_array() && !constraints.empty(),
-                   f.Where("constraints")
-                       << " must be a non-empty array of mesh files, got "
-                       << (constraints.is_array() ? "an empty array" : Fields::Kind(constraints)));
-  for (std::size_t i = 0; i < constraints.size(); ++i) {
-    c.constraints.push_back(Fields::StringValue(
-        constraints[i], f.Where("constraints") + "[" + std::to_string(i) + "]", false));
-  }
-
+  c.comment = TextField(f, "comment", "", /*allow_empty=*/true);
+  ParseConstraints(f, &c);
   if (f.Has("mode")) {
-    const std::string mode = f.String("mode", "");
     try {
-      c.mode = control::ParseMode(mode);
+      c.mode = control::ParseMode(TextField(f, "mode", ""));
     } catch (const atc::Error&) {
-      ATC_THROW_UNLESS(
-          false, f.Where("mode") << " = '" << Fields::Shorten(mode) << "': expected PCM, EM or SM");
+      f.Expected("mode", "PCM, EM or SM", f.Value("mode"));
     }
   }
   // The ranges are those of the options the values end up in (PipelineOptions,
   // LoopOptions, SimulatedCameraOptions), so a parsed config never fails there.
-  c.radius_mm = f.Number("radius_mm", c.radius_mm, 0, true, 50, false, "in (0, 50] mm");
+  c.radius_mm = f.Number("radius_mm", c.radius_mm, FieldRange::AboveUpTo(0, 50));
   c.radius_mm_given = f.Has("radius_mm");
-  if (f.Has("calibration")) c.calibration = f.String("calibration", "");
-
-  const std::string motors = f.String("motors", "sim");
-  if (motors == "sim") {
-    c.motors = MotorBackend::kSim;
-  } else if (motors.rfind("socketcan:", 0) == 0) {
-    c.motors = MotorBackend::kSocketCan;
-    c.can_interface = motors.substr(10);
-    ATC_THROW_UNLESS(IsInterfaceName(c.can_interface),
-                     f.Where("motors") << " = '" << Fields::Shorten(motors)
-                                       << "': the interface name must have 1..15 characters, "
-                                          "none of them '/', ':' or blank");
-  } else {
-    ATC_THROW_UNLESS(false, f.Where("motors") << " = '" << Fields::Shorten(motors)
-                                              << "': expected sim or socketcan:IFACE");
-  }
-  if (f.Has("stage_config")) c.stage_config = f.String("stage_config", "");
-
-  const std::string tracker = f.String("tracker", "sim");
-  if (tracker == "sim") {
-    c.tracker = TrackerBackend::kSim;
-  } else if (tracker.rfind("igtl:", 0) == 0) {
-    c.tracker = TrackerBackend::kIgtl;
-    const std::string where = f.Where("tracker") + " = '" + Fields::Shorten(tracker) + "'";
-    const std::string host_port = tracker.substr(5);
-    const std::size_t colon = host_port.rfind(':');
-    ATC_THROW_UNLESS(colon != std::string::npos, where << ": expected igtl:HOST:PORT");
-    std::string host = host_port.substr(0, colon);
-    if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
-      host = host.substr(1, host.size() - 2);  // [IPv6]
-    }
-    ATC_THROW_UNLESS(IsHostName(host), where << ": bad host (expected a name or an address)");
-    const std::string_view port = std::string_view(host_port).substr(colon + 1);
-    int value = 0;
-    const auto [end, ec] = std::from_chars(port.data(), port.data() + port.size(), value);
-    ATC_THROW_UNLESS(!port.empty() && ec == std::errc() && end == port.data() + port.size() &&
-                         value >= 1 && value <= 65535,
-                     where << ": bad port (expected an integer in 1..65535)");
-    c.igtl_host = host;
-    c.igtl_port = value;
-  } else {
-    ATC_THROW_UNLESS(false, f.Where("tracker") << " = '" << Fields::Shorten(tracker)
-                                               << "': expected sim or igtl:HOST:PORT");
-  }
-  c.hand = f.String("hand", "");
+  if (f.Has("calibration")) c.calibration = TextField(f, "calibration", "");
+  ParseMotors(f, &c);
+  if (f.Has("stage_config")) c.stage_config = TextField(f, "stage_config", "");
+  ParseTracker(f, &c);
+  c.hand = TextField(f, "hand", "");
   ATC_THROW_UNLESS(c.tracker != TrackerBackend::kSim || !c.hand.empty(),
-                   f.Where("hand") << " is missing: tracker 'sim' moves a scripted hand "
-                                      "(a t_s,x_mm,y_mm,z_mm file)");
+                   source << ": missing field 'hand' (tracker 'sim' moves a scripted hand: a "
+                             "t_s,x_mm,y_mm,z_mm file)");
 
-  const Fields cam = f.Object("camera");
-  cam.CheckKnown(kCameraKeys);
-  c.camera.rate_hz =
-      cam.Number("rate_hz", c.camera.rate_hz, 0, true, 10000, false, "in (0, 10000] Hz");
-  c.camera.latency_s =
-      cam.Number("latency_s", c.camera.latency_s, 0, false, 10, true, "in [0, 10) s");
-  c.camera.noise_mm =
-      cam.Number("noise_mm", c.camera.noise_mm, 0, false, 100, false, "in [0, 100] mm");
+  const JsonFields cam = f.ObjectOrEmpty("camera");
+  cam.RejectUnknown(kCameraKeys);
+  c.camera.rate_hz = cam.Number("rate_hz", c.camera.rate_hz, FieldRange::AboveUpTo(0, 10000));
+  c.camera.latency_s = cam.Number("latency_s", c.camera.latency_s, {0, 10, true, false});
+  c.camera.noise_mm = cam.Number("noise_mm", c.camera.noise_mm, FieldRange::Closed(0, 100));
 
-  const Fields bodies = f.Object("igtl_bodies");
-  bodies.CheckKnown(kBodyKeys);
-  c.igtl_device = bodies.String("device", c.igtl_device);
-  c.igtl_bone = bodies.String("bone", c.igtl_bone);
-  ATC_THROW_UNLESS(c.igtl_device != c.igtl_bone, bodies.Where("bone")
-                                                     << " = '" << Fields::Shorten(c.igtl_bone)
-                                                     << "': the same name as igtl_bodies.device");
-
-  c.period_s = f.Number("period_s", c.period_s, 1e-5, false, 1, false, "in [1e-5, 1] s");
-  c.telemetry = f.String("telemetry", c.telemetry);
+  const JsonFields bodies = f.ObjectOrEmpty("igtl_bodies");
+  bodies.RejectUnknown(kBodyKeys);
+  c.igtl_device = TextField(bodies, "device", c.igtl_device);
+  c.igtl_bone = TextField(bodies, "bone", c.igtl_bone);
+  if (c.igtl_device == c.igtl_bone) {
+    bodies.Expected("bone", "a name other than igtl_bodies.device", json(c.igtl_bone));
+  }
+  c.period_s = f.Number("period_s", c.period_s, FieldRange::Closed(1e-5, 1));
+  c.telemetry = TextField(f, "telemetry", c.telemetry);
   ParseChecks(f, &c);
   return c;
 }
