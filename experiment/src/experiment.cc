@@ -18,6 +18,7 @@
 #include "atc/common/error.h"
 #include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
+#include "atc/common/json_fields.h"
 #include "atc/common/version.h"
 #include "atc/eval/cloud_io.h"
 #include "atc/eval/digitize/digitizer.h"
@@ -86,26 +87,8 @@ std::uint64_t TrialSeed(const ExperimentConfig& c, const std::string& geometry, 
          (geometry == "cuboid" ? 0ull : 7ull);
 }
 
-// Strings and string lists (nlohmann reports a type mismatch by exception).
-template <typename T>
-void Get(const json& j, const char* key, T* out, const std::string& src) {
-  if (!j.contains(key)) return;
-  try {
-    *out = j.at(key).get<T>();
-  } catch (const std::exception&) {
-    ATC_THROW_UNLESS(false, src << ": field '" << key << "' has the wrong type");
-  }
-}
-
-// Numbers only: nlohmann's get<double>() would also take true as 1.
-void GetNumber(const json& j, const char* key, double* out, const std::string& src) {
-  if (!j.contains(key)) return;
-  const json& v = j.at(key);
-  ATC_THROW_UNLESS(v.is_number(), src << ": field '" << key << "' has the wrong type");
-  *out = v.get<double>();
-}
-
-// Integers, checked against T's range: nlohmann's get<int>() truncates 3.5 to 3
+// Integers of the trial records of a run being resumed, checked against T's
+// range: nlohmann's get<int>() truncates 3.5 to 3
 // and converts 1e300 with an out-of-range (undefined) cast. An integral float
 // such as 3.0 is accepted.
 template <typename T>
@@ -136,6 +119,72 @@ void GetInteger(const json& j, const char* key, T* out, const std::string& src) 
   }
   ATC_THROW_UNLESS(ok, src << ": field '" << key << "' = " << v.dump() << " is not an integer in ["
                            << +Limits::min() << ", " << +Limits::max() << "]");
+}
+
+// The number fields of a config and the interval each accepts: far outside
+// any real run but inside what RunTrial can compute (settle_s * rate_hz and
+// the operator's steps are cast to int64, and the dexel grid is (block size /
+// resolution_mm)^2 columns). The reader and Validate share them.
+struct NumberField {
+  const char* key;
+  double ExperimentConfig::*member;
+  FieldRange range;
+};
+const NumberField kNumberFields[] = {
+    {"burr_radius_mm", &ExperimentConfig::burr_radius_mm, FieldRange::AboveUpTo(0, 10)},
+    {"rate_hz", &ExperimentConfig::rate_hz, FieldRange::AboveUpTo(0, 1e5)},
+    {"camera_rate_hz", &ExperimentConfig::camera_rate_hz, FieldRange::AboveUpTo(0, 1e4)},
+    {"camera_latency_s", &ExperimentConfig::camera_latency_s, {0, 1, true, false}},
+    {"camera_noise_mm", &ExperimentConfig::camera_noise_mm, FieldRange::Closed(0, 10)},
+    {"pcm_release_band_mm", &ExperimentConfig::pcm_release_band_mm, FieldRange::Closed(0, 5)},
+    {"spin_up_s", &ExperimentConfig::spin_up_s, FieldRange::Closed(0, 10)},
+    {"spin_down_s", &ExperimentConfig::spin_down_s, FieldRange::Closed(0, 10)},
+    {"dead_time_s", &ExperimentConfig::dead_time_s, FieldRange::Closed(0, 10)},
+    {"stage_time_constant_s", &ExperimentConfig::stage_time_constant_s,
+     FieldRange::AboveUpTo(0, 10)},
+    {"stage_max_accel_mm_per_s2", &ExperimentConfig::stage_max_accel_mm_per_s2,
+     FieldRange::AboveUpTo(0, 1e9)},
+    {"resolution_mm", &ExperimentConfig::resolution_mm, FieldRange::Closed(0.005, 5)},
+    {"pointer_sigma_mm", &ExperimentConfig::pointer_sigma_mm, FieldRange::AboveUpTo(0, 10)},
+    {"half_sphere_max_polar_deg", &ExperimentConfig::half_sphere_max_polar_deg,
+     FieldRange::AboveUpTo(0, 90)},
+    {"floor_margin_mm", &ExperimentConfig::floor_margin_mm, FieldRange::Closed(0, 10)},
+    {"settle_s", &ExperimentConfig::settle_s, FieldRange::Closed(0, 3600)},
+};
+
+constexpr std::int64_t kIntMax = std::numeric_limits<int>::max();
+
+// "operators": profile names, JSON objects or profile files (relative to the
+// config file, whose path is source_name).
+std::vector<eval::OperatorProfile> ParseOperators(const JsonFields& f) {
+  const json& list = f.Value("operators");
+  if (!list.is_array()) f.Expected("operators", "an array", list);
+  std::vector<eval::OperatorProfile> out;
+  const std::filesystem::path config_dir = std::filesystem::path(f.file()).parent_path();
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const json& entry = list[i];
+    const std::string key = "operators[" + std::to_string(i) + "]";
+    const std::string where = f.Where(key);
+    if (entry.is_object()) {
+      out.push_back(eval::ParseOperatorProfileJson(entry.dump(), where));
+      continue;
+    }
+    if (!entry.is_string()) {
+      f.Expected(key, "a profile name, a JSON object or a file path", entry);
+    }
+    const std::string text = entry.get<std::string>();
+    const std::filesystem::path file(text);
+    try {
+      if (file.extension() == ".json") {
+        out.push_back(eval::LoadOperatorProfile(file.is_absolute() ? file : config_dir / file));
+      } else {
+        out.push_back(eval::MakeOperatorProfile(text));
+      }
+    } catch (const std::exception& e) {
+      ATC_THROW_UNLESS(false, where << ": " << e.what());
+    }
+  }
+  return out;
 }
 
 // Pose history of the hand for the camera (which asks for past acquisition
@@ -197,32 +246,12 @@ void ExperimentConfig::Validate() const {
   ATC_THROW_UNLESS(!operators.empty(), "experiment: field 'operators' is empty");
   ATC_THROW_UNLESS(trials >= 1 && trials <= 1000,
                    "experiment: field 'trials' = " << trials << " out of [1, 1000]");
-  // Bounds far outside any real run but inside what RunTrial can compute:
-  // settle_s * rate_hz and the operator's steps are cast to int64, and the
-  // dexel grid is (block size / resolution_mm)^2 columns.
-  auto range = [](const char* name, double v, double lo, bool lo_open, double hi) {
-    ATC_THROW_UNLESS(std::isfinite(v) && (lo_open ? v > lo : v >= lo) && v <= hi,
-                     "experiment: field '" << name << "' = " << v << " out of "
-                                           << (lo_open ? "(" : "[") << lo << ", " << hi << "]");
-  };
-  range("burr_radius_mm", burr_radius_mm, 0, true, 10);
-  range("rate_hz", rate_hz, 0, true, 1e5);
-  range("camera_rate_hz", camera_rate_hz, 0, true, 1e4);
-  range("camera_noise_mm", camera_noise_mm, 0, false, 10);
-  range("pcm_release_band_mm", pcm_release_band_mm, 0, false, 5);
-  range("spin_up_s", spin_up_s, 0, false, 10);
-  range("spin_down_s", spin_down_s, 0, false, 10);
-  range("dead_time_s", dead_time_s, 0, false, 10);
-  range("stage_time_constant_s", stage_time_constant_s, 0, true, 10);
-  range("stage_max_accel_mm_per_s2", stage_max_accel_mm_per_s2, 0, true, 1e9);
-  range("resolution_mm", resolution_mm, 0.005, false, 5);
-  range("pointer_sigma_mm", pointer_sigma_mm, 0, true, 10);
-  range("half_sphere_max_polar_deg", half_sphere_max_polar_deg, 0, true, 90);
-  range("floor_margin_mm", floor_margin_mm, 0, false, 10);
-  range("settle_s", settle_s, 0, false, 3600);
-  ATC_THROW_UNLESS(
-      camera_latency_s >= 0 && camera_latency_s < 1,
-      "experiment: field 'camera_latency_s' = " << camera_latency_s << " out of [0, 1)");
+  for (const NumberField& f : kNumberFields) {
+    const double v = this->*f.member;
+    ATC_THROW_UNLESS(f.range.Contains(v), "experiment: field '" << f.key << "' = " << v
+                                                                << " out of "
+                                                                << f.range.Interval());
+  }
   ATC_THROW_UNLESS(min_points >= 10 && max_points >= min_points && max_points <= 10000000,
                    "experiment: fields 'min_points'/'max_points' must satisfy 10 <= min <= max "
                    "<= 1e7");
@@ -240,111 +269,53 @@ ExperimentConfig LoadExperimentConfig(const std::filesystem::path& path) {
 }
 
 ExperimentConfig ParseExperimentConfig(std::string_view text, const std::string& source_name) {
-  const std::string& src = source_name;
-  const json j = ParseExternalJson<json>(text, src);
-  ATC_THROW_UNLESS(j.is_object(), src << ": expected a JSON object");
-  static const char* kKnown[] = {"name",
-                                 "geometries",
-                                 "modes",
-                                 "operators",
-                                 "trials",
-                                 "seed",
-                                 "burr_radius_mm",
-                                 "rate_hz",
-                                 "camera_rate_hz",
-                                 "camera_latency_s",
-                                 "camera_noise_mm",
-                                 "pcm_release_band_mm",
-                                 "spin_up_s",
-                                 "spin_down_s",
-                                 "dead_time_s",
-                                 "stage_time_constant_s",
-                                 "stage_max_accel_mm_per_s2",
-                                 "resolution_mm",
-                                 "min_points",
-                                 "max_points",
-                                 "pointer_sigma_mm",
-                                 "half_sphere_max_polar_deg",
-                                 "floor_margin_mm",
-                                 "settle_s",
-                                 "comment"};
-  for (const auto& item : j.items()) {
-    const std::string& key = item.key();  // Not a structured binding: clang 14 cannot capture it.
-    ATC_THROW_UNLESS(std::find_if(std::begin(kKnown), std::end(kKnown),
-                                  [&](const char* k) { return key == k; }) != std::end(kKnown),
-                     src << ": unknown field '" << key << "'");
-  }
+  const json j = ParseExternalJson<json>(text, source_name);
+  const JsonFields f(j, source_name);
+  std::vector<std::string> known = {"name", "geometries", "modes",      "operators", "trials",
+                                    "seed", "min_points", "max_points", "comment"};
+  for (const NumberField& n : kNumberFields) known.emplace_back(n.key);
+  f.RejectUnknown(known);
   ExperimentConfig c;
-  Get(j, "name", &c.name, src);
-  Get(j, "geometries", &c.geometries, src);
-  if (j.contains("modes")) {
-    std::vector<std::string> modes;
-    Get(j, "modes", &modes, src);
+  c.name = f.String("name", c.name);
+  if (f.Has("geometries")) {
+    c.geometries = f.Strings("geometries");
+    for (std::size_t i = 0; i < c.geometries.size(); ++i) {
+      const std::string& g = c.geometries[i];
+      if (g != "cuboid" && g != "half_sphere") {
+        // The experiment simulates the paper's two foam blocks only.
+        f.Expected("geometries[" + std::to_string(i) + "]", "one of: cuboid, half_sphere", json(g));
+      }
+    }
+  }
+  if (f.Has("modes")) {
+    const std::vector<std::string> modes = f.Strings("modes");
     c.modes.clear();
-    for (const auto& m : modes) {
+    for (std::size_t i = 0; i < modes.size(); ++i) {
       try {
-        c.modes.push_back(control::ParseMode(m));
-      } catch (const std::exception& e) {
-        ATC_THROW_UNLESS(false, src << ": field 'modes': " << e.what());
+        c.modes.push_back(control::ParseMode(modes[i]));
+      } catch (const std::exception&) {
+        f.Expected("modes[" + std::to_string(i) + "]", "PCM, EM or SM", json(modes[i]));
       }
     }
   }
-  if (const auto it = j.find("operators"); it != j.end()) {
-    ATC_THROW_UNLESS(it->is_array(), src << ": field 'operators': must be an array");
-    c.operators.clear();
-    // Operator files are relative to the config file (source_name is its path).
-    const std::filesystem::path config_dir = std::filesystem::path(source_name).parent_path();
-    for (std::size_t i = 0; i < it->size(); ++i) {
-      const json& entry = (*it)[i];
-      const std::string where = src + ": field 'operators[" + std::to_string(i) + "]'";
-      if (entry.is_object()) {
-        c.operators.push_back(eval::ParseOperatorProfileJson(entry.dump(), where));
-        continue;
-      }
-      ATC_THROW_UNLESS(entry.is_string(),
-                       where << ": must be a profile name, a JSON object or a file path");
-      const std::string text = entry.get<std::string>();
-      const std::filesystem::path file(text);
-      if (file.extension() == ".json") {
-        const std::filesystem::path resolved = file.is_absolute() ? file : config_dir / file;
-        try {
-          c.operators.push_back(eval::LoadOperatorProfile(resolved));
-        } catch (const std::exception& e) {
-          ATC_THROW_UNLESS(false, where << ": " << e.what());
-        }
-        continue;
-      }
-      try {
-        c.operators.push_back(eval::MakeOperatorProfile(text));
-      } catch (const std::exception& e) {
-        ATC_THROW_UNLESS(false, where << ": " << e.what());
-      }
-    }
+  if (f.Has("operators")) c.operators = ParseOperators(f);
+  // Integral numbers written as 2.0 have always been accepted here.
+  c.trials = static_cast<int>(f.WholeNumber("trials", c.trials, 1, 1000));
+  if (f.Has("seed")) {
+    c.seed = f.Value("seed").is_number_float()
+                 ? static_cast<std::uint64_t>(
+                       f.WholeNumber("seed", 0, std::numeric_limits<std::int64_t>::max()))
+                 : f.Unsigned("seed");
   }
-  GetInteger(j, "trials", &c.trials, src);
-  GetInteger(j, "seed", &c.seed, src);
-  GetNumber(j, "burr_radius_mm", &c.burr_radius_mm, src);
-  GetNumber(j, "rate_hz", &c.rate_hz, src);
-  GetNumber(j, "camera_rate_hz", &c.camera_rate_hz, src);
-  GetNumber(j, "camera_latency_s", &c.camera_latency_s, src);
-  GetNumber(j, "camera_noise_mm", &c.camera_noise_mm, src);
-  GetNumber(j, "pcm_release_band_mm", &c.pcm_release_band_mm, src);
-  GetNumber(j, "spin_up_s", &c.spin_up_s, src);
-  GetNumber(j, "spin_down_s", &c.spin_down_s, src);
-  GetNumber(j, "dead_time_s", &c.dead_time_s, src);
-  GetNumber(j, "stage_time_constant_s", &c.stage_time_constant_s, src);
-  GetNumber(j, "stage_max_accel_mm_per_s2", &c.stage_max_accel_mm_per_s2, src);
-  GetNumber(j, "resolution_mm", &c.resolution_mm, src);
-  GetInteger(j, "min_points", &c.min_points, src);
-  GetInteger(j, "max_points", &c.max_points, src);
-  GetNumber(j, "pointer_sigma_mm", &c.pointer_sigma_mm, src);
-  GetNumber(j, "half_sphere_max_polar_deg", &c.half_sphere_max_polar_deg, src);
-  GetNumber(j, "floor_margin_mm", &c.floor_margin_mm, src);
-  GetNumber(j, "settle_s", &c.settle_s, src);
+  c.min_points = static_cast<int>(f.WholeNumber("min_points", c.min_points, 10, 10000000));
+  c.max_points = static_cast<int>(f.WholeNumber("max_points", c.max_points, 10, 10000000));
+  for (const NumberField& n : kNumberFields) {
+    c.*n.member = f.Number(n.key, c.*n.member, n.range);
+  }
   try {
     c.Validate();
   } catch (const std::exception& e) {
-    ATC_THROW_UNLESS(false, src << ": " << e.what());
+    ATC_THROW_UNLESS(false, source_name << ": " << e.what());
   }
   return c;
 }

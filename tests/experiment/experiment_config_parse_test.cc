@@ -34,32 +34,62 @@ TEST(ExperimentConfig, IntegerFieldsTakeIntegersInRange) {
   EXPECT_EQ(c.max_points, 10000);
   // get<int>() used to truncate 2.5 and to cast 1e300 out of range (undefined).
   EXPECT_THAT([] { ParseExperimentConfig(R"({"trials": 2.5})", "c.json"); },
-              ThrowsMessage<Error>(HasSubstr("c.json: field 'trials' = 2.5 is not an integer")));
-  EXPECT_THAT([] { ParseExperimentConfig(R"({"min_points": 1e300})", "c.json"); },
-              ThrowsMessage<Error>(HasSubstr("field 'min_points' = 1e+300 is not an integer")));
+              ThrowsMessage<Error>(
+                  HasSubstr("c.json: field 'trials': expected an integer in [1, 1000], got 2.5")));
+  EXPECT_THAT(
+      [] { ParseExperimentConfig(R"({"min_points": 1e300})", "c.json"); },
+      ThrowsMessage<Error>(HasSubstr(
+          "c.json: field 'min_points': expected an integer in [10, 10000000], got 1e+300")));
   EXPECT_THAT([] { ParseExperimentConfig(R"({"seed": -1})", "c.json"); },
-              ThrowsMessage<Error>(HasSubstr("field 'seed' = -1 is not an integer in [0, ")));
+              ThrowsMessage<Error>(
+                  HasSubstr("c.json: field 'seed': expected a non-negative integer, got -1")));
   EXPECT_THAT([] { ParseExperimentConfig(R"({"max_points": 2147483648})", "c.json"); },
-              ThrowsMessage<Error>(HasSubstr("field 'max_points'")));
+              ThrowsMessage<Error>(
+                  HasSubstr("c.json: field 'max_points': expected an integer in [10, 10000000]")));
 }
 
 TEST(ExperimentConfig, TypesAndJsonErrorsNameTheFile) {
   EXPECT_THAT([] { ParseExperimentConfig(R"({"rate_hz": true})", "c.json"); },
-              ThrowsMessage<Error>(HasSubstr("c.json: field 'rate_hz' has the wrong type")));
-  EXPECT_THAT([] { ParseExperimentConfig(R"({"trails": 3})", "c.json"); },
-              ThrowsMessage<Error>(HasSubstr("c.json: unknown field 'trails'")));
+              ThrowsMessage<Error>(HasSubstr(
+                  "c.json: field 'rate_hz': expected a number in (0, 100000], got true")));
+  EXPECT_THAT(
+      [] { ParseExperimentConfig(R"({"trails": 3})", "c.json"); },
+      ThrowsMessage<Error>(HasSubstr("c.json: unknown field 'trails' (expected one of: name, ")));
   EXPECT_THAT([] { ParseExperimentConfig(R"({"modes": ["XM"]})", "c.json"); },
-              ThrowsMessage<Error>(HasSubstr("c.json: field 'modes'")));
+              ThrowsMessage<Error>(
+                  HasSubstr("c.json: field 'modes[0]': expected PCM, EM or SM, got 'XM'")));
   // nlohmann's out_of_range for 1e400 escaped as a foreign exception.
   EXPECT_THAT([] { ParseExperimentConfig(R"({"rate_hz": 1e400})", "c.json"); },
               ThrowsMessage<Error>(HasSubstr("c.json: invalid JSON")));
   // settle_s * rate_hz is cast to int64 when a trial runs: bounded here.
   EXPECT_THAT([] { ParseExperimentConfig(R"({"settle_s": 1e300})", "c.json"); },
-              ThrowsMessage<Error>(HasSubstr("field 'settle_s' = 1e+300 out of [0, 3600]")));
+              ThrowsMessage<Error>(HasSubstr(
+                  "c.json: field 'settle_s': expected a number in [0, 3600], got 1e+300")));
   EXPECT_THAT([] { ParseExperimentConfig(R"({"rate_hz": 1e9})", "c.json"); },
-              ThrowsMessage<Error>(HasSubstr("field 'rate_hz' = 1e+09 out of (0, 100000]")));
+              ThrowsMessage<Error>(HasSubstr(
+                  "c.json: field 'rate_hz': expected a number in (0, 100000], got 1000000000")));
   EXPECT_THAT([] { ParseExperimentConfig(R"({"trials": 0})", "c.json"); },
-              ThrowsMessage<Error>(HasSubstr("c.json: experiment: field 'trials' = 0")));
+              ThrowsMessage<Error>(
+                  HasSubstr("c.json: field 'trials': expected an integer in [1, 1000], got 0")));
+}
+
+// The fields the reader checks (file, field, expected range) are those
+// Validate checks for configs built in code.
+TEST(ExperimentConfig, GeometriesAndCrossChecks) {
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"geometries": ["cuboid", "plate"]})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr(
+                  "c.json: field 'geometries[1]': expected one of: cuboid, half_sphere, got "
+                  "'plate'")));
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"geometries": []})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("c.json: experiment: field 'geometries' is empty")));
+  EXPECT_THAT(
+      [] { ParseExperimentConfig(R"({"min_points": 500, "max_points": 400})", "c.json"); },
+      ThrowsMessage<Error>(HasSubstr("c.json: experiment: fields 'min_points'/'max_points'")));
+  ExperimentConfig c;
+  c.settle_s = 4000;
+  EXPECT_THAT(
+      [&] { c.Validate(); },
+      ThrowsMessage<Error>(HasSubstr("experiment: field 'settle_s' = 4000 out of [0, 3600]")));
 }
 
 }  // namespace
