@@ -100,7 +100,7 @@ DexelBlock::DexelBlock(const DexelBlockOptions& options) : options_(options) {
   counts_.assign(columns, 1);
   top_lo_.assign(columns, 0.0f);
   top_hi_.assign(columns, size_z_);
-  rest_.assign(columns * (k_ - 1) * 2, 0.0f);
+  rest_.resize(columns * (k_ - 1) * 2);  // not zeroed: see DefaultInitAllocator
   row_lo_.resize(nx_);
   row_hi_.resize(nx_);
   row_general_.resize(nx_);

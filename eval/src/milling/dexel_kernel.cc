@@ -4,17 +4,25 @@
 #include <cmath>
 #include <limits>
 
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#endif
+
 namespace atc::eval::internal {
 namespace {
 constexpr float kInfF = std::numeric_limits<float>::infinity();
 }  // namespace
 
-// AVX2 clone of the row loop (8 lanes, real blends) where the CPU has it,
-// chosen at load time; the default clone is plain SSE2. Same IEEE results.
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
-#define ATC_DEXEL_KERNEL_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define ATC_DEXEL_KERNEL_CLONES
+// The row loop has an explicit AVX2 form (8 lanes) where the CPU has it,
+// chosen once at run time; elsewhere the scalar loop. GCC does not vectorise
+// the scalar loop by itself (a profile showed its AVX2 clone running one
+// column at a time), hence the intrinsics. Both forms do the same IEEE single
+// operations in the same order (no FMA, which would round differently), and
+// std::min / std::max are mapped to MINPS / MAXPS with the operands ordered so
+// that ties, signed zeros and NaNs pick the same value, so every lane's result
+// is bit-identical to the scalar loop's.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define ATC_DEXEL_HAVE_AVX2 1
 #endif
 
 ColumnKernel MakeColumnKernel(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r) {
@@ -101,15 +109,18 @@ void ColumnIntervalsRow(const ColumnKernel& k, float qx0, float h, float qy, int
   }
 }
 
-ATC_DEXEL_KERNEL_CLONES
-int CutRow(const ColumnKernel& k, float qx0, float h, float qy, float az, int n,
-           const float* __restrict top_lo, float* __restrict top_hi, float* __restrict lo_out,
-           float* __restrict hi_out, std::int32_t* __restrict general) {
+namespace {
+
+// The scalar cut of columns [c_begin, n) of the row (column c at qx0 + c * h).
+inline int CutColumnsScalar(const ColumnKernel& k, float qx0, float h, float qy, float az,
+                            int c_begin, int n, const float* __restrict top_lo,
+                            float* __restrict top_hi, float* __restrict lo_out,
+                            float* __restrict hi_out, std::int32_t* __restrict general) {
   const float qy2 = qy * qy;
   const float by = qy - k.wy;
   const float by2 = by * by;
   int num_general = 0;
-  for (int c = 0; c < n; ++c) {
+  for (int c = c_begin; c < n; ++c) {
     float lo;
     float hi;
     ColumnInterval(k, qx0 + static_cast<float>(c) * h, qy, qy2, by2, &lo, &hi);
@@ -127,6 +138,145 @@ int CutRow(const ColumnKernel& k, float qx0, float h, float qy, float az, int n,
     num_general += slow ? 1 : 0;
   }
   return num_general;
+}
+
+}  // namespace
+
+int CutRowScalar(const ColumnKernel& k, float qx0, float h, float qy, float az, int n,
+                 const float* __restrict top_lo, float* __restrict top_hi, float* __restrict lo_out,
+                 float* __restrict hi_out, std::int32_t* __restrict general) {
+  return CutColumnsScalar(k, qx0, h, qy, az, 0, n, top_lo, top_hi, lo_out, hi_out, general);
+}
+
+#ifdef ATC_DEXEL_HAVE_AVX2
+namespace {
+
+// std::min(a, b) is (b < a) ? b : a, which is MINPS(b, a); std::max(a, b) is
+// (a < b) ? b : a, which is MAXPS(b, a).
+__attribute__((target("avx2"))) inline __m256 StdMin(__m256 a, __m256 b) {
+  return _mm256_min_ps(b, a);
+}
+__attribute__((target("avx2"))) inline __m256 StdMax(__m256 a, __m256 b) {
+  return _mm256_max_ps(b, a);
+}
+// c ? a : b per lane (c all ones or all zeros).
+__attribute__((target("avx2"))) inline __m256 Select(__m256 c, __m256 a, __m256 b) {
+  return _mm256_blendv_ps(b, a, c);
+}
+
+}  // namespace
+
+__attribute__((target("avx2"))) int CutRowAvx2(const ColumnKernel& k, float qx0, float h, float qy,
+                                               float az, int n, const float* __restrict top_lo,
+                                               float* __restrict top_hi, float* __restrict lo_out,
+                                               float* __restrict hi_out,
+                                               std::int32_t* __restrict general) {
+  const float qy2 = qy * qy;
+  const float by = qy - k.wy;
+  const float by2 = by * by;
+  // Row constants of ColumnInterval, in the scalar loop's order of operations.
+  const float qy_vy = qy * k.vy;
+  const float qy_vx = qy * k.vx;
+  const __m256 zero = _mm256_setzero_ps();
+  const __m256 inf = _mm256_set1_ps(kInfF);
+  const __m256 minus_inf = _mm256_set1_ps(-kInfF);
+  const __m256 sign = _mm256_set1_ps(-0.0f);
+  const __m256 v_r2 = _mm256_set1_ps(k.r2);
+  const __m256 v_r2_cyl = _mm256_set1_ps(k.r2_cyl);
+  const __m256 v_wx = _mm256_set1_ps(k.wx);
+  const __m256 v_wz = _mm256_set1_ps(k.wz);
+  const __m256 v_vx = _mm256_set1_ps(k.vx);
+  const __m256 v_vy = _mm256_set1_ps(k.vy);
+  const __m256 v_uz = _mm256_set1_ps(k.uz);
+  const __m256 v_sqrt_m = _mm256_set1_ps(k.sqrt_m);
+  const __m256 v_inv_sqrt_m = _mm256_set1_ps(k.inv_sqrt_m);
+  const __m256 v_inv_uz = _mm256_set1_ps(k.inv_uz);
+  const __m256 v_length = _mm256_set1_ps(k.length);
+  const __m256 v_qy2 = _mm256_set1_ps(qy2);
+  const __m256 v_by2 = _mm256_set1_ps(by2);
+  const __m256 v_qy_vy = _mm256_set1_ps(qy_vy);
+  const __m256 v_qy_vx = _mm256_set1_ps(qy_vx);
+  const __m256 v_qx0 = _mm256_set1_ps(qx0);
+  const __m256 v_h = _mm256_set1_ps(h);
+  const __m256 v_az = _mm256_set1_ps(az);
+  const __m256 lanes = _mm256_setr_ps(0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f);
+  const __m256i one = _mm256_set1_epi32(1);
+  int num_general = 0;
+  int c = 0;
+  for (; c + 8 <= n; c += 8) {
+    // static_cast<float>(c + lane) is exact (c < 2^24), as in the scalar loop.
+    const __m256 cf = _mm256_add_ps(_mm256_set1_ps(static_cast<float>(c)), lanes);
+    const __m256 qx = _mm256_add_ps(v_qx0, _mm256_mul_ps(cf, v_h));
+    // Sphere at A.
+    const __m256 sa = _mm256_sub_ps(v_r2, _mm256_add_ps(_mm256_mul_ps(qx, qx), v_qy2));
+    const __m256 ra = _mm256_sqrt_ps(StdMax(sa, zero));
+    const __m256 in_a = _mm256_cmp_ps(sa, zero, _CMP_GE_OQ);
+    const __m256 lo_a = Select(in_a, _mm256_xor_ps(ra, sign), inf);
+    const __m256 hi_a = Select(in_a, ra, minus_inf);
+    // Sphere at B.
+    const __m256 bx = _mm256_sub_ps(qx, v_wx);
+    const __m256 sb = _mm256_sub_ps(v_r2, _mm256_add_ps(_mm256_mul_ps(bx, bx), v_by2));
+    const __m256 rb = _mm256_sqrt_ps(StdMax(sb, zero));
+    const __m256 in_b = _mm256_cmp_ps(sb, zero, _CMP_GE_OQ);
+    const __m256 lo_b = Select(in_b, _mm256_sub_ps(v_wz, rb), inf);
+    const __m256 hi_b = Select(in_b, _mm256_add_ps(v_wz, rb), minus_inf);
+    // Finite cylinder.
+    const __m256 along = _mm256_add_ps(_mm256_mul_ps(qx, v_vx), v_qy_vy);
+    const __m256 perp = _mm256_sub_ps(_mm256_mul_ps(qx, v_vy), v_qy_vx);
+    const __m256 sc = _mm256_sub_ps(v_r2_cyl, _mm256_mul_ps(perp, perp));
+    const __m256 rc = _mm256_sqrt_ps(StdMax(sc, zero));
+    const __m256 mid = _mm256_mul_ps(_mm256_mul_ps(along, v_uz), v_inv_sqrt_m);
+    const __m256 half = _mm256_mul_ps(rc, v_inv_sqrt_m);
+    const __m256 t0 = _mm256_mul_ps(_mm256_mul_ps(_mm256_xor_ps(along, sign), v_sqrt_m), v_inv_uz);
+    const __m256 t1 =
+        _mm256_mul_ps(_mm256_sub_ps(v_length, _mm256_mul_ps(along, v_sqrt_m)), v_inv_uz);
+    const __m256 cl = StdMax(_mm256_sub_ps(mid, half), StdMin(t0, t1));
+    const __m256 ch = StdMin(_mm256_add_ps(mid, half), StdMax(t0, t1));
+    const __m256 valid_c =
+        _mm256_and_ps(_mm256_cmp_ps(sc, zero, _CMP_GE_OQ), _mm256_cmp_ps(cl, ch, _CMP_LE_OQ));
+    const __m256 lo_c = Select(valid_c, cl, inf);
+    const __m256 hi_c = Select(valid_c, ch, minus_inf);
+    const __m256 lo = _mm256_add_ps(StdMin(StdMin(lo_a, lo_b), lo_c), v_az);
+    const __m256 hi = _mm256_add_ps(StdMax(StdMax(hi_a, hi_b), hi_c), v_az);
+    // The cut, as in the scalar loop.
+    const __m256 th = _mm256_loadu_ps(top_hi + c);
+    const __m256 tl = _mm256_loadu_ps(top_lo + c);
+    const __m256 touch =
+        _mm256_and_ps(_mm256_cmp_ps(lo, hi, _CMP_LT_OQ), _mm256_cmp_ps(lo, th, _CMP_LT_OQ));
+    const __m256 fast = _mm256_and_ps(
+        touch, _mm256_and_ps(_mm256_cmp_ps(hi, th, _CMP_GE_OQ), _mm256_cmp_ps(lo, tl, _CMP_GT_OQ)));
+    const __m256 slow = _mm256_andnot_ps(fast, touch);
+    _mm256_storeu_ps(top_hi + c, Select(fast, lo, th));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(general + c),
+                        _mm256_and_si256(_mm256_castps_si256(slow), one));
+    _mm256_storeu_ps(lo_out + c, lo);
+    _mm256_storeu_ps(hi_out + c, hi);
+    num_general += __builtin_popcount(static_cast<unsigned>(_mm256_movemask_ps(slow)));
+  }
+  if (c < n) {
+    num_general +=
+        CutColumnsScalar(k, qx0, h, qy, az, c, n, top_lo, top_hi, lo_out, hi_out, general);
+  }
+  return num_general;
+}
+#endif
+
+bool HasAvx2() {
+#ifdef ATC_DEXEL_HAVE_AVX2
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+#else
+  return false;
+#endif
+}
+
+int CutRow(const ColumnKernel& k, float qx0, float h, float qy, float az, int n,
+           const float* __restrict top_lo, float* __restrict top_hi, float* __restrict lo_out,
+           float* __restrict hi_out, std::int32_t* __restrict general) {
+#ifdef ATC_DEXEL_HAVE_AVX2
+  if (HasAvx2()) return CutRowAvx2(k, qx0, h, qy, az, n, top_lo, top_hi, lo_out, hi_out, general);
+#endif
+  return CutRowScalar(k, qx0, h, qy, az, n, top_lo, top_hi, lo_out, hi_out, general);
 }
 
 }  // namespace atc::eval::internal

@@ -2,8 +2,8 @@
 /// @file
 /// The per-column capsule interval kernel of DexelBlock (internal). It lives in
 /// its own translation unit, compiled with -fno-math-errno -fno-trapping-math
-/// (eval/CMakeLists.txt), so that GCC can if-convert and vectorise the row loop;
-/// neither flag changes IEEE results, and nothing here reads errno or traps.
+/// (eval/CMakeLists.txt); neither flag changes IEEE results, and nothing here
+/// reads errno or traps. The row loop is vectorised by hand (see the .cc).
 
 #include <cstdint>
 
@@ -47,5 +47,19 @@ void ColumnIntervalsRow(const ColumnKernel& k, float qx0, float h, float qy, int
 int CutRow(const ColumnKernel& k, float qx0, float h, float qy, float az, int n,
            const float* __restrict top_lo, float* __restrict top_hi, float* __restrict lo_out,
            float* __restrict hi_out, std::int32_t* __restrict general);
+
+/// The two forms CutRow chooses from (for the test that they agree bit for
+/// bit): the scalar loop, and the 8-lane AVX2 loop (only where HasAvx2();
+/// elsewhere it would execute illegal instructions).
+int CutRowScalar(const ColumnKernel& k, float qx0, float h, float qy, float az, int n,
+                 const float* __restrict top_lo, float* __restrict top_hi, float* __restrict lo_out,
+                 float* __restrict hi_out, std::int32_t* __restrict general);
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+int CutRowAvx2(const ColumnKernel& k, float qx0, float h, float qy, float az, int n,
+               const float* __restrict top_lo, float* __restrict top_hi, float* __restrict lo_out,
+               float* __restrict hi_out, std::int32_t* __restrict general);
+#endif
+/// True when this CPU runs CutRowAvx2 (checked once).
+bool HasAvx2();
 
 }  // namespace atc::eval::internal

@@ -36,7 +36,9 @@
 /// Units: mm.
 
 #include <cstdint>
+#include <memory>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -45,6 +47,33 @@
 #include "atc/geometry/rigid_transform.h"
 
 namespace atc::eval {
+
+namespace internal {
+/// An allocator whose value-less construct() leaves the element uninitialised,
+/// so that vector::resize(n) of floats allocates without writing. The dexels'
+/// lower intervals use it: most columns never get a second interval, and a
+/// block's 90 MB of them (K = 12 at 0.05 mm) then stay untouched pages instead
+/// of being zeroed at every trial's set-up. Only slots below a column's count
+/// are ever read.
+template <typename T>
+struct DefaultInitAllocator : std::allocator<T> {
+  template <typename U>
+  struct rebind {
+    using other = DefaultInitAllocator<U>;
+  };
+  DefaultInitAllocator() = default;
+  template <typename U>
+  DefaultInitAllocator(const DefaultInitAllocator<U>&) noexcept {}
+  template <typename U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <typename U, typename... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+}  // namespace internal
 
 /// Options of DexelBlock. The defaults give a 50 x 50 x 30 mm block whose top
 /// face is the plane z = 0 of K, centred on the K origin, so it covers the
@@ -207,7 +236,9 @@ class DexelBlock {
   std::vector<std::uint8_t> counts_;  // intervals per column
   std::vector<float> top_lo_;         // z0 of the highest interval (-inf if none)
   std::vector<float> top_hi_;         // z1 of the highest interval (-inf if none)
-  std::vector<float> rest_;           // nx*ny*(K-1)*2: lower z0, z1 pairs, upwards
+  // nx*ny*(K-1)*2: lower z0, z1 pairs, upwards; uninitialised above a
+  // column's count (never read there).
+  std::vector<float, internal::DefaultInitAllocator<float>> rest_;
   DexelBlockStats stats_;
   // Per-row scratch of the cut kernel.
   std::vector<float> row_lo_;
