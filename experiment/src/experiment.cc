@@ -35,6 +35,7 @@
 #include "atc/kinematics/xyz_stage.h"
 #include "atc/pipeline/atc_pipeline.h"
 
+#include "trial_geometry.h"
 #include "trial_setup.h"
 
 namespace atc::experiment {
@@ -42,49 +43,6 @@ namespace {
 
 using Eigen::Vector3d;
 using nlohmann::json;
-
-// Constraint surfaces in the block frame K (top at z = 0): the milled target
-// plus the block top around the opening. Protected: everything else.
-geometry::TriangleMesh BlockTopRing(double inner_half, double outer_half, int cells) {
-  using geometry::MakeQuadPatch;
-  const double a = inner_half, b = outer_half;
-  geometry::TriangleMesh m = MakeQuadPatch({-b, -b, 0}, {2 * b, 0, 0}, {0, b - a, 0}, cells, 2);
-  m.Append(MakeQuadPatch({-b, a, 0}, {2 * b, 0, 0}, {0, b - a, 0}, cells, 2));
-  m.Append(MakeQuadPatch({-b, -a, 0}, {b - a, 0, 0}, {0, 2 * a, 0}, 2, cells));
-  m.Append(MakeQuadPatch({a, -a, 0}, {b - a, 0, 0}, {0, 2 * a, 0}, 2, cells));
-  return m;
-}
-
-geometry::TriangleMesh ConstraintMesh(const std::string& geometry) {
-  if (geometry == "cuboid") {
-    geometry::TriangleMesh m = geometry::MakeBox({-15, -15, -15}, {15, 15, 0}, 6, true);
-    m.Append(BlockTopRing(15, 25, 8));
-    return m;
-  }
-  // Half sphere: the bowl of R 15 (fine tessellation: chord error < 2 um) plus
-  // the block top outside the rim (an annulus approximated by a ring of quads).
-  geometry::TriangleMesh m = geometry::MakeSphereCap({0, 0, 0}, 15.0, M_PI / 2, 64, 256, true);
-  const int seg = 256;
-  geometry::TriangleMesh ring;
-  for (int j = 0; j < seg; ++j) {
-    const double a = 2 * M_PI * j / seg;
-    ring.vertices.emplace_back(15.0 * std::cos(a), 15.0 * std::sin(a), 0.0);
-    ring.vertices.emplace_back(35.0 * std::cos(a), 35.0 * std::sin(a), 0.0);
-  }
-  for (int j = 0; j < seg; ++j) {
-    const int k = (j + 1) % seg;
-    ring.faces.push_back({2 * j, 2 * k, 2 * k + 1});
-    ring.faces.push_back({2 * j, 2 * k + 1, 2 * j + 1});
-  }
-  m.Append(ring);
-  return m;
-}
-
-std::uint64_t TrialSeed(const ExperimentConfig& c, const std::string& geometry, int trial) {
-  // Mode is deliberately not part of the seed (same hand for PCM, EM, SM).
-  return c.seed * 1000003ull + static_cast<std::uint64_t>(trial) * 101ull +
-         (geometry == "cuboid" ? 0ull : 7ull);
-}
 
 // Strings and string lists (nlohmann reports a type mismatch by exception).
 template <typename T>
@@ -136,52 +94,6 @@ void GetInteger(const json& j, const char* key, T* out, const std::string& src) 
   }
   ATC_THROW_UNLESS(ok, src << ": field '" << key << "' = " << v.dump() << " is not an integer in ["
                            << +Limits::min() << ", " << +Limits::max() << "]");
-}
-
-// Pose history of the hand for the camera (which asks for past acquisition
-// times): one pose per tick, linear interpolation in between.
-class HandHistory {
- public:
-  explicit HandHistory(double dt) : dt_(dt) {}
-  void Push(const geometry::RigidTransform& X_KD) { poses_.push_back(X_KD); }
-  std::optional<geometry::RigidTransform> At(double t) const {
-    if (poses_.empty() || !std::isfinite(t)) return std::nullopt;
-    const double u = std::max(0.0, t / dt_);
-    const std::size_t i = std::min(poses_.size() - 1, static_cast<std::size_t>(u));
-    if (i + 1 >= poses_.size()) return poses_.back();
-    const double f = u - static_cast<double>(i);
-    const auto& a = poses_[i];
-    const auto& b = poses_[i + 1];
-    // Orientation changes slowly (< 1 deg per tick): nearest is enough for R.
-    return geometry::RigidTransform(f < 0.5 ? a.rotation() : b.rotation(),
-                                    (1 - f) * a.translation() + f * b.translation());
-  }
-
- private:
-  double dt_;
-  std::vector<geometry::RigidTransform> poses_;
-};
-
-// Whether the sphere at p touches uncut material, and the direction out of it.
-bool TouchesMaterial(const eval::DexelBlock& block, const Vector3d& p, double r, Vector3d* normal) {
-  static const std::vector<Vector3d> dirs = [] {
-    std::vector<Vector3d> d;
-    for (int x = -1; x <= 1; ++x)
-      for (int y = -1; y <= 1; ++y)
-        for (int z = -1; z <= 1; ++z)
-          if (x != 0 || y != 0 || z != 0) d.push_back(Vector3d(x, y, z).normalized());
-    return d;
-  }();
-  Vector3d sum = Vector3d::Zero();
-  bool hit = false;
-  for (const auto& u : dirs) {
-    if (block.IsMaterial(p + 0.98 * r * u)) {
-      sum -= u;
-      hit = true;
-    }
-  }
-  if (hit) *normal = sum.norm() > 1e-9 ? Vector3d(sum.normalized()) : Vector3d::UnitZ();
-  return hit;
 }
 
 }  // namespace
@@ -384,132 +296,6 @@ std::string ExperimentConfigToJson(const ExperimentConfig& c) {
   return j.dump(2);
 }
 
-TrialResult RunTrial(const ExperimentConfig& config, const std::string& geometry,
-                     control::Mode mode, int trial, const std::filesystem::path& out_dir) {
-  const auto wall_start = std::chrono::steady_clock::now();
-  TrialResult res;
-  res.geometry = geometry;
-  res.mode = std::string(control::ToString(mode));
-  res.trial = trial;
-  const eval::OperatorProfile& profile =
-      config.operators[static_cast<std::size_t>(trial - 1) % config.operators.size()];
-  res.operator_name = profile.name;
-  res.seed = TrialSeed(config, geometry, trial);
-  const double r = config.burr_radius_mm;
-  const double dt = 1.0 / config.rate_hz;
-
-  // Operator.
-  std::mt19937_64 rng(res.seed);
-  eval::MillingTaskOptions task;
-  task.geometry =
-      geometry == "cuboid" ? eval::TaskGeometry::kCuboidPocket : eval::TaskGeometry::kHalfSphere;
-  task.burr_radius_mm = r;
-  eval::Operator op(eval::PlanMillingPath(task, profile), profile, rng);
-
-  // Constraints, kinematics (device frame D = stage frame C; the home position
-  // is the origin of D, the shaft its z axis), stage, camera, pipeline.
-  const geometry::CollisionWorld world(ConstraintMesh(geometry));
-  const kinematics::XyzStage model{kinematics::XyzStageOptions{}};
-  internal::TrialSetup setup = internal::MakeTrialSetup(config, mode);
-  hw::SimulatedStage stage(setup.stage);
-  stage.Configure();
-  stage.Activate();
-  HandHistory history(dt);
-  setup.camera.seed = res.seed ^ 0x5eedull;
-  hw::SimulatedCamera camera(
-      setup.camera,
-      [&](pipeline::TrackedBody body, double t) -> std::optional<geometry::RigidTransform> {
-        if (body == pipeline::TrackedBody::kBone) return geometry::RigidTransform();
-        return history.At(t);
-      });
-  camera.Start();
-  pipeline::PipelineCalibration calibration;  // X_CD = identity, p_DH_D = 0.
-  pipeline::AtcPipeline atc(&world, &model, &stage, &camera, calibration, setup.pipeline);
-  eval::BurrSpindle spindle(setup.spindle);
-  spindle.Reset(0.0);
-
-  eval::DexelBlock block(setup.block);
-
-  // Simulation.
-  const std::int64_t steps =
-      op.NumSteps(config.rate_hz) + static_cast<std::int64_t>(config.settle_s * config.rate_hz);
-  eval::HandFeedback feedback;
-  Vector3d prev_burr = op.pose().home_K();
-  pipeline::JointState js;
-  for (std::int64_t k = 0; k <= steps; ++k) {
-    const double t = static_cast<double>(k) * dt;
-    const eval::HandPose& hand = k == 0 ? op.pose() : op.Step(dt, feedback);
-    history.Push(hand.X_KD);
-    const pipeline::TickResult& tick = atc.Tick(t);
-    stage.Read(t, &js);
-    const Vector3d burr = hand.X_KD * model.Forward(js.position);
-    const bool cutting = spindle.Step(dt, tick.spindle_rpm);
-    block.Cut(prev_burr, burr, r, cutting);
-    prev_burr = burr;
-    feedback.blocked = false;
-    if (!cutting) {
-      Vector3d n;
-      if (TouchesMaterial(block, burr, r, &n)) {
-        feedback.blocked = true;
-        feedback.normal_K = n;
-      }
-    }
-    ++res.ticks;
-    res.powered_ticks += tick.powered;
-    res.safe_ticks += tick.safe_cause != pipeline::SafeCause::kNone;
-  }
-  res.milling_time_s = static_cast<double>(steps) * dt;
-  res.overflows = block.stats().overflows;
-
-  // Digitize, fit, statistics.
-  std::unique_ptr<eval::NominalSurface> nominal;
-  if (geometry == "cuboid") {
-    nominal = std::make_unique<eval::PocketFloor>(setup.floor);
-  } else {
-    nominal = std::make_unique<eval::Hemisphere>(setup.hemisphere);
-  }
-  const eval::DigitizedCloud cloud = eval::Digitize(block, *nominal, setup.digitizer, rng);
-  res.digitizer = {cloud.requested, cloud.attempts, cloud.misses, cloud.started_inside,
-                   static_cast<int>(cloud.points_K.size())};
-  Eigen::Matrix3Xd pts(3, static_cast<Eigen::Index>(cloud.points_K.size()));
-  for (std::size_t i = 0; i < cloud.points_K.size(); ++i)
-    pts.col(static_cast<Eigen::Index>(i)) = cloud.points_K[i];
-  const CloudEvaluation evaluation = EvaluateCloud(geometry, pts);
-  const std::vector<double>& d = evaluation.d_mm;
-  const eval::DeviationStats& stats = evaluation.stats;
-  res.pv_minzone_mm = evaluation.pv_minzone_mm;
-  res.fit = evaluation.fit;
-  res.n = stats.n;
-  res.rms_mm = stats.rms;
-  res.var_mm2 = stats.var;
-  res.min_mm = stats.min;
-  res.max_mm = stats.max;
-  res.mean_mm = stats.mean;
-  res.pv_mm = stats.pv;
-  res.model_json = evaluation.model_json;
-
-  // Files.
-  res.dir = "trials/" + geometry + "_" + res.mode + "_" + std::to_string(trial);
-  const auto dir = out_dir / res.dir;
-  {
-    std::string csv = "x_mm,y_mm,z_mm,d_mm\n";
-    char row[160];
-    for (std::size_t i = 0; i < d.size(); ++i) {
-      const auto& p = cloud.points_K[i];
-      std::snprintf(row, sizeof(row), "%.9g,%.9g,%.9g,%.9g\n", p.x(), p.y(), p.z(), d[i]);
-      csv += row;
-    }
-    WriteFileAtomically(dir / "deviations.csv", csv);
-  }
-  eval::WritePcdBinary(dir / "cloud.pcd", pts, d, "d");
-  // Deviation map of the milled surface from the nominal, on a 0.25 mm grid.
-  const std::string map = DeviationMapCsv(block, *nominal);
-  WriteFileAtomically(dir / "deviation_map.csv", map);
-  res.wall_time_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  return res;
-}
-
 namespace {
 
 json LibraryVersionsJson() {
@@ -623,7 +409,10 @@ std::vector<TrialResult> ReadFinishedTrials(const ExperimentConfig& config,
         GetInteger(t, "trial", &r.trial, src);
         GetInteger(t, "seed", &r.seed, src);
         GetInteger(t, "n", &r.n, src);
-        if (r.seed != TrialSeed(config, r.geometry, r.trial)) continue;  // Other config.
+        const internal::TrialGeometry* geometry = internal::FindTrialGeometry(r.geometry);
+        if (geometry == nullptr || r.seed != internal::TrialSeed(config, *geometry, r.trial)) {
+          continue;  // Other config.
+        }
         r.operator_name = t.value("operator", "");
         r.rms_mm = t.at("rms_mm");
         r.var_mm2 = t.at("var_mm2");

@@ -1,0 +1,317 @@
+// One trial of the simulated experiment, in named steps: the geometry, the
+// simulated milling (operator -> camera -> ATC pipeline -> stage -> spindle ->
+// dexel block), the digitizing and fit, the trial's files.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <optional>
+#include <random>
+#include <vector>
+
+#include "atc/common/error.h"
+#include "atc/common/file_io.h"
+#include "atc/eval/cloud_io.h"
+#include "atc/eval/digitize/digitizer.h"
+#include "atc/eval/milling/dexel_block.h"
+#include "atc/eval/operator/burr_spindle.h"
+#include "atc/eval/operator/operator.h"
+#include "atc/experiment/experiment.h"
+#include "atc/experiment/trial_evaluation.h"
+#include "atc/geometry/primitives.h"
+#include "atc/hw/simulated_stage.h"
+#include "atc/hw/tracking/simulated_camera.h"
+#include "atc/kinematics/xyz_stage.h"
+#include "atc/pipeline/atc_pipeline.h"
+
+#include "trial_geometry.h"
+#include "trial_setup.h"
+
+namespace atc::experiment {
+namespace internal {
+namespace {
+
+constexpr TrialGeometry kGeometries[] = {
+    {"cuboid", eval::TaskGeometry::kCuboidPocket, 0ull},
+    {"half_sphere", eval::TaskGeometry::kHalfSphere, 7ull},
+};
+
+geometry::TriangleMesh BlockTopRing(double inner_half, double outer_half, int cells) {
+  using geometry::MakeQuadPatch;
+  const double a = inner_half, b = outer_half;
+  geometry::TriangleMesh m = MakeQuadPatch({-b, -b, 0}, {2 * b, 0, 0}, {0, b - a, 0}, cells, 2);
+  m.Append(MakeQuadPatch({-b, a, 0}, {2 * b, 0, 0}, {0, b - a, 0}, cells, 2));
+  m.Append(MakeQuadPatch({-b, -a, 0}, {b - a, 0, 0}, {0, 2 * a, 0}, 2, cells));
+  m.Append(MakeQuadPatch({a, -a, 0}, {b - a, 0, 0}, {0, 2 * a, 0}, 2, cells));
+  return m;
+}
+
+geometry::TriangleMesh PocketConstraints() {
+  geometry::TriangleMesh m = geometry::MakeBox({-15, -15, -15}, {15, 15, 0}, 6, true);
+  m.Append(BlockTopRing(15, 25, 8));
+  return m;
+}
+
+// The bowl of R 15 (fine tessellation: chord error < 2 um) plus the block top
+// outside the rim (an annulus approximated by a ring of quads).
+geometry::TriangleMesh HalfSphereConstraints() {
+  geometry::TriangleMesh m = geometry::MakeSphereCap({0, 0, 0}, 15.0, M_PI / 2, 64, 256, true);
+  const int seg = 256;
+  geometry::TriangleMesh ring;
+  for (int j = 0; j < seg; ++j) {
+    const double a = 2 * M_PI * j / seg;
+    ring.vertices.emplace_back(15.0 * std::cos(a), 15.0 * std::sin(a), 0.0);
+    ring.vertices.emplace_back(35.0 * std::cos(a), 35.0 * std::sin(a), 0.0);
+  }
+  for (int j = 0; j < seg; ++j) {
+    const int k = (j + 1) % seg;
+    ring.faces.push_back({2 * j, 2 * k, 2 * k + 1});
+    ring.faces.push_back({2 * j, 2 * k + 1, 2 * j + 1});
+  }
+  m.Append(ring);
+  return m;
+}
+
+}  // namespace
+
+const TrialGeometry* FindTrialGeometry(const std::string& name) {
+  for (const TrialGeometry& g : kGeometries) {
+    if (name == g.name) return &g;
+  }
+  return nullptr;
+}
+
+const TrialGeometry& GetTrialGeometry(const std::string& name) {
+  const TrialGeometry* g = FindTrialGeometry(name);
+  ATC_THROW_UNLESS(g != nullptr,
+                   "experiment: geometry '" << name << "' (expected cuboid or half_sphere)");
+  return *g;
+}
+
+std::uint64_t TrialSeed(const ExperimentConfig& config, const TrialGeometry& geometry, int trial) {
+  return config.seed * 1000003ull + static_cast<std::uint64_t>(trial) * 101ull +
+         geometry.seed_offset;
+}
+
+geometry::TriangleMesh ConstraintMesh(const TrialGeometry& geometry) {
+  switch (geometry.task) {
+    case eval::TaskGeometry::kCuboidPocket:
+      return PocketConstraints();
+    case eval::TaskGeometry::kHalfSphere:
+      return HalfSphereConstraints();
+  }
+  ATC_THROW_UNLESS(false, "experiment: no constraints for geometry '" << geometry.name << "'");
+}
+
+std::unique_ptr<eval::NominalSurface> MakeNominal(const TrialGeometry& geometry,
+                                                  const TrialSetup& setup) {
+  switch (geometry.task) {
+    case eval::TaskGeometry::kCuboidPocket:
+      return std::make_unique<eval::PocketFloor>(setup.floor);
+    case eval::TaskGeometry::kHalfSphere:
+      return std::make_unique<eval::Hemisphere>(setup.hemisphere);
+  }
+  ATC_THROW_UNLESS(false, "experiment: no nominal surface for geometry '" << geometry.name << "'");
+}
+
+}  // namespace internal
+
+namespace {
+
+using Eigen::Vector3d;
+
+// Pose history of the hand for the camera (which asks for past acquisition
+// times): one pose per tick, linear interpolation in between.
+class HandHistory {
+ public:
+  explicit HandHistory(double dt) : dt_(dt) {}
+  void Push(const geometry::RigidTransform& X_KD) { poses_.push_back(X_KD); }
+  std::optional<geometry::RigidTransform> At(double t) const {
+    if (poses_.empty() || !std::isfinite(t)) return std::nullopt;
+    const double u = std::max(0.0, t / dt_);
+    const std::size_t i = std::min(poses_.size() - 1, static_cast<std::size_t>(u));
+    if (i + 1 >= poses_.size()) return poses_.back();
+    const double f = u - static_cast<double>(i);
+    const auto& a = poses_[i];
+    const auto& b = poses_[i + 1];
+    // Orientation changes slowly (< 1 deg per tick): nearest is enough for R.
+    return geometry::RigidTransform(f < 0.5 ? a.rotation() : b.rotation(),
+                                    (1 - f) * a.translation() + f * b.translation());
+  }
+
+ private:
+  double dt_;
+  std::vector<geometry::RigidTransform> poses_;
+};
+
+// Whether the sphere at p touches uncut material, and the direction out of it.
+bool TouchesMaterial(const eval::DexelBlock& block, const Vector3d& p, double r, Vector3d* normal) {
+  static const std::vector<Vector3d> dirs = [] {
+    std::vector<Vector3d> d;
+    for (int x = -1; x <= 1; ++x)
+      for (int y = -1; y <= 1; ++y)
+        for (int z = -1; z <= 1; ++z)
+          if (x != 0 || y != 0 || z != 0) d.push_back(Vector3d(x, y, z).normalized());
+    return d;
+  }();
+  Vector3d sum = Vector3d::Zero();
+  bool hit = false;
+  for (const auto& u : dirs) {
+    if (block.IsMaterial(p + 0.98 * r * u)) {
+      sum -= u;
+      hit = true;
+    }
+  }
+  if (hit) *normal = sum.norm() > 1e-9 ? Vector3d(sum.normalized()) : Vector3d::UnitZ();
+  return hit;
+}
+
+// The trial's identity: geometry, mode, trial number, operator and seed.
+TrialResult NewTrialResult(const ExperimentConfig& config, const internal::TrialGeometry& geometry,
+                           control::Mode mode, int trial) {
+  TrialResult res;
+  res.geometry = geometry.name;
+  res.mode = std::string(control::ToString(mode));
+  res.trial = trial;
+  res.operator_name =
+      config.operators[static_cast<std::size_t>(trial - 1) % config.operators.size()].name;
+  res.seed = internal::TrialSeed(config, geometry, trial);
+  res.dir = "trials/" + res.geometry + "_" + res.mode + "_" + std::to_string(trial);
+  return res;
+}
+
+// Runs the operator's milling through the pipeline, cutting `block`, at the
+// config's rate until the plan and the settle time are done. Draws the
+// operator's realisation from `rng`; fills the tick counters of `res`.
+void SimulateMilling(const ExperimentConfig& config, const internal::TrialGeometry& geometry,
+                     const internal::TrialSetup& setup, std::mt19937_64& rng,
+                     eval::DexelBlock* block, TrialResult* res) {
+  const eval::OperatorProfile& profile =
+      config.operators[static_cast<std::size_t>(res->trial - 1) % config.operators.size()];
+  const double r = config.burr_radius_mm;
+  const double dt = 1.0 / config.rate_hz;
+
+  // Operator.
+  eval::MillingTaskOptions task;
+  task.geometry = geometry.task;
+  task.burr_radius_mm = r;
+  eval::Operator op(eval::PlanMillingPath(task, profile), profile, rng);
+
+  // Constraints, kinematics (device frame D = stage frame C; the home position
+  // is the origin of D, the shaft its z axis), stage, camera, pipeline.
+  const geometry::CollisionWorld world(internal::ConstraintMesh(geometry));
+  const kinematics::XyzStage model{kinematics::XyzStageOptions{}};
+  hw::SimulatedStage stage(setup.stage);
+  stage.Configure();
+  stage.Activate();
+  HandHistory history(dt);
+  hw::SimulatedCameraOptions camera_options = setup.camera;
+  camera_options.seed = res->seed ^ 0x5eedull;
+  hw::SimulatedCamera camera(
+      camera_options,
+      [&](pipeline::TrackedBody body, double t) -> std::optional<geometry::RigidTransform> {
+        if (body == pipeline::TrackedBody::kBone) return geometry::RigidTransform();
+        return history.At(t);
+      });
+  camera.Start();
+  pipeline::PipelineCalibration calibration;  // X_CD = identity, p_DH_D = 0.
+  pipeline::AtcPipeline atc(&world, &model, &stage, &camera, calibration, setup.pipeline);
+  eval::BurrSpindle spindle(setup.spindle);
+  spindle.Reset(0.0);
+
+  const std::int64_t steps =
+      op.NumSteps(config.rate_hz) + static_cast<std::int64_t>(config.settle_s * config.rate_hz);
+  eval::HandFeedback feedback;
+  Vector3d prev_burr = op.pose().home_K();
+  pipeline::JointState js;
+  for (std::int64_t k = 0; k <= steps; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    const eval::HandPose& hand = k == 0 ? op.pose() : op.Step(dt, feedback);
+    history.Push(hand.X_KD);
+    const pipeline::TickResult& tick = atc.Tick(t);
+    stage.Read(t, &js);
+    const Vector3d burr = hand.X_KD * model.Forward(js.position);
+    const bool cutting = spindle.Step(dt, tick.spindle_rpm);
+    block->Cut(prev_burr, burr, r, cutting);
+    prev_burr = burr;
+    feedback.blocked = false;
+    if (!cutting) {
+      Vector3d n;
+      if (TouchesMaterial(*block, burr, r, &n)) {
+        feedback.blocked = true;
+        feedback.normal_K = n;
+      }
+    }
+    ++res->ticks;
+    res->powered_ticks += tick.powered;
+    res->safe_ticks += tick.safe_cause != pipeline::SafeCause::kNone;
+  }
+  res->milling_time_s = static_cast<double>(steps) * dt;
+  res->overflows = block->stats().overflows;
+}
+
+// Digitizes the milled surface (drawing from `rng`), fits the geometry's
+// reference and fills the statistics of `res`.
+CloudEvaluation DigitizeAndFit(const eval::DexelBlock& block, const eval::NominalSurface& nominal,
+                               const internal::TrialSetup& setup, std::mt19937_64& rng,
+                               Eigen::Matrix3Xd* pts, TrialResult* res) {
+  const eval::DigitizedCloud cloud = eval::Digitize(block, nominal, setup.digitizer, rng);
+  res->digitizer = {cloud.requested, cloud.attempts, cloud.misses, cloud.started_inside,
+                    static_cast<int>(cloud.points_K.size())};
+  pts->resize(3, static_cast<Eigen::Index>(cloud.points_K.size()));
+  for (std::size_t i = 0; i < cloud.points_K.size(); ++i)
+    pts->col(static_cast<Eigen::Index>(i)) = cloud.points_K[i];
+  CloudEvaluation evaluation = EvaluateCloud(res->geometry, *pts);
+  const eval::DeviationStats& stats = evaluation.stats;
+  res->pv_minzone_mm = evaluation.pv_minzone_mm;
+  res->fit = evaluation.fit;
+  res->n = stats.n;
+  res->rms_mm = stats.rms;
+  res->var_mm2 = stats.var;
+  res->min_mm = stats.min;
+  res->max_mm = stats.max;
+  res->mean_mm = stats.mean;
+  res->pv_mm = stats.pv;
+  res->model_json = evaluation.model_json;
+  return evaluation;
+}
+
+// deviations.csv, cloud.pcd and deviation_map.csv (a 0.25 mm grid of the
+// milled surface against the nominal) under out_dir / res.dir.
+void WriteTrialFiles(const eval::DexelBlock& block, const eval::NominalSurface& nominal,
+                     const Eigen::Matrix3Xd& pts, const std::vector<double>& d,
+                     const std::filesystem::path& out_dir, const TrialResult& res) {
+  const auto dir = out_dir / res.dir;
+  std::string csv = "x_mm,y_mm,z_mm,d_mm\n";
+  char row[160];
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    const auto p = pts.col(static_cast<Eigen::Index>(i));
+    std::snprintf(row, sizeof(row), "%.9g,%.9g,%.9g,%.9g\n", p.x(), p.y(), p.z(), d[i]);
+    csv += row;
+  }
+  WriteFileAtomically(dir / "deviations.csv", csv);
+  eval::WritePcdBinary(dir / "cloud.pcd", pts, d, "d");
+  WriteFileAtomically(dir / "deviation_map.csv", DeviationMapCsv(block, nominal));
+}
+
+}  // namespace
+
+TrialResult RunTrial(const ExperimentConfig& config, const std::string& geometry_name,
+                     control::Mode mode, int trial, const std::filesystem::path& out_dir) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  const internal::TrialGeometry& geometry = internal::GetTrialGeometry(geometry_name);
+  TrialResult res = NewTrialResult(config, geometry, mode, trial);
+  // One stream per trial: the operator's realisation first, then the digitizer.
+  std::mt19937_64 rng(res.seed);
+  const internal::TrialSetup setup = internal::MakeTrialSetup(config, mode);
+  eval::DexelBlock block(setup.block);
+  SimulateMilling(config, geometry, setup, rng, &block, &res);
+  const std::unique_ptr<eval::NominalSurface> nominal = internal::MakeNominal(geometry, setup);
+  Eigen::Matrix3Xd pts;
+  const CloudEvaluation evaluation = DigitizeAndFit(block, *nominal, setup, rng, &pts, &res);
+  WriteTrialFiles(block, *nominal, pts, evaluation.d_mm, out_dir, res);
+  res.wall_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  return res;
+}
+
+}  // namespace atc::experiment
