@@ -163,7 +163,7 @@ void Run(const RunArgs& args) {
   }
   CheckHomingRecord(cfg.motors == MotorBackend::kSim, homing_record);
   kinematics::XyzStageOptions stage_kin;
-  stage_kin.p_DH_D = calibration.X_CD * calibration.p_DH_D;
+  stage_kin.p_CH_C = calibration.X_CD * calibration.p_DH_D;
   const kinematics::XyzStage model(stage_kin);
 
   // Motors.

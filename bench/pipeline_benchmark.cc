@@ -29,7 +29,7 @@ void BM_PipelineTick(benchmark::State& state) {
   atc::pipeline::PipelineCalibration calibration;
   calibration.p_DH_D = Vector3d(0, 0, -150);
   atc::kinematics::XyzStageOptions stage;
-  stage.p_DH_D = calibration.p_DH_D;
+  stage.p_CH_C = calibration.p_DH_D;
   const atc::kinematics::XyzStage model(stage);
   // Hand: comes down from 5 mm above, then a back-and-forth raster at 30 mm/s
   // (continuous, period 16 s) pressing 1 mm into the surface, 10 Hz tremor.

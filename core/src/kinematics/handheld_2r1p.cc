@@ -73,20 +73,20 @@ Eigen::Vector3d Handheld2R1P::ShaftAxis(const Eigen::Vector3d& q) const noexcept
   return options_.X_DJ.rotation() * Direction(q[0], q[1]);
 }
 
-IkResult Handheld2R1P::Inverse(const Eigen::Vector3d& p_DT_D) const noexcept {
+IkResult Handheld2R1P::Inverse(const Eigen::Vector3d& p_CT_C) const noexcept {
   IkResult result;
-  if (!p_DT_D.allFinite()) {
+  if (!p_CT_C.allFinite()) {
     result.q = options_.home_joints;
     result.status = IkStatus::kInvalidInput;
     result.margin_mm = -std::numeric_limits<double>::infinity();
     return result;
   }
   const Eigen::Vector3d v =
-      options_.X_DJ.rotation().transpose() * (p_DT_D - options_.X_DJ.translation());
+      options_.X_DJ.rotation().transpose() * (p_CT_C - options_.X_DJ.translation());
   const double r = v.norm();
   const double rho = std::hypot(v.y(), v.z());
   const double L0 = options_.shaft_length_mm;
-  result.margin_mm = ReachabilityMargin(p_DT_D);
+  result.margin_mm = ReachabilityMargin(p_CT_C);
   if (r <= kSingularTolerance * L0) {
     // At the pivot every direction fits: the angles are undetermined.
     result.q = Eigen::Vector3d(0.0, 0.0, r - L0);
@@ -106,10 +106,10 @@ IkResult Handheld2R1P::Inverse(const Eigen::Vector3d& p_DT_D) const noexcept {
   return result;
 }
 
-double Handheld2R1P::ReachabilityMargin(const Eigen::Vector3d& p_DT_D) const noexcept {
-  if (!p_DT_D.allFinite()) return -std::numeric_limits<double>::infinity();
+double Handheld2R1P::ReachabilityMargin(const Eigen::Vector3d& p_CT_C) const noexcept {
+  if (!p_CT_C.allFinite()) return -std::numeric_limits<double>::infinity();
   const Eigen::Vector3d v =
-      options_.X_DJ.rotation().transpose() * (p_DT_D - options_.X_DJ.translation());
+      options_.X_DJ.rotation().transpose() * (p_CT_C - options_.X_DJ.translation());
   return MarginInJ(v);
 }
 

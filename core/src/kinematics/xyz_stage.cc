@@ -32,44 +32,44 @@ void XyzStageOptions::Validate() const {
   ATC_THROW_UNLESS(home_joints_mm.allFinite(), "XyzStageOptions: home_joints_mm = ("
                                                    << home_joints_mm.transpose()
                                                    << ") must be finite");
-  ATC_THROW_UNLESS(p_DH_D.allFinite(),
-                   "XyzStageOptions: p_DH_D = (" << p_DH_D.transpose() << ") must be finite");
-  ATC_THROW_UNLESS(shaft_axis_D.allFinite() && shaft_axis_D.norm() > 1e-9,
-                   "XyzStageOptions: shaft_axis_D = (" << shaft_axis_D.transpose()
+  ATC_THROW_UNLESS(p_CH_C.allFinite(),
+                   "XyzStageOptions: p_CH_C = (" << p_CH_C.transpose() << ") must be finite");
+  ATC_THROW_UNLESS(shaft_axis_C.allFinite() && shaft_axis_C.norm() > 1e-9,
+                   "XyzStageOptions: shaft_axis_C = (" << shaft_axis_C.transpose()
                                                        << ") must be finite and non-zero");
 }
 
 XyzStage::XyzStage(const XyzStageOptions& options) : options_(options) {
   options_.Validate();
-  options_.shaft_axis_D.normalize();
+  options_.shaft_axis_C.normalize();
   const Eigen::Vector3d half = Eigen::Vector3d::Constant(0.5 * options_.cube_edge_mm);
   limits_.lower = options_.home_joints_mm - half;
   limits_.upper = options_.home_joints_mm + half;
 }
 
 Eigen::Vector3d XyzStage::Forward(const Eigen::Vector3d& q) const noexcept {
-  return options_.p_DH_D + options_.axis_sign.cwiseProduct(q - options_.home_joints_mm);
+  return options_.p_CH_C + options_.axis_sign.cwiseProduct(q - options_.home_joints_mm);
 }
 
-IkResult XyzStage::Inverse(const Eigen::Vector3d& p_DT_D) const noexcept {
+IkResult XyzStage::Inverse(const Eigen::Vector3d& p_CT_C) const noexcept {
   IkResult result;
-  if (!p_DT_D.allFinite()) {
+  if (!p_CT_C.allFinite()) {
     result.q = options_.home_joints_mm;
     result.status = IkStatus::kInvalidInput;
     result.margin_mm = -std::numeric_limits<double>::infinity();
     return result;
   }
   // axis_sign is +-1, so it is its own inverse.
-  result.q = options_.home_joints_mm + options_.axis_sign.cwiseProduct(p_DT_D - options_.p_DH_D);
-  result.margin_mm = ReachabilityMargin(p_DT_D);
+  result.q = options_.home_joints_mm + options_.axis_sign.cwiseProduct(p_CT_C - options_.p_CH_C);
+  result.margin_mm = ReachabilityMargin(p_CT_C);
   result.status = WithinLimits(result.q) ? IkStatus::kOk : IkStatus::kUnreachable;
   return result;
 }
 
-double XyzStage::ReachabilityMargin(const Eigen::Vector3d& p_DT_D) const noexcept {
-  if (!p_DT_D.allFinite()) return -std::numeric_limits<double>::infinity();
+double XyzStage::ReachabilityMargin(const Eigen::Vector3d& p_CT_C) const noexcept {
+  if (!p_CT_C.allFinite()) return -std::numeric_limits<double>::infinity();
   // Signed distance of an axis-aligned box: per-axis excess over the half edge.
-  const Eigen::Vector3d excess = (p_DT_D - options_.p_DH_D).cwiseAbs() -
+  const Eigen::Vector3d excess = (p_CT_C - options_.p_CH_C).cwiseAbs() -
                                  Eigen::Vector3d::Constant(0.5 * options_.cube_edge_mm);
   const double outside = excess.cwiseMax(0.0).norm();
   const double inside = std::min(excess.maxCoeff(), 0.0);
@@ -77,7 +77,7 @@ double XyzStage::ReachabilityMargin(const Eigen::Vector3d& p_DT_D) const noexcep
 }
 
 Eigen::Vector3d XyzStage::ShaftAxis(const Eigen::Vector3d& /*q*/) const noexcept {
-  return options_.shaft_axis_D;
+  return options_.shaft_axis_C;
 }
 
 double XyzStage::max_speed_mm_per_s() const noexcept {

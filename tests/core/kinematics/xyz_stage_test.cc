@@ -22,7 +22,7 @@ XyzStageOptions SkewedOptions() {
   XyzStageOptions o;
   o.axis_sign = Eigen::Vector3d(-1.0, 1.0, -1.0);
   o.home_joints_mm = Eigen::Vector3d(150.0, -20.0, 37.5);
-  o.p_DH_D = Eigen::Vector3d(1.0, 2.0, -3.0);
+  o.p_CH_C = Eigen::Vector3d(1.0, 2.0, -3.0);
   return o;
 }
 
@@ -174,11 +174,11 @@ TEST(XyzStage, OptionsValidateNamesTheField) {
   o.home_joints_mm.z() = INFINITY;
   expect_error(o, "home_joints_mm");
   o = {};
-  o.p_DH_D.x() = std::nan("");
-  expect_error(o, "p_DH_D");
+  o.p_CH_C.x() = std::nan("");
+  expect_error(o, "p_CH_C");
   o = {};
-  o.shaft_axis_D.setZero();
-  expect_error(o, "shaft_axis_D");
+  o.shaft_axis_C.setZero();
+  expect_error(o, "shaft_axis_C");
   EXPECT_NO_THROW(XyzStageOptions{}.Validate());
 }
 

@@ -51,8 +51,8 @@ class Rig {
         Eigen::AngleAxisd(-0.5, Vector3d(0, 0, 1)).toRotationMatrix(), Vector3d(5, 6, 7));
     calibration_.p_DH_D = Vector3d(10, 20, -150);
     kinematics::XyzStageOptions stage;
-    stage.p_DH_D = calibration_.X_CD * calibration_.p_DH_D;
-    stage.shaft_axis_D = calibration_.X_CD.rotation() * (R_KD_.transpose() * Vector3d(0, 0, 1));
+    stage.p_CH_C = calibration_.X_CD * calibration_.p_DH_D;
+    stage.shaft_axis_C = calibration_.X_CD.rotation() * (R_KD_.transpose() * Vector3d(0, 0, 1));
     model_ = std::make_unique<kinematics::XyzStage>(stage);
     motors_.set_position(model_->home_joints());
     options_.mode = mode;

@@ -10,7 +10,7 @@
 /// q1 = 0, z = shaft direction at q1 = q2 = 0. With q = (q1, q2, d):
 ///
 ///   u(q1, q2) = Rx(q1) * Ry(q2) * z = (sin q2, -sin q1 cos q2, cos q1 cos q2)
-///   p_JT_J    = (L0 + d) * u,    p_DT_D = X_DJ * p_JT_J.
+///   p_JT_J    = (L0 + d) * u,    p_CT_C = X_DJ * p_JT_J.
 ///
 /// In words, (L0 + d, q1, q2) are spherical coordinates about the pole x_J:
 /// q2 is the latitude (angle out of the y-z plane) and q1 the longitude (angle
@@ -78,8 +78,8 @@ class Handheld2R1P final : public KinematicModel {
 
   std::string_view name() const noexcept override { return "handheld_2r1p"; }
   Eigen::Vector3d Forward(const Eigen::Vector3d& q) const noexcept override;
-  IkResult Inverse(const Eigen::Vector3d& p_DT_D) const noexcept override;
-  double ReachabilityMargin(const Eigen::Vector3d& p_DT_D) const noexcept override;
+  IkResult Inverse(const Eigen::Vector3d& p_CT_C) const noexcept override;
+  double ReachabilityMargin(const Eigen::Vector3d& p_CT_C) const noexcept override;
   Eigen::Vector3d ShaftAxis(const Eigen::Vector3d& q) const noexcept override;
   const JointLimits& joint_limits() const noexcept override { return limits_; }
   const Eigen::Vector3d& home_joints() const noexcept override { return options_.home_joints; }

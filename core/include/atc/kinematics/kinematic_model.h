@@ -4,8 +4,9 @@
 /// the paper): forward and inverse kinematics of a 3-DoF device plus the
 /// plausibility check that a target is reachable by the joints.
 ///
-/// Frames: D is the frame fixed to the device base (the handle of a handheld
-/// device; for the table-top prototype the stage frame C of the calibration).
+/// Frames (docs/frames.md): C is the joint frame fixed to the device base (the
+/// handle of a handheld device; for the table-top prototype the linear stages'
+/// frame, the paper's C of Sec. 2.7).
 /// T is the tool centre (the centre of the spherical burr). All positions are
 /// in millimetres; rotational joints are in radians, linear joints in mm.
 ///
@@ -60,22 +61,22 @@ class KinematicModel {
   /// Short identifier, e.g. "xyz_stage".
   virtual std::string_view name() const noexcept = 0;
 
-  /// Forward kinematics: tool centre p_DT_D (mm) for joint values q. Defined for
+  /// Forward kinematics: tool centre p_CT_C (mm) for joint values q. Defined for
   /// any finite q, also outside the joint limits.
   virtual Eigen::Vector3d Forward(const Eigen::Vector3d& q) const noexcept = 0;
 
-  /// Inverse kinematics of the tool centre p_DT_D (mm), in closed form. Status
+  /// Inverse kinematics of the tool centre p_CT_C (mm), in closed form. Status
   /// kOk exactly when the solution is non-singular and WithinLimits(q); the
   /// reported margin_mm is then >= 0 (the two tests agree up to rounding of
   /// targets lying on the boundary itself).
-  virtual IkResult Inverse(const Eigen::Vector3d& p_DT_D) const noexcept = 0;
+  virtual IkResult Inverse(const Eigen::Vector3d& p_CT_C) const noexcept = 0;
 
-  /// Signed Euclidean distance in mm from p_DT_D to the boundary of the set of
+  /// Signed Euclidean distance in mm from p_CT_C to the boundary of the set of
   /// tool positions the joints can reach within their limits: positive inside,
   /// 0 on the boundary, negative outside. -infinity for non-finite input.
-  virtual double ReachabilityMargin(const Eigen::Vector3d& p_DT_D) const noexcept = 0;
+  virtual double ReachabilityMargin(const Eigen::Vector3d& p_CT_C) const noexcept = 0;
 
-  /// Unit direction of the tool shaft in D at joint values q (from the handle
+  /// Unit direction of the tool shaft in C at joint values q (from the handle
   /// towards the burr), used to orient the smoothing oscillation.
   virtual Eigen::Vector3d ShaftAxis(const Eigen::Vector3d& q) const noexcept = 0;
 

@@ -25,25 +25,25 @@ struct XyzStageOptions {
   int counts_per_rev{2000};
   /// Edge of the software-limit cube centred on the home position, mm.
   double cube_edge_mm{25.0};
-  /// Direction of each joint in D: p_DT_D[i] grows by axis_sign[i] * dq[i].
+  /// Direction of each joint in C: p_CT_C[i] grows by axis_sign[i] * dq[i].
   /// Every entry must be +1 or -1.
   Eigen::Vector3d axis_sign{1.0, 1.0, 1.0};
   /// Joint values (mm) at the home position, i.e. at the centre of the cube.
   Eigen::Vector3d home_joints_mm{Eigen::Vector3d::Zero()};
-  /// Tool centre at the home position, p_DH_D (mm).
-  Eigen::Vector3d p_DH_D{Eigen::Vector3d::Zero()};
-  /// Shaft direction in D (the stage does not rotate the tool). Normalised on
+  /// Tool centre at the home position, p_CH_C (mm).
+  Eigen::Vector3d p_CH_C{Eigen::Vector3d::Zero()};
+  /// Shaft direction in C (the stage does not rotate the tool). Normalised on
   /// construction; must be finite and non-zero.
-  Eigen::Vector3d shaft_axis_D{0.0, 0.0, 1.0};
+  Eigen::Vector3d shaft_axis_C{0.0, 0.0, 1.0};
 
   /// @throws atc::Error naming the field, its value and the rule it breaks.
   void Validate() const;
 };
 
-/// Three linear axes: p_DT_D = p_DH_D + axis_sign .* (q - home_joints_mm).
+/// Three linear axes: p_CT_C = p_CH_C + axis_sign .* (q - home_joints_mm).
 ///
 /// The reachable set is the axis-aligned cube of edge cube_edge_mm centred on
-/// p_DH_D; ReachabilityMargin is the exact signed distance to its surface
+/// p_CH_C; ReachabilityMargin is the exact signed distance to its surface
 /// (inside: distance to the nearest face; outside: Euclidean distance to the
 /// cube, which is larger than the largest face violation near edges/corners).
 class XyzStage final : public KinematicModel {
@@ -53,8 +53,8 @@ class XyzStage final : public KinematicModel {
 
   std::string_view name() const noexcept override { return "xyz_stage"; }
   Eigen::Vector3d Forward(const Eigen::Vector3d& q) const noexcept override;
-  IkResult Inverse(const Eigen::Vector3d& p_DT_D) const noexcept override;
-  double ReachabilityMargin(const Eigen::Vector3d& p_DT_D) const noexcept override;
+  IkResult Inverse(const Eigen::Vector3d& p_CT_C) const noexcept override;
+  double ReachabilityMargin(const Eigen::Vector3d& p_CT_C) const noexcept override;
   Eigen::Vector3d ShaftAxis(const Eigen::Vector3d& q) const noexcept override;
   const JointLimits& joint_limits() const noexcept override { return limits_; }
   const Eigen::Vector3d& home_joints() const noexcept override { return options_.home_joints_mm; }
