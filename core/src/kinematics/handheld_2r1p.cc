@@ -34,8 +34,8 @@ void CheckAngleRange(const char* min_name, double min_value, const char* max_nam
 }  // namespace
 
 void Handheld2R1POptions::Validate() const {
-  ATC_THROW_UNLESS(X_DJ.IsRigid(1e-9),
-                   "Handheld2R1POptions: X_DJ must be a finite proper rigid transform "
+  ATC_THROW_UNLESS(X_CJ.IsRigid(1e-9),
+                   "Handheld2R1POptions: X_CJ must be a finite proper rigid transform "
                    "(orthonormal rotation, det +1)");
   ATC_THROW_UNLESS(
       std::isfinite(shaft_length_mm) && shaft_length_mm > 0.0,
@@ -66,11 +66,11 @@ Handheld2R1P::Handheld2R1P(const Handheld2R1POptions& options) : options_(option
 }
 
 Eigen::Vector3d Handheld2R1P::Forward(const Eigen::Vector3d& q) const noexcept {
-  return options_.X_DJ * ((options_.shaft_length_mm + q[2]) * Direction(q[0], q[1]));
+  return options_.X_CJ * ((options_.shaft_length_mm + q[2]) * Direction(q[0], q[1]));
 }
 
 Eigen::Vector3d Handheld2R1P::ShaftAxis(const Eigen::Vector3d& q) const noexcept {
-  return options_.X_DJ.rotation() * Direction(q[0], q[1]);
+  return options_.X_CJ.rotation() * Direction(q[0], q[1]);
 }
 
 IkResult Handheld2R1P::Inverse(const Eigen::Vector3d& p_CT_C) const noexcept {
@@ -82,7 +82,7 @@ IkResult Handheld2R1P::Inverse(const Eigen::Vector3d& p_CT_C) const noexcept {
     return result;
   }
   const Eigen::Vector3d v =
-      options_.X_DJ.rotation().transpose() * (p_CT_C - options_.X_DJ.translation());
+      options_.X_CJ.rotation().transpose() * (p_CT_C - options_.X_CJ.translation());
   const double r = v.norm();
   const double rho = std::hypot(v.y(), v.z());
   const double L0 = options_.shaft_length_mm;
@@ -109,7 +109,7 @@ IkResult Handheld2R1P::Inverse(const Eigen::Vector3d& p_CT_C) const noexcept {
 double Handheld2R1P::ReachabilityMargin(const Eigen::Vector3d& p_CT_C) const noexcept {
   if (!p_CT_C.allFinite()) return -std::numeric_limits<double>::infinity();
   const Eigen::Vector3d v =
-      options_.X_DJ.rotation().transpose() * (p_CT_C - options_.X_DJ.translation());
+      options_.X_CJ.rotation().transpose() * (p_CT_C - options_.X_CJ.translation());
   return MarginInJ(v);
 }
 

@@ -21,13 +21,13 @@ namespace {
 using ::atc::testing::CompareMatrices;
 using ::testing::HasSubstr;
 
-// A mechanism that is neither aligned with D nor symmetric, so that frame and
+// A mechanism that is neither aligned with C nor symmetric, so that frame and
 // limit mix-ups show.
 Handheld2R1POptions SkewedOptions() {
   Handheld2R1POptions o;
   const Eigen::Matrix3d R =
       Eigen::AngleAxisd(0.7, Eigen::Vector3d(1.0, -2.0, 0.5).normalized()).toRotationMatrix();
-  o.X_DJ = geometry::RigidTransform(R, Eigen::Vector3d(10.0, -25.0, 40.0));
+  o.X_CJ = geometry::RigidTransform(R, Eigen::Vector3d(10.0, -25.0, 40.0));
   o.shaft_length_mm = 80.0;
   o.q1_min_rad = -0.15;
   o.q1_max_rad = 0.30;
@@ -80,11 +80,11 @@ TEST(Handheld2R1P, ForwardMatchesTheJointChain) {
                                Eigen::AngleAxisd(q[1], Eigen::Vector3d::UnitY()))
                                   .toRotationMatrix();
     const Eigen::Vector3d expected =
-        o.X_DJ * (R * Eigen::Vector3d(0.0, 0.0, o.shaft_length_mm + q[2]));
+        o.X_CJ * (R * Eigen::Vector3d(0.0, 0.0, o.shaft_length_mm + q[2]));
     ASSERT_TRUE(CompareMatrices(model.Forward(q), expected, 1e-12));
     const Eigen::Vector3d axis = model.ShaftAxis(q);
     ASSERT_NEAR(axis.norm(), 1.0, 1e-15);
-    ASSERT_TRUE(CompareMatrices(axis, (expected - o.X_DJ.translation()).normalized(), 1e-12));
+    ASSERT_TRUE(CompareMatrices(axis, (expected - o.X_CJ.translation()).normalized(), 1e-12));
   }
   const Handheld2R1P straight;
   EXPECT_TRUE(CompareMatrices(straight.HomePosition(), Eigen::Vector3d(0.0, 0.0, 60.0), 0.0));
@@ -108,7 +108,7 @@ TEST(Handheld2R1P, ForwardOfInverseIsIdentityOverTheWorkspace) {
 
 TEST(Handheld2R1P, ExactSolutionAlsoOutsideTheLimits) {
   const Handheld2R1P model(SkewedOptions());
-  const Eigen::Vector3d pivot = model.options().X_DJ.translation();
+  const Eigen::Vector3d pivot = model.options().X_CJ.translation();
   auto rng = atc::testing::MakeRng(23);
   std::uniform_real_distribution<double> u(-110.0, 110.0);
   int reachable = 0;
@@ -238,9 +238,9 @@ TEST(Handheld2R1P, MarginClosedFormValues) {
 
 TEST(Handheld2R1P, SingularTargetsAreReportedWithoutNaN) {
   const Handheld2R1P model(SkewedOptions());
-  const auto& X_DJ = model.options().X_DJ;
+  const auto& X_CJ = model.options().X_CJ;
   // At the pivot.
-  IkResult ik = model.Inverse(X_DJ.translation());
+  IkResult ik = model.Inverse(X_CJ.translation());
   EXPECT_EQ(ik.status, IkStatus::kSingular);
   EXPECT_EQ(ToString(ik.status), "singular");
   EXPECT_TRUE(ik.q.allFinite());
@@ -248,17 +248,17 @@ TEST(Handheld2R1P, SingularTargetsAreReportedWithoutNaN) {
   EXPECT_FALSE(ik.ok());
   // On the first rotation axis, both sides.
   for (double sign : {1.0, -1.0}) {
-    ik = model.Inverse(X_DJ * Eigen::Vector3d(sign * 70.0, 0.0, 0.0));
+    ik = model.Inverse(X_CJ * Eigen::Vector3d(sign * 70.0, 0.0, 0.0));
     EXPECT_EQ(ik.status, IkStatus::kSingular);
     EXPECT_TRUE(ik.q.allFinite());
     EXPECT_DOUBLE_EQ(ik.q[1], sign * 0.5 * std::numbers::pi);
     EXPECT_NEAR(ik.q[2], -10.0, 1e-9);
     EXPECT_LT(ik.margin_mm, 0.0);
     EXPECT_TRUE(
-        CompareMatrices(model.Forward(ik.q), X_DJ * Eigen::Vector3d(sign * 70.0, 0, 0), 1e-9));
+        CompareMatrices(model.Forward(ik.q), X_CJ * Eigen::Vector3d(sign * 70.0, 0, 0), 1e-9));
   }
   // Close to, but not on, the axis: an ordinary (unreachable) solution.
-  const Eigen::Vector3d near_axis = X_DJ * Eigen::Vector3d(70.0, 1e-6, 1e-6);
+  const Eigen::Vector3d near_axis = X_CJ * Eigen::Vector3d(70.0, 1e-6, 1e-6);
   ik = model.Inverse(near_axis);
   EXPECT_EQ(ik.status, IkStatus::kUnreachable);
   EXPECT_TRUE(CompareMatrices(model.Forward(ik.q), near_axis, 1e-9));
@@ -283,8 +283,8 @@ TEST(Handheld2R1P, OptionsValidateNamesTheField) {
     }
   };
   Handheld2R1POptions o;
-  o.X_DJ = geometry::RigidTransform(2.0 * Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
-  expect_error(o, "X_DJ");
+  o.X_CJ = geometry::RigidTransform(2.0 * Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  expect_error(o, "X_CJ");
   o = {};
   o.shaft_length_mm = 0.0;
   expect_error(o, "shaft_length_mm = 0");
@@ -318,7 +318,7 @@ TEST(Handheld2R1P, QueriesNoAlloc) {
   std::uniform_real_distribution<double> u(-100.0, 100.0);
   std::vector<Eigen::Vector3d> targets;
   for (int i = 0; i < 1000; ++i) targets.emplace_back(u(rng), u(rng), u(rng));
-  targets.push_back(handheld.options().X_DJ.translation());  // singular
+  targets.push_back(handheld.options().X_CJ.translation());  // singular
   double sink = 0.0;
   atc::testing::AllocationCounter counter;
   for (const auto& p : targets) {

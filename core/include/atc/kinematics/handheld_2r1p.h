@@ -5,12 +5,12 @@
 /// translational joint along the shaft. The burr centre sits on the shaft at
 /// distance L0 + d from the pivot.
 ///
-/// Joint frame J (fixed to the handle, pose X_DJ in D): origin at the pivot,
+/// Joint frame J (fixed to the handle, pose X_CJ in C): origin at the pivot,
 /// x = axis of the first rotation q1, y = axis of the second rotation q2 at
 /// q1 = 0, z = shaft direction at q1 = q2 = 0. With q = (q1, q2, d):
 ///
 ///   u(q1, q2) = Rx(q1) * Ry(q2) * z = (sin q2, -sin q1 cos q2, cos q1 cos q2)
-///   p_JT_J    = (L0 + d) * u,    p_CT_C = X_DJ * p_JT_J.
+///   p_JT_J    = (L0 + d) * u,    p_CT_C = X_CJ * p_JT_J.
 ///
 /// In words, (L0 + d, q1, q2) are spherical coordinates about the pole x_J:
 /// q2 is the latitude (angle out of the y-z plane) and q1 the longitude (angle
@@ -36,8 +36,8 @@ namespace atc::kinematics {
 /// Parameters of Handheld2R1P. Defaults give a working volume close to the
 /// 25 mm cube of the table-top prototype (about +-12.5 mm in every direction).
 struct Handheld2R1POptions {
-  /// Pose of the joint frame J in D (origin at the pivot, see the file comment).
-  geometry::RigidTransform X_DJ{};
+  /// Pose of the joint frame J in C (origin at the pivot, see the file comment).
+  geometry::RigidTransform X_CJ{};
   /// Pivot to burr centre at d = 0, mm.
   double shaft_length_mm{60.0};
   /// Limits of q1 (rotation about x_J), rad; within (-pi/2, pi/2).
