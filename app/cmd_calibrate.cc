@@ -15,7 +15,9 @@
 //             of the device marker pose X_WD (unit quaternion w-first, position
 //             in mm) while the burr centre rests in a fixed divot.
 //   register: header x_A_mm,y_A_mm,z_A_mm,x_C_mm,y_C_mm,z_C_mm; one row per
-//             point, measured by the tracker (A) and known from the stage (C).
+//             point, measured by the tracker in the device-marker frame (D, the
+//             paper's A; the column names keep the paper's letter) and known
+//             from the stage (C).
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -132,8 +134,8 @@ void RunPivot(const PivotArgs& args) {
   }
   std::printf("pivot %s: %zu poses, rotation spread %.1f deg\n", args.record.c_str(), poses.size(),
               r.rotation_spread_deg);
-  std::printf("  r_A (burr centre in the device marker) [%.4f %.4f %.4f] mm\n", r.p_DT_D.x(),
-              r.p_DT_D.y(), r.p_DT_D.z());
+  std::printf("  p_DH_D (home burr centre in the device marker, r_A) [%.4f %.4f %.4f] mm\n",
+              r.p_DT_D.x(), r.p_DT_D.y(), r.p_DT_D.z());
   std::printf("  pivot point in the camera [%.4f %.4f %.4f] mm\n", r.p_WP_W.x(), r.p_WP_W.y(),
               r.p_WP_W.z());
   std::printf("  residuals rms %.4f mm, max %.4f mm\n", r.rms_mm, r.max_residual_mm);
@@ -142,7 +144,7 @@ void RunPivot(const PivotArgs& args) {
                                << args.max_rms_mm
                                << ": the burr slipped in the divot or a marker was misread "
                                   "(nothing written)");
-  data.r_A_mm = r.p_DT_D;
+  data.p_DH_D = r.p_DT_D;
   data.pivot_rms_mm = r.rms_mm;
   Save(args.target, data);
 }
@@ -154,22 +156,22 @@ void RunRegister(const RegisterArgs& args) {
   const NumericTable table = ReadNumericTable(args.record, o);
   std::size_t col[6];
   for (std::size_t i = 0; i < 6; ++i) col[i] = *table.FindColumn(o.required_columns[i]);
-  std::vector<Eigen::Vector3d> p_A, p_C;
+  std::vector<Eigen::Vector3d> p_D, p_C;
   for (std::size_t r = 0; r < table.rows(); ++r) {
-    p_A.emplace_back(table.at(r, col[0]), table.at(r, col[1]), table.at(r, col[2]));
+    p_D.emplace_back(table.at(r, col[0]), table.at(r, col[1]), table.at(r, col[2]));
     p_C.emplace_back(table.at(r, col[3]), table.at(r, col[4]), table.at(r, col[5]));
   }
   calibration::RegistrationResult r;
   try {
-    r = calibration::RegisterPointPairs(p_A, p_C, args.options);
+    r = calibration::RegisterPointPairs(p_D, p_C, args.options);
   } catch (const atc::Error& e) {
     throw Error(args.record + ": registration refused: " + e.what());
   }
-  const Eigen::Matrix3d& R = r.X_CA.rotation();
-  const Eigen::Vector3d& t = r.X_CA.translation();
-  std::printf("register %s: %zu point pairs\n", args.record.c_str(), p_A.size());
+  const Eigen::Matrix3d& R = r.X_CD.rotation();
+  const Eigen::Vector3d& t = r.X_CD.translation();
+  std::printf("register %s: %zu point pairs\n", args.record.c_str(), p_D.size());
   for (int i = 0; i < 3; ++i) {
-    std::printf("  X_CA [%9.6f %9.6f %9.6f | %10.4f mm]\n", R(i, 0), R(i, 1), R(i, 2), t[i]);
+    std::printf("  X_CD [%9.6f %9.6f %9.6f | %10.4f mm]\n", R(i, 0), R(i, 1), R(i, 2), t[i]);
   }
   std::printf("  residuals rms %.4f mm, max %.4f mm: %s\n", r.rms_mm, r.max_residual_mm,
               Residuals(r.residuals_mm).c_str());
@@ -177,7 +179,7 @@ void RunRegister(const RegisterArgs& args) {
                    args.record << ": registration residual rms " << r.rms_mm
                                << " mm > --max-rms-mm " << args.max_rms_mm
                                << ": a point pair is mismatched or mis-measured (nothing written)");
-  data.X_CA = r.X_CA;
+  data.X_CD = r.X_CD;
   data.registration_rms_mm = r.rms_mm;
   Save(args.target, data);
 }
@@ -210,7 +212,8 @@ void Setup(CLI::App& root) {
 
   auto pivot = std::make_shared<PivotArgs>();
   CLI::App* p = cmd->add_subcommand(
-      "pivot", "Pivot calibration: r_A from device-marker poses (t_s,qw,qx,qy,qz,x_mm,y_mm,z_mm)");
+      "pivot",
+      "Pivot calibration: p_DH_D (r_A) from device-marker poses (t_s,qw,qx,qy,qz,x_mm,y_mm,z_mm)");
   p->add_option("record", pivot->record, "Recorded poses X_WD (CSV)")
       ->required()
       ->check(CLI::ExistingFile);
@@ -226,7 +229,8 @@ void Setup(CLI::App& root) {
 
   auto reg = std::make_shared<RegisterArgs>();
   CLI::App* r = cmd->add_subcommand(
-      "register", "Registration X_CA from point pairs (x_A_mm,y_A_mm,z_A_mm,x_C_mm,y_C_mm,z_C_mm)");
+      "register",
+      "Registration X_CD (F_CA) from point pairs (x_A_mm,y_A_mm,z_A_mm,x_C_mm,y_C_mm,z_C_mm)");
   r->add_option("record", reg->record, "Point pairs (CSV)")->required()->check(CLI::ExistingFile);
   AddTarget(r, &reg->target);
   r->add_option("--min-line-deviation-mm", reg->options.min_line_deviation_mm,

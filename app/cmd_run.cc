@@ -156,8 +156,8 @@ void Run(const RunArgs& args) {
                            << cal_path.string() << " has burr_radius_mm = " << cal.burr_radius_mm
                            << ": remove radius_mm (the calibration's is used) or make them "
                               "agree within 1 um");
-    calibration.X_CD = cal.X_CA;
-    calibration.p_DH_D = cal.r_A_mm;
+    calibration.X_CD = cal.X_CD;
+    calibration.p_DH_D = cal.p_DH_D;
     radius = cal.burr_radius_mm;
     homing_record = {cal, cal_path.string()};
   }

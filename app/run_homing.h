@@ -1,7 +1,7 @@
 #pragma once
 /// @file
 /// Homing of the stage by `atc run`, before the pipeline's first setpoint
-/// (paper Sec. 2.7, step 1). The calibration (X_CA, r_A) was measured in the
+/// (paper Sec. 2.7, step 1). The calibration (X_CD, p_DH_D) was measured in the
 /// joint coordinates of a homed stage, so a run uses it only on a stage whose
 /// negative limit switches are found where the calibration's
 /// `homing_offsets_mm` records them:

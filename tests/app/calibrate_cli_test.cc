@@ -79,20 +79,20 @@ std::string PivotRecord(int n, double max_tilt_deg, double noise_mm, bool one_ax
   return csv;
 }
 
-geometry::RigidTransform TrueX_CA() {
+geometry::RigidTransform TrueX_CD() {
   return geometry::RigidTransform(
       Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, -0.2, 0.9).normalized()).toRotationMatrix(),
       Eigen::Vector3d(150.0, -40.0, 700.0));
 }
 
-// Point pairs: stage points p_C, tracker points p_A = X_CA^-1 p_C + noise.
+// Point pairs: stage points p_C, tracker points p_D = X_CD^-1 p_C + noise.
 std::string RegisterRecord(const std::vector<Eigen::Vector3d>& p_C, double noise_mm) {
   std::mt19937 rng(11);
   std::normal_distribution<double> noise(0.0, noise_mm);
-  const geometry::RigidTransform X_AC = TrueX_CA().inverse();
+  const geometry::RigidTransform X_DC = TrueX_CD().inverse();
   std::string csv = "x_A_mm,y_A_mm,z_A_mm,x_C_mm,y_C_mm,z_C_mm\n";
   for (const Eigen::Vector3d& c : p_C) {
-    const Eigen::Vector3d a = X_AC * c + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    const Eigen::Vector3d a = X_DC * c + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
     char row[256];
     std::snprintf(row, sizeof(row), "%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n", a.x(), a.y(), a.z(), c.x(),
                   c.y(), c.z());
@@ -119,12 +119,12 @@ TEST_F(CalibrateCli, PivotRecoversTheTipFromNoisyPoses) {
   const auto cal = calibration::ReadCalibrationFile(P("cal.json"));
   // 60 poses with 0.05 mm noise: the tip within a few noise sigmas / sqrt(N) x
   // the conditioning of the 30 deg spread.
-  EXPECT_LT((cal.r_A_mm - kTip_D).norm(), 0.1) << cal.r_A_mm.transpose();
+  EXPECT_LT((cal.p_DH_D - kTip_D).norm(), 0.1) << cal.p_DH_D.transpose();
   // Residual distance of 3D noise: about sqrt(3) sigma (less the fitted dofs).
   EXPECT_GT(cal.pivot_rms_mm, 0.6 * std::sqrt(3.0) * kNoise);
   EXPECT_LT(cal.pivot_rms_mm, 1.2 * std::sqrt(3.0) * kNoise);
   // Untouched parts keep their defaults.
-  EXPECT_TRUE(cal.X_CA.rotation().isIdentity(0.0));
+  EXPECT_TRUE(cal.X_CD.rotation().isIdentity(0.0));
   EXPECT_EQ(cal.registration_rms_mm, 0.0);
 }
 
@@ -178,15 +178,15 @@ TEST_F(CalibrateCli, RegisterRecoversX_CAAndRefusesCollinearPoints) {
   const auto r = Run("calibrate register " + P("pairs.csv") + " --out " + P("cal.json"));
   ASSERT_EQ(r.code, 0) << r.err;
   const auto cal = calibration::ReadCalibrationFile(P("cal.json"));
-  const geometry::RigidTransform truth = TrueX_CA();
+  const geometry::RigidTransform truth = TrueX_CD();
   const double angle =
-      Eigen::AngleAxisd(cal.X_CA.rotation() * truth.rotation().transpose()).angle();
+      Eigen::AngleAxisd(cal.X_CD.rotation() * truth.rotation().transpose()).angle();
   EXPECT_LT(angle, 5e-3);
   // Points on the 20 mm cube: the fitted map errs by at most a few noise
   // sigmas at the cube, where the translation is checked.
   for (const Eigen::Vector3d& c : CubePoints()) {
     const Eigen::Vector3d a = truth.inverse() * c;
-    EXPECT_LT((cal.X_CA * a - c).norm(), 5 * kNoise);
+    EXPECT_LT((cal.X_CD * a - c).norm(), 5 * kNoise);
   }
   EXPECT_GT(cal.registration_rms_mm, 0.3 * std::sqrt(3.0) * kNoise);
   EXPECT_LT(cal.registration_rms_mm, 1.2 * std::sqrt(3.0) * kNoise);
@@ -213,9 +213,9 @@ TEST_F(CalibrateCli, EachStepUpdatesOnlyItsFields) {
   ASSERT_EQ(Run("calibrate register " + P("pairs.csv") + " --calibration " + P("cal.json")).code,
             0);
   const auto after_register = calibration::ReadCalibrationFile(P("cal.json"));
-  EXPECT_EQ(after_register.r_A_mm, after_pivot.r_A_mm);
+  EXPECT_EQ(after_register.p_DH_D, after_pivot.p_DH_D);
   EXPECT_EQ(after_register.pivot_rms_mm, after_pivot.pivot_rms_mm);
-  EXPECT_FALSE(after_register.X_CA.rotation().isIdentity(1e-3));
+  EXPECT_FALSE(after_register.X_CD.rotation().isIdentity(1e-3));
   ASSERT_EQ(Run("calibrate burr --radius-mm 3.25 --calibration " + P("cal.json")).code, 0);
   ASSERT_EQ(Run("calibrate homing --offsets-mm -14,-13.5,-14.25 --calibration " + P("cal.json") +
                 " --out " + P("cal2.json"))
@@ -224,8 +224,8 @@ TEST_F(CalibrateCli, EachStepUpdatesOnlyItsFields) {
   const auto after_burr = calibration::ReadCalibrationFile(P("cal.json"));
   const auto cal2 = calibration::ReadCalibrationFile(P("cal2.json"));
   EXPECT_EQ(after_burr.burr_radius_mm, 3.25);
-  EXPECT_EQ(after_burr.r_A_mm, after_pivot.r_A_mm);
-  EXPECT_EQ(after_burr.X_CA.rotation(), after_register.X_CA.rotation());
+  EXPECT_EQ(after_burr.p_DH_D, after_pivot.p_DH_D);
+  EXPECT_EQ(after_burr.X_CD.rotation(), after_register.X_CD.rotation());
   EXPECT_EQ(after_burr.homing_offsets_mm, Eigen::Vector3d::Zero());  // --out left it alone
   EXPECT_EQ(cal2.homing_offsets_mm, Eigen::Vector3d(-14.0, -13.5, -14.25));
   EXPECT_EQ(cal2.burr_radius_mm, 3.25);
@@ -297,15 +297,15 @@ TEST_F(CalibrateCli, ShippedCalibrationIsMadeFromTheShippedRecords) {
   ASSERT_EQ(Run("calibrate homing --offsets-mm -14,-14,-14 --calibration " + cal).code, 0);
   const auto made = calibration::ReadCalibrationFile(cal);
   const auto shipped = calibration::ReadCalibrationFile("datasets/hw/calibration/cal.json");
-  EXPECT_EQ(made.X_CA.rotation(), shipped.X_CA.rotation());
-  EXPECT_EQ(made.X_CA.translation(), shipped.X_CA.translation());
+  EXPECT_EQ(made.X_CD.rotation(), shipped.X_CD.rotation());
+  EXPECT_EQ(made.X_CD.translation(), shipped.X_CD.translation());
   EXPECT_EQ(made.registration_rms_mm, shipped.registration_rms_mm);
-  EXPECT_EQ(made.r_A_mm, shipped.r_A_mm);
+  EXPECT_EQ(made.p_DH_D, shipped.p_DH_D);
   EXPECT_EQ(made.pivot_rms_mm, shipped.pivot_rms_mm);
   EXPECT_EQ(made.burr_radius_mm, shipped.burr_radius_mm);
   EXPECT_EQ(made.homing_offsets_mm, shipped.homing_offsets_mm);
   // And close to the generator's ground truth (make_example.py).
-  EXPECT_LT((shipped.r_A_mm - Eigen::Vector3d(8.0, -25.0, 152.0)).norm(), 0.1);
+  EXPECT_LT((shipped.p_DH_D - Eigen::Vector3d(8.0, -25.0, 152.0)).norm(), 0.1);
 }
 
 }  // namespace

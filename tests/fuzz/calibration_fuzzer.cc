@@ -27,9 +27,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::abort();
   }
   const CalibrationData again = atc::calibration::CalibrationFromJson(text, "saved.json");
-  FUZZ_CHECK(again.X_CA.rotation() == d.X_CA.rotation());
-  FUZZ_CHECK(again.X_CA.translation() == d.X_CA.translation());
-  FUZZ_CHECK(again.r_A_mm == d.r_A_mm && again.homing_offsets_mm == d.homing_offsets_mm);
+  FUZZ_CHECK(again.X_CD.rotation() == d.X_CD.rotation());
+  FUZZ_CHECK(again.X_CD.translation() == d.X_CD.translation());
+  FUZZ_CHECK(again.p_DH_D == d.p_DH_D && again.homing_offsets_mm == d.homing_offsets_mm);
   FUZZ_CHECK(again.registration_rms_mm == d.registration_rms_mm);
   FUZZ_CHECK(again.pivot_rms_mm == d.pivot_rms_mm && again.burr_radius_mm == d.burr_radius_mm);
   FUZZ_CHECK(again.created == d.created);

@@ -17,7 +17,7 @@ namespace {
 
 constexpr std::string_view kFormat = "atc-calibration";
 constexpr int kVersion = 1;
-/// Bound on coordinates (translation of X_CA, homing offsets), mm.
+/// Bound on coordinates (translation of X_CD, homing offsets), mm.
 constexpr double kMaxCoordinateMm = 10000.0;
 /// Orthonormality accepted on load. Beyond kExactRotationTolerance (values
 /// rounded by hand) the rotation is projected onto the nearest rotation, so
@@ -66,20 +66,20 @@ class Checker {
     }
   }
 
-  void HomeDistance(const Eigen::Vector3d& r_A_mm) const {
-    if (!r_A_mm.allFinite() || !(r_A_mm.norm() <= kMaxHomeDistanceMm)) {
+  void HomeDistance(const Eigen::Vector3d& p_DH_D) const {
+    if (!p_DH_D.allFinite() || !(p_DH_D.norm() <= kMaxHomeDistanceMm)) {
       std::ostringstream os;
-      os << "has length " << r_A_mm.norm() << " mm, expected a length in [0, " << kMaxHomeDistanceMm
+      os << "has length " << p_DH_D.norm() << " mm, expected a length in [0, " << kMaxHomeDistanceMm
          << "]";
       Fail("r_A_mm", os.str());
     }
   }
 
   void All(const CalibrationData& d) const {
-    Rotation("X_CA.rotation", d.X_CA.rotation());
-    Vector("X_CA.translation_mm", d.X_CA.translation(), kMaxCoordinateMm);
+    Rotation("X_CA.rotation", d.X_CD.rotation());
+    Vector("X_CA.translation_mm", d.X_CD.translation(), kMaxCoordinateMm);
     Range("registration_rms_mm", d.registration_rms_mm, kRmsRange);
-    HomeDistance(d.r_A_mm);
+    HomeDistance(d.p_DH_D);
     Range("pivot_rms_mm", d.pivot_rms_mm, kRmsRange);
     Range("burr_radius_mm", d.burr_radius_mm, kBurrRadiusRange);
     Vector("homing_offsets_mm", d.homing_offsets_mm, kMaxCoordinateMm);
@@ -144,11 +144,11 @@ std::string ToJson(const CalibrationData& data, const std::string& source_name) 
   root["version"] = kVersion;
   root["created"] = data.created;
   nlohmann::ordered_json rotation = nlohmann::ordered_json::array();
-  for (int r = 0; r < 3; ++r) rotation.push_back(VectorJson(data.X_CA.rotation().row(r)));
+  for (int r = 0; r < 3; ++r) rotation.push_back(VectorJson(data.X_CD.rotation().row(r)));
   root["X_CA"]["rotation"] = std::move(rotation);
-  root["X_CA"]["translation_mm"] = VectorJson(data.X_CA.translation());
+  root["X_CA"]["translation_mm"] = VectorJson(data.X_CD.translation());
   root["registration_rms_mm"] = data.registration_rms_mm;
-  root["r_A_mm"] = VectorJson(data.r_A_mm);
+  root["r_A_mm"] = VectorJson(data.p_DH_D);
   root["pivot_rms_mm"] = data.pivot_rms_mm;
   root["burr_radius_mm"] = data.burr_radius_mm;
   root["homing_offsets_mm"] = VectorJson(data.homing_offsets_mm);
@@ -182,10 +182,10 @@ CalibrationData CalibrationFromJson(std::string_view text, const std::string& so
   check.Rotation("X_CA.rotation", R);
   const Eigen::Vector3d t = Vector3(x_ca, "translation_mm", kMaxCoordinateMm);
   const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  d.X_CA = geometry::RigidTransform(orth <= kExactRotationTolerance ? R : NearestRotation(R), t);
+  d.X_CD = geometry::RigidTransform(orth <= kExactRotationTolerance ? R : NearestRotation(R), t);
   d.registration_rms_mm = f.Number("registration_rms_mm", kRmsRange);
-  d.r_A_mm = Vector3(f, "r_A_mm", kMaxHomeDistanceMm);
-  check.HomeDistance(d.r_A_mm);
+  d.p_DH_D = Vector3(f, "r_A_mm", kMaxHomeDistanceMm);
+  check.HomeDistance(d.p_DH_D);
   d.pivot_rms_mm = f.Number("pivot_rms_mm", kRmsRange);
   d.burr_radius_mm = f.Number("burr_radius_mm", kBurrRadiusRange);
   d.homing_offsets_mm = Vector3(f, "homing_offsets_mm", kMaxCoordinateMm);

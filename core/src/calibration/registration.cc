@@ -58,48 +58,48 @@ void RegistrationOptions::Validate() const {
                                                                    << " must be finite and > 0");
 }
 
-RegistrationResult RegisterPointPairs(const std::vector<Eigen::Vector3d>& p_A,
+RegistrationResult RegisterPointPairs(const std::vector<Eigen::Vector3d>& p_D,
                                       const std::vector<Eigen::Vector3d>& p_C,
                                       const RegistrationOptions& options) {
   options.Validate();
-  ATC_THROW_UNLESS(p_A.size() == p_C.size(), "registration: " << p_A.size() << " points in p_A but "
+  ATC_THROW_UNLESS(p_D.size() == p_C.size(), "registration: " << p_D.size() << " points in p_D but "
                                                               << p_C.size() << " in p_C");
-  ATC_THROW_UNLESS(p_A.size() >= 3,
-                   "registration: " << p_A.size() << " point pairs, at least 3 are needed");
-  CheckPointSet(p_A, "p_A", options);
+  ATC_THROW_UNLESS(p_D.size() >= 3,
+                   "registration: " << p_D.size() << " point pairs, at least 3 are needed");
+  CheckPointSet(p_D, "p_D", options);
   CheckPointSet(p_C, "p_C", options);
 
-  const double n = static_cast<double>(p_A.size());
-  Eigen::Vector3d mean_A = Eigen::Vector3d::Zero();
+  const double n = static_cast<double>(p_D.size());
+  Eigen::Vector3d mean_D = Eigen::Vector3d::Zero();
   Eigen::Vector3d mean_C = Eigen::Vector3d::Zero();
-  for (std::size_t i = 0; i < p_A.size(); ++i) {
-    mean_A += p_A[i];
+  for (std::size_t i = 0; i < p_D.size(); ++i) {
+    mean_D += p_D[i];
     mean_C += p_C[i];
   }
-  mean_A /= n;
+  mean_D /= n;
   mean_C /= n;
   // Cross-covariance H = sum a c^T of the centred points; R = V D U^T with
   // H = U S V^T maximises trace(R H).
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-  for (std::size_t i = 0; i < p_A.size(); ++i) {
-    H += (p_A[i] - mean_A) * (p_C[i] - mean_C).transpose();
+  for (std::size_t i = 0; i < p_D.size(); ++i) {
+    H += (p_D[i] - mean_D) * (p_C[i] - mean_C).transpose();
   }
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Matrix3d& U = svd.matrixU();
   const Eigen::Matrix3d& V = svd.matrixV();
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d flip = Eigen::Matrix3d::Identity();
   // A reflection fits better only for bad data; the best proper rotation flips
   // the direction of the smallest singular value (Umeyama 1991).
-  if ((V * U.transpose()).determinant() < 0.0) D(2, 2) = -1.0;
-  const Eigen::Matrix3d R_CA = V * D * U.transpose();
-  const Eigen::Vector3d p_CA_C = mean_C - R_CA * mean_A;
+  if ((V * U.transpose()).determinant() < 0.0) flip(2, 2) = -1.0;
+  const Eigen::Matrix3d R_CD = V * flip * U.transpose();
+  const Eigen::Vector3d p_CD_C = mean_C - R_CD * mean_D;
 
   RegistrationResult result;
-  result.X_CA = geometry::RigidTransform(R_CA, p_CA_C);
-  result.residuals_mm.reserve(p_A.size());
+  result.X_CD = geometry::RigidTransform(R_CD, p_CD_C);
+  result.residuals_mm.reserve(p_D.size());
   double sum_sq = 0.0;
-  for (std::size_t i = 0; i < p_A.size(); ++i) {
-    const double e = (result.X_CA * p_A[i] - p_C[i]).norm();
+  for (std::size_t i = 0; i < p_D.size(); ++i) {
+    const double e = (result.X_CD * p_D[i] - p_C[i]).norm();
     result.residuals_mm.push_back(e);
     sum_sq += e * e;
     result.max_residual_mm = std::max(result.max_residual_mm, e);

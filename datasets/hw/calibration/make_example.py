@@ -6,11 +6,13 @@ Writes synthetic tracker records from a known ground truth plus noise
 `atc calibrate` commands, as a user would with real records:
 
   pivot.csv     device-marker poses X_WD (t_s,qw,qx,qy,qz,x_mm,y_mm,z_mm) while
-                the burr centre rests in a divot: truth r_A = TIP_D, 60 poses
-                tilted up to 30 deg about random axes, 0.05 mm noise per axis.
+                the burr centre rests in a divot: truth p_DH_D (key r_A_mm) =
+                TIP_D, 60 poses tilted up to 30 deg about random axes, 0.05 mm
+                noise per axis.
   register.csv  point pairs (x_A_mm,y_A_mm,z_A_mm,x_C_mm,y_C_mm,z_C_mm): the 8
                 corners and the centre of a 20 mm cube in stage coordinates C,
-                measured by the tracker (A) with 0.03 mm noise per axis.
+                measured by the tracker in the device-marker frame D (the paper's
+                A, as in the column names) with 0.03 mm noise per axis.
 
 Usage (from the repository root, after building atc):
   python3 datasets/hw/calibration/make_example.py build/release/app/atc
@@ -24,8 +26,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 TIP_D = (8.0, -25.0, 152.0)          # burr centre in the device marker, mm
 PIVOT_W = (40.0, -20.0, 1100.0)      # divot in the camera frame, mm
-X_CA_AXIS, X_CA_ANGLE_DEG = (0.2, 0.3, 0.93), 35.0
-X_CA_T = (-120.0, 45.0, -980.0)      # mm
+X_CD_AXIS, X_CD_ANGLE_DEG = (0.2, 0.3, 0.93), 35.0
+X_CD_T = (-120.0, 45.0, -980.0)      # mm
 BURR_RADIUS_MM = "2.5"
 HOMING_OFFSETS_MM = "-14,-14,-14"    # the simulated stage's limit switches
 
@@ -67,13 +69,13 @@ def main():
                     f"{p[0]:.4f},{p[1]:.4f},{p[2]:.4f}")
     (HERE / "pivot.csv").write_text("\n".join(rows) + "\n")
 
-    q_ca = quat_axis_angle(X_CA_AXIS, math.radians(X_CA_ANGLE_DEG))
-    q_ac = (q_ca[0], -q_ca[1], -q_ca[2], -q_ca[3])
+    q_cd = quat_axis_angle(X_CD_AXIS, math.radians(X_CD_ANGLE_DEG))
+    q_dc = (q_cd[0], -q_cd[1], -q_cd[2], -q_cd[3])
     rows = ["x_A_mm,y_A_mm,z_A_mm,x_C_mm,y_C_mm,z_C_mm"]
     corners = [(sx * 10.0, sy * 10.0, sz * 10.0) for sx in (-1, 1) for sy in (-1, 1)
                for sz in (-1, 1)] + [(0.0, 0.0, 0.0)]
     for c in corners:
-        a = rotate(q_ac, tuple(c[k] - X_CA_T[k] for k in range(3)))
+        a = rotate(q_dc, tuple(c[k] - X_CD_T[k] for k in range(3)))
         a = [a[k] + rng.gauss(0, 0.03) for k in range(3)]
         rows.append(f"{a[0]:.4f},{a[1]:.4f},{a[2]:.4f},{c[0]:.4f},{c[1]:.4f},{c[2]:.4f}")
     (HERE / "register.csv").write_text("\n".join(rows) + "\n")

@@ -60,11 +60,11 @@ FiducialRegistration RegisterFiducials(const std::vector<Eigen::Vector3d>& p_K,
   try {
     r = calibration::RegisterPointPairs(p_S, p_K, options);
   } catch (const Error& e) {
-    // p_A is the cloud's file, p_C the plan's.
-    throw Error("fiducials " + nominal_name + " (p_C) and " + cloud_name + " (p_A): " + e.what());
+    // p_D is the cloud's file, p_C the plan's.
+    throw Error("fiducials " + nominal_name + " (p_C) and " + cloud_name + " (p_D): " + e.what());
   }
   FiducialRegistration out;
-  out.X_KS = r.X_CA;
+  out.X_KS = r.X_CD;
   out.fre_mm = r.rms_mm;
   out.max_residual_mm = r.max_residual_mm;
   out.residuals_mm = r.residuals_mm;

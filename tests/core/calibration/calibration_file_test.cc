@@ -25,9 +25,9 @@ CalibrationData Sample() {
   CalibrationData d;
   const Eigen::Matrix3d R =
       Eigen::AngleAxisd(2.1, Eigen::Vector3d(0.3, -0.8, 0.5).normalized()).toRotationMatrix();
-  d.X_CA = geometry::RigidTransform(R, Eigen::Vector3d(-412.25, 87.5, 1730.125));
+  d.X_CD = geometry::RigidTransform(R, Eigen::Vector3d(-412.25, 87.5, 1730.125));
   d.registration_rms_mm = 0.137;
-  d.r_A_mm = Eigen::Vector3d(3.25, -4.5, 151.75);
+  d.p_DH_D = Eigen::Vector3d(3.25, -4.5, 151.75);
   d.pivot_rms_mm = 0.21;
   d.burr_radius_mm = 2.5;
   d.homing_offsets_mm = Eigen::Vector3d(-3.0, 7.25, 12.0);
@@ -69,10 +69,10 @@ TEST(CalibrationFile, RoundTripThroughAnAtomicWrite) {
   const CalibrationData d = Sample();
   WriteCalibrationFile(path, d);
   const CalibrationData back = ReadCalibrationFile(path);
-  EXPECT_TRUE(CompareMatrices(back.X_CA.rotation(), d.X_CA.rotation(), 1e-15));
-  EXPECT_TRUE(CompareMatrices(back.X_CA.translation(), d.X_CA.translation(), 0.0));
+  EXPECT_TRUE(CompareMatrices(back.X_CD.rotation(), d.X_CD.rotation(), 1e-15));
+  EXPECT_TRUE(CompareMatrices(back.X_CD.translation(), d.X_CD.translation(), 0.0));
   EXPECT_EQ(back.registration_rms_mm, d.registration_rms_mm);
-  EXPECT_TRUE(CompareMatrices(back.r_A_mm, d.r_A_mm, 0.0));
+  EXPECT_TRUE(CompareMatrices(back.p_DH_D, d.p_DH_D, 0.0));
   EXPECT_EQ(back.pivot_rms_mm, d.pivot_rms_mm);
   EXPECT_EQ(back.burr_radius_mm, d.burr_radius_mm);
   EXPECT_TRUE(CompareMatrices(back.homing_offsets_mm, d.homing_offsets_mm, 0.0));
@@ -95,8 +95,8 @@ TEST(CalibrationFile, RoundedRotationIsAcceptedAndMadeExact) {
   const std::string text = Mutated(
       "X_CA.rotation", "[[0.70710678, -0.70710678, 0], [0.70710678, 0.70710678, 0], [0, 0, 1]]");
   const CalibrationData d = CalibrationFromJson(text, "cal.json");
-  EXPECT_TRUE(d.X_CA.IsRigid(1e-14));
-  EXPECT_NEAR(d.X_CA.rotation()(0, 1), -std::sqrt(0.5), 1e-8);
+  EXPECT_TRUE(d.X_CD.IsRigid(1e-14));
+  EXPECT_NEAR(d.X_CD.rotation()(0, 1), -std::sqrt(0.5), 1e-8);
 }
 
 TEST(CalibrationFile, EveryMissingFieldIsNamed) {
@@ -211,7 +211,7 @@ TEST(CalibrationFile, InvalidDataIsNeverWritten) {
   d.created.clear();
   EXPECT_THROW(CalibrationToJson(d), Error);
   d = Sample();
-  d.X_CA = geometry::RigidTransform(2.0 * Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
+  d.X_CD = geometry::RigidTransform(2.0 * Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
   EXPECT_THAT(
       [&] {
         try {

@@ -45,15 +45,15 @@ std::string ErrorOf(const std::vector<Eigen::Vector3d>& a, const std::vector<Eig
 TEST(Registration, ExactWithoutNoise) {
   auto rng = atc::testing::MakeRng(51);
   for (int trial = 0; trial < 50; ++trial) {
-    const geometry::RigidTransform X_CA = RandomPose(rng);
+    const geometry::RigidTransform X_CD = RandomPose(rng);
     const int n = 3 + trial % 10;
-    const std::vector<Eigen::Vector3d> p_A = RandomPoints(n, rng);
+    const std::vector<Eigen::Vector3d> p_D = RandomPoints(n, rng);
     std::vector<Eigen::Vector3d> p_C;
-    for (const auto& p : p_A) p_C.push_back(X_CA * p);
-    const RegistrationResult r = RegisterPointPairs(p_A, p_C);
-    ASSERT_TRUE(CompareMatrices(r.X_CA.rotation(), X_CA.rotation(), 1e-9));
-    ASSERT_TRUE(CompareMatrices(r.X_CA.translation(), X_CA.translation(), 1e-9));
-    ASSERT_NEAR(r.X_CA.rotation().determinant(), 1.0, 1e-12);
+    for (const auto& p : p_D) p_C.push_back(X_CD * p);
+    const RegistrationResult r = RegisterPointPairs(p_D, p_C);
+    ASSERT_TRUE(CompareMatrices(r.X_CD.rotation(), X_CD.rotation(), 1e-9));
+    ASSERT_TRUE(CompareMatrices(r.X_CD.translation(), X_CD.translation(), 1e-9));
+    ASSERT_NEAR(r.X_CD.rotation().determinant(), 1.0, 1e-12);
     ASSERT_LT(r.rms_mm, 1e-9);
     ASSERT_EQ(r.residuals_mm.size(), static_cast<std::size_t>(n));
     ASSERT_LT(r.max_residual_mm, 1e-9);
@@ -62,13 +62,13 @@ TEST(Registration, ExactWithoutNoise) {
 
 TEST(Registration, CoplanarPointsAreEnough) {
   auto rng = atc::testing::MakeRng(52);
-  const geometry::RigidTransform X_CA = RandomPose(rng);
-  const std::vector<Eigen::Vector3d> p_A = {
+  const geometry::RigidTransform X_CD = RandomPose(rng);
+  const std::vector<Eigen::Vector3d> p_D = {
       {0, 0, 0}, {20, 0, 0}, {0, 20, 0}, {20, 20, 0}, {10, 5, 0}};
   std::vector<Eigen::Vector3d> p_C;
-  for (const auto& p : p_A) p_C.push_back(X_CA * p);
-  const RegistrationResult r = RegisterPointPairs(p_A, p_C);
-  EXPECT_TRUE(CompareMatrices(r.X_CA.matrix(), X_CA.matrix(), 1e-9));
+  for (const auto& p : p_D) p_C.push_back(X_CD * p);
+  const RegistrationResult r = RegisterPointPairs(p_D, p_C);
+  EXPECT_TRUE(CompareMatrices(r.X_CD.matrix(), X_CD.matrix(), 1e-9));
 }
 
 TEST(Registration, NoisyPairsGiveTheExpectedAccuracy) {
@@ -78,20 +78,20 @@ TEST(Registration, NoisyPairsGiveTheExpectedAccuracy) {
   const int trials = 40;
   const int n = 60;
   for (int trial = 0; trial < trials; ++trial) {
-    const geometry::RigidTransform X_CA = RandomPose(rng);
-    const std::vector<Eigen::Vector3d> p_A = RandomPoints(n, rng);
+    const geometry::RigidTransform X_CD = RandomPose(rng);
+    const std::vector<Eigen::Vector3d> p_D = RandomPoints(n, rng);
     std::vector<Eigen::Vector3d> p_A_noisy;
     std::vector<Eigen::Vector3d> p_C;
-    for (const auto& p : p_A) {
-      p_C.push_back(X_CA * p);
+    for (const auto& p : p_D) {
+      p_C.push_back(X_CD * p);
       p_A_noisy.push_back(p + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
     }
     const RegistrationResult r = RegisterPointPairs(p_A_noisy, p_C);
     // Rotation error ~ sigma / (sqrt(n) * spread ~ 7 mm) ~ 0.003 rad.
-    ASSERT_LT(RotationAngle(r.X_CA.rotation().transpose() * X_CA.rotation()), 0.015);
+    ASSERT_LT(RotationAngle(r.X_CD.rotation().transpose() * X_CD.rotation()), 0.015);
     // Error of the mapped centre of the working volume.
     const Eigen::Vector3d centre(400.0, -100.0, 2000.0);
-    ASSERT_LT((r.X_CA * centre - X_CA * centre).norm(), 0.15);
+    ASSERT_LT((r.X_CD * centre - X_CD * centre).norm(), 0.15);
     double sum_sq = 0.0;
     for (double e : r.residuals_mm) sum_sq += e * e;
     ASSERT_NEAR(r.rms_mm, std::sqrt(sum_sq / n), 1e-12);
@@ -103,36 +103,36 @@ TEST(Registration, NoisyPairsGiveTheExpectedAccuracy) {
 
 TEST(Registration, ReflectedDataStillGivesAProperRotation) {
   auto rng = atc::testing::MakeRng(54);
-  const std::vector<Eigen::Vector3d> p_A = RandomPoints(10, rng);
+  const std::vector<Eigen::Vector3d> p_D = RandomPoints(10, rng);
   std::vector<Eigen::Vector3d> p_C;
-  for (const auto& p : p_A) p_C.emplace_back(-p.x(), p.y(), p.z());  // a mirror image
-  const RegistrationResult r = RegisterPointPairs(p_A, p_C);
-  EXPECT_TRUE(r.X_CA.IsRigid(1e-12));
-  EXPECT_NEAR(r.X_CA.rotation().determinant(), 1.0, 1e-12);
+  for (const auto& p : p_D) p_C.emplace_back(-p.x(), p.y(), p.z());  // a mirror image
+  const RegistrationResult r = RegisterPointPairs(p_D, p_C);
+  EXPECT_TRUE(r.X_CD.IsRigid(1e-12));
+  EXPECT_NEAR(r.X_CD.rotation().determinant(), 1.0, 1e-12);
   EXPECT_GT(r.rms_mm, 1.0);
 }
 
 TEST(Registration, DegenerateInputIsRejectedWithTheReason) {
   auto rng = atc::testing::MakeRng(55);
   std::vector<Eigen::Vector3d> p = RandomPoints(6, rng);
-  EXPECT_THAT(ErrorOf(p, {p.begin(), p.end() - 1}), HasSubstr("6 points in p_A but 5 in p_C"));
+  EXPECT_THAT(ErrorOf(p, {p.begin(), p.end() - 1}), HasSubstr("6 points in p_D but 5 in p_C"));
   EXPECT_THAT(ErrorOf({p[0], p[1]}, {p[0], p[1]}), HasSubstr("2 point pairs, at least 3"));
   EXPECT_THAT(ErrorOf({}, {}), HasSubstr("0 point pairs"));
 
   std::vector<Eigen::Vector3d> bad = p;
   bad[4].y() = std::nan("");
-  EXPECT_THAT(ErrorOf(bad, p), HasSubstr("p_A[4]"));
+  EXPECT_THAT(ErrorOf(bad, p), HasSubstr("p_D[4]"));
   EXPECT_THAT(ErrorOf(p, bad), HasSubstr("p_C[4]"));
   EXPECT_THAT(ErrorOf(p, bad), HasSubstr("not finite"));
 
   bad = p;
   bad[5] = bad[2] + Eigen::Vector3d(0.001, 0.0, 0.0);
   EXPECT_THAT(ErrorOf(p, bad), HasSubstr("p_C[2] and p_C[5] are duplicates"));
-  EXPECT_THAT(ErrorOf(bad, p), HasSubstr("p_A[2] and p_A[5] are duplicates"));
+  EXPECT_THAT(ErrorOf(bad, p), HasSubstr("p_D[2] and p_D[5] are duplicates"));
 
   std::vector<Eigen::Vector3d> line;
   for (int i = 0; i < 8; ++i) line.emplace_back(3.0 * i, -2.0 * i + 0.01 * (i % 2), 1.0 * i);
-  EXPECT_THAT(ErrorOf(line, RandomPoints(8, rng)), HasSubstr("p_A are collinear"));
+  EXPECT_THAT(ErrorOf(line, RandomPoints(8, rng)), HasSubstr("p_D are collinear"));
   EXPECT_THAT(ErrorOf(RandomPoints(8, rng), line), HasSubstr("p_C are collinear"));
   // The threshold is configurable.
   EXPECT_THAT(ErrorOf(line, line, {.min_line_deviation_mm = 0.001}), "no error");

@@ -16,9 +16,11 @@
 ///     "homing_offsets_mm": [x, y, z]
 ///   }
 ///
-/// X_CA maps tracker coordinates A to stage coordinates C (p_C = X_CA * p_A,
-/// see registration.h); r_A is the burr centre at the home position in the
-/// device-marker frame (pivot.h); homing_offsets_mm are the joint positions of
+/// The keys keep the paper's names (labs compare the file with the paper); in
+/// code they are CalibrationData::X_CD and p_DH_D (docs/frames.md). "X_CA" is
+/// the pose of the device marker D in the stage frame C (p_C = X_CD * p_D, see
+/// registration.h); "r_A_mm" is the burr centre at the home position H in the
+/// device-marker frame D (pivot.h); homing_offsets_mm are the joint positions of
 /// the negative limit switches (homing.h). Every field is required and checked
 /// on load; unknown fields are rejected so that a misspelt key is not silently
 /// ignored. A rotation within 1e-6 of orthonormal is accepted (hand-rounded
@@ -40,7 +42,7 @@ inline constexpr double kMaxBurrRadiusMm = 10.0;
 /// Accepted range of both RMS fields [0, kMaxCalibrationRmsMm] in mm: larger
 /// values cannot come from a working calibration.
 inline constexpr double kMaxCalibrationRmsMm = 10.0;
-/// Accepted |r_A| in mm (marker to burr centre).
+/// Accepted |p_DH_D| in mm (marker to burr centre).
 inline constexpr double kMaxHomeDistanceMm = 1000.0;
 
 /// Checks a burr radius entered by the user (step 4 of Sec. 2.7).
@@ -54,11 +56,12 @@ double ParseBurrRadius(std::string_view text);
 
 /// Contents of a calibration file.
 struct CalibrationData {
-  /// Tracker A to stage C.
-  geometry::RigidTransform X_CA{};
+  /// Pose of the device marker D in the stage frame C (key "X_CA", the paper's F_CA).
+  geometry::RigidTransform X_CD{};
   double registration_rms_mm{0.0};
-  /// Home position of the burr centre in the device-marker frame, mm.
-  Eigen::Vector3d r_A_mm{Eigen::Vector3d::Zero()};
+  /// Home position H of the burr centre in the device-marker frame D, mm (key
+  /// "r_A_mm", the paper's r_A).
+  Eigen::Vector3d p_DH_D{Eigen::Vector3d::Zero()};
   double pivot_rms_mm{0.0};
   double burr_radius_mm{2.5};
   /// Joint positions of the negative limit switches, mm.

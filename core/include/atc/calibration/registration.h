@@ -3,11 +3,12 @@
 /// Step 2 of the calibration of the table-top prototype (Sec. 2.7): the rigid
 /// transform F_CA from tracker coordinates A to linear-stage coordinates C,
 /// from point pairs (the same physical points measured by the tracker and known
-/// from the stage encoders). Named X_CA in code: p_C = X_CA * p_A.
+/// from the stage encoders). Named X_CD in code (docs/frames.md): p_C = X_CD * p_D.
 ///
-/// Frames: A is the tracker measurement frame (the camera W, or a reference
-/// marker if the points are expressed relative to one); C is the stage frame
-/// (S in the frame list of rigid_transform.h, D of the XyzStage kinematics).
+/// Frames: D is the device-marker frame in which the tracker measures the
+/// points (the paper's tracker coordinates A); C is the stage frame, the joint
+/// frame of the XyzStage kinematics. The solver itself is frame-agnostic:
+/// eval's fiducial registration passes a scanner's points as p_D.
 
 #include <vector>
 
@@ -31,13 +32,13 @@ struct RegistrationOptions {
 
 /// Result of RegisterPointPairs.
 struct RegistrationResult {
-  /// Pose of A in C: p_C = X_CA * p_A. Proper rotation (det = +1).
-  geometry::RigidTransform X_CA{};
+  /// Pose of D in C (the paper's F_CA): p_C = X_CD * p_D. Proper rotation (det = +1).
+  geometry::RigidTransform X_CD{};
   /// Root mean square of residuals_mm, mm.
   double rms_mm{0.0};
   /// Largest of residuals_mm, mm.
   double max_residual_mm{0.0};
-  /// |X_CA * p_A[i] - p_C[i]| for every pair, mm.
+  /// |X_CD * p_D[i] - p_C[i]| for every pair, mm.
   std::vector<double> residuals_mm{};
 };
 
@@ -45,12 +46,12 @@ struct RegistrationResult {
 /// centroids are aligned and the rotation is taken from the SVD of the 3x3
 /// cross-covariance, with the sign of the last singular direction flipped when
 /// needed so that det(R) = +1 (a reflection is never returned).
-/// @param p_A points measured by the tracker, mm.
+/// @param p_D points measured by the tracker, in the device-marker frame, mm.
 /// @param p_C the same points in stage coordinates, mm.
 /// @throws atc::Error naming the problem when the input is degenerate: sizes
 ///         differ, fewer than 3 pairs, a NaN or infinite coordinate (index
 ///         given), duplicate points (indices given), or collinear points.
-RegistrationResult RegisterPointPairs(const std::vector<Eigen::Vector3d>& p_A,
+RegistrationResult RegisterPointPairs(const std::vector<Eigen::Vector3d>& p_D,
                                       const std::vector<Eigen::Vector3d>& p_C,
                                       const RegistrationOptions& options = {});
 

@@ -112,8 +112,9 @@ struct PipelineOptions {
 
 /// Calibration the pipeline needs (from the calibration provider).
 struct PipelineCalibration {
-  geometry::RigidTransform X_CD{};                  ///< Device marker -> joint frame (F_CA).
-  Eigen::Vector3d p_DH_D{Eigen::Vector3d::Zero()};  ///< Home position in the marker frame (r_A).
+  geometry::RigidTransform X_CD{};  ///< Device marker -> joint frame (F_CA).
+  Eigen::Vector3d p_DH_D{
+      Eigen::Vector3d::Zero()};  ///< Home position H in the marker frame D (the paper's r_A).
 };
 
 /// Counters of safe-state causes.
