@@ -156,16 +156,16 @@ SafeCause AtcPipeline::CheckJoints(double t_s, HwStatus read_status) noexcept {
 // Frozen and jumping poses, against the previous frame of the same body.
 SafeCause AtcPipeline::CheckHistory(double t_s, const TrackedPose& pose, PoseHistory* h) noexcept {
   if (!h->have) {
-    *h = PoseHistory{true, pose.stamp_s, pose.X_WB, t_s};
+    *h = PoseHistory{true, pose.stamp_s, pose.X_WM, t_s};
     return SafeCause::kNone;
   }
   SafeCause c = SafeCause::kNone;
-  const bool identical = pose.X_WB.rotation() == h->X_WB.rotation() &&
-                         pose.X_WB.translation() == h->X_WB.translation();
+  const bool identical = pose.X_WM.rotation() == h->X_WM.rotation() &&
+                         pose.X_WM.translation() == h->X_WM.translation();
   if (!identical) {
     if (pose.stamp_s != h->stamp_s) {
-      const double jump_mm = (pose.X_WB.translation() - h->X_WB.translation()).norm();
-      const Eigen::Matrix3d dR = h->X_WB.rotation().transpose() * pose.X_WB.rotation();
+      const double jump_mm = (pose.X_WM.translation() - h->X_WM.translation()).norm();
+      const Eigen::Matrix3d dR = h->X_WM.rotation().transpose() * pose.X_WM.rotation();
       const double jump_rad = std::acos(std::clamp(0.5 * (dR.trace() - 1.0), -1.0, 1.0));
       if ((options_.max_pose_jump_mm > 0 && !(jump_mm <= options_.max_pose_jump_mm)) ||
           (options_.max_pose_jump_rad > 0 && !(jump_rad <= options_.max_pose_jump_rad))) {
@@ -180,14 +180,14 @@ SafeCause AtcPipeline::CheckHistory(double t_s, const TrackedPose& pose, PoseHis
   // The new frame is the reference of the next one, even after a jump: the
   // pipeline stays off for recover_hold_s and re-seeds from the burr.
   h->stamp_s = pose.stamp_s;
-  h->X_WB = pose.X_WB;
+  h->X_WM = pose.X_WM;
   return c;
 }
 
 SafeCause AtcPipeline::CheckPoses(double t_s, const TrackedPose& device,
                                   const TrackedPose& bone) noexcept {
-  if (!device.visible || !bone.visible || !device.X_WB.IsRigid(options_.rigid_tolerance) ||
-      !bone.X_WB.IsRigid(options_.rigid_tolerance) || !std::isfinite(device.stamp_s) ||
+  if (!device.visible || !bone.visible || !device.X_WM.IsRigid(options_.rigid_tolerance) ||
+      !bone.X_WM.IsRigid(options_.rigid_tolerance) || !std::isfinite(device.stamp_s) ||
       !std::isfinite(bone.stamp_s)) {
     return SafeCause::kInvalidPose;
   }
@@ -286,7 +286,7 @@ const TickResult& AtcPipeline::Tick(double t_s) noexcept {
   Eigen::Vector3d q_cmd = q_hold_;
   double rpm = 0.0;
   if (poses_ok && joints_finite) {
-    const geometry::RigidTransform X_KD = bone.X_WB.inverse() * device.X_WB;
+    const geometry::RigidTransform X_KD = bone.X_WM.inverse() * device.X_WM;
     const geometry::RigidTransform X_CK = calibration_.X_CD * X_KD.inverse();
     const geometry::RigidTransform X_KC = X_CK.inverse();
     Eigen::Vector3d p_KH = X_KD * calibration_.p_DH_D;

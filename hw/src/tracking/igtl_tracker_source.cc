@@ -58,7 +58,7 @@ struct SlotPayload {
 void ToSample(const SlotFrame& f, IgtlPoseSample* sample) noexcept {
   const Eigen::Map<const Eigen::Matrix3d> R(f.R_WB.data());
   const Eigen::Map<const Eigen::Vector3d> p(f.p_WB.data());
-  sample->pose.X_WB = geometry::RigidTransform(R, p);
+  sample->pose.X_WM = geometry::RigidTransform(R, p);
   sample->pose.stamp_s = f.stamp_s;
   sample->pose.sequence = f.sequence;
   sample->pose.visible = f.visible != 0;

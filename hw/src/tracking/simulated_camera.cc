@@ -150,17 +150,17 @@ HwStatus SimulatedCamera::Frame(TrackedBody body, std::int64_t k,
   out.sequence = static_cast<std::uint64_t>(k) + 1;
   out.visible = false;
   if (!InDropout(body, k)) {
-    const std::optional<geometry::RigidTransform> X_WB = trajectory_(body, t_k);
-    if (X_WB.has_value()) {
+    const std::optional<geometry::RigidTransform> X_WM = trajectory_(body, t_k);
+    if (X_WM.has_value()) {
       out.visible = true;
-      out.X_WB = *X_WB;
+      out.X_WM = *X_WM;
       const std::uint64_t seed = options_.seed;
       if (options_.position_noise_mm > 0.0) {
         const Eigen::Vector3d n(Gaussian(seed, body, k, kPositionStream + 0),
                                 Gaussian(seed, body, k, kPositionStream + 1),
                                 Gaussian(seed, body, k, kPositionStream + 2));
-        out.X_WB = geometry::RigidTransform(
-            out.X_WB.rotation(), out.X_WB.translation() + options_.position_noise_mm * n);
+        out.X_WM = geometry::RigidTransform(
+            out.X_WM.rotation(), out.X_WM.translation() + options_.position_noise_mm * n);
       }
       if (options_.rotation_noise_rad > 0.0) {
         const Eigen::Vector3d w = options_.rotation_noise_rad *
@@ -170,7 +170,7 @@ HwStatus SimulatedCamera::Frame(TrackedBody body, std::int64_t k,
         const double angle = w.norm();
         if (angle > 0.0) {
           const Eigen::Matrix3d dR = Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
-          out.X_WB = geometry::RigidTransform(out.X_WB.rotation() * dR, out.X_WB.translation());
+          out.X_WM = geometry::RigidTransform(out.X_WM.rotation() * dR, out.X_WM.translation());
         }
       }
     }

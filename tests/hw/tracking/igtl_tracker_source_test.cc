@@ -288,9 +288,9 @@ TrackedPose WaitForFrame(IgtlTrackerSource& source, TrackedBody body, std::uint6
 void ExpectPose(const TrackedPose& got, const Pose& want) {
   EXPECT_TRUE(got.visible);
   // float32 on the wire: ~1e-7 relative.
-  EXPECT_TRUE(testing::CompareMatrices(got.X_WB.rotation(), want.R, 1e-6));
-  EXPECT_TRUE(testing::CompareMatrices(got.X_WB.translation(), want.p, 2e-4));
-  EXPECT_TRUE(got.X_WB.IsRigid(1e-12));
+  EXPECT_TRUE(testing::CompareMatrices(got.X_WM.rotation(), want.R, 1e-6));
+  EXPECT_TRUE(testing::CompareMatrices(got.X_WM.translation(), want.p, 2e-4));
+  EXPECT_TRUE(got.X_WM.IsRigid(1e-12));
 }
 
 // A server and a started client connected to it.
@@ -425,7 +425,7 @@ TEST(IgtlTrackerSource, TdataEndToEndWithOcclusion) {
   ExpectPose(WaitForFrame(c.source, TrackedBody::kBone, 2), b2);
   const TrackedPose d2 = WaitForFrame(c.source, TrackedBody::kDevice, 2);
   EXPECT_FALSE(d2.visible);
-  EXPECT_TRUE(testing::CompareMatrices(d2.X_WB.matrix(), Eigen::Matrix4d::Identity(), 0.0));
+  EXPECT_TRUE(testing::CompareMatrices(d2.X_WM.matrix(), Eigen::Matrix4d::Identity(), 0.0));
   // Same stamp as the bone frame of the same message.
   TrackedPose b;
   ASSERT_EQ(c.source.Latest(TrackedBody::kBone, 1e300, &b), HwStatus::kOk);
@@ -753,7 +753,7 @@ TEST(IgtlTrackerSource, RandomByteStreamsNeverCrash) {
   TrackedPose pose;
   ASSERT_TRUE(WaitFor([&] {
     return c.source.Latest(TrackedBody::kDevice, 1e300, &pose) == HwStatus::kOk && pose.visible &&
-           pose.X_WB.translation().isApprox(p.p, 1e-5);
+           pose.X_WM.translation().isApprox(p.p, 1e-5);
   }));
   EXPECT_GE(c.source.stats().connects, 21u);
 }

@@ -130,13 +130,13 @@ TEST(SimulatedCamera, NoiseFreeFramesEqualGroundTruthAtAcquisition) {
     ASSERT_EQ(camera.Latest(TrackedBody::kDevice, t, &pose), HwStatus::kOk);
     ASSERT_TRUE(pose.visible);
     const RigidTransform truth = *GroundTruth(TrackedBody::kDevice, pose.stamp_s);
-    EXPECT_TRUE(testing::CompareMatrices(pose.X_WB.matrix(), truth.matrix(), 0.0));
+    EXPECT_TRUE(testing::CompareMatrices(pose.X_WM.matrix(), truth.matrix(), 0.0));
     // Pointer out of view in [2, 3): occluded frames, not missing ones.
     ASSERT_EQ(camera.Latest(TrackedBody::kPointer, t, &pose), HwStatus::kOk);
     const bool in_gap = pose.stamp_s >= 2.0 && pose.stamp_s < 3.0;
     EXPECT_EQ(pose.visible, !in_gap) << pose.stamp_s;
     if (in_gap) {
-      EXPECT_TRUE(testing::CompareMatrices(pose.X_WB.matrix(), Eigen::Matrix4d::Identity(), 0.0));
+      EXPECT_TRUE(testing::CompareMatrices(pose.X_WM.matrix(), Eigen::Matrix4d::Identity(), 0.0));
     }
   }
 }
@@ -149,7 +149,7 @@ TEST(SimulatedCamera, StampErrorBiasesStamps) {
   ASSERT_EQ(camera.Latest(TrackedBody::kDevice, 1.0, &pose), HwStatus::kOk);
   EXPECT_DOUBLE_EQ(pose.stamp_s, camera.AcquisitionTime(60) - 0.01);
   // The pose is the one acquired at the true time, not at the biased stamp.
-  EXPECT_TRUE(testing::CompareMatrices(pose.X_WB.matrix(),
+  EXPECT_TRUE(testing::CompareMatrices(pose.X_WM.matrix(),
                                        GroundTruth(TrackedBody::kDevice, 1.0)->matrix(), 1e-12));
 }
 
@@ -166,11 +166,11 @@ TEST(SimulatedCamera, PositionNoiseIsGaussianWithConfiguredSigma) {
     TrackedPose pose;
     ASSERT_EQ(camera.Frame(TrackedBody::kDevice, k, &pose), HwStatus::kOk);
     const RigidTransform truth = *GroundTruth(TrackedBody::kDevice, camera.AcquisitionTime(k));
-    const Eigen::Vector3d d = pose.X_WB.translation() - truth.translation();
+    const Eigen::Vector3d d = pose.X_WM.translation() - truth.translation();
     for (int a = 0; a < 3; ++a) e[a].push_back(d(a));
     if (std::abs(d.x()) <= o.position_noise_mm) ++within_one_sigma;
     // Position noise leaves the rotation untouched.
-    EXPECT_TRUE(testing::CompareMatrices(pose.X_WB.rotation(), truth.rotation(), 0.0));
+    EXPECT_TRUE(testing::CompareMatrices(pose.X_WM.rotation(), truth.rotation(), 0.0));
   }
   const double se_mean = o.position_noise_mm / std::sqrt(kFrames);
   for (int a = 0; a < 3; ++a) {
@@ -198,11 +198,11 @@ TEST(SimulatedCamera, RotationNoiseHasConfiguredSigmaAndKeepsRotationsRigid) {
   for (int k = 0; k < kFrames; ++k) {
     TrackedPose pose;
     ASSERT_EQ(camera.Frame(TrackedBody::kDevice, k, &pose), HwStatus::kOk);
-    ASSERT_TRUE(pose.X_WB.IsRigid(1e-12));
+    ASSERT_TRUE(pose.X_WM.IsRigid(1e-12));
     const RigidTransform truth = *GroundTruth(TrackedBody::kDevice, camera.AcquisitionTime(k));
-    const Eigen::Vector3d w = RotationError(truth.rotation(), pose.X_WB.rotation());
+    const Eigen::Vector3d w = RotationError(truth.rotation(), pose.X_WM.rotation());
     for (int a = 0; a < 3; ++a) e[a].push_back(w(a));
-    EXPECT_TRUE(testing::CompareMatrices(pose.X_WB.translation(), truth.translation(), 0.0));
+    EXPECT_TRUE(testing::CompareMatrices(pose.X_WM.translation(), truth.translation(), 0.0));
   }
   for (int a = 0; a < 3; ++a) {
     const Moments m = MomentsOf(e[a]);
@@ -302,7 +302,7 @@ TEST(SimulatedCamera, DeterministicPerSeedRegardlessOfQueryOrder) {
   for (double t : times) {
     TrackedPose pose;
     ASSERT_EQ(a.Latest(TrackedBody::kDevice, t, &pose), HwStatus::kOk);
-    forward[pose.sequence] = pose.X_WB.matrix();
+    forward[pose.sequence] = pose.X_WM.matrix();
   }
   int differs_from_other_seed = 0;
   for (double t : shuffled) {
@@ -310,8 +310,8 @@ TEST(SimulatedCamera, DeterministicPerSeedRegardlessOfQueryOrder) {
     ASSERT_EQ(b.Latest(TrackedBody::kDevice, t, &pb), HwStatus::kOk);
     ASSERT_EQ(c.Latest(TrackedBody::kDevice, t, &pc), HwStatus::kOk);
     ASSERT_EQ(pb.sequence, pc.sequence);
-    EXPECT_TRUE(testing::CompareMatrices(pb.X_WB.matrix(), forward.at(pb.sequence), 0.0));
-    if (!pb.X_WB.matrix().isApprox(pc.X_WB.matrix(), 1e-12)) ++differs_from_other_seed;
+    EXPECT_TRUE(testing::CompareMatrices(pb.X_WM.matrix(), forward.at(pb.sequence), 0.0));
+    if (!pb.X_WM.matrix().isApprox(pc.X_WM.matrix(), 1e-12)) ++differs_from_other_seed;
   }
   // Only frames occluded under both seeds (~2 %) can coincide.
   EXPECT_GT(differs_from_other_seed, 2700);

@@ -176,7 +176,7 @@ class AtcPipeline {
   struct PoseHistory {
     bool have{false};
     double stamp_s{0.0};
-    geometry::RigidTransform X_WB{};
+    geometry::RigidTransform X_WM{};
     double changed_at_s{0.0};  ///< Loop time the pose last changed.
   };
   SafeCause CheckHistory(double t_s, const TrackedPose& pose, PoseHistory* history) noexcept;

@@ -86,7 +86,7 @@ class FakeMotorBus final : public MotorBus {
   long resets_{0};
 };
 
-/// Reports poses from a script: pose(body, t) -> X_WB. The acquisition stamp
+/// Reports poses from a script: pose(body, t) -> X_WM. The acquisition stamp
 /// is t - latency_s; bodies can be hidden, frozen (stale) or corrupted.
 class FakeTracker final : public TrackerSource {
  public:
@@ -100,13 +100,13 @@ class FakeTracker final : public TrackerSource {
     const double stamp = (frozen_ ? frozen_at_s_ : t_s - latency_s_) + stamp_offset_s_ +
                          (body == TrackedBody::kBone ? bone_stamp_offset_s_ : 0.0);
     // A held pose is the script at the hold time, re-sent with a new stamp.
-    pose->X_WB = script_(body, held_ ? held_at_s_ : stamp);
+    pose->X_WM = script_(body, held_ ? held_at_s_ : stamp);
     if (body == TrackedBody::kDevice) {
-      pose->X_WB = geometry::RigidTransform(pose->X_WB.rotation() * device_rotation_,
-                                            pose->X_WB.translation() + device_offset_mm_);
+      pose->X_WM = geometry::RigidTransform(pose->X_WM.rotation() * device_rotation_,
+                                            pose->X_WM.translation() + device_offset_mm_);
     }
     if (corrupt_) {
-      pose->X_WB = geometry::RigidTransform(2.0 * pose->X_WB.rotation(), pose->X_WB.translation());
+      pose->X_WM = geometry::RigidTransform(2.0 * pose->X_WM.rotation(), pose->X_WM.translation());
     }
     pose->stamp_s = stamp;
     pose->visible = !hidden_;

@@ -84,9 +84,9 @@ enum class TrackedBody : std::uint8_t {
 };
 inline constexpr int kNumTrackedBodies = 3;
 
-/// One tracker measurement X_WB (camera W to body B).
+/// One tracker measurement X_WM: the pose of a marker M (any tracked body) in the camera W.
 struct TrackedPose {
-  geometry::RigidTransform X_WB{};
+  geometry::RigidTransform X_WM{};
   double stamp_s{0.0};        ///< Acquisition time on the loop clock.
   std::uint64_t sequence{0};  ///< Increases with every new frame of this body.
   bool visible{false};        ///< False while the marker is occluded.

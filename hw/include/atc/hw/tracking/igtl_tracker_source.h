@@ -183,7 +183,7 @@ class IgtlTrackerSource final : public pipeline::TrackerSource {
   /// arrived between the caller's clock read and this call). kNoData when no
   /// frame was received (or both are newer than t_s); kError for a null
   /// output or an invalid body. Occluded frames come back as kOk with
-  /// visible = false and X_WB = identity. Real-time safe.
+  /// visible = false and X_WM = identity. Real-time safe.
   pipeline::HwStatus Latest(pipeline::TrackedBody body, double t_s,
                             pipeline::TrackedPose* pose) noexcept override;
   /// Latest() with the receive and sender times. Real-time safe.

@@ -20,7 +20,7 @@
 /// and the following dropout_burst_frames - 1 frames (overlapping bursts
 /// merge), so a frame is occluded with probability 1 - (1 - p)^L. A frame is
 /// also occluded when the trajectory returns no pose. Occluded frames come
-/// back as kOk with visible = false and X_WB = identity.
+/// back as kOk with visible = false and X_WM = identity.
 ///
 /// Determinism. Noise and dropouts of frame k are a pure function of (seed,
 /// body, k) (a counter-based generator: SplitMix64 finaliser over the triple),
@@ -38,7 +38,7 @@
 
 namespace atc::hw {
 
-/// Ground truth: the pose X_WB of `body` at time t_s (seconds, same clock as
+/// Ground truth: the pose X_WM of `body` at time t_s (seconds, same clock as
 /// Latest()), or std::nullopt while it is out of view. Must not throw; it is
 /// called from the real-time Latest() (so it should not allocate either).
 using GroundTruthTrajectory =
