@@ -135,7 +135,7 @@ void RunPivot(const PivotArgs& args) {
   std::printf("pivot %s: %zu poses, rotation spread %.1f deg\n", args.record.c_str(), poses.size(),
               r.rotation_spread_deg);
   std::printf("  p_DH_D (home burr centre in the device marker, r_A) [%.4f %.4f %.4f] mm\n",
-              r.p_DT_D.x(), r.p_DT_D.y(), r.p_DT_D.z());
+              r.p_DH_D.x(), r.p_DH_D.y(), r.p_DH_D.z());
   std::printf("  pivot point in the camera [%.4f %.4f %.4f] mm\n", r.p_WP_W.x(), r.p_WP_W.y(),
               r.p_WP_W.z());
   std::printf("  residuals rms %.4f mm, max %.4f mm\n", r.rms_mm, r.max_residual_mm);
@@ -144,7 +144,7 @@ void RunPivot(const PivotArgs& args) {
                                << args.max_rms_mm
                                << ": the burr slipped in the divot or a marker was misread "
                                   "(nothing written)");
-  data.p_DH_D = r.p_DT_D;
+  data.p_DH_D = r.p_DH_D;
   data.pivot_rms_mm = r.rms_mm;
   Save(args.target, data);
 }

@@ -54,13 +54,13 @@ PivotResult PivotCalibration(const std::vector<geometry::RigidTransform>& X_WD,
     A.block<3, 3>(3 * static_cast<Eigen::Index>(i), 0) = X_WD[i].rotation() - R_mean;
     b.segment<3>(3 * static_cast<Eigen::Index>(i)) = -(X_WD[i].translation() - p_mean);
   }
-  result.p_DT_D = A.colPivHouseholderQr().solve(b);
-  result.p_WP_W = R_mean * result.p_DT_D + p_mean;
+  result.p_DH_D = A.colPivHouseholderQr().solve(b);
+  result.p_WP_W = R_mean * result.p_DH_D + p_mean;
 
   result.residuals_mm.reserve(n);
   double sum_sq = 0.0;
   for (const auto& X : X_WD) {
-    const double e = (X * result.p_DT_D - result.p_WP_W).norm();
+    const double e = (X * result.p_DH_D - result.p_WP_W).norm();
     result.residuals_mm.push_back(e);
     sum_sq += e * e;
     result.max_residual_mm = std::max(result.max_residual_mm, e);

@@ -70,7 +70,7 @@ TEST(Pivot, ExactWithoutNoise) {
             : PivotPoses(n, 35.0 * kDeg, rng);
     // Few random poses may rotate little; exactness holds regardless.
     const PivotResult r = PivotCalibration(poses, {.min_rotation_spread_deg = 1.0});
-    ASSERT_TRUE(CompareMatrices(r.p_DT_D, kTip_D, 1e-9)) << n;
+    ASSERT_TRUE(CompareMatrices(r.p_DH_D, kTip_D, 1e-9)) << n;
     ASSERT_TRUE(CompareMatrices(r.p_WP_W, kPivot_W, 1e-9)) << n;
     ASSERT_LT(r.rms_mm, 1e-9);
     ASSERT_LT(r.max_residual_mm, 1e-9);
@@ -94,7 +94,7 @@ TEST(Pivot, NoisyPosesGiveTheExpectedAccuracy) {
                          X.translation() + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
     }
     const PivotResult r = PivotCalibration(poses);
-    ASSERT_LT((r.p_DT_D - kTip_D).norm(), 0.5);
+    ASSERT_LT((r.p_DH_D - kTip_D).norm(), 0.5);
     ASSERT_LT((r.p_WP_W - kPivot_W).norm(), 0.5);
     mean_rms += r.rms_mm / trials;
   }
@@ -143,7 +143,7 @@ TEST(Pivot, SmallTiltsAreRejectedAndTheMinimumIsConfigurable) {
   const PivotResult r = PivotCalibration(poses, {.min_rotation_spread_deg = 2.0});
   EXPECT_GT(r.rotation_spread_deg, 2.0);
   EXPECT_LT(r.rotation_spread_deg, 20.0);
-  EXPECT_TRUE(CompareMatrices(r.p_DT_D, kTip_D, 1e-8));
+  EXPECT_TRUE(CompareMatrices(r.p_DH_D, kTip_D, 1e-8));
 }
 
 TEST(Pivot, InvalidInputIsRejected) {

@@ -1,13 +1,13 @@
 #pragma once
 /// @file
 /// Step 3 of the calibration (Sec. 2.7): pivoting the end effector about its
-/// centre to find the home position r_A of the burr centre in the device-marker
+/// centre to find the home position H (the paper's r_A) of the burr centre in the device-marker
 /// frame D. While the burr centre rests in a fixed pivot point P, every tracked
-/// pose X_WD_i satisfies R_WD_i * p_DT + p_WD_i = p_WP.
+/// pose X_WD_i satisfies R_WD_i * p_DH + p_WD_i = p_WP.
 ///
 /// Solution: eliminating p_WP leaves the centred system
-///   (R_i - R_mean) * p_DT = -(p_WD_i - p_mean)
-/// solved by Householder QR (3N x 3), then p_WP = R_mean * p_DT + p_mean. Its
+///   (R_i - R_mean) * p_DH = -(p_WD_i - p_mean)
+/// solved by Householder QR (3N x 3), then p_WP = R_mean * p_DH + p_mean. Its
 /// normal matrix is N * S with S = (1/N) sum (R_i - R_mean)^T (R_i - R_mean) =
 /// I - R_mean^T R_mean, so the tip is determined only as well as the smallest
 /// eigenvalue of S allows: along a direction x that every pose maps to the same
@@ -35,11 +35,11 @@ struct PivotOptions {
 
 /// Result of PivotCalibration.
 struct PivotResult {
-  /// Burr centre (home position r_A) in the device-marker frame D, mm.
-  Eigen::Vector3d p_DT_D{Eigen::Vector3d::Zero()};
+  /// Burr centre at the home position H (the paper's r_A) in the device-marker frame D, mm.
+  Eigen::Vector3d p_DH_D{Eigen::Vector3d::Zero()};
   /// Pivot point in the camera frame W, mm.
   Eigen::Vector3d p_WP_W{Eigen::Vector3d::Zero()};
-  /// RMS over poses of |X_WD_i * p_DT_D - p_WP_W|, mm.
+  /// RMS over poses of |X_WD_i * p_DH_D - p_WP_W|, mm.
   double rms_mm{0.0};
   double max_residual_mm{0.0};
   /// Per-pose residual distance, mm.
