@@ -39,8 +39,8 @@ namespace {
 
 // One frame as the slot stores it: plain doubles, trivially copyable.
 struct SlotFrame {
-  std::array<double, 9> R_WB{};  // column-major
-  std::array<double, 3> p_WB{};
+  std::array<double, 9> R_WM{};  // column-major
+  std::array<double, 3> p_WM{};
   double stamp_s{0.0};
   double receive_time_s{0.0};
   double sender_time_s{0.0};
@@ -56,8 +56,8 @@ struct SlotPayload {
 };
 
 void ToSample(const SlotFrame& f, IgtlPoseSample* sample) noexcept {
-  const Eigen::Map<const Eigen::Matrix3d> R(f.R_WB.data());
-  const Eigen::Map<const Eigen::Vector3d> p(f.p_WB.data());
+  const Eigen::Map<const Eigen::Matrix3d> R(f.R_WM.data());
+  const Eigen::Map<const Eigen::Vector3d> p(f.p_WM.data());
   sample->pose.X_WM = geometry::RigidTransform(R, p);
   sample->pose.stamp_s = f.stamp_s;
   sample->pose.sequence = f.sequence;
@@ -584,12 +584,12 @@ void IgtlTrackerSource::Impl::Publish(TrackedBody body, const oigtl::Matrix34* m
       return;
     }
     // float32 entries: project onto the nearest rotation (via the quaternion).
-    const Eigen::Matrix3d R_WB = Eigen::Quaterniond(R).normalized().toRotationMatrix();
-    Eigen::Map<Eigen::Matrix3d>(frame.R_WB.data()) = R_WB;
-    Eigen::Map<Eigen::Vector3d>(frame.p_WB.data()) = matrix->col(3);
+    const Eigen::Matrix3d R_WM = Eigen::Quaterniond(R).normalized().toRotationMatrix();
+    Eigen::Map<Eigen::Matrix3d>(frame.R_WM.data()) = R_WM;
+    Eigen::Map<Eigen::Vector3d>(frame.p_WM.data()) = matrix->col(3);
     frame.visible = 1;
   } else {
-    Eigen::Map<Eigen::Matrix3d>(frame.R_WB.data()).setIdentity();
+    Eigen::Map<Eigen::Matrix3d>(frame.R_WM.data()).setIdentity();
   }
   frame.stamp_s = timing.stamp_s;
   frame.receive_time_s = timing.receive_time_s;

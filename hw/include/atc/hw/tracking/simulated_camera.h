@@ -11,8 +11,8 @@
 /// newest frame with t_k + latency_s <= t, stamped stamp_s = t_k (plus
 /// stamp_error_s, to model an uncalibrated latency), sequence = k + 1.
 ///
-/// Noise. Position: p_WB + n, n ~ N(0, position_noise_mm^2 I) in W. Rotation:
-/// R_WB * exp([w]x), w ~ N(0, rotation_noise_rad^2 I) in B (a small rotation
+/// Noise. Position: p_WM + n, n ~ N(0, position_noise_mm^2 I) in W. Rotation:
+/// R_WM * exp([w]x), w ~ N(0, rotation_noise_rad^2 I) in M (a small rotation
 /// about a random axis).
 ///
 /// Occlusion. In each frame a dropout burst starts with probability
