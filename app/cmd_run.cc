@@ -127,55 +127,59 @@ class AckInput {
   std::string line_;
 };
 
-void Run(const RunArgs& args) {
-  // Everything a user can get wrong in the file is rejected here, before any
-  // other file is read or any hardware is opened.
-  const RunConfig cfg = ReadRunConfig(args.config);
-  const fs::path base = fs::path(args.config).parent_path();
-  auto rel = [&](const std::string& p) {
-    return fs::path(p).is_absolute() ? fs::path(p) : base / p;
-  };
+// A path of the run config, relative to the config's directory unless absolute.
+fs::path Resolve(const fs::path& base, const std::string& p) {
+  return fs::path(p).is_absolute() ? fs::path(p) : base / p;
+}
 
-  // Constraints.
-  geometry::TriangleMesh mesh;
-  for (const std::string& c : cfg.constraints) mesh.Append(geometry::LoadMesh(rel(c)).mesh);
-  const geometry::CollisionWorld world(mesh);
+// The calibration's part of a run: the pipeline's frames, the burr radius the
+// controller uses, and the record the homing is checked against.
+struct RunCalibration {
+  pipeline::PipelineCalibration frames;
+  double radius_mm{0.0};
+  HomingRecord homing;
+};
 
-  // Calibration (optional) and kinematics.
-  pipeline::PipelineCalibration calibration;
-  double radius = cfg.radius_mm;
-  HomingRecord homing_record;
-  if (cfg.calibration) {
-    const fs::path cal_path = rel(*cfg.calibration);
-    const auto cal = calibration::ReadCalibrationFile(cal_path);
-    // Silently taking one of two disagreeing radii could let a larger burr
-    // than the controller's sphere into the constraints.
-    const bool agree = !cfg.radius_mm_given || std::abs(cal.burr_radius_mm - cfg.radius_mm) <= 1e-3;
-    ATC_THROW_UNLESS(
-        agree, args.config << ": radius_mm = " << cfg.radius_mm << " mm but the calibration "
-                           << cal_path.string() << " has burr_radius_mm = " << cal.burr_radius_mm
-                           << ": remove radius_mm (the calibration's is used) or make them "
-                              "agree within 1 um");
-    calibration.X_CD = cal.X_CD;
-    calibration.p_DH_D = cal.p_DH_D;
-    radius = cal.burr_radius_mm;
-    homing_record = {cal, cal_path.string()};
-  }
-  CheckHomingRecord(cfg.motors == MotorBackend::kSim, homing_record);
-  kinematics::XyzStageOptions stage_kin;
-  stage_kin.p_CH_C = calibration.X_CD * calibration.p_DH_D;
-  const kinematics::XyzStage model(stage_kin);
+// Reads the optional calibration file; without one the frames are identities
+// and the config's radius is used.
+RunCalibration LoadRunCalibration(const RunConfig& cfg, const std::string& config_path,
+                                  const fs::path& base) {
+  RunCalibration out;
+  out.radius_mm = cfg.radius_mm;
+  if (!cfg.calibration) return out;
+  const fs::path cal_path = Resolve(base, *cfg.calibration);
+  const auto cal = calibration::ReadCalibrationFile(cal_path);
+  // Silently taking one of two disagreeing radii could let a larger burr
+  // than the controller's sphere into the constraints.
+  const bool agree = !cfg.radius_mm_given || std::abs(cal.burr_radius_mm - cfg.radius_mm) <= 1e-3;
+  ATC_THROW_UNLESS(agree, config_path << ": radius_mm = " << cfg.radius_mm
+                                      << " mm but the calibration " << cal_path.string()
+                                      << " has burr_radius_mm = " << cal.burr_radius_mm
+                                      << ": remove radius_mm (the calibration's is used) or make "
+                                         "them agree within 1 um");
+  out.frames.X_CD = cal.X_CD;
+  out.frames.p_DH_D = cal.p_DH_D;
+  out.radius_mm = cal.burr_radius_mm;
+  out.homing = {cal, cal_path.string()};
+  return out;
+}
 
-  // Motors.
-  std::unique_ptr<pipeline::MotorBus> motors;
-  std::string bus_load = "bus n/a";  // Simulated stage: no CAN traffic.
+// The motor backend, and its worst-case bus load for the status line.
+struct RunMotors {
+  std::unique_ptr<pipeline::MotorBus> bus;
+  std::string bus_load{"bus n/a"};  // Simulated stage: no CAN traffic.
+};
+
+RunMotors MakeRunMotors(const RunConfig& cfg, const fs::path& base,
+                        const kinematics::XyzStage& model) {
+  RunMotors out;
   switch (cfg.motors) {
     case MotorBackend::kSim:
-      motors = MakeSimulatedStage(model.home_joints());
+      out.bus = MakeSimulatedStage(model.home_joints());
       break;
     case MotorBackend::kSocketCan: {
       const StageConfig stage =
-          cfg.stage_config ? ReadStageConfig(rel(*cfg.stage_config)) : StageConfig{};
+          cfg.stage_config ? ReadStageConfig(Resolve(base, *cfg.stage_config)) : StageConfig{};
       CheckLoopMatchesSync(cfg, stage.options.sync_period_s, stage.source);
       hw::SocketCanOptions so;
       so.interface = cfg.can_interface;
@@ -184,19 +188,27 @@ void Run(const RunArgs& args) {
       char load[48];
       std::snprintf(load, sizeof(load), "bus %.1f %%",
                     100.0 * stage_bus->bus_load().total_load_worst);
-      bus_load = load;
-      motors = std::move(stage_bus);
+      out.bus_load = load;
+      out.bus = std::move(stage_bus);
       break;
     }
   }
+  return out;
+}
 
-  // Tracking.
+// The tracker backend; the simulated camera follows a scripted hand, which it
+// owns through `hand`.
+struct RunTracker {
   std::unique_ptr<ScriptedHand> hand;
-  std::unique_ptr<pipeline::TrackerSource> tracker;
-  const double t0 = pipeline::MonotonicSeconds();
+  std::unique_ptr<pipeline::TrackerSource> source;
+};
+
+RunTracker MakeRunTracker(const RunConfig& cfg, const fs::path& base,
+                          const pipeline::PipelineCalibration& calibration, double t0) {
+  RunTracker out;
   switch (cfg.tracker) {
     case TrackerBackend::kSim: {
-      hand = std::make_unique<ScriptedHand>(rel(cfg.hand));
+      out.hand = std::make_unique<ScriptedHand>(Resolve(base, cfg.hand));
       hw::SimulatedCameraOptions co;
       co.rate_hz = cfg.camera.rate_hz;
       co.latency_s = cfg.camera.latency_s;
@@ -206,8 +218,8 @@ void Run(const RunArgs& args) {
       // the marker orientation is R_KD = R_CD; its position puts the home on the path.
       const Eigen::Matrix3d R_KD = calibration.X_CD.rotation();
       const Eigen::Vector3d p_DH = calibration.p_DH_D;
-      ScriptedHand* h = hand.get();
-      tracker = std::make_unique<hw::SimulatedCamera>(
+      ScriptedHand* h = out.hand.get();
+      out.source = std::make_unique<hw::SimulatedCamera>(
           co,
           [h, t0, R_KD, p_DH](pipeline::TrackedBody body,
                               double t) -> std::optional<geometry::RigidTransform> {
@@ -223,85 +235,73 @@ void Run(const RunArgs& args) {
       io.bodies = {{cfg.igtl_device, pipeline::TrackedBody::kDevice},
                    {cfg.igtl_bone, pipeline::TrackedBody::kBone}};
       io.loop_clock = [] { return pipeline::MonotonicSeconds(); };
-      tracker = std::make_unique<hw::IgtlTrackerSource>(io);
+      out.source = std::make_unique<hw::IgtlTrackerSource>(io);
       break;
     }
   }
+  return out;
+}
 
-  pipeline::PipelineOptions po;
-  po.mode = cfg.mode;
-  po.radius_mm = radius;
-  ApplyChecks(cfg.checks, &po);
-  pipeline::LoopOptions lo;
-  lo.period_s = cfg.period_s;
-  lo.duration_s = args.duration_s;
-  // The telemetry path is relative to the working directory, like --telemetry.
-  const std::string telemetry_path = !args.telemetry.empty() ? args.telemetry : cfg.telemetry;
-
-  // Everything that can reject the configuration comes before the hardware is enabled.
-  pipeline::AtcPipeline atc(&world, &model, motors.get(), tracker.get(), calibration, po);
-  pipeline::LoopRunner runner(lo);
-  pipeline::TelemetryWriter telemetry(telemetry_path);
-  motors->Configure();
-  motors->Activate();
-  HomeBeforeRun(*motors, cfg.motors == MotorBackend::kSim, homing_record, model.home_joints());
-  tracker->Start();
-  atc.set_telemetry(&telemetry);
-  std::atomic<long> ticks{0}, powered{0};
+// What the loop thread publishes for the status line and the summary.
+struct LiveCounters {
+  std::atomic<long> ticks{0};
+  std::atomic<long> powered{0};
   std::atomic<int> cause{0};
   std::atomic<bool> awaiting_ack{false};
   std::atomic<double> worst_latency_us{0};
   std::atomic<bool> done{false};
-  std::thread loop([&] {
+};
+
+// Runs the real-time loop on its own thread; the thread only updates atomics.
+std::thread StartLoop(pipeline::LoopRunner& runner, pipeline::AtcPipeline& atc,
+                      LiveCounters& live) {
+  return std::thread([&runner, &atc, &live] {
     runner.Run(
         [&](double t) {
           const double late_us = 1e6 * (pipeline::MonotonicSeconds() - t);
-          if (late_us > worst_latency_us.load()) worst_latency_us.store(late_us);
+          if (late_us > live.worst_latency_us.load()) live.worst_latency_us.store(late_us);
           const auto& r = atc.Tick(t);
-          ticks.fetch_add(1);
-          powered.fetch_add(r.powered ? 1 : 0);
-          cause.store(static_cast<int>(r.safe_cause));
-          awaiting_ack.store(r.awaiting_acknowledge);
+          live.ticks.fetch_add(1);
+          live.powered.fetch_add(r.powered ? 1 : 0);
+          live.cause.store(static_cast<int>(r.safe_cause));
+          live.awaiting_ack.store(r.awaiting_acknowledge);
           return true;
         },
         [&](double t) { atc.EnterSafeState(pipeline::SafeCause::kDeadlineMiss, t); });
-    done.store(true);
+    live.done.store(true);
   });
-  g_runner = &runner;
-  std::signal(SIGINT, OnRunSignal);
-  std::signal(SIGTERM, OnRunSignal);
-  std::fprintf(stderr, "atc run: %s, %s, %s, %zu triangles, telemetry %s\n",
-               std::string(control::ToString(po.mode)).c_str(), motors->Describe().c_str(),
-               tracker->Describe().c_str(), world.num_triangles(), telemetry_path.c_str());
-  std::fprintf(stderr, "atc run: a fault keeps the power off until you type a + Enter here\n");
+}
+
+// The live status line and the operator's acknowledge, from this thread, until
+// the loop ends.
+void ShowStatusUntilDone(pipeline::AtcPipeline& atc, const LiveCounters& live,
+                         const std::string& bus_load, const pipeline::TelemetryWriter& telemetry) {
   AckInput ack_input;
-  // Live status line (from this thread; the loop thread only updates atomics).
   long last_ticks = 0;
   auto last = std::chrono::steady_clock::now();
-  while (!done.load()) {
+  while (!live.done.load()) {
     if (ack_input.Poll(200) > 0) {
       atc.AcknowledgeFaults();  // Thread-safe; the loop resets the drives at its next tick.
       std::fprintf(stderr, "\natc run: acknowledged by the operator\n");
     }
     const auto now = std::chrono::steady_clock::now();
     const double dt = std::chrono::duration<double>(now - last).count();
-    const long n = ticks.load();
-    const auto c = static_cast<pipeline::SafeCause>(cause.load());
+    const long n = live.ticks.load();
+    const auto c = static_cast<pipeline::SafeCause>(live.cause.load());
     std::fprintf(stderr, "\r%s   ",
-                 FormatStatusLine({n, (n - last_ticks) / dt, worst_latency_us.load(), bus_load,
+                 FormatStatusLine({n, (n - last_ticks) / dt, live.worst_latency_us.load(), bus_load,
                                    c == pipeline::SafeCause::kNone, pipeline::ToString(c),
-                                   telemetry.written(), awaiting_ack.load()})
+                                   telemetry.written(), live.awaiting_ack.load()})
                      .c_str());
     last_ticks = n;
     last = now;
   }
-  loop.join();
-  g_runner = nullptr;
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
-  motors->Deactivate();  // Power off.
-  tracker->Stop();
-  telemetry.Stop();
+}
+
+// The run's summary on stdout: loop timing, power, telemetry, safe states.
+void PrintRunSummary(const pipeline::LoopRunner& runner, const pipeline::AtcPipeline& atc,
+                     const pipeline::TelemetryWriter& telemetry, const std::string& telemetry_path,
+                     long powered, double t0) {
   const auto& st = runner.stats();
   std::fprintf(stderr, "\n");
   if (!st.notice.empty()) std::fprintf(stderr, "%s\n", st.notice.c_str());
@@ -310,7 +310,7 @@ void Run(const RunArgs& args) {
       "powered %ld, acknowledges %llu, telemetry %zu records (%zu dropped) in %s\n",
       static_cast<unsigned long long>(st.ticks),
       static_cast<unsigned long long>(st.deadline_misses), st.latency_mean_us,
-      st.LatencyPercentileUs(0.99), st.latency_max_us, powered.load(),
+      st.LatencyPercentileUs(0.99), st.latency_max_us, powered,
       static_cast<unsigned long long>(atc.acknowledges()), telemetry.written(), telemetry.dropped(),
       telemetry_path.c_str());
   const auto& safe = atc.safe_stats();
@@ -321,6 +321,67 @@ void Run(const RunArgs& args) {
                   static_cast<unsigned long long>(safe.count[i]), safe.first_time_s[i] - t0);
     }
   }
+}
+
+void Run(const RunArgs& args) {
+  // Everything a user can get wrong in the file is rejected here, before any
+  // other file is read or any hardware is opened.
+  const RunConfig cfg = ReadRunConfig(args.config);
+  const fs::path base = fs::path(args.config).parent_path();
+
+  geometry::TriangleMesh mesh;
+  for (const std::string& c : cfg.constraints) {
+    mesh.Append(geometry::LoadMesh(Resolve(base, c)).mesh);
+  }
+  const geometry::CollisionWorld world(mesh);
+
+  const RunCalibration cal = LoadRunCalibration(cfg, args.config, base);
+  CheckHomingRecord(cfg.motors == MotorBackend::kSim, cal.homing);
+  kinematics::XyzStageOptions stage_kin;
+  stage_kin.p_CH_C = cal.frames.X_CD * cal.frames.p_DH_D;
+  const kinematics::XyzStage model(stage_kin);
+
+  RunMotors motors = MakeRunMotors(cfg, base, model);
+  const double t0 = pipeline::MonotonicSeconds();
+  RunTracker tracker = MakeRunTracker(cfg, base, cal.frames, t0);
+
+  pipeline::PipelineOptions po;
+  po.mode = cfg.mode;
+  po.radius_mm = cal.radius_mm;
+  ApplyChecks(cfg.checks, &po);
+  pipeline::LoopOptions lo;
+  lo.period_s = cfg.period_s;
+  lo.duration_s = args.duration_s;
+  // The telemetry path is relative to the working directory, like --telemetry.
+  const std::string telemetry_path = !args.telemetry.empty() ? args.telemetry : cfg.telemetry;
+
+  // Everything that can reject the configuration comes before the hardware is enabled.
+  pipeline::AtcPipeline atc(&world, &model, motors.bus.get(), tracker.source.get(), cal.frames, po);
+  pipeline::LoopRunner runner(lo);
+  pipeline::TelemetryWriter telemetry(telemetry_path);
+  motors.bus->Configure();
+  motors.bus->Activate();
+  HomeBeforeRun(*motors.bus, cfg.motors == MotorBackend::kSim, cal.homing, model.home_joints());
+  tracker.source->Start();
+  atc.set_telemetry(&telemetry);
+  LiveCounters live;
+  std::thread loop = StartLoop(runner, atc, live);
+  g_runner = &runner;
+  std::signal(SIGINT, OnRunSignal);
+  std::signal(SIGTERM, OnRunSignal);
+  std::fprintf(stderr, "atc run: %s, %s, %s, %zu triangles, telemetry %s\n",
+               std::string(control::ToString(po.mode)).c_str(), motors.bus->Describe().c_str(),
+               tracker.source->Describe().c_str(), world.num_triangles(), telemetry_path.c_str());
+  std::fprintf(stderr, "atc run: a fault keeps the power off until you type a + Enter here\n");
+  ShowStatusUntilDone(atc, live, motors.bus_load, telemetry);
+  loop.join();
+  g_runner = nullptr;
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  motors.bus->Deactivate();  // Power off.
+  tracker.source->Stop();
+  telemetry.Stop();
+  PrintRunSummary(runner, atc, telemetry, telemetry_path, live.powered.load(), t0);
 }
 
 void Setup(CLI::App& root) {
