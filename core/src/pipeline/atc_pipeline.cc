@@ -209,176 +209,203 @@ SafeCause AtcPipeline::CheckPoses(double t_s, const TrackedPose& device,
 
 void AtcPipeline::EnterSafeState(SafeCause cause, double t_s) noexcept { Latch(cause, t_s); }
 
-const TickResult& AtcPipeline::Tick(double t_s) noexcept {
-  const double wall_start = MonotonicNow();
-  TelemetryRecord& rec = result_.record;
-  rec = TelemetryRecord{};
-  rec.t_s = t_s;
-  rec.mode = static_cast<std::uint8_t>(options_.mode);
-  const bool was_safe = cause_ != SafeCause::kNone;
-  // While in the safe state the joints do not follow the targets: restart the
-  // BC from where the burr really is.
-  if (was_safe) need_reseed_ = true;
-
-  SafeCause detected = SafeCause::kNone;
-  auto detect = [&](SafeCause c) {
-    if (detected == SafeCause::kNone) detected = c;
-  };
-
-  // 0. The operator's acknowledge: the only place the drives' faults are
-  // reset, so a fault or an STO never restarts the motors by itself.
+// 0. The operator's acknowledge: the only place the drives' faults are
+// reset, so a fault or an STO never restarts the motors by itself.
+void AtcPipeline::TakeAcknowledge(double t_s) noexcept {
   if (ack_requested_.exchange(false, std::memory_order_acq_rel)) {
     ++acknowledges_;
     motors_->ResetFaults();
     latched_ = false;
     ack_at_s_ = t_s;
   }
+}
 
-  // 1. Feedback first, so a fault is seen before commanding.
+// 1. Feedback first, so a fault is seen before commanding: the joints, the
+// position to hold, and the following error of the last command.
+void AtcPipeline::ReadJointFeedback(double t_s, TickState* s) noexcept {
+  TelemetryRecord& rec = result_.record;
   const HwStatus read_status = motors_->Read(t_s, &joints_);
   rec.faults = joints_.faults;
   Store(joints_.position, rec.q_meas);
   const SafeCause joint_cause = CheckJoints(t_s, read_status);
-  const bool joints_ok = joint_cause == SafeCause::kNone;
   if (joint_cause == SafeCause::kDriveDisabled && t_s - ack_at_s_ < options_.enable_timeout_s) {
     // The drives re-enable after the acknowledge: off, but not a new fault yet.
-    detect(SafeCause::kNotStarted);
-  } else if (!joints_ok) {
-    detect(joint_cause);
+    s->Detect(SafeCause::kNotStarted);
+  } else if (joint_cause != SafeCause::kNone) {
+    s->Detect(joint_cause);
   }
-  const bool joints_finite = joints_.position.allFinite();
-  if (!have_hold_ && joints_finite) {
+  s->joints_finite = joints_.position.allFinite();
+  if (!have_hold_ && s->joints_finite) {
     q_hold_ = joints_.position;
     have_hold_ = true;
   }
   // Without any finite measurement there is nothing to hold: NaN setpoints
   // make both stages keep their current command and refuse power.
   if (!have_hold_) q_hold_.setConstant(NAN);
-  const Eigen::Vector3d p_C_meas = model_->Forward(joints_.position);
+  s->p_C_meas = model_->Forward(joints_.position);
   const Eigen::Vector3d p_C_cmd_prev = model_->Forward(q_hold_);
-  rec.following_error_mm = (p_C_meas - p_C_cmd_prev).norm();
+  rec.following_error_mm = (s->p_C_meas - p_C_cmd_prev).norm();
   // Written to fail for NaN (a NaN error is no evidence of a small one).
   if (!(rec.following_error_mm <= options_.following_error_limit_mm)) {
-    detect(SafeCause::kFollowingError);
+    s->Detect(SafeCause::kFollowingError);
   }
+}
 
-  // 2. Poses.
-  TrackedPose device, bone;
-  const HwStatus sd = tracker_->Latest(TrackedBody::kDevice, t_s, &device);
-  const HwStatus sb = tracker_->Latest(TrackedBody::kBone, t_s, &bone);
-  bool poses_ok = false;
+// 2. The newest poses of both markers; true when they can be used.
+bool AtcPipeline::ReadPoses(double t_s, TickState* s, TrackedPose* device,
+                            TrackedPose* bone) noexcept {
+  TelemetryRecord& rec = result_.record;
+  const HwStatus sd = tracker_->Latest(TrackedBody::kDevice, t_s, device);
+  const HwStatus sb = tracker_->Latest(TrackedBody::kBone, t_s, bone);
   if (sd != HwStatus::kOk || sb != HwStatus::kOk) {
-    detect(SafeCause::kStaleTracker);
+    s->Detect(SafeCause::kStaleTracker);
     rec.tracker_age_s = INFINITY;
+    return false;
+  }
+  rec.tracker_age_s = t_s - std::min(device->stamp_s, bone->stamp_s);
+  const SafeCause pose_cause = CheckPoses(t_s, *device, *bone);
+  if (pose_cause != SafeCause::kNone) {
+    s->Detect(pose_cause);
+    return false;
+  }
+  if (!(rec.tracker_age_s <= options_.tracker_timeout_s)) {
+    s->Detect(SafeCause::kStaleTracker);
+    return false;
+  }
+  return true;
+}
+
+// 3. Behaviour controller: the target in K for the home p_KH.
+Eigen::Vector3d AtcPipeline::BehaviourTarget(const Eigen::Vector3d& p_KH,
+                                             const Eigen::Vector3d& p_K_meas,
+                                             TickState* s) noexcept {
+  TelemetryRecord& rec = result_.record;
+  if (options_.mode == control::Mode::kPcm) {
+    // No deflection: power off while the burr at home touches a constraint,
+    // back on only beyond the hysteresis band (no chatter at the boundary).
+    const double r = options_.radius_mm;
+    const double reach = options_.pcm.contact_tolerance_mm + options_.pcm.release_band_mm + 1.0;
+    s->pcm_touching = pcm_gate_.Update(world_->Distance(p_KH, r + reach) - r);
+    rec.bc_status = static_cast<std::uint8_t>(s->pcm_touching ? control::ControlStatus::kContact
+                                                              : control::ControlStatus::kFree);
+    // Switching to EM later starts from the burr (no deflection in PCM).
+    controller_.Reset();
+    need_reseed_ = true;
+    return p_KH;
+  }
+  pcm_gate_.Reset();
+  bool seeded = true;
+  if (need_reseed_) {
+    seeded = controller_.ResetAt(p_K_meas);
+    need_reseed_ = false;
+  }
+  const control::ControlOutput& out = controller_.Step(p_KH);
+  rec.bc_status = static_cast<std::uint8_t>(out.status);
+  rec.phases = static_cast<std::uint8_t>(out.phases);
+  rec.contacts = static_cast<std::uint8_t>(out.num_normals);
+  // A burr that penetrates where it really is must not get power back.
+  if (out.status == control::ControlStatus::kPenetrating || (s->was_safe && !seeded)) {
+    s->Detect(SafeCause::kPenetrating);
+    need_reseed_ = true;
+  }
+  return out.target;
+}
+
+// Home in K (with the SM offset), then steps 3 to 5: BC, KC and the speed law.
+void AtcPipeline::Control(double t_s, const TrackedPose& device, const TrackedPose& bone,
+                          TickState* s) noexcept {
+  TelemetryRecord& rec = result_.record;
+  const geometry::RigidTransform X_KD = bone.X_WM.inverse() * device.X_WM;
+  const geometry::RigidTransform X_CK = calibration_.X_CD * X_KD.inverse();
+  const geometry::RigidTransform X_KC = X_CK.inverse();
+  Eigen::Vector3d p_KH = X_KD * calibration_.p_DH_D;
+  const Eigen::Vector3d p_K_meas = X_KC * s->p_C_meas;
+  Store(p_K_meas, rec.actual_K);
+
+  if (options_.mode == control::Mode::kSm) {
+    if (sm_start_s_ < 0) sm_start_s_ = t_s;
+    const Eigen::Vector3d shaft_K = X_KC.rotation() * model_->ShaftAxis(model_->home_joints());
+    p_KH += oscillator_.Offset(t_s - sm_start_s_, shaft_K);
   } else {
-    rec.tracker_age_s = t_s - std::min(device.stamp_s, bone.stamp_s);
-    const SafeCause pose_cause = CheckPoses(t_s, device, bone);
-    if (pose_cause != SafeCause::kNone) {
-      detect(pose_cause);
-    } else if (!(rec.tracker_age_s <= options_.tracker_timeout_s)) {
-      detect(SafeCause::kStaleTracker);
-    } else {
-      poses_ok = true;
-    }
+    sm_start_s_ = -1.0;
   }
+  Store(p_KH, rec.home_K);
 
-  bool pcm_touching = false;
-  Eigen::Vector3d q_cmd = q_hold_;
-  double rpm = 0.0;
-  if (poses_ok && joints_finite) {
-    const geometry::RigidTransform X_KD = bone.X_WM.inverse() * device.X_WM;
-    const geometry::RigidTransform X_CK = calibration_.X_CD * X_KD.inverse();
-    const geometry::RigidTransform X_KC = X_CK.inverse();
-    Eigen::Vector3d p_KH = X_KD * calibration_.p_DH_D;
-    const Eigen::Vector3d p_K_meas = X_KC * p_C_meas;
-    Store(p_K_meas, rec.actual_K);
+  const Eigen::Vector3d target_K = BehaviourTarget(p_KH, p_K_meas, s);
+  Store(target_K, rec.target_K);
 
-    if (options_.mode == control::Mode::kSm) {
-      if (sm_start_s_ < 0) sm_start_s_ = t_s;
-      const Eigen::Vector3d shaft_K = X_KC.rotation() * model_->ShaftAxis(model_->home_joints());
-      p_KH += oscillator_.Offset(t_s - sm_start_s_, shaft_K);
-    } else {
-      sm_start_s_ = -1.0;
-    }
-    Store(p_KH, rec.home_K);
-
-    // 3. Behaviour controller.
-    Eigen::Vector3d target_K = p_KH;
-    if (options_.mode == control::Mode::kPcm) {
-      // No deflection: power off while the burr at home touches a constraint,
-      // back on only beyond the hysteresis band (no chatter at the boundary).
-      const double r = options_.radius_mm;
-      const double reach = options_.pcm.contact_tolerance_mm + options_.pcm.release_band_mm + 1.0;
-      pcm_touching = pcm_gate_.Update(world_->Distance(p_KH, r + reach) - r);
-      rec.bc_status = static_cast<std::uint8_t>(pcm_touching ? control::ControlStatus::kContact
-                                                             : control::ControlStatus::kFree);
-      // Switching to EM later starts from the burr (no deflection in PCM).
-      controller_.Reset();
-      need_reseed_ = true;
-    } else {
-      pcm_gate_.Reset();
-      bool seeded = true;
-      if (need_reseed_) {
-        seeded = controller_.ResetAt(p_K_meas);
-        need_reseed_ = false;
-      }
-      const control::ControlOutput& out = controller_.Step(p_KH);
-      target_K = out.target;
-      rec.bc_status = static_cast<std::uint8_t>(out.status);
-      rec.phases = static_cast<std::uint8_t>(out.phases);
-      rec.contacts = static_cast<std::uint8_t>(out.num_normals);
-      // A burr that penetrates where it really is must not get power back.
-      if (out.status == control::ControlStatus::kPenetrating || (was_safe && !seeded)) {
-        detect(SafeCause::kPenetrating);
-        need_reseed_ = true;
-      }
-    }
-    Store(target_K, rec.target_K);
-
-    // 4. Kinematic controller.
-    const kinematics::IkResult ik = model_->Inverse(X_CK * target_K);
-    rec.margin_mm = ik.margin_mm;
-    if (!ik.ok()) {
-      detect(SafeCause::kUnreachable);
-      need_reseed_ = true;
-    } else {
-      q_cmd = ik.q;
-    }
-    // 5. Speed law (Sec. 2.6).
-    rpm = ik.ok() ? speed_.Rpm(ik.margin_mm) : 0.0;
+  // 4. Kinematic controller.
+  const kinematics::IkResult ik = model_->Inverse(X_CK * target_K);
+  rec.margin_mm = ik.margin_mm;
+  if (!ik.ok()) {
+    s->Detect(SafeCause::kUnreachable);
+    need_reseed_ = true;
+  } else {
+    s->q_cmd = ik.q;
   }
+  // 5. Speed law (Sec. 2.6).
+  s->rpm = ik.ok() ? speed_.Rpm(ik.margin_mm) : 0.0;
+}
 
-  // Safe-state bookkeeping.
+// Safe-state bookkeeping: latch what this tick found, or count the time
+// without a cause towards recover_hold_s.
+void AtcPipeline::UpdateSafeState(SafeCause detected, double t_s) noexcept {
   if (detected != SafeCause::kNone) {
     Latch(detected, t_s);
   } else if (cause_ != SafeCause::kNone && !latched_) {
     if (clear_since_s_ < 0) clear_since_s_ = t_s;
     if (t_s - clear_since_s_ >= options_.recover_hold_s) cause_ = SafeCause::kNone;
   }
+}
 
-  // 6. Motor controller.
+// 6. Motor controller: the command, or hold with the spindle off in the safe
+// state; then the tick's result and telemetry.
+void AtcPipeline::CommandMotors(double t_s, TickState* s) noexcept {
+  TelemetryRecord& rec = result_.record;
   const bool operating = cause_ == SafeCause::kNone;
   if (!operating) {
-    q_cmd = q_hold_;  // Hold position.
-    rpm = 0.0;
+    s->q_cmd = q_hold_;  // Hold position.
+    s->rpm = 0.0;
   }
-  if (pcm_touching) rpm = 0.0;
-  const HwStatus write_status = motors_->Write(t_s, q_cmd, rpm);
+  if (s->pcm_touching) s->rpm = 0.0;
+  const HwStatus write_status = motors_->Write(t_s, s->q_cmd, s->rpm);
   if (write_status == HwStatus::kError) {
     Latch(SafeCause::kMotorFault, t_s);
-    rpm = 0.0;
+    s->rpm = 0.0;
   } else {
-    q_hold_ = q_cmd;
+    q_hold_ = s->q_cmd;
   }
 
   result_.safe_cause = cause_;
   result_.awaiting_acknowledge = latched_;
-  result_.powered = rpm > 0.0;
-  result_.spindle_rpm = rpm;
+  result_.powered = s->rpm > 0.0;
+  result_.spindle_rpm = s->rpm;
   rec.safe_cause = static_cast<std::uint8_t>(cause_);
   rec.powered = result_.powered ? 1 : 0;
-  rec.spindle_rpm = rpm;
-  Store(q_cmd, rec.q_cmd);
+  rec.spindle_rpm = s->rpm;
+  Store(s->q_cmd, rec.q_cmd);
+}
+
+const TickResult& AtcPipeline::Tick(double t_s) noexcept {
+  const double wall_start = MonotonicNow();
+  TelemetryRecord& rec = result_.record;
+  rec = TelemetryRecord{};
+  rec.t_s = t_s;
+  rec.mode = static_cast<std::uint8_t>(options_.mode);
+  TickState s;
+  s.was_safe = cause_ != SafeCause::kNone;
+  // While in the safe state the joints do not follow the targets: restart the
+  // BC from where the burr really is.
+  if (s.was_safe) need_reseed_ = true;
+
+  TakeAcknowledge(t_s);
+  ReadJointFeedback(t_s, &s);
+  TrackedPose device, bone;
+  const bool poses_ok = ReadPoses(t_s, &s, &device, &bone);
+  s.q_cmd = q_hold_;
+  if (poses_ok && s.joints_finite) Control(t_s, device, bone, &s);
+  UpdateSafeState(s.detected, t_s);
+  CommandMotors(t_s, &s);
   rec.exec_us = 1e6 * (MonotonicNow() - wall_start);
   if (telemetry_ != nullptr) telemetry_->Push(rec);
   return result_;

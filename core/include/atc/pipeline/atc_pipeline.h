@@ -181,6 +181,30 @@ class AtcPipeline {
   };
   SafeCause CheckHistory(double t_s, const TrackedPose& pose, PoseHistory* history) noexcept;
 
+  /// What one tick has found so far, passed between its steps.
+  struct TickState {
+    SafeCause detected{SafeCause::kNone};  ///< The first cause found this tick.
+    bool was_safe{false};                  ///< In the safe state when the tick began.
+    bool joints_finite{false};
+    Eigen::Vector3d p_C_meas{Eigen::Vector3d::Zero()};  ///< FK of the measured joints.
+    Eigen::Vector3d q_cmd{Eigen::Vector3d::Zero()};
+    double rpm{0.0};
+    bool pcm_touching{false};
+    void Detect(SafeCause c) noexcept {
+      if (detected == SafeCause::kNone) detected = c;
+    }
+  };
+  // The steps of Tick(), in order (see the file comment).
+  void TakeAcknowledge(double t_s) noexcept;
+  void ReadJointFeedback(double t_s, TickState* s) noexcept;
+  bool ReadPoses(double t_s, TickState* s, TrackedPose* device, TrackedPose* bone) noexcept;
+  void Control(double t_s, const TrackedPose& device, const TrackedPose& bone,
+               TickState* s) noexcept;
+  Eigen::Vector3d BehaviourTarget(const Eigen::Vector3d& p_KH, const Eigen::Vector3d& p_K_meas,
+                                  TickState* s) noexcept;
+  void UpdateSafeState(SafeCause detected, double t_s) noexcept;
+  void CommandMotors(double t_s, TickState* s) noexcept;
+
   const geometry::CollisionWorld* world_;
   const kinematics::KinematicModel* model_;
   MotorBus* motors_;
