@@ -177,144 +177,164 @@ int FirstBodyLineTakenAsHeader(std::string_view body, int first_line) {
   return 0;
 }
 
-// Validates the header lines (VERSION, FIELDS, SIZE, TYPE, COUNT, WIDTH,
-// HEIGHT, VIEWPOINT, POINTS, DATA; '#' comments) and that the data section
-// can hold POINTS points.
-PcdHeader CheckPcdHeader(std::string_view bytes, const std::string& path) {
+// One header line: its keyword, its values tok[1..n], and the "path:line: "
+// prefix of its messages.
+struct PcdLine {
+  const std::vector<std::string_view>& tok;
+  std::string_view key;
+  std::size_t n;
+  std::string at;
+};
+
+// The header as read so far, line by line.
+struct PcdHeaderState {
   PcdHeader h;
   std::vector<std::uint64_t> sizes, counts;
   std::vector<char> types;
   std::optional<std::uint64_t> width, height, points;
   bool have_fields = false, have_data = false;
-  std::size_t pos = 0;
-  int line_no = 0;
-  while (pos < bytes.size() && !have_data) {
-    std::size_t eol = bytes.find('\n', pos);
-    if (eol == std::string_view::npos) eol = bytes.size();
-    const std::string_view line = bytes.substr(pos, eol - pos);
-    pos = eol + 1;
-    ++line_no;
-    const std::vector<std::string_view> tok = SplitBlanks(line);
-    // PCL skips empty lines but ends its header at a line of blanks alone,
-    // before the fields it would need (and then dereferences a null pointer).
-    ATC_THROW_UNLESS(line.empty() || !tok.empty(),
-                     path << ":" << line_no
-                          << ": a header line of blanks only (PCL would end the header there)");
-    if (tok.empty() || tok[0].front() == '#') continue;
-    const std::string_view key = tok[0];
-    const std::size_t n = tok.size() - 1;
-    const std::string at = path + ":" + std::to_string(line_no) + ": ";
-    const auto list = [&](std::vector<std::uint64_t>* out) {
-      ATC_THROW_UNLESS(have_fields, at << key << " before FIELDS");
-      ATC_THROW_UNLESS(out->empty(), at << "a second " << key << " line");
-      ATC_THROW_UNLESS(n == h.num_fields,
-                       at << key << " has " << n << " values for " << h.num_fields << " FIELDS");
-      for (std::size_t i = 1; i <= n; ++i) {
-        std::uint64_t v = 0;
-        ATC_THROW_UNLESS(ParseUnsigned(tok[i], &v), at << key << " value '"
-                                                       << Printable(tok[i].substr(0, 40))
+};
+
+// SIZE and COUNT: one non-negative integer per field, once.
+void ReadPcdList(const PcdLine& l, const PcdHeaderState& s, std::vector<std::uint64_t>* out) {
+  ATC_THROW_UNLESS(s.have_fields, l.at << l.key << " before FIELDS");
+  ATC_THROW_UNLESS(out->empty(), l.at << "a second " << l.key << " line");
+  ATC_THROW_UNLESS(l.n == s.h.num_fields, l.at << l.key << " has " << l.n << " values for "
+                                               << s.h.num_fields << " FIELDS");
+  for (std::size_t i = 1; i <= l.n; ++i) {
+    std::uint64_t v = 0;
+    ATC_THROW_UNLESS(ParseUnsigned(l.tok[i], &v), l.at << l.key << " value '"
+                                                       << Printable(l.tok[i].substr(0, 40))
                                                        << "' is not a non-negative integer");
-        out->push_back(v);
-      }
-    };
-    const auto number = [&](std::optional<std::uint64_t>* out) {
-      ATC_THROW_UNLESS(!out->has_value(), at << "a second " << key << " line");
-      std::uint64_t v = 0;
-      ATC_THROW_UNLESS(n == 1 && ParseUnsigned(tok[1], &v),
-                       at << key << " needs one non-negative integer");
-      *out = v;
-    };
-    if (key == "VERSION") {
-      continue;
-    } else if (key == "FIELDS") {
-      ATC_THROW_UNLESS(!have_fields, at << "a second FIELDS line");
-      ATC_THROW_UNLESS(n >= 1 && n <= kMaxPcdFields,
-                       at << "FIELDS needs 1 to " << kMaxPcdFields << " names");
-      have_fields = true;
-      h.num_fields = n;
-      h.names.assign(tok.begin() + 1, tok.end());
-    } else if (key == "SIZE") {
-      list(&sizes);
-    } else if (key == "TYPE") {
-      ATC_THROW_UNLESS(have_fields && !sizes.empty(), at << "TYPE before FIELDS and SIZE");
-      ATC_THROW_UNLESS(types.empty(), at << "a second TYPE line");
-      ATC_THROW_UNLESS(n == h.num_fields,
-                       at << "TYPE has " << n << " values for " << h.num_fields << " FIELDS");
-      for (std::size_t i = 0; i < n; ++i) {
-        const std::string_view t = tok[i + 1];
-        const char c = t.size() == 1 ? t[0] : '?';
-        const std::uint64_t z = sizes[i];
-        const bool ok = (c == 'F' && (z == 4 || z == 8)) ||
-                        ((c == 'I' || c == 'U') && (z == 1 || z == 2 || z == 4 || z == 8)) ||
-                        (c == 'B' && z == 1);
-        ATC_THROW_UNLESS(ok, at << "field " << (i + 1) << ": TYPE '" << Printable(t.substr(0, 40))
-                                << "' with SIZE " << z << " (expected F 4|8, I or U 1|2|4|8, B 1)");
-        types.push_back(c);
-      }
-    } else if (key == "COUNT") {
-      list(&counts);
-      for (std::uint64_t c : counts) {
-        ATC_THROW_UNLESS(c >= 1 && c <= kMaxPcdCount,
-                         at << "COUNT " << c << " out of range [1, " << kMaxPcdCount << "]");
-      }
-    } else if (key == "WIDTH") {
-      number(&width);
-    } else if (key == "HEIGHT") {
-      number(&height);
-    } else if (key == "POINTS") {
-      number(&points);
-    } else if (key == "VIEWPOINT") {
-      ATC_THROW_UNLESS(n == 7, at << "VIEWPOINT needs 7 numbers (tx ty tz qw qx qy qz)");
-      for (std::size_t i = 1; i <= n; ++i) {
-        double v = 0;
-        ATC_THROW_UNLESS(ParseDoubleToken(tok[i], &v) && std::isfinite(v),
-                         at << "VIEWPOINT value '" << Printable(tok[i].substr(0, 40))
-                            << "' is not a finite number");
-      }
-    } else if (key == "DATA") {
-      ATC_THROW_UNLESS(n == 1, at << "DATA needs one of ascii, binary, binary_compressed");
-      if (tok[1] == "ascii") {
-        h.data = PcdHeader::Data::kAscii;
-      } else if (tok[1] == "binary") {
-        h.data = PcdHeader::Data::kBinary;
-      } else if (tok[1] == "binary_compressed") {
-        h.data = PcdHeader::Data::kBinaryCompressed;
-      } else {
-        ATC_THROW_UNLESS(false, at << "unknown DATA '" << Printable(tok[1].substr(0, 40))
-                                   << "' (expected ascii, binary, binary_compressed)");
-      }
-      have_data = true;
-      h.body_first_line = line_no + 1;
-      h.body = pos < bytes.size() ? bytes.substr(pos) : std::string_view{};
-      const int taken = FirstBodyLineTakenAsHeader(h.body, h.body_first_line);
-      ATC_THROW_UNLESS(taken == 0, path << ":" << taken
-                                        << ": data line starts with a PCD header keyword (PCL "
-                                           "would read it as part of the header)");
-    } else {
-      ATC_THROW_UNLESS(false,
-                       at << "unknown PCD header keyword '" << Printable(key.substr(0, 40)) << "'");
-    }
+    out->push_back(v);
   }
-  ATC_THROW_UNLESS(have_data, path << ": not a PCD file (no DATA line)");
-  ATC_THROW_UNLESS(have_fields && !sizes.empty() && !types.empty(),
+}
+
+// WIDTH, HEIGHT and POINTS: one non-negative integer, once.
+void ReadPcdNumber(const PcdLine& l, std::optional<std::uint64_t>* out) {
+  ATC_THROW_UNLESS(!out->has_value(), l.at << "a second " << l.key << " line");
+  std::uint64_t v = 0;
+  ATC_THROW_UNLESS(l.n == 1 && ParseUnsigned(l.tok[1], &v),
+                   l.at << l.key << " needs one non-negative integer");
+  *out = v;
+}
+
+// TYPE: one letter per field that agrees with the field's SIZE.
+void ReadPcdTypes(const PcdLine& l, PcdHeaderState* s) {
+  ATC_THROW_UNLESS(s->have_fields && !s->sizes.empty(), l.at << "TYPE before FIELDS and SIZE");
+  ATC_THROW_UNLESS(s->types.empty(), l.at << "a second TYPE line");
+  ATC_THROW_UNLESS(l.n == s->h.num_fields,
+                   l.at << "TYPE has " << l.n << " values for " << s->h.num_fields << " FIELDS");
+  for (std::size_t i = 0; i < l.n; ++i) {
+    const std::string_view t = l.tok[i + 1];
+    const char c = t.size() == 1 ? t[0] : '?';
+    const std::uint64_t z = s->sizes[i];
+    const bool ok = (c == 'F' && (z == 4 || z == 8)) ||
+                    ((c == 'I' || c == 'U') && (z == 1 || z == 2 || z == 4 || z == 8)) ||
+                    (c == 'B' && z == 1);
+    ATC_THROW_UNLESS(ok, l.at << "field " << (i + 1) << ": TYPE '" << Printable(t.substr(0, 40))
+                              << "' with SIZE " << z << " (expected F 4|8, I or U 1|2|4|8, B 1)");
+    s->types.push_back(c);
+  }
+}
+
+// DATA: the encoding, and the body that follows the line (`rest`, which
+// starts at line `next_line`).
+void ReadPcdData(const PcdLine& l, std::string_view rest, int next_line, const std::string& path,
+                 PcdHeaderState* s) {
+  ATC_THROW_UNLESS(l.n == 1, l.at << "DATA needs one of ascii, binary, binary_compressed");
+  PcdHeader& h = s->h;
+  if (l.tok[1] == "ascii") {
+    h.data = PcdHeader::Data::kAscii;
+  } else if (l.tok[1] == "binary") {
+    h.data = PcdHeader::Data::kBinary;
+  } else if (l.tok[1] == "binary_compressed") {
+    h.data = PcdHeader::Data::kBinaryCompressed;
+  } else {
+    ATC_THROW_UNLESS(false, l.at << "unknown DATA '" << Printable(l.tok[1].substr(0, 40))
+                                 << "' (expected ascii, binary, binary_compressed)");
+  }
+  s->have_data = true;
+  h.body_first_line = next_line;
+  h.body = rest;
+  const int taken = FirstBodyLineTakenAsHeader(h.body, h.body_first_line);
+  ATC_THROW_UNLESS(taken == 0, path << ":" << taken
+                                    << ": data line starts with a PCD header keyword (PCL "
+                                       "would read it as part of the header)");
+}
+
+// One non-comment header line, by its keyword.
+void ReadPcdHeaderLine(const PcdLine& l, std::string_view rest, int next_line,
+                       const std::string& path, PcdHeaderState* s) {
+  if (l.key == "VERSION") {
+    return;
+  } else if (l.key == "FIELDS") {
+    ATC_THROW_UNLESS(!s->have_fields, l.at << "a second FIELDS line");
+    ATC_THROW_UNLESS(l.n >= 1 && l.n <= kMaxPcdFields,
+                     l.at << "FIELDS needs 1 to " << kMaxPcdFields << " names");
+    s->have_fields = true;
+    s->h.num_fields = l.n;
+    s->h.names.assign(l.tok.begin() + 1, l.tok.end());
+  } else if (l.key == "SIZE") {
+    ReadPcdList(l, *s, &s->sizes);
+  } else if (l.key == "TYPE") {
+    ReadPcdTypes(l, s);
+  } else if (l.key == "COUNT") {
+    ReadPcdList(l, *s, &s->counts);
+    for (std::uint64_t c : s->counts) {
+      ATC_THROW_UNLESS(c >= 1 && c <= kMaxPcdCount,
+                       l.at << "COUNT " << c << " out of range [1, " << kMaxPcdCount << "]");
+    }
+  } else if (l.key == "WIDTH") {
+    ReadPcdNumber(l, &s->width);
+  } else if (l.key == "HEIGHT") {
+    ReadPcdNumber(l, &s->height);
+  } else if (l.key == "POINTS") {
+    ReadPcdNumber(l, &s->points);
+  } else if (l.key == "VIEWPOINT") {
+    ATC_THROW_UNLESS(l.n == 7, l.at << "VIEWPOINT needs 7 numbers (tx ty tz qw qx qy qz)");
+    for (std::size_t i = 1; i <= l.n; ++i) {
+      double v = 0;
+      ATC_THROW_UNLESS(ParseDoubleToken(l.tok[i], &v) && std::isfinite(v),
+                       l.at << "VIEWPOINT value '" << Printable(l.tok[i].substr(0, 40))
+                            << "' is not a finite number");
+    }
+  } else if (l.key == "DATA") {
+    ReadPcdData(l, rest, next_line, path, s);
+  } else {
+    ATC_THROW_UNLESS(
+        false, l.at << "unknown PCD header keyword '" << Printable(l.key.substr(0, 40)) << "'");
+  }
+}
+
+// The header as a whole: every required line, the point size, and WIDTH x
+// HEIGHT = POINTS within PCL's range.
+void CheckPcdHeaderComplete(const std::string& path, PcdHeaderState* s) {
+  PcdHeader& h = s->h;
+  ATC_THROW_UNLESS(s->have_data, path << ": not a PCD file (no DATA line)");
+  ATC_THROW_UNLESS(s->have_fields && !s->sizes.empty() && !s->types.empty(),
                    path << ": PCD header lacks FIELDS, SIZE or TYPE");
-  ATC_THROW_UNLESS(width.has_value() && points.has_value(),
+  ATC_THROW_UNLESS(s->width.has_value() && s->points.has_value(),
                    path << ": PCD header lacks WIDTH or POINTS");
-  if (counts.empty()) counts.assign(h.num_fields, 1);
-  h.counts = counts;
+  if (s->counts.empty()) s->counts.assign(h.num_fields, 1);
+  h.counts = s->counts;
   for (std::size_t i = 0; i < h.num_fields; ++i) {
-    h.values_per_point += counts[i];
-    h.point_step += sizes[i] * counts[i];
+    h.values_per_point += s->counts[i];
+    h.point_step += s->sizes[i] * s->counts[i];
     ATC_THROW_UNLESS(h.point_step <= kMaxPcdPointStep,
                      path << ": PCD point larger than " << kMaxPcdPointStep << " bytes");
   }
-  const std::uint64_t w = *width;
-  const std::uint64_t ht = height.value_or(1);
-  h.points = *points;
+  const std::uint64_t w = *s->width;
+  const std::uint64_t ht = s->height.value_or(1);
+  h.points = *s->points;
   ATC_THROW_UNLESS(h.points >= 1 && h.points <= kMaxPcdPoints,
                    path << ": POINTS " << h.points << " out of range [1, " << kMaxPcdPoints << "]");
   ATC_THROW_UNLESS(w >= 1 && ht >= 1 && w <= h.points && ht <= h.points && w * ht == h.points,
                    path << ": WIDTH " << w << " x HEIGHT " << ht << " != POINTS " << h.points);
+}
+
+// A binary body must hold POINTS points; a compressed one must be able to.
+void CheckPcdBinarySize(const PcdHeader& h, const std::string& path) {
   const std::uint64_t data_bytes = h.points * h.point_step;  // < 2^31 * 2^24: no overflow.
   if (h.data == PcdHeader::Data::kBinary) {
     ATC_THROW_UNLESS(h.body.size() >= data_bytes, path << ": binary data of " << h.body.size()
@@ -335,7 +355,35 @@ PcdHeader CheckPcdHeader(std::string_view bytes, const std::string& path) {
                      path << ": binary_compressed size " << compressed << " cannot decompress to "
                           << uncompressed << " bytes");
   }
-  return h;
+}
+
+// Validates the header lines (VERSION, FIELDS, SIZE, TYPE, COUNT, WIDTH,
+// HEIGHT, VIEWPOINT, POINTS, DATA; '#' comments) and that the data section
+// can hold POINTS points.
+PcdHeader CheckPcdHeader(std::string_view bytes, const std::string& path) {
+  PcdHeaderState s;
+  std::size_t pos = 0;
+  int line_no = 0;
+  while (pos < bytes.size() && !s.have_data) {
+    std::size_t eol = bytes.find('\n', pos);
+    if (eol == std::string_view::npos) eol = bytes.size();
+    const std::string_view line = bytes.substr(pos, eol - pos);
+    pos = eol + 1;
+    ++line_no;
+    const std::vector<std::string_view> tok = SplitBlanks(line);
+    // PCL skips empty lines but ends its header at a line of blanks alone,
+    // before the fields it would need (and then dereferences a null pointer).
+    ATC_THROW_UNLESS(line.empty() || !tok.empty(),
+                     path << ":" << line_no
+                          << ": a header line of blanks only (PCL would end the header there)");
+    if (tok.empty() || tok[0].front() == '#') continue;
+    const PcdLine l{tok, tok[0], tok.size() - 1, path + ":" + std::to_string(line_no) + ": "};
+    const std::string_view rest = pos < bytes.size() ? bytes.substr(pos) : std::string_view{};
+    ReadPcdHeaderLine(l, rest, line_no + 1, path, &s);
+  }
+  CheckPcdHeaderComplete(path, &s);
+  CheckPcdBinarySize(s.h, path);
+  return s.h;
 }
 
 // The ascii data section, decoded here rather than by PCL: PCL 1.13 maps a
