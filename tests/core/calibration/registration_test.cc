@@ -27,7 +27,8 @@ geometry::RigidTransform RandomPose(std::mt19937_64& rng) {
   return geometry::RigidTransform(R, Eigen::Vector3d(t(rng), t(rng), t(rng)));
 }
 
-// Points spread over the 25 mm working cube of the stage, in tracker frame A.
+// Points spread over the 25 mm working cube of the stage, in the device-marker frame D (the paper's
+// tracker coordinates A).
 std::vector<Eigen::Vector3d> RandomPoints(int n, std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(-12.5, 12.5);
   std::vector<Eigen::Vector3d> out;

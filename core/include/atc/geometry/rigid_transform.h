@@ -3,7 +3,7 @@
 /// A rigid transform X_AB (pose of frame B in frame A), after Drake's
 /// RigidTransform: a rotation R_AB and a translation p_AB_A in millimetres.
 /// Frames used across ATC (see docs/frames.md): W tracker camera, K constraint
-/// (bone/block) frame, D device marker, S stage, T tool (burr centre), J joints.
+/// (bone/block) frame, D device marker, C joint (stage) frame, J handle joints.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
