@@ -112,8 +112,9 @@ struct PipelineOptions {
 
 /// Calibration the pipeline needs (from the calibration provider).
 struct PipelineCalibration {
-  geometry::RigidTransform X_CD{};                  ///< Device marker -> joint frame (F_CA).
-  Eigen::Vector3d p_DH_D{Eigen::Vector3d::Zero()};  ///< Home position in the marker frame (r_A).
+  geometry::RigidTransform X_CD{};  ///< Device marker -> joint frame (F_CA).
+  Eigen::Vector3d p_DH_D{
+      Eigen::Vector3d::Zero()};  ///< Home position H in the marker frame D (the paper's r_A).
 };
 
 /// Counters of safe-state causes.
@@ -175,10 +176,34 @@ class AtcPipeline {
   struct PoseHistory {
     bool have{false};
     double stamp_s{0.0};
-    geometry::RigidTransform X_WB{};
+    geometry::RigidTransform X_WM{};
     double changed_at_s{0.0};  ///< Loop time the pose last changed.
   };
   SafeCause CheckHistory(double t_s, const TrackedPose& pose, PoseHistory* history) noexcept;
+
+  /// What one tick has found so far, passed between its steps.
+  struct TickState {
+    SafeCause detected{SafeCause::kNone};  ///< The first cause found this tick.
+    bool was_safe{false};                  ///< In the safe state when the tick began.
+    bool joints_finite{false};
+    Eigen::Vector3d p_C_meas{Eigen::Vector3d::Zero()};  ///< FK of the measured joints.
+    Eigen::Vector3d q_cmd{Eigen::Vector3d::Zero()};
+    double rpm{0.0};
+    bool pcm_touching{false};
+    void Detect(SafeCause c) noexcept {
+      if (detected == SafeCause::kNone) detected = c;
+    }
+  };
+  // The steps of Tick(), in order (see the file comment).
+  void TakeAcknowledge(double t_s) noexcept;
+  void ReadJointFeedback(double t_s, TickState* s) noexcept;
+  bool ReadPoses(double t_s, TickState* s, TrackedPose* device, TrackedPose* bone) noexcept;
+  void Control(double t_s, const TrackedPose& device, const TrackedPose& bone,
+               TickState* s) noexcept;
+  Eigen::Vector3d BehaviourTarget(const Eigen::Vector3d& p_KH, const Eigen::Vector3d& p_K_meas,
+                                  TickState* s) noexcept;
+  void UpdateSafeState(SafeCause detected, double t_s) noexcept;
+  void CommandMotors(double t_s, TickState* s) noexcept;
 
   const geometry::CollisionWorld* world_;
   const kinematics::KinematicModel* model_;

@@ -11,8 +11,8 @@
 /// newest frame with t_k + latency_s <= t, stamped stamp_s = t_k (plus
 /// stamp_error_s, to model an uncalibrated latency), sequence = k + 1.
 ///
-/// Noise. Position: p_WB + n, n ~ N(0, position_noise_mm^2 I) in W. Rotation:
-/// R_WB * exp([w]x), w ~ N(0, rotation_noise_rad^2 I) in B (a small rotation
+/// Noise. Position: p_WM + n, n ~ N(0, position_noise_mm^2 I) in W. Rotation:
+/// R_WM * exp([w]x), w ~ N(0, rotation_noise_rad^2 I) in M (a small rotation
 /// about a random axis).
 ///
 /// Occlusion. In each frame a dropout burst starts with probability
@@ -20,7 +20,7 @@
 /// and the following dropout_burst_frames - 1 frames (overlapping bursts
 /// merge), so a frame is occluded with probability 1 - (1 - p)^L. A frame is
 /// also occluded when the trajectory returns no pose. Occluded frames come
-/// back as kOk with visible = false and X_WB = identity.
+/// back as kOk with visible = false and X_WM = identity.
 ///
 /// Determinism. Noise and dropouts of frame k are a pure function of (seed,
 /// body, k) (a counter-based generator: SplitMix64 finaliser over the triple),
@@ -38,7 +38,7 @@
 
 namespace atc::hw {
 
-/// Ground truth: the pose X_WB of `body` at time t_s (seconds, same clock as
+/// Ground truth: the pose X_WM of `body` at time t_s (seconds, same clock as
 /// Latest()), or std::nullopt while it is out of view. Must not throw; it is
 /// called from the real-time Latest() (so it should not allocate either).
 using GroundTruthTrajectory =
