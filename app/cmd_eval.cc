@@ -31,6 +31,7 @@
 
 #include "cli_checks.h"
 #include "cmd_eval_mesh.h"
+#include "cmd_eval_study.h"
 #include "command.h"
 #include "eval_support.h"
 #include <glog/logging.h>
@@ -571,6 +572,7 @@ void Setup(CLI::App& root) {
       "eval", "Fit planes and spheres to digitised clouds; deviation statistics (Tables 1, 2)");
   eval->require_subcommand(1);
   AddEvalMeshCommand(*eval);
+  AddEvalStudyCommand(*eval);
 
   auto plane_args = std::make_shared<EvalArgs>();
   CLI::App* plane = eval->add_subcommand("plane", "Orthogonal least-squares regression plane");

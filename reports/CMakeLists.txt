@@ -2,4 +2,4 @@
 # self-contained HTML report, paper tables (Markdown, CSV, LaTeX) and figures
 # rendered by gnuplot (a subprocess). Input contract: reports/README.md.
 find_package(nlohmann_json REQUIRED)
-atc_add_library(reports DEPS atc::core atc::datasets PRIVATE_DEPS nlohmann_json::nlohmann_json)
+atc_add_library(reports DEPS atc::core atc::datasets atc::eval PRIVATE_DEPS nlohmann_json::nlohmann_json)
