@@ -33,13 +33,14 @@ struct StudyArgs {
 
 void Run(const StudyArgs& a) {
   if (!a.example_dir.empty()) {
-    ATC_THROW_UNLESS(a.manifest.empty(), "--write-example takes no MANIFEST");
+    if (!a.manifest.empty()) throw CLI::ValidationError("--write-example takes no MANIFEST.csv");
     experiment::WriteExampleStudy(a.example_dir, a.example);
     std::printf("wrote %s/manifest.csv and its clouds\n", a.example_dir.c_str());
     return;
   }
-  ATC_THROW_UNLESS(!a.manifest.empty() && !a.out_dir.empty(),
-                   "eval study: give MANIFEST.csv and --out DIR (or --write-example DIR)");
+  // Usage errors (exit 2), as CLI11's own.
+  if (a.manifest.empty()) throw CLI::RequiredError("MANIFEST.csv (or --write-example DIR)");
+  if (a.out_dir.empty()) throw CLI::RequiredError("--out");
   const int n = experiment::RunScanStudy(a.manifest, a.out_dir, a.options);
   std::printf("study: %d trials evaluated, wrote %s/results.json\n", n, a.out_dir.c_str());
   if (a.no_report) return;

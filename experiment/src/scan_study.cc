@@ -132,9 +132,9 @@ struct EvaluatedRow {
   std::string map_csv;
 };
 
-EvaluatedRow EvaluateRow(const ScanStudyRow& row, int k, const std::string& manifest_name,
-                         const ScanStudyOptions& o) {
-  const std::string where = manifest_name + ":" + std::to_string(row.line);
+// @throws atc::Error naming the cloud or fiducial file (the caller adds the
+// manifest line).
+EvaluatedRow EvaluateRow(const ScanStudyRow& row, int k, const ScanStudyOptions& o) {
   const std::string cloud_name = row.cloud.string();
   eval::CloudReadOptions read;
   read.unit = eval::ParseLengthUnit(o.unit);
@@ -162,18 +162,13 @@ EvaluatedRow EvaluateRow(const ScanStudyRow& row, int k, const std::string& mani
     if (OnPatch(row.geometry, *patch, o, p_K)) kept.push_back(p_K);
   }
   ATC_THROW_UNLESS(static_cast<int>(kept.size()) >= kMinPatchPoints,
-                   where << ": " << cloud_name << ": only " << kept.size() << " of "
-                         << cloud.points_mm.cols() << " points lie within " << o.max_distance_mm
-                         << " mm of the " << row.geometry << " patch (at least " << kMinPatchPoints
-                         << "): wrong fiducials, unit or geometry?");
+                   cloud_name << ": only " << kept.size() << " of " << cloud.points_mm.cols()
+                              << " points lie within " << o.max_distance_mm << " mm of the "
+                              << row.geometry << " patch (at least " << kMinPatchPoints
+                              << "): wrong fiducials, unit or geometry?");
   Eigen::Matrix3Xd pts(3, static_cast<Eigen::Index>(kept.size()));
   for (std::size_t i = 0; i < kept.size(); ++i) pts.col(static_cast<Eigen::Index>(i)) = kept[i];
-  CloudEvaluation ev;
-  try {
-    ev = EvaluateCloud(row.geometry, pts);
-  } catch (const Error& e) {
-    ATC_THROW_UNLESS(false, where << ": " << cloud_name << ": " << e.what());
-  }
+  const CloudEvaluation ev = EvaluateCloud(row.geometry, pts);
   EvaluatedRow out;
   out.dir = "trials/" + row.geometry + "_" + row.mode + "_" + std::to_string(k);
   out.deviations_csv = "x_mm,y_mm,z_mm,d_mm\n";
@@ -289,7 +284,12 @@ int RunScanStudy(const fs::path& manifest, const fs::path& out_dir,
   for (const ScanStudyRow& r : rows) {
     const auto [it, fresh] = pair_number.emplace(std::make_pair(r.user, r.trial),
                                                  static_cast<int>(pair_number.size()) + 1);
-    evaluated.push_back(EvaluateRow(r, it->second, manifest.string(), options));
+    try {
+      evaluated.push_back(EvaluateRow(r, it->second, options));
+    } catch (const Error& e) {
+      // The row's line first, so that a lab finds the scan in its manifest.
+      ATC_THROW_UNLESS(false, manifest.string() << ":" << r.line << ": " << e.what());
+    }
   }
   json j;
   j["toolkit_version"] = kVersion;

@@ -591,7 +591,6 @@ ReportSummary GenerateReport(const fs::path& dir, const ReportOptions& options) 
        "are. &delta;<sub>var</sub> is the population variance (/n). Paper values have two "
        "decimals as printed. Also in tables.md, tables.csv and tables.tex.</p>\n";
   for (const auto& t : tables) h << ComparisonHtml(t) << ModeSummaryHtml(t);
-  h << ModeStatisticsHtml(statistics);
   h << "<h2 id=\"boxplots\">Figs. 12 and 13: deviations per trial and mode</h2>\n";
   bool any_box = false;
   for (const char* stem : {"fig12_cuboid_boxplot", "fig13_half_sphere_boxplot"}) {
@@ -606,6 +605,7 @@ ReportSummary GenerateReport(const fs::path& dir, const ReportOptions& options) 
     const std::string f = FigureHtml(svgs, stem, captions[stem]);
     h << (f.empty() ? "<p>No " + Pretty(g) + " trials.</p>\n" : f);
   }
+  h << ModeStatisticsHtml(statistics);
   h << internal::SurfaceViewHtml(internal::ReadSurfacePoints(dir, run));
   h << "<h2 id=\"trials\">Trials</h2>\n" << TrialsHtml(data);
   h << "<h2 id=\"config\">Configuration</h2>\n<pre>" << HtmlEscape(run.config_json) << "</pre>\n";
