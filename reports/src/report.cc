@@ -19,11 +19,13 @@
 #include "atc/reports/deviations.h"
 #include "atc/reports/gnuplot.h"
 #include "atc/reports/map_consistency.h"
+#include "atc/reports/mode_statistics.h"
 #include "atc/reports/results.h"
 #include "atc/reports/tables.h"
 
 #include "encoding.h"
 #include "figures.h"
+#include "surface_view.h"
 #include <stdlib.h>
 
 namespace atc::reports {
@@ -617,6 +619,8 @@ void WriteTables(const fs::path& dir, const std::vector<ComparisonTable>& tables
   const std::pair<const char*, std::string> table_files[] = {{"tables.md", TablesMarkdown(tables)},
                                                              {"tables.csv", TablesCsv(tables)},
                                                              {"tables.tex", TablesLatex(tables)}};
+  const ModeStatistics statistics = ComputeModeStatistics(run);
+  WriteModeStatisticsFiles(dir, statistics, &summary.files);
   for (const auto& [name, text] : table_files) {
     WriteFileAtomically(dir / name, text);
     written->push_back(dir / name);
@@ -689,6 +693,8 @@ std::string ReportHtml(const LoadedRun& loaded, const std::vector<ComparisonTabl
     const std::string f = FigureHtml(svgs, stem, caption(stem));
     h << (f.empty() ? "<p>No " + HtmlEscape(Pretty(t.geometry)) + " trials.</p>\n" : f);
   }
+  h << ModeStatisticsHtml(statistics);
+  h << internal::SurfaceViewHtml(internal::ReadSurfacePoints(dir, run));
   h << "<h2 id=\"trials\">Trials</h2>\n" << TrialsHtml(data);
   h << "<h2 id=\"config\">Configuration</h2>\n<pre>" << HtmlEscape(loaded.run.config_json)
     << "</pre>\n";
