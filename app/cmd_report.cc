@@ -1,10 +1,12 @@
 // atc report DIR: the HTML report, paper tables and figures of a run
 // (DIR/results.json; contract in reports/README.md).
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 
 #include "atc/reports/report.h"
+#include "atc/reports/study_report.h"
 
 #include "command.h"
 
@@ -18,6 +20,12 @@ struct ReportArgs {
 };
 
 void RunReport(const ReportArgs& args) {
+  // A study directory (atc study) has study.json and no results.json of its own.
+  if (std::filesystem::exists(std::filesystem::path(args.dir) / "study.json") &&
+      !std::filesystem::exists(std::filesystem::path(args.dir) / "results.json")) {
+    std::printf("wrote %s\n", reports::WriteStudyReport(args.dir).string().c_str());
+    return;
+  }
   reports::ReportOptions options;
   options.reference_dir = args.reference;
   options.gnuplot = args.gnuplot;

@@ -162,43 +162,68 @@ Shard ReadShardFile(const fs::path& dir) {
   return s;
 }
 
-std::vector<TrialResult> RunExperiment(const ExperimentConfig& config, const fs::path& out_dir,
-                                       const RunnerOptions& options,
-                                       const RunProgressCallback& progress,
-                                       std::atomic<bool>* stop) {
-  config.Validate();
-  options.Validate();
-  const std::vector<TrialKey> slice = ShardTrials(config, options.shard);
+namespace {
+
+// One experiment of a pool run: its directory, the trials kept or finished
+// (canonical order) and the trials still to run.
+struct Batch {
+  const ExperimentConfig* config{nullptr};
+  fs::path out_dir;
   std::vector<TrialResult> done;
+  std::vector<TrialKey> todo;
+};
+
+// Checks a batch's directory for a resume, keeps its finished trials and
+// writes its starting state; `slice` are the trials it must end with.
+Batch PrepareBatch(const ExperimentConfig& config, const fs::path& out_dir,
+                   const RunnerOptions& options, const std::vector<TrialKey>& slice) {
+  Batch b;
+  b.config = &config;
+  b.out_dir = out_dir;
   if (options.resume) {
     CheckResumedShard(out_dir, options.shard);
-    done = ReadFinishedTrials(config, out_dir);
-    CheckKeptTrials(done, slice, out_dir, options.shard);
+    b.done = ReadFinishedTrials(config, out_dir);
+    CheckKeptTrials(b.done, slice, out_dir, options.shard);
   }
-  std::sort(done.begin(), done.end(), internal::TrialBefore);
-  PrepareRunDirectory(config, done, out_dir, options.shard, slice.size());
-  std::vector<TrialKey> todo;
+  std::sort(b.done.begin(), b.done.end(), internal::TrialBefore);
+  PrepareRunDirectory(config, b.done, out_dir, options.shard, slice.size());
   for (const auto& k : slice) {
-    if (std::none_of(done.begin(), done.end(),
+    if (std::none_of(b.done.begin(), b.done.end(),
                      [&](const TrialResult& r) { return SameTrial(r, k); }))
-      todo.push_back(k);
+      b.todo.push_back(k);
   }
+  return b;
+}
 
-  const int workers = std::min(ResolveJobs(options.jobs), static_cast<int>(todo.size()));
+// Runs the todo trials of every batch from one flat list (batch by batch, so
+// that an interrupted run leaves the first batches complete) on one pool, so
+// the threads stay busy across batches. Each batch's results.json is
+// rewritten after each of its trials.
+void RunPool(std::vector<Batch>& batches, int jobs, const RunProgressCallback& progress,
+             std::atomic<bool>* stop) {
+  struct Job {
+    std::size_t batch;
+    TrialKey key;
+  };
+  std::vector<Job> todo;
   RunProgress state;
-  state.done = static_cast<int>(done.size());
+  for (std::size_t i = 0; i < batches.size(); ++i) {
+    for (const auto& k : batches[i].todo) todo.push_back({i, k});
+    state.done += static_cast<int>(batches[i].done.size());
+    state.total += static_cast<int>(batches[i].done.size() + batches[i].todo.size());
+  }
+  const int workers = std::min(ResolveJobs(jobs), static_cast<int>(todo.size()));
   state.kept = state.done;
-  state.total = static_cast<int>(slice.size());
   state.jobs = std::max(1, workers);
   if (progress) progress(state);
 
-  // Guards next, done, state, first_error and the writes of results.json.
+  // Guards next, every batch's done, state, first_error and the writes of results.json.
   std::mutex mu;
   std::size_t next = 0;
   std::string first_error;
   auto worker = [&] {
     for (;;) {
-      TrialKey job;
+      Job job;
       {
         std::lock_guard<std::mutex> lock(mu);
         if (next >= todo.size() || !first_error.empty() || (stop != nullptr && stop->load()))
@@ -206,19 +231,22 @@ std::vector<TrialResult> RunExperiment(const ExperimentConfig& config, const fs:
         job = todo[next++];
         ++state.running;
       }
+      Batch& b = batches[job.batch];
       TrialResult r;
       std::string error;
       try {
-        r = RunTrial(config, job.geometry, job.mode, job.trial, out_dir);
+        r = RunTrial(*b.config, job.key.geometry, job.key.mode, job.key.trial, b.out_dir);
       } catch (const std::exception& e) {
-        error = job.ToString() + ": " + e.what();
+        error = job.key.ToString() + ": " + e.what();
+        if (batches.size() > 1) error = b.out_dir.string() + ": " + error;
       }
       std::lock_guard<std::mutex> lock(mu);
       --state.running;
       if (error.empty()) {
         try {
-          done.insert(std::upper_bound(done.begin(), done.end(), r, internal::TrialBefore), r);
-          WriteResults(config, done, out_dir);
+          b.done.insert(std::upper_bound(b.done.begin(), b.done.end(), r, internal::TrialBefore),
+                        r);
+          WriteResults(*b.config, b.done, b.out_dir);
           ++state.done;
           state.last = &r;
           if (progress) progress(state);
@@ -235,7 +263,40 @@ std::vector<TrialResult> RunExperiment(const ExperimentConfig& config, const fs:
   for (int i = 0; i < workers; ++i) pool.emplace_back(worker);
   for (auto& th : pool) th.join();
   ATC_THROW_UNLESS(first_error.empty(), first_error);
-  return done;
+}
+
+}  // namespace
+
+std::vector<TrialResult> RunExperiment(const ExperimentConfig& config, const fs::path& out_dir,
+                                       const RunnerOptions& options,
+                                       const RunProgressCallback& progress,
+                                       std::atomic<bool>* stop) {
+  config.Validate();
+  options.Validate();
+  std::vector<Batch> batches;
+  batches.push_back(PrepareBatch(config, out_dir, options, ShardTrials(config, options.shard)));
+  RunPool(batches, options.jobs, progress, stop);
+  return std::move(batches.front().done);
+}
+
+std::vector<std::vector<TrialResult>> RunExperiments(const std::vector<RunSpec>& runs,
+                                                     const RunnerOptions& options,
+                                                     const RunProgressCallback& progress,
+                                                     std::atomic<bool>* stop) {
+  options.Validate();
+  ATC_THROW_UNLESS(options.shard.IsWhole(), "experiment: a batch of runs takes no shard (got "
+                                                << ToString(options.shard) << ")");
+  for (const auto& r : runs) r.config.Validate();
+  std::vector<Batch> batches;
+  batches.reserve(runs.size());
+  for (const auto& r : runs) {
+    batches.push_back(PrepareBatch(r.config, r.out_dir, options, EnumerateTrials(r.config)));
+  }
+  RunPool(batches, options.jobs, progress, stop);
+  std::vector<std::vector<TrialResult>> out;
+  out.reserve(batches.size());
+  for (auto& b : batches) out.push_back(std::move(b.done));
+  return out;
 }
 
 std::vector<TrialResult> RunExperiment(const ExperimentConfig& config, const fs::path& out_dir,

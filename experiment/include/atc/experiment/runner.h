@@ -105,6 +105,24 @@ std::vector<TrialResult> RunExperiment(const ExperimentConfig& config,
                                        const RunProgressCallback& progress,
                                        std::atomic<bool>* stop);
 
+/// One experiment of a batch (a replicate of a study): its config and directory.
+struct RunSpec {
+  ExperimentConfig config;
+  std::filesystem::path out_dir;
+};
+
+/// Runs every trial of several whole experiments, each in its own directory
+/// (results.json as RunExperiment writes it), from one flat list of trials on
+/// one pool of ResolveJobs(jobs) threads: the threads stay busy across the
+/// experiments, and the list is run experiment by experiment, so an
+/// interrupted batch leaves its first experiments complete. options.shard must
+/// be whole; resume applies to every directory. `progress` sums all trials.
+/// @returns per run its finished trials (canonical order). @throws atc::Error.
+std::vector<std::vector<TrialResult>> RunExperiments(const std::vector<RunSpec>& runs,
+                                                     const RunnerOptions& options,
+                                                     const RunProgressCallback& progress,
+                                                     std::atomic<bool>* stop);
+
 /// What MergeShards found.
 struct MergeResult {
   Shard split;                      ///< count: the number of shards merged.

@@ -1,0 +1,182 @@
+// A study's summary against values computed by hand: replicate means of
+// synthetic trials, sample SD, Student t intervals (t_{0.975,2} in its
+// closed form (2p - 1) sqrt(2 / (4 p (1 - p))) = 4.30265...), the paired t test in its closed form
+// for two degrees of freedom (P(|T| > t) = 1 - t / sqrt(t^2 + 2)), the exact
+// Wilcoxon signed-rank p of three differences (2^3 sign patterns), and the
+// paper's intervals over its Table 1 rows. Also the replicate seeds and the
+// refusals of incomplete input.
+#include "atc/experiment/study.h"
+
+#include <cmath>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "atc/common/error.h"
+
+namespace atc::experiment {
+namespace {
+
+using ::testing::HasSubstr;
+
+const double kT975Df2 = 0.95 * std::sqrt(2.0 / (4.0 * 0.975 * 0.025));
+constexpr double kTol = 1e-12;
+
+ExperimentConfig CuboidConfig() {
+  ExperimentConfig c;
+  c.geometries = {"cuboid"};
+  c.trials = 2;
+  return c;
+}
+
+// Replicate means per mode; trial 1 is 0.01 below the mean, trial 2 above.
+const std::vector<double> kPcm = {0.53, 0.45, 0.50};
+const std::vector<double> kEm = {0.40, 0.41, 0.36};
+const std::vector<double> kSm = {0.20, 0.18, 0.40};  // Replicate 3: EM < SM.
+
+std::vector<std::vector<TrialResult>> Replicates() {
+  std::vector<std::vector<TrialResult>> out(3);
+  for (int k = 0; k < 3; ++k) {
+    const std::vector<std::pair<std::string, std::vector<double>>> modes = {
+        {"PCM", kPcm}, {"EM", kEm}, {"SM", kSm}};
+    for (const auto& [mode, means] : modes) {
+      for (int t = 1; t <= 2; ++t) {
+        TrialResult r;
+        r.geometry = "cuboid";
+        r.mode = mode;
+        r.trial = t;
+        r.operator_name = t == 1 ? "experienced" : "novice_a";
+        r.rms_mm = means[k] + (t == 1 ? -0.01 : 0.01);
+        r.fit.converged = !(k == 1 && t == 2 && mode == "EM");
+        out[k].push_back(r);
+      }
+    }
+  }
+  return out;
+}
+
+StudySummary Summary() {
+  return SummarizeStudy(CuboidConfig(), Replicates(), LoadPaperTables({"cuboid"}, ""));
+}
+
+TEST(StudyTest, CellsHoldTheReplicateMeansAndTheirTIntervals) {
+  const StudySummary s = Summary();
+  ASSERT_EQ(s.replicates, 3);
+  ASSERT_EQ(s.cells.size(), 3u);
+  const StudyCell& pcm = s.cells[0];
+  EXPECT_EQ(pcm.geometry, "cuboid");
+  EXPECT_EQ(pcm.mode, "PCM");
+  ASSERT_EQ(pcm.replicate_means_mm.size(), 3u);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(pcm.replicate_means_mm[k], kPcm[k], kTol);
+  // mean 0.49333..., SD sqrt(((0.53-m)^2 + (0.45-m)^2 + (0.50-m)^2) / 2).
+  const double mean = (0.53 + 0.45 + 0.50) / 3.0;
+  const double sd = std::sqrt(
+      (std::pow(0.53 - mean, 2) + std::pow(0.45 - mean, 2) + std::pow(0.50 - mean, 2)) / 2.0);
+  EXPECT_NEAR(pcm.mean_rms_mm, mean, kTol);
+  EXPECT_NEAR(pcm.sd_rms_mm, 0.04041451884327381, 1e-12);
+  EXPECT_NEAR(pcm.sd_rms_mm, sd, kTol);
+  EXPECT_NEAR(pcm.ci95_low_mm, mean - kT975Df2 * sd / std::sqrt(3.0), 1e-12);
+  EXPECT_NEAR(pcm.ci95_high_mm, mean + kT975Df2 * sd / std::sqrt(3.0), 1e-12);
+  // Paper Table 1, PCM: 0.44, 0.49, 0.49.
+  ASSERT_TRUE(pcm.paper_mean_mm.has_value());
+  EXPECT_NEAR(*pcm.paper_mean_mm, 1.42 / 3.0, kTol);
+  const double paper_sd =
+      std::sqrt((std::pow(0.44 - 1.42 / 3, 2) * 1 + std::pow(0.49 - 1.42 / 3, 2) * 2) / 2.0);
+  EXPECT_NEAR(*pcm.paper_ci95_low_mm, 1.42 / 3 - kT975Df2 * paper_sd / std::sqrt(3.0), 1e-12);
+  EXPECT_NEAR(*pcm.paper_ci95_high_mm, 1.42 / 3 + kT975Df2 * paper_sd / std::sqrt(3.0), 1e-12);
+  // |0.53 - 0.4733| > 0.05; 0.45 and 0.50 are within.
+  EXPECT_NEAR(*pcm.within_0_05_fraction, 2.0 / 3.0, kTol);
+  EXPECT_EQ(pcm.unconverged_trials, 0);
+  EXPECT_EQ(s.cells[1].mode, "EM");
+  EXPECT_EQ(s.cells[1].unconverged_trials, 1);
+  EXPECT_EQ(s.cells[2].mode, "SM");
+  // Paper SM 0.16, 0.21, 0.18: mean 0.1833; only 0.20 and 0.18 are within 0.05.
+  EXPECT_NEAR(*s.cells[2].within_0_05_fraction, 2.0 / 3.0, kTol);
+}
+
+TEST(StudyTest, OrderingCountsReplicatesAndTestsEachStepPaired) {
+  const StudySummary s = Summary();
+  ASSERT_EQ(s.orderings.size(), 1u);
+  const StudyOrdering& o = s.orderings[0];
+  EXPECT_EQ(o.geometry, "cuboid");
+  EXPECT_EQ(o.order, "PCM > EM > SM");
+  EXPECT_EQ(o.replicates, 3);
+  EXPECT_NEAR(o.fraction, 2.0 / 3.0, kTol);  // Replicate 3 has EM < SM.
+  ASSERT_EQ(o.steps.size(), 2u);
+  // PCM - EM: 0.13, 0.04, 0.14.
+  const OrderingStep& a = o.steps[0];
+  EXPECT_EQ(a.higher, "PCM");
+  EXPECT_EQ(a.lower, "EM");
+  EXPECT_NEAR(a.fraction, 1.0, kTol);
+  EXPECT_NEAR(a.mean_difference_mm, 0.31 / 3.0, 1e-12);
+  EXPECT_NEAR(a.t, 3.2496829938379483, 1e-9);
+  EXPECT_EQ(a.df, 2);
+  EXPECT_NEAR(a.p_value, 1.0 - a.t / std::sqrt(a.t * a.t + 2.0), 1e-9);
+  EXPECT_NEAR(a.p_value, 0.08306494027001565, 1e-9);
+  EXPECT_NEAR(a.wilcoxon_p_value, 2.0 / 8.0, 1e-12);  // All three positive.
+  // EM - SM: 0.20, 0.23, -0.04; the negative one has the smallest rank: W = 5.
+  const OrderingStep& b = o.steps[1];
+  EXPECT_NEAR(b.fraction, 2.0 / 3.0, kTol);
+  EXPECT_NEAR(b.t, 1.5215349135496967, 1e-9);
+  EXPECT_NEAR(b.p_value, 0.26753297923528574, 1e-9);
+  EXPECT_NEAR(b.sd_difference_mm, 0.14798648586948743, 1e-12);
+  EXPECT_NEAR(b.wilcoxon_p_value, 4.0 / 8.0, 1e-12);  // P(W >= 5) = 2/8, two-sided.
+}
+
+TEST(StudyTest, PerTrialSpreadBesideThePapersRow) {
+  const StudySummary s = Summary();
+  ASSERT_EQ(s.trials.size(), 6u);  // 3 modes x 2 trials.
+  const StudyTrialSpread& t = s.trials[0];
+  EXPECT_EQ(t.mode, "PCM");
+  EXPECT_EQ(t.trial, 1);
+  EXPECT_EQ(t.operator_name, "experienced");
+  ASSERT_EQ(t.rms_mm.size(), 3u);
+  // 0.52, 0.44, 0.49.
+  EXPECT_NEAR(t.mean_rms_mm, 1.45 / 3.0, kTol);
+  EXPECT_NEAR(t.sd_rms_mm, 0.04041451884327381, 1e-12);
+  EXPECT_NEAR(t.min_rms_mm, 0.44, kTol);
+  EXPECT_NEAR(t.max_rms_mm, 0.52, kTol);
+  ASSERT_TRUE(t.paper_rms_mm.has_value());
+  EXPECT_DOUBLE_EQ(*t.paper_rms_mm, 0.44);  // Table 1, trial 1, PCM.
+  EXPECT_EQ(s.trials[1].trial, 2);
+  EXPECT_DOUBLE_EQ(*s.trials[1].paper_rms_mm, 0.49);
+}
+
+TEST(StudyTest, RefusesOneReplicateAndAMissingTrial) {
+  auto reps = Replicates();
+  EXPECT_THAT([&] { SummarizeStudy(CuboidConfig(), {reps[0]}, {}); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("at least 2")));
+  reps[1].pop_back();  // SM trial 2 of replicate 2.
+  EXPECT_THAT([&] { SummarizeStudy(CuboidConfig(), reps, {}); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("replicate 2 lacks trial cuboid SM 2")));
+  StudyOptions options;
+  options.replicates = 1;
+  EXPECT_THAT([&] { options.Validate(); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("replicates = 1")));
+}
+
+TEST(StudyTest, NoPaperTableLeavesThePaperFieldsEmpty) {
+  const StudySummary s = SummarizeStudy(CuboidConfig(), Replicates(), {});
+  EXPECT_FALSE(s.cells[0].paper_mean_mm.has_value());
+  EXPECT_FALSE(s.cells[0].within_0_05_fraction.has_value());
+  EXPECT_FALSE(s.trials[0].paper_rms_mm.has_value());
+}
+
+TEST(StudyTest, ReplicateSeedsDifferPerReplicateAndConfigSeed) {
+  std::set<std::uint64_t> seeds;
+  for (int k = 1; k <= 1000; ++k) seeds.insert(ReplicateSeed(1, k));
+  EXPECT_EQ(seeds.size(), 1000u);
+  EXPECT_EQ(seeds.count(1), 0u);
+  EXPECT_EQ(ReplicateSeed(1, 3), ReplicateSeed(1, 3));
+  EXPECT_NE(ReplicateSeed(1, 2), ReplicateSeed(2, 1));
+  const ExperimentConfig c = ReplicateConfig(CuboidConfig(), 2);
+  EXPECT_EQ(c.seed, ReplicateSeed(1, 2));
+  EXPECT_EQ(c.trials, 2);
+  EXPECT_EQ(ReplicateDir("out", 7), std::filesystem::path("out") / "replicate-7");
+}
+
+}  // namespace
+}  // namespace atc::experiment
