@@ -241,6 +241,7 @@ void TechnosoftStage::Configure() {
   master_.ClearBusOff();
   spindle_out_ = false;
   spindle_rpm_ = 0.0;
+  sync_due_ = false;
   // From now on the master's heartbeat goes out from every Poll and SDO wait.
   master_.ProduceHeartbeat(options_.master_node_id, options_.master_heartbeat_period_s);
   master_.Poll();
@@ -440,14 +441,18 @@ bool TechnosoftStage::ProcessFeedback(double now) noexcept {
       Latch(MotorFaultBitsFromEmcy(e.code), "drive EMCY");
     }
     const NodeMonitor::Tpdo& t = m.tpdo[0];
-    const bool fresh = t.count > a.tpdo_count_at_sync;
+    // Fresh: an answer to the previous SYNC (or to the one just sent). The
+    // current SYNC's answers are on their way while the tick computes.
+    const bool fresh = t.count > a.tpdo_count_at_prev_sync;
     if (t.count != a.tpdo_count_seen && t.dlc >= 6) {
       a.tpdo_count_seen = t.count;
       a.statusword = canopen::GetU16(&t.data[0]);
       a.actual_counts = static_cast<std::int32_t>(canopen::GetU32(&t.data[2]));
       const AxisScaling& sc = options_.scaling[static_cast<std::size_t>(&a - axes_.data())];
       const double mm = sc.CountsToMm(a.actual_counts);
-      const double stamp = last_sync_t_s_;
+      // A TPDO answers the SYNC that preceded its arrival: the drive sampled
+      // the position at that SYNC.
+      const double stamp = t.count > a.tpdo_count_at_sync ? last_sync_t_s_ : prev_sync_t_s_;
       // Velocity over a window of samples: one count per period would
       // quantise a one-step difference to 0 or 37.5 mm/s at 2000 counts/rev.
       if (!a.have_feedback) {
@@ -465,24 +470,31 @@ bool TechnosoftStage::ProcessFeedback(double now) noexcept {
       a.actual_mm = mm;
       a.sample_stamp_s = stamp;
       a.have_feedback = true;
-      a.controlword = a.drive.Update(a.statusword, now);
-      const bool enabled = a.drive.state() == Ds402State::kOperationEnabled;
-      if (a.was_enabled && !enabled && !stopping_ &&
-          a.drive.target() == Ds402State::kOperationEnabled) {
-        Latch(pipeline::kFaultDriveState, "a drive left Operation Enabled");
-      }
-      a.was_enabled = enabled;
-      // A requested transition (e.g. a fault reset) that never completes.
-      if (active_ && !stopping_ && a.drive.timed_out()) {
-        Latch(pipeline::kFaultDriveState, "a drive did not reach the requested state in time");
-      }
+      // After a fault reset the statusword counts only from the first SYNC that
+      // applied the reset's controlwords: the answers before it still show the
+      // state before the stop that was in flight (e.g. Operation Enabled).
+      if (sync_count_ >= reset_sync_ && t.count > a.reset_count) UpdateDriveState(a, now);
     }
     all_fresh = all_fresh && fresh && a.have_feedback;
   }
   return all_fresh;
 }
 
-void TechnosoftStage::SendSetpoints(double t_s, const Eigen::Vector3d* goal_mm) noexcept {
+void TechnosoftStage::UpdateDriveState(Axis& a, double now) noexcept {
+  a.controlword = a.drive.Update(a.statusword, now);
+  const bool enabled = a.drive.state() == Ds402State::kOperationEnabled;
+  if (a.was_enabled && !enabled && !stopping_ &&
+      a.drive.target() == Ds402State::kOperationEnabled) {
+    Latch(pipeline::kFaultDriveState, "a drive left Operation Enabled");
+  }
+  a.was_enabled = enabled;
+  // A requested transition (e.g. a fault reset) that never completes.
+  if (active_ && !stopping_ && a.drive.timed_out()) {
+    Latch(pipeline::kFaultDriveState, "a drive did not reach the requested state in time");
+  }
+}
+
+void TechnosoftStage::SendSetpoints(const Eigen::Vector3d* goal_mm) noexcept {
   if (master_.bus_off() || transport_->sending_closed()) return;  // Never queue after a bus-off.
   bool refused = false;
   for (int i = 0; i < kNumAxes; ++i) {
@@ -507,12 +519,22 @@ void TechnosoftStage::SendSetpoints(double t_s, const Eigen::Vector3d* goal_mm) 
                  !stopping_ && active_;
   for (const Axis& a : axes_) spindle = spindle && a.drive.state() == Ds402State::kOperationEnabled;
   if (!refused) SendSpindle(spindle, false);
-  if (!refused && master_.SendSync() == CanIoStatus::kBusOff) refused = true;
   if (refused) {
     Latch(pipeline::kFaultBusOff, "CAN bus-off");
     return;
   }
+  sync_due_ = true;
+}
+
+void TechnosoftStage::SendSync(double t_s) noexcept {
+  sync_due_ = false;
+  if (master_.bus_off() || transport_->sending_closed()) return;  // Never queue after a bus-off.
+  if (master_.SendSync() == CanIoStatus::kBusOff) {
+    Latch(pipeline::kFaultBusOff, "CAN bus-off");
+    return;
+  }
   ++sync_count_;
+  prev_sync_t_s_ = last_sync_t_s_;
   last_sync_t_s_ = t_s;
   for (Axis& a : axes_) {
     const std::uint64_t count = master_.node(a.node).tpdo[0].count;
@@ -521,12 +543,22 @@ void TechnosoftStage::SendSetpoints(double t_s, const Eigen::Vector3d* goal_mm) 
     } else if (active_ && ++a.missed >= options_.max_missed_feedback) {
       Latch(pipeline::kFaultCommunication, "no TPDO from a drive for several SYNC periods");
     }
+    a.tpdo_count_at_prev_sync = a.tpdo_count_at_sync;
     a.tpdo_count_at_sync = count;
+    if (sync_count_ == reset_sync_) a.reset_count = count;
   }
 }
 
 HwStatus TechnosoftStage::Read(double t_s, JointState* state) noexcept {
-  (void)t_s;
+  // The SYNC goes out first thing in the tick, at a fixed phase whatever the
+  // tick then computes: the drives apply the previous Write's targets and
+  // sample their feedback at it (CiA 301/402 synchronous operation). Drained
+  // first, so a bus-off already reported keeps it from being queued; once
+  // per Write, so a Read repeated within the tick sends no second SYNC.
+  if (configured_ && sync_due_) {
+    master_.Poll();
+    SendSync(t_s);
+  }
   const bool fresh = configured_ ? ProcessFeedback(CanopenMaster::Now()) : false;
   bool enabled = active_ && faults_ == pipeline::kFaultNone && !stopping_;
   double stamp = 0.0;
@@ -547,6 +579,7 @@ HwStatus TechnosoftStage::Read(double t_s, JointState* state) noexcept {
 
 HwStatus TechnosoftStage::Write(double t_s, const Eigen::Vector3d& joint_setpoint,
                                 double spindle_rpm) noexcept {
+  (void)t_s;  // The next Read's SYNC, stamped with its own t_s, applies these targets.
   if (!configured_ || !active_) {
     spindle_rpm_ = 0.0;
     if (spindle_out_) SendSpindle(false, true);
@@ -567,7 +600,7 @@ HwStatus TechnosoftStage::Write(double t_s, const Eigen::Vector3d& joint_setpoin
   }
   // The spindle command of this cycle goes out with this cycle's setpoints.
   spindle_rpm_ = plausible && faults_ == pipeline::kFaultNone ? std::max(0.0, spindle_rpm) : 0.0;
-  SendSetpoints(t_s, &goal);
+  SendSetpoints(&goal);
   if (faults_ != pipeline::kFaultNone || !plausible) {
     spindle_rpm_ = 0.0;
     return HwStatus::kError;
@@ -595,6 +628,9 @@ bool TechnosoftStage::ResetFaults() noexcept {
       a.drive.RequestState(Ds402State::kOperationEnabled, now);
       a.was_enabled = false;
     }
+    // The next Write's controlwords apply at the SYNC after the one that is
+    // due (which applies the stop still in flight).
+    reset_sync_ = sync_count_ + (sync_due_ ? 2 : 1);
   }
   // Cleared means healthy again: every drive back in Operation Enabled.
   for (const Axis& a : axes_) {
@@ -606,7 +642,8 @@ bool TechnosoftStage::ResetFaults() noexcept {
 void TechnosoftStage::HoldCycle(double* next_tick) noexcept {
   internal_t_s_ += options_.sync_period_s;
   ProcessFeedback(CanopenMaster::Now());
-  SendSetpoints(internal_t_s_, nullptr);
+  SendSetpoints(nullptr);
+  SendSync(internal_t_s_);  // Blocking cycles apply their targets at once.
   // Wait for this SYNC's TPDOs (bounded), then keep the SYNC period.
   const double deadline = CanopenMaster::Now() + options_.feedback_timeout_s;
   while (CanopenMaster::Now() < deadline) {

@@ -63,7 +63,8 @@ class TechnosoftStageTest : public ::testing::Test {
     ASSERT_NO_THROW(stage_->Activate());
   }
 
-  /// One pipeline cycle: Read (waiting up to 50 ms for this SYNC's TPDOs), then Write.
+  /// One pipeline cycle: Read (its SYNC applies the previous Write; waiting up
+  /// to 50 ms for the answers to the previous SYNC), then Write.
   HwStatus Cycle(const Eigen::Vector3d& setpoint, double rpm = 0.0, JointState* out = nullptr,
                  HwStatus* write_status = nullptr) {
     JointState s;
@@ -202,7 +203,8 @@ TEST_F(TechnosoftStageTest, FollowsATrajectoryWithinTolerance) {
           kStart[i] + amplitude * (1.0 - std::cos(omega * t + i)) - amplitude * (1.0 - std::cos(i));
     }
     ASSERT_EQ(Cycle(sp, 30000.0, &js), HwStatus::kOk) << k;
-    // The feedback of this Read answers the previous Write's SYNC.
+    // The feedback of this Read answers this Read's SYNC (which applied the
+    // previous Write) or the one before.
     if (k > 20) max_error = std::max(max_error, (js.position - previous).cwiseAbs().maxCoeff());
     previous = stage_->commanded_mm();
   }
@@ -374,12 +376,15 @@ TEST_F(TechnosoftStageTest, BusOffStopsSetpointsFlushesTxAndRequiresExplicitReEn
   HwStatus w;
   JointState js;
   stage_->Write(t_, kStart + Eigen::Vector3d(5.0, 0, 0), 10000.0);
+  const std::uint64_t syncs_before = stage_->sync_count();
   EXPECT_EQ(stage_->Read(t_, &js), HwStatus::kError);
+  // The Read drains the error frame before its SYNC would go out: no SYNC queued.
+  EXPECT_EQ(stage_->sync_count(), syncs_before);
   EXPECT_NE(js.faults & pipeline::kFaultBusOff, 0u);
   EXPECT_STREQ(stage_->fault_reason(), "CAN bus-off");
   EXPECT_DOUBLE_EQ(stage_->spindle_rpm(), 0.0);
   const CanTransportStats stats = stage_->master().transport().stats();
-  EXPECT_GE(stats.tx_flushed, 4u);  // 3 RPDOs + SYNC were dropped.
+  EXPECT_GE(stats.tx_flushed, 3u);  // The 3 RPDOs were dropped (the SYNC is sent by Read).
   EXPECT_TRUE(stage_->master().transport().sending_closed());
   // No setpoint and no SYNC leaves any more; ResetFaults cannot clear a bus-off.
   const std::uint64_t syncs = stage_->sync_count();

@@ -2,6 +2,7 @@
 // drives' supervision objects, the spindle output, NMT states, deadlines of
 // Activate/Deactivate, bus-off recovery and error passive. Three simulated
 // drives on the in-process bus.
+#include <algorithm>
 #include <chrono>
 #include <functional>
 #include <thread>
@@ -194,7 +195,9 @@ TEST_F(SupervisionTest, SpindleOutputFollowsTheCommandAndARefusedSetpointClearsI
   SpindleOn();
   Cycle(kStart, 20000.0, &js);
   EXPECT_TRUE(js.spindle_on);
-  // Out of range: the off frame goes out before this cycle's SYNC.
+  // Out of range: the off frame goes out in this cycle's Write, after the
+  // SYNC that starts the cycle (Read) and before the next one: RPDO2 acts on
+  // receipt, so the spindle is off in the tick of the decision.
   const std::uint64_t syncs = stage_->sync_count();
   ASSERT_TRUE(monitor_->WaitFor([syncs](const std::vector<CanFrame>& all) {
     std::uint64_t n = 0;
@@ -206,13 +209,24 @@ TEST_F(SupervisionTest, SpindleOutputFollowsTheCommandAndARefusedSetpointClearsI
   Cycle(kStart + Eigen::Vector3d(50.0, 0, 0), 20000.0, nullptr, &w);
   EXPECT_EQ(w, HwStatus::kError);
   EXPECT_FALSE(stage_->spindle_output());
-  const std::vector<CanFrame> fs = MasterFrames(5);
-  bool off_before_sync = false;
+  // The previous Write's RPDOs may arrive after the Clear: wait for the off frame itself.
+  auto is_off = [](const CanFrame& f) {
+    return !f.error && f.id == 0x301 && f.dlc == 4 && canopen::GetU32(f.data.data()) == 0;
+  };
+  ASSERT_TRUE(monitor_->WaitFor([&](const std::vector<CanFrame>& all) {
+    return std::any_of(all.begin(), all.end(), is_off);
+  }));
+  const std::vector<CanFrame> fs = MasterFrames(5);  // SYNC, 3 RPDO1, RPDO2.
+  int syncs_before_off = -1;
+  int seen_syncs = 0;
   for (const CanFrame& f : fs) {
-    if (f.id == 0x080) break;
-    if (f.id == 0x301 && f.dlc == 4 && canopen::GetU32(f.data.data()) == 0) off_before_sync = true;
+    seen_syncs += f.id == 0x080;
+    if (is_off(f)) {
+      syncs_before_off = seen_syncs;
+      break;
+    }
   }
-  EXPECT_TRUE(off_before_sync);
+  EXPECT_EQ(syncs_before_off, 1);
   EXPECT_TRUE(
       WaitForNode(0, [](const SimulatedNodeSnapshot& s) { return s.digital_outputs == 0; }));
   // Back in range: on again (at the next refresh slot).

@@ -129,7 +129,8 @@ struct Rig {
   std::unique_ptr<TechnosoftStage> stage;
   double t{0.0};
 
-  /// One loop cycle: Read (waiting for this SYNC's TPDOs), then Write.
+  /// One loop cycle: Read (its SYNC applies the previous Write; waiting for the
+  /// answers to the previous SYNC), then Write.
   HwStatus Cycle(const Eigen::Vector3d& sp, JointState* out = nullptr, double rpm = 0.0) {
     JointState s;
     HwStatus r = HwStatus::kNoData;

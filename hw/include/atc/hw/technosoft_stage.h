@@ -4,13 +4,18 @@
 /// Technosoft intelligent motors with CANopen firmware (CiA 402, cyclic
 /// synchronous position) behind one CanopenMaster.
 ///
-/// Cycle (one per Write, generating the setpoint from the SYNC tick):
-///   Read:  drain the bus; TPDO1 of each axis = statusword + position actual
-///          (0x6041, 0x6064), sampled by the drives at the previous SYNC;
-///          heartbeats, EMCYs and error frames update the faults.
+/// Cycle (one SYNC per Write, sent at the start of the next Read, so at a
+/// fixed phase of the loop's tick whatever the tick computes):
+///   Read:  the SYNC (stamped with the Read's t_s), at which the drives apply
+///          the targets of the previous Write and sample their feedback;
+///          then drain the bus: TPDO1 of each axis = statusword + position
+///          actual (0x6041, 0x6064), normally the answer to the previous SYNC
+///          and stamped with its time; heartbeats, EMCYs and error frames
+///          update the faults.
 ///   Write: per axis RPDO1 = controlword + target (0x6040, 0x607A), the target
-///          stepped from the previous target by at most max_speed * period;
-///          then the SYNC, at which the drives latch the targets.
+///          stepped from the previous target by at most max_speed * period,
+///          applied at the next SYNC (one period later); the spindle output
+///          (RPDO2) acts on receipt, in this tick.
 /// While an axis is not in Operation Enabled (enabling, stopping, faulted)
 /// its target is its actual position, so the first setpoint a drive follows
 /// equals its actual position and no request can make it jump.
@@ -172,8 +177,10 @@ class TechnosoftStage final : public pipeline::MotorBus {
     double velocity_mm_per_s{0.0};
     double sample_stamp_s{0.0};
     bool have_feedback{false};
-    std::uint64_t tpdo_count_at_sync{0};
+    std::uint64_t tpdo_count_at_sync{0};       ///< TPDOs received before the last SYNC.
+    std::uint64_t tpdo_count_at_prev_sync{0};  ///< ... before the SYNC before it.
     std::uint64_t tpdo_count_seen{0};
+    std::uint64_t reset_count{0};  ///< TPDOs received before SYNC number reset_sync_.
     int missed{0};
     bool was_enabled{false};
     std::uint64_t boot_ups_at_configure{0};
@@ -188,8 +195,14 @@ class TechnosoftStage final : public pipeline::MotorBus {
   void Latch(std::uint32_t bits, const char* reason) noexcept;
   /// Poll and per-axis feedback; returns true when every axis is fresh.
   bool ProcessFeedback(double now) noexcept;
-  /// Sends RPDOs (hold: target = actual) and the SYNC.
-  void SendSetpoints(double t_s, const Eigen::Vector3d* goal_mm) noexcept;
+  /// Sends RPDOs (hold: target = actual) and the spindle output; the SYNC
+  /// that applies the targets is then due.
+  void SendSetpoints(const Eigen::Vector3d* goal_mm) noexcept;
+  /// Feeds the statusword to the axis' state machine; latches a drive leaving
+  /// Operation Enabled or a transition that times out.
+  void UpdateDriveState(Axis& a, double now) noexcept;
+  /// Sends the SYNC stamped `t_s` and counts, per axis, the SYNCs without a TPDO.
+  void SendSync(double t_s) noexcept;
   /// A blocking cycle of Activate/Deactivate at the SYNC period.
   void HoldCycle(double* next_tick) noexcept;
   void StopAllAxes(double now) noexcept;
@@ -225,7 +238,10 @@ class TechnosoftStage final : public pipeline::MotorBus {
   bool error_passive_{false};
   std::uint64_t error_passive_flushes_{0};
   std::uint64_t sync_count_{0};
+  std::uint64_t reset_sync_{0};  ///< First SYNC applying the last fault reset's controlwords.
+  bool sync_due_{false};         ///< Targets were sent: the next Read starts with the SYNC.
   double last_sync_t_s_{0.0};
+  double prev_sync_t_s_{0.0};
   double internal_t_s_{0.0};  ///< Loop time used by Activate/Deactivate cycles.
 };
 

@@ -1,0 +1,217 @@
+// The SYNC of TechnosoftStage goes out at a fixed phase of the loop's tick,
+// whatever the tick computes. The master's transport is wrapped so that every
+// frame it sends is stamped with a test clock: the clock stands at the tick's
+// start during Read, advances by the tick's compute time (which varies by a
+// factor of 18 between ticks), and stands at the compute's end during Write.
+// With the SYNC sent from Write its offset from the tick start would be the
+// compute time; sent from Read it is 0 in every tick. Three simulated drives
+// on the in-process bus answer the frames.
+#include <algorithm>
+#include <memory>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "atc/hw/canopen_codec.h"
+#include "atc/hw/inprocess_can_bus.h"
+#include "atc/hw/simulated_ds402_node.h"
+#include "atc/hw/technosoft_stage.h"
+
+namespace atc::hw {
+namespace {
+
+using pipeline::HwStatus;
+using pipeline::JointState;
+
+const Eigen::Vector3d kStart(1.0, -2.0, 3.5);
+constexpr double kPeriod = 0.001;
+
+/// The test clock: which tick, and how far into it (exact, no rounding).
+struct TestClock {
+  int tick{-1};
+  double offset_s{0.0};
+};
+
+struct SentFrame {
+  TestClock at;  ///< Test clock when the stage sent it.
+  CanFrame frame;
+};
+
+/// Forwards everything to `inner`; records each sent frame with the test clock.
+class ClockedTransport final : public CanTransport {
+ public:
+  ClockedTransport(std::unique_ptr<CanTransport> inner, const TestClock* clock,
+                   std::vector<SentFrame>* log)
+      : inner_(std::move(inner)), clock_(clock), log_(log) {}
+  std::string Describe() const override { return inner_->Describe(); }
+  CanIoStatus Send(const CanFrame& frame) noexcept override {
+    const CanIoStatus s = inner_->Send(frame);
+    if (s == CanIoStatus::kOk && recording) log_->push_back({*clock_, frame});
+    return s;
+  }
+  CanIoStatus Receive(CanFrame* frame) noexcept override { return inner_->Receive(frame); }
+  bool WaitReadable(double timeout_s) noexcept override { return inner_->WaitReadable(timeout_s); }
+  bool FlushTx() noexcept override { return inner_->FlushTx(); }
+  bool Restart() noexcept override { return inner_->Restart(); }
+  CanBusState bus_state() const noexcept override { return inner_->bus_state(); }
+  bool sending_closed() const noexcept override { return inner_->sending_closed(); }
+  CanTransportStats stats() const noexcept override { return inner_->stats(); }
+  void SetFilters(const std::vector<CanFilter>& filters) override { inner_->SetFilters(filters); }
+  bool recording{false};  ///< Only the ticks under test are logged.
+
+ private:
+  std::unique_ptr<CanTransport> inner_;
+  const TestClock* clock_;
+  std::vector<SentFrame>* log_;
+};
+
+class SyncPhaseTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    TechnosoftStageOptions o;
+    o.heartbeat_period_s = 0.02;
+    o.heartbeat_timeout_s = 0.5;  // Generous against scheduling stalls of a loaded CI machine.
+    o.drive_heartbeat_timeout_s = 0.5;
+    o.boot_timeout_s = 1.0;
+    o.master.sdo_timeout_s = 0.1;
+    o.spindle.enabled = true;
+    o.spindle.node = 1;
+    o.spindle.bit = 16;
+    bus_ = std::make_unique<InProcessCanBus>();
+    for (int i = 0; i < 3; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      nodes_.push_back(std::make_unique<SimulatedDs402Node>(
+          bus_->CreateEndpoint("node" + std::to_string(i)),
+          SimulatedDs402NodeOptions::ForAxis(o.node_ids[k], o.scaling[k], {0.002, 877.5, 2.0e4},
+                                             kStart[i])));
+      nodes_.back()->Start();
+    }
+    auto t = std::make_unique<ClockedTransport>(bus_->CreateEndpoint("master"), &clock_, &log_);
+    transport_ = t.get();
+    stage_ = std::make_unique<TechnosoftStage>(std::move(t), o);
+    ASSERT_NO_THROW(stage_->Configure());
+    ASSERT_NO_THROW(stage_->Activate());
+  }
+
+  void TearDown() override { stage_.reset(); }
+
+  /// One pipeline tick at the test clock: Read at the tick's start (repeated,
+  /// at the same instant, until the drives' answers are in, as a loop that
+  /// waits for the bus would), the compute, then Write.
+  HwStatus Tick(int k, double compute_s, const Eigen::Vector3d& setpoint, double rpm) {
+    const double start = kPeriod * k;
+    clock_ = {k, 0.0};
+    JointState js;
+    HwStatus r = HwStatus::kNoData;
+    for (int i = 0; i < 500 && r == HwStatus::kNoData; ++i) {
+      r = stage_->Read(start, &js);
+      if (r == HwStatus::kNoData) stage_->master().transport().WaitReadable(0.0001);
+    }
+    clock_.offset_s = compute_s;
+    stage_->Write(start, setpoint, rpm);
+    return r;
+  }
+
+  std::unique_ptr<InProcessCanBus> bus_;
+  std::vector<std::unique_ptr<SimulatedDs402Node>> nodes_;
+  ClockedTransport* transport_{nullptr};
+  std::unique_ptr<TechnosoftStage> stage_;
+  TestClock clock_{};
+  std::vector<SentFrame> log_;
+};
+
+TEST_F(SyncPhaseTest, SyncAtTheTickStartWhateverTheComputeTimeAndSpindleInTheTick) {
+  constexpr int kTicks = 200;
+  // The compute time alternates between 5 % and 90 % of the period, with a
+  // slower drift on top (a sweep that finds contacts in some ticks only).
+  std::vector<double> compute(kTicks);
+  for (int k = 0; k < kTicks; ++k) {
+    compute[static_cast<std::size_t>(k)] =
+        kPeriod * ((k % 2 == 0 ? 0.05 : 0.9) - 0.04 * ((k / 7) % 2));
+  }
+  transport_->recording = true;
+  for (int k = 0; k < kTicks; ++k) {
+    // Spindle on for ticks 50..149, then off (the safe state's decision).
+    const double rpm = (k >= 50 && k < 150) ? 20000.0 : 0.0;
+    ASSERT_EQ(Tick(k, compute[static_cast<std::size_t>(k)],
+                   kStart + Eigen::Vector3d(0.002 * k, 0.0, -0.001 * k), rpm),
+              HwStatus::kOk)
+        << k << ": " << stage_->fault_reason();
+  }
+  transport_->recording = false;
+  ASSERT_EQ(stage_->latched_faults(), 0u) << stage_->fault_reason();
+
+  // Per tick: the SYNC offsets, the RPDO1 offsets, the spindle RPDO2 values.
+  std::vector<std::vector<double>> syncs(kTicks), rpdo1(kTicks);
+  std::vector<std::vector<std::uint32_t>> spindle(kTicks);
+  for (const SentFrame& s : log_) {
+    const int k = s.at.tick;
+    ASSERT_GE(k, 0);
+    ASSERT_LT(k, kTicks);
+    const double offset = s.at.offset_s;
+    const auto i = static_cast<std::size_t>(k);
+    if (s.frame.id == 0x080) syncs[i].push_back(offset);
+    if (s.frame.id >= 0x201 && s.frame.id <= 0x203) rpdo1[i].push_back(offset);
+    if (s.frame.id == 0x301) spindle[i].push_back(canopen::GetU32(s.frame.data.data()));
+  }
+  double sync_min = 1.0, sync_max = -1.0;
+  std::size_t spindle_on_frames = 0;
+  for (int k = 0; k < kTicks; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    SCOPED_TRACE(k);
+    // Exactly one SYNC per tick, although Read may run several times.
+    ASSERT_EQ(syncs[i].size(), k == 0 ? 0u : 1u);  // Tick 0's SYNC went out in Activate.
+    if (k > 0) {
+      sync_min = std::min(sync_min, syncs[i][0]);
+      sync_max = std::max(sync_max, syncs[i][0]);
+    }
+    // The setpoints leave after the compute (so the clock instrumentation
+    // would show a SYNC sent with them), the spindle output with them.
+    ASSERT_EQ(rpdo1[i].size(), 3u);
+    for (double o : rpdo1[i]) EXPECT_DOUBLE_EQ(o, compute[i]);
+    // On only while commanded (at the refresh slots); off in the tick of the decision.
+    for (std::uint32_t v : spindle[i]) EXPECT_EQ(v, (k >= 50 && k < 150) ? 1u << 16 : 0u);
+    if (k >= 50 && k < 150) spindle_on_frames += spindle[i].size();
+  }
+  EXPECT_GE(spindle_on_frames, 9u);  // 100 ticks, refreshed every 10.
+  ASSERT_EQ(spindle[150].size(), 1u);
+  EXPECT_EQ(spindle[150][0], 0u);
+  const auto [cmin, cmax] = std::minmax_element(compute.begin(), compute.end());
+  EXPECT_GT(*cmax - *cmin, 0.8 * kPeriod);  // The compute time varies strongly ...
+  EXPECT_EQ(sync_max - sync_min, 0.0);      // ... the SYNC's phase not at all.
+  EXPECT_EQ(sync_min, 0.0);
+}
+
+TEST_F(SyncPhaseTest, TargetsOfAWriteApplyAtTheNextTicksSyncAndFeedbackIsStampedWithItsSync) {
+  // Move node 1 by one step per tick; its feedback, stamped with the SYNC it
+  // answers, lags the command by the SYNC delay and the motor's response.
+  double stamp_max_age = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    const double start = kPeriod * k;
+    clock_ = {k, 0.0};
+    JointState js;
+    HwStatus r = HwStatus::kNoData;
+    for (int i = 0; i < 500 && r == HwStatus::kNoData; ++i) {
+      r = stage_->Read(start, &js);
+      if (r == HwStatus::kNoData) stage_->master().transport().WaitReadable(0.0001);
+    }
+    ASSERT_EQ(r, HwStatus::kOk) << k;
+    if (k > 2) {
+      // The answer to this tick's SYNC (stamp = start) or to the previous one.
+      EXPECT_LE(js.stamp_s, start) << k;
+      stamp_max_age = std::max(stamp_max_age, start - js.stamp_s);
+    }
+    clock_.offset_s = 0.3 * kPeriod;
+    stage_->Write(start, kStart + Eigen::Vector3d(0.01 * k, 0.0, 0.0), 0.0);
+  }
+  EXPECT_LE(stamp_max_age, kPeriod + 1e-12);
+  // Applied at a later SYNC, nothing was lost: the drive reaches the last target.
+  const Eigen::Vector3d last = stage_->commanded_mm();
+  for (int k = 100; k < 200; ++k) Tick(k, 0.3 * kPeriod, last, 0.0);
+  const AxisScaling sc;
+  EXPECT_NEAR(sc.CountsToMm(nodes_[0]->snapshot().position_counts), last[0],
+              1.0 / sc.counts_per_mm());
+}
+
+}  // namespace
+}  // namespace atc::hw
