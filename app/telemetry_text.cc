@@ -60,7 +60,7 @@ void WriteNamedTelemetryCsv(const std::vector<pipeline::TelemetryRecord>& record
     out += std::to_string(r.faults) + ',' + std::to_string(r.mode) + ',' +
            std::to_string(r.bc_status) + ',' + std::to_string(r.safe_cause) + ',' +
            std::to_string(r.phases) + ',' + std::to_string(r.contacts) + ',' +
-           std::to_string(r.powered) + ',';
+           std::to_string(r.powered) + ',' + pipeline::SpindleStateText(r.spindle_on) + ',';
     // Differences of the clock's seconds: 12 digits keep microseconds.
     out += FormatDouble(r.t_s - t0, 12) + ',' + ModeName(r.mode) + ',' +
            ControlStatusName(r.bc_status) + ',' + SafeCauseName(r.safe_cause) + '\n';
@@ -79,7 +79,7 @@ std::string TelemetrySummary(const std::vector<pipeline::TelemetryRecord>& recor
   };
   std::map<unsigned, Cause> causes;
   std::map<unsigned, long> modes;
-  long powered = 0;
+  long powered = 0, spindle_on = 0, spindle_recorded = 0, powered_but_off = 0;
   std::size_t worst_exec = 0, worst_gap = 0, worst_age = 0;
   for (std::size_t i = 0; i < records.size(); ++i) {
     const auto& r = records[i];
@@ -88,6 +88,12 @@ std::string TelemetrySummary(const std::vector<pipeline::TelemetryRecord>& recor
     if (i == 0 || records[i - 1].safe_cause != r.safe_cause) ++c.episodes;
     ++modes[r.mode];
     powered += r.powered ? 1 : 0;
+    if (r.spindle_on != pipeline::kSpindleStateNotRecorded) {
+      ++spindle_recorded;
+      spindle_on += r.spindle_on ? 1 : 0;
+      // The report lags the command by a tick: compare with the previous command.
+      if (i > 0 && records[i - 1].powered && !r.spindle_on) ++powered_but_off;
+    }
     if (r.exec_us > records[worst_exec].exec_us) worst_exec = i;
     if (r.tracker_age_s > records[worst_age].tracker_age_s) worst_age = i;
     if (i > 0 && (worst_gap == 0 || r.t_s - records[i - 1].t_s >
@@ -113,6 +119,14 @@ std::string TelemetrySummary(const std::vector<pipeline::TelemetryRecord>& recor
     out += Line("mode:           %s, %ld ticks\n", ModeName(m).c_str(), count);
   }
   out += Line("powered:        %ld ticks (%.1f %%)\n", powered, 100.0 * powered / n);
+  if (spindle_recorded > 0) {
+    out += Line(
+        "spindle on:     %ld ticks as reported by the motor bus; %ld ticks off after a "
+        "powered tick\n",
+        spindle_on, powered_but_off);
+  } else {
+    out += "spindle on:     not recorded (telemetry version 1)\n";
+  }
   out += "safe-state causes (none = operating):\n";
   out += Line("  %-16s %8s %8s %10s\n", "cause", "ticks", "episodes", "first at");
   for (const auto& [code, c] : causes) {

@@ -165,7 +165,7 @@ TEST_F(CliTest, RunSimulatedStageWritesCompleteTelemetry) {
   ASSERT_EQ(info.code, 0) << info.err;
   EXPECT_THAT(info.out, HasSubstr("none"));  // Operating ticks.
   for (const char* field : {"duration:", "rate:", "worst tick:", "worst interval:",
-                            "mode:           EM", "powered:", "episodes"}) {
+                            "mode:           EM", "powered:", "episodes", "spindle on:"}) {
     EXPECT_THAT(info.out, HasSubstr(field)) << info.out;
   }
   // The CSV keeps the numeric columns and adds names and run time.
@@ -181,7 +181,7 @@ TEST_F(CliTest, RunSimulatedStageWritesCompleteTelemetry) {
       if (eol == std::string::npos) eol = text.size();
       const std::string line = text.substr(pos, eol - pos);
       std::size_t cut = 0;
-      for (int k = 0; k < 29; ++k) cut = line.find(',', cut) + 1;
+      for (int k = 0; k < 30; ++k) cut = line.find(',', cut) + 1;
       numeric += line.substr(0, cut - 1) + "\n";
       pos = eol + 1;
     }
@@ -193,8 +193,17 @@ TEST_F(CliTest, RunSimulatedStageWritesCompleteTelemetry) {
   EXPECT_NEAR(table.at(table.rows() - 1, t_run), table.at(table.rows() - 1, t_s) - table.at(0, t_s),
               1e-6);
   const std::string text = ReadFileToString(dir_ / "t.csv");
-  EXPECT_THAT(text.substr(0, text.find('\n')),
-              ::testing::EndsWith(",powered,t_run_s,mode_name,bc_status_name,safe_cause_name"));
+  EXPECT_THAT(
+      text.substr(0, text.find('\n')),
+      ::testing::EndsWith(",powered,spindle_on,t_run_s,mode_name,bc_status_name,safe_cause_name"));
+  // The simulated stage's output follows its command, a tick later.
+  const std::size_t powered = *table.FindColumn("powered"), on = *table.FindColumn("spindle_on");
+  std::size_t on_ticks = 0;
+  for (std::size_t i = 1; i < table.rows(); ++i) {
+    EXPECT_EQ(table.at(i, on), table.at(i - 1, powered)) << i;
+    on_ticks += table.at(i, on) == 1.0;
+  }
+  EXPECT_GT(on_ticks, 100u);
   EXPECT_THAT(text, HasSubstr(",EM,free,none\n"));
   const auto home =
       Run("telemetry home " + tlm.string() + " --out " + (dir_ / "home.csv").string());

@@ -237,6 +237,7 @@ const TickResult& AtcPipeline::Tick(double t_s) noexcept {
   // 1. Feedback first, so a fault is seen before commanding.
   const HwStatus read_status = motors_->Read(t_s, &joints_);
   rec.faults = joints_.faults;
+  rec.spindle_on = joints_.spindle_on ? 1 : 0;  // The actual state, next to the command.
   Store(joints_.position, rec.q_meas);
   const SafeCause joint_cause = CheckJoints(t_s, read_status);
   const bool joints_ok = joint_cause == SafeCause::kNone;

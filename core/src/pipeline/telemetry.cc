@@ -18,7 +18,7 @@ namespace atc::pipeline {
 namespace {
 
 constexpr char kMagic[8] = {'A', 'T', 'C', 'T', 'L', 'M', '0', '1'};
-constexpr std::uint32_t kVersion = 1;
+constexpr std::uint32_t kVersion = 2;
 
 bool WriteAll(int fd, const void* data, std::size_t n) {
   const char* p = static_cast<const char*>(data);
@@ -34,11 +34,21 @@ bool WriteAll(int fd, const void* data, std::size_t n) {
 
 }  // namespace
 
-const char* TelemetryFieldList() {
+std::string SpindleStateText(std::uint8_t spindle_on) {
+  return spindle_on == kSpindleStateNotRecorded ? std::string() : std::to_string(spindle_on);
+}
+
+const char* TelemetryFieldListV1() {
   return "t_s,home_x_mm,home_y_mm,home_z_mm,target_x_mm,target_y_mm,target_z_mm,actual_x_mm,"
          "actual_y_mm,actual_z_mm,q_cmd_0,q_cmd_1,q_cmd_2,q_meas_0,q_meas_1,q_meas_2,spindle_rpm,"
          "margin_mm,following_error_mm,tracker_age_s,exec_us,faults,mode,bc_status,safe_cause,"
          "phases,contacts,powered";
+}
+
+// Version 2 appends the fields that took pad bytes of version 1.
+const char* TelemetryFieldList() {
+  static const std::string fields = std::string(TelemetryFieldListV1()) + ",spindle_on";
+  return fields.c_str();
 }
 
 TelemetryWriter::TelemetryWriter(const std::filesystem::path& path)
@@ -140,17 +150,24 @@ std::vector<TelemetryRecord> ReadTelemetry(const std::filesystem::path& path) {
                    name << ": not an ATC telemetry file (bad magic)");
   std::uint32_t header[3];
   std::memcpy(header, data.data() + 8, sizeof(header));
-  ATC_THROW_UNLESS(header[0] == kVersion,
-                   name << ": unsupported telemetry version " << header[0] << " (expected 1)");
+  ATC_THROW_UNLESS(header[0] == kVersion || header[0] == 1,
+                   name << ": unsupported telemetry version " << header[0] << " (expected 1 or "
+                        << kVersion << ")");
+  const bool v1 = header[0] == 1;
   ATC_THROW_UNLESS(header[1] == sizeof(TelemetryRecord),
                    name << ": record size " << header[1] << " != " << sizeof(TelemetryRecord));
   const std::size_t fields_end = 20 + static_cast<std::size_t>(header[2]);
   ATC_THROW_UNLESS(fields_end <= data.size(), name << ": truncated header");
-  ATC_THROW_UNLESS(data.compare(20, header[2], TelemetryFieldList()) == 0,
-                   name << ": field list does not match this version of atc");
+  ATC_THROW_UNLESS(
+      data.compare(20, header[2], v1 ? TelemetryFieldListV1() : TelemetryFieldList()) == 0,
+      name << ": field list does not match version " << header[0] << " of the format");
   const std::size_t n = (data.size() - fields_end) / sizeof(TelemetryRecord);
   std::vector<TelemetryRecord> records(n);
   if (n > 0) std::memcpy(records.data(), data.data() + fields_end, n * sizeof(TelemetryRecord));
+  // Version 1 did not record the actual state: its pad byte 0 is no evidence of "off".
+  if (v1) {
+    for (TelemetryRecord& r : records) r.spindle_on = kSpindleStateNotRecorded;
+  }
   return records;
 }
 
@@ -177,7 +194,7 @@ void WriteTelemetryCsv(const std::vector<TelemetryRecord>& records,
     out += std::to_string(r.faults) + ',' + std::to_string(r.mode) + ',' +
            std::to_string(r.bc_status) + ',' + std::to_string(r.safe_cause) + ',' +
            std::to_string(r.phases) + ',' + std::to_string(r.contacts) + ',' +
-           std::to_string(r.powered) + '\n';
+           std::to_string(r.powered) + ',' + SpindleStateText(r.spindle_on) + '\n';
   }
   WriteFileAtomically(path, out);
 }

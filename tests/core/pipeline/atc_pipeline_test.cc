@@ -501,6 +501,38 @@ TEST(AtcPipeline, SafeStateHoldsPositionWithPowerOff) {
   }
 }
 
+// Telemetry records the spindle's command (powered, spindle_rpm) and its
+// actual state as the motor bus reports it (spindle_on, one tick later): a
+// drive whose output does not switch shows as powered ticks with the output off.
+TEST(AtcPipeline, TelemetryRecordsTheCommandedAndTheActualSpindleState) {
+  Rig rig(Floor(), [](double t) { return Vector3d(t, 0, 10.0); });
+  AtcPipeline& p = rig.pipeline();
+  double t = 0;
+  ASSERT_TRUE(RunUntil(p, &t, 0.1).powered);
+  const TelemetryRecord& rec = p.Tick(t).record;
+  EXPECT_EQ(rec.powered, 1);
+  EXPECT_GT(rec.spindle_rpm, 0.0);
+  EXPECT_EQ(rec.spindle_on, 1);  // The output follows.
+  rig.motors().set_spindle_stuck_off(true);
+  for (int i = 0; i < 20; ++i) {
+    t += kDt;
+    const TelemetryRecord& r = p.Tick(t).record;
+    EXPECT_EQ(r.powered, 1) << i;     // Still commanded on ...
+    EXPECT_EQ(r.spindle_on, 0) << i;  // ... but actually off.
+  }
+  rig.motors().set_spindle_stuck_off(false);
+  t += kDt;
+  EXPECT_EQ(p.Tick(t).record.spindle_on, 1);
+  // The safe state: commanded off at once, reported off from the next tick.
+  rig.tracker().set_hidden(true);
+  t += kDt;
+  const TelemetryRecord& off = p.Tick(t).record;
+  EXPECT_EQ(off.powered, 0);
+  EXPECT_EQ(off.spindle_on, 1);  // Read before this tick's Write.
+  t += kDt;
+  EXPECT_EQ(p.Tick(t).record.spindle_on, 0);
+}
+
 TEST(AtcPipeline, TickNoAlloc) {
   Rig rig(Floor(), SweepPath, control::Mode::kSm);
   AtcPipeline& p = rig.pipeline();

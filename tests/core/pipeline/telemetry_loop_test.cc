@@ -1,6 +1,7 @@
 // Telemetry ring, writer/reader round trip, and the loop runner.
 #include <atomic>
 #include <cmath>
+#include <cstddef>
 #include <filesystem>
 #include <thread>
 
@@ -77,6 +78,67 @@ TEST(Telemetry, WriterReaderRoundTripAndPushNoAlloc) {
   EXPECT_EQ(ReadTelemetry(dir / "cut.atctlm").size(), 4999u);
   WriteFileAtomically(dir / "bad.atctlm", "not telemetry at all");
   EXPECT_THROW(ReadTelemetry(dir / "bad.atctlm"), Error);
+  fs::remove_all(dir);
+}
+
+// Version 2 records the actual spindle state (a former pad byte); files of
+// version 1 still read, with the state "not recorded" rather than "off".
+TEST(Telemetry, SpindleStateRoundTripAndVersion1FilesStillRead) {
+  const fs::path dir = fs::temp_directory_path() / "atc_telemetry_v1_test";
+  fs::remove_all(dir);
+  const fs::path path = dir / "run.atctlm";
+  {
+    TelemetryWriter writer(path);
+    TelemetryRecord r;
+    for (int i = 0; i < 4; ++i) {
+      r.t_s = i * 1e-3;
+      r.powered = 1;
+      r.spindle_on = i % 2;
+      ASSERT_TRUE(writer.Push(r));
+    }
+    writer.Stop();
+  }
+  const auto records = ReadTelemetry(path);
+  ASSERT_EQ(records.size(), 4u);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(records[static_cast<std::size_t>(i)].spindle_on, i % 2);
+  WriteTelemetryCsv(records, dir / "run.csv");
+  const std::string csv = ReadFileToString(dir / "run.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), std::string(TelemetryFieldListV1()) + ",spindle_on");
+  EXPECT_NE(csv.find(",1,0\n"), std::string::npos);  // powered 1, spindle_on 0.
+  // A version 1 file: the same records under the old header (version 1, old field list).
+  const std::string v2 = ReadFileToString(path);
+  const std::string fields1 = TelemetryFieldListV1();
+  const std::string fields2 = TelemetryFieldList();
+  std::string v1 = v2.substr(0, 8);
+  const std::uint32_t header[3] = {1, static_cast<std::uint32_t>(sizeof(TelemetryRecord)),
+                                   static_cast<std::uint32_t>(fields1.size())};
+  v1.append(reinterpret_cast<const char*>(header), sizeof(header));
+  v1 += fields1;
+  std::string body = v2.substr(20 + fields2.size());
+  for (std::size_t k = 0; k < 4; ++k) {
+    body[k * sizeof(TelemetryRecord) + offsetof(TelemetryRecord, spindle_on)] = 0;  // Pad byte.
+  }
+  v1 += body;
+  WriteFileAtomically(dir / "v1.atctlm", v1);
+  const auto old = ReadTelemetry(dir / "v1.atctlm");
+  ASSERT_EQ(old.size(), 4u);
+  for (const TelemetryRecord& r : old) EXPECT_EQ(r.spindle_on, kSpindleStateNotRecorded);
+  EXPECT_DOUBLE_EQ(old[3].t_s, 3e-3);
+  WriteTelemetryCsv(old, dir / "v1.csv");
+  EXPECT_NE(ReadFileToString(dir / "v1.csv").find(",1,\n"), std::string::npos);  // Empty cell.
+  // Any other version is refused, naming the file and the versions read.
+  const std::uint32_t header3[3] = {3, header[1], static_cast<std::uint32_t>(fields2.size())};
+  WriteFileAtomically(dir / "v3.atctlm",
+                      v2.substr(0, 8) +
+                          std::string(reinterpret_cast<const char*>(header3), sizeof(header3)) +
+                          v2.substr(20));
+  try {
+    ReadTelemetry(dir / "v3.atctlm");
+    FAIL() << "expected a throw";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("v3.atctlm: unsupported telemetry version 3 "
+                                               "(expected 1 or 2)"));
+  }
   fs::remove_all(dir);
 }
 

@@ -39,6 +39,8 @@ class FakeMotorBus final : public MotorBus {
     *state = state_;
     state->position += position_error_;
     state->enabled = state_.enabled && !drive_disabled_;
+    // The output as the last Write left it (a stuck output stays off).
+    state->spindle_on = rpm_ > 0.0 && state->enabled && !spindle_stuck_off_;
     return read_error_ ? HwStatus::kError : HwStatus::kOk;
   }
   HwStatus Write(double, const Eigen::Vector3d& q, double spindle_rpm) noexcept override {
@@ -59,6 +61,9 @@ class FakeMotorBus final : public MotorBus {
   void set_feedback_frozen(bool frozen) { feedback_frozen_ = frozen; }
   /// Reports the drives as not in Operation Enabled (e.g. STO, disabled).
   void set_drive_disabled(bool disabled) { drive_disabled_ = disabled; }
+  /// The spindle output does not switch on whatever is commanded (a drive
+  /// whose output does not follow its command).
+  void set_spindle_stuck_off(bool stuck) { spindle_stuck_off_ = stuck; }
   /// Sets the measured joints (initial position).
   void set_position(const Eigen::Vector3d& q) {
     state_.position = q;
@@ -82,6 +87,7 @@ class FakeMotorBus final : public MotorBus {
   bool read_error_{false};
   bool feedback_frozen_{false};
   bool drive_disabled_{false};
+  bool spindle_stuck_off_{false};
   long writes_{0};
   long resets_{0};
 };

@@ -4,10 +4,12 @@
 /// single-producer/single-consumer ring; a non-real-time thread drains it to a
 /// telemetry file.
 ///
-/// File format "ATCTLM" version 1 (little-endian, documented in docs/telemetry.md):
-///   magic "ATCTLM01" (8 bytes), u32 version = 1, u32 record_size,
+/// File format "ATCTLM" version 2 (little-endian):
+///   magic "ATCTLM01" (8 bytes), u32 version = 2, u32 record_size,
 ///   u32 field_list_length, field_list (comma-separated names, ASCII),
 ///   then records of record_size bytes (TelemetryRecord, packed as declared).
+/// Version 1 had the same record size without `spindle_on` (a pad byte, 0);
+/// ReadTelemetry still reads it, with spindle_on = kSpindleStateNotRecorded.
 /// The writer streams to "<path>.partial" and renames it to <path> when
 /// stopped, so a complete file is never half written; after a crash the
 /// .partial file is still readable (a trailing partial record is ignored).
@@ -43,13 +45,20 @@ struct TelemetryRecord {
   std::uint8_t safe_cause{0};  ///< SafeCause (0 = none: operating).
   std::uint8_t phases{0};
   std::uint8_t contacts{0};
-  std::uint8_t powered{0};  ///< 1 when the spindle is allowed to run.
-  std::uint8_t pad[2]{};
+  std::uint8_t powered{0};  ///< 1 when the spindle is allowed to run (the command).
+  /// The spindle enable as the motor bus reported it at this tick's Read
+  /// (JointState::spindle_on: the state after the previous ticks' commands),
+  /// 1 = on, 0 = off, kSpindleStateNotRecorded in files of version 1.
+  std::uint8_t spindle_on{0};
+  std::uint8_t pad[1]{};
 };
+inline constexpr std::uint8_t kSpindleStateNotRecorded = 255;
 static_assert(sizeof(TelemetryRecord) == 21 * 8 + 16, "TelemetryRecord layout changed");
 
 /// Comma-separated field names matching TelemetryRecord (vectors expanded).
 const char* TelemetryFieldList();
+/// The field list of version 1 files (without spindle_on).
+const char* TelemetryFieldListV1();
 
 /// Lock-free ring, one producer thread and one consumer thread.
 template <typename T, std::size_t kCapacity>
@@ -125,10 +134,13 @@ class TelemetryWriter {
   bool stopped_{false};
 };
 
-/// Reads a telemetry file (complete or .partial).
+/// Reads a telemetry file (complete or .partial), of version 2 or 1.
 /// @throws atc::Error naming the file on a bad magic, version, record size or
 ///         field list.
 std::vector<TelemetryRecord> ReadTelemetry(const std::filesystem::path& path);
+
+/// The CSV text of a spindle_on value: "0", "1", or "" when not recorded.
+std::string SpindleStateText(std::uint8_t spindle_on);
 
 /// Writes records as CSV (header = TelemetryFieldList()), atomically.
 void WriteTelemetryCsv(const std::vector<TelemetryRecord>& records,
