@@ -128,10 +128,16 @@ struct Rig {
   std::vector<std::unique_ptr<SimulatedDs402Node>> nodes;
   std::unique_ptr<TechnosoftStage> stage;
   double t{0.0};
+  std::chrono::steady_clock::time_point next_tick{};
 
   /// One loop cycle: Read (its SYNC applies the previous Write; waiting for the
   /// answers to the previous SYNC), then Write.
   HwStatus Cycle(const Eigen::Vector3d& sp, JointState* out = nullptr, double rpm = 0.0) {
+    // At the loop's 1 kHz pace: a faster loop would send SYNCs faster than
+    // the drives (threads in the VM) answer them, and their answers lag.
+    const auto now = std::chrono::steady_clock::now();
+    next_tick = std::max(next_tick + std::chrono::milliseconds(1), now);
+    std::this_thread::sleep_until(next_tick);
     JointState s;
     HwStatus r = HwStatus::kNoData;
     for (int i = 0; i < 2000; ++i) {
@@ -241,6 +247,7 @@ void Run() {
     const double amplitude = 5.0, omega = 2.0 * M_PI * 0.5;
     JointState js;
     Eigen::Vector3d previous = rig.stage->commanded_mm();
+    Eigen::Vector3d before_previous = previous;
     double max_error = 0.0;
     int not_ok = 0;
     const auto t0 = std::chrono::steady_clock::now();
@@ -252,7 +259,12 @@ void Run() {
                 amplitude * (1.0 - std::cos(static_cast<double>(i)));
       }
       if (rig.Cycle(sp, &js, 20000.0) != HwStatus::kOk) ++not_ok;
-      if (k > 20) max_error = std::max(max_error, (js.position - previous).cwiseAbs().maxCoeff());
+      // This Read's feedback answers the previous SYNC, which applied the
+      // Write before the previous one (the SYNC starts the next cycle).
+      if (k > 20) {
+        max_error = std::max(max_error, (js.position - before_previous).cwiseAbs().maxCoeff());
+      }
+      before_previous = previous;
       previous = rig.stage->commanded_mm();
     }
     const double wall =
