@@ -9,6 +9,8 @@
 #include "atc/common/error.h"
 #include "atc/hw/technosoft_emcy.h"
 
+#include "technosoft_stage_internal.h"
+
 namespace atc::hw {
 
 using canopen::NmtCommand;
@@ -32,21 +34,6 @@ void SleepUntil(double t_monotonic) {
   if (dt > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(dt));
 }
 
-/// 0x60C2: period = value * 10^index s, value 1..255, index -6..-3.
-void InterpolationPeriod(double period_s, std::uint8_t* value, std::int8_t* index) {
-  for (int e = -3; e >= -6; --e) {
-    const double v = period_s / std::pow(10.0, e);
-    const double r = std::round(v);
-    if (std::abs(v - r) < 1e-6 * std::max(1.0, v) && r >= 1.0 && r <= 255.0) {
-      *value = static_cast<std::uint8_t>(r);
-      *index = static_cast<std::int8_t>(e);
-      return;
-    }
-  }
-  *value = 0;
-  *index = 0;
-}
-
 CanTransport* NonNull(CanTransport* t) {
   ATC_THROW_UNLESS(t != nullptr, "TechnosoftStage: null transport");
   return t;
@@ -58,110 +45,6 @@ const CanopenMasterOptions& ValidatedMasterOptions(const TechnosoftStageOptions&
 }
 
 }  // namespace
-
-void TechnosoftStageOptions::Validate() const {
-  for (int i = 0; i < kNumAxes; ++i) {
-    const int id = node_ids[static_cast<std::size_t>(i)];
-    ATC_THROW_UNLESS(id >= 1 && id <= 127, "TechnosoftStageOptions.node_ids["
-                                               << i << "] = " << id << ": must be in 1..127");
-    for (int j = 0; j < i; ++j) {
-      ATC_THROW_UNLESS(id != node_ids[static_cast<std::size_t>(j)],
-                       "TechnosoftStageOptions.node_ids: node " << id << " used twice");
-    }
-    scaling[static_cast<std::size_t>(i)].Validate();
-    ATC_THROW_UNLESS(joint_min_mm[i] < joint_max_mm[i],
-                     "TechnosoftStageOptions.joint_min_mm["
-                         << i << "] = " << joint_min_mm[i]
-                         << " must be below joint_max_mm = " << joint_max_mm[i]);
-  }
-  ATC_THROW_UNLESS(drive_limit_margin_mm >= 0.0, "TechnosoftStageOptions.drive_limit_margin_mm = "
-                                                     << drive_limit_margin_mm << ": must be >= 0");
-  std::uint8_t v = 0;
-  std::int8_t e = 0;
-  InterpolationPeriod(sync_period_s, &v, &e);
-  ATC_THROW_UNLESS(v != 0, "TechnosoftStageOptions.sync_period_s = "
-                               << sync_period_s
-                               << ": must be 1..255 units of 1 ms, 100 us, 10 us or 1 us (0x60C2)");
-  ATC_THROW_UNLESS(
-      sync_period_s >= 2.5e-4 && sync_period_s <= 0.1,
-      "TechnosoftStageOptions.sync_period_s = " << sync_period_s << ": must be in [0.25, 100] ms");
-  ATC_THROW_UNLESS(max_speed_mm_per_s > 0.0 && max_speed_mm_per_s <= kStageMaxSpeedMmPerS,
-                   "TechnosoftStageOptions.max_speed_mm_per_s = "
-                       << max_speed_mm_per_s << ": must be in (0, " << kStageMaxSpeedMmPerS
-                       << "] (11.7 rev/s x 75 mm)");
-  ATC_THROW_UNLESS(heartbeat_period_s >= 0.001 && heartbeat_period_s <= 65.535,
-                   "TechnosoftStageOptions.heartbeat_period_s = "
-                       << heartbeat_period_s << ": must be in [1 ms, 65.535 s]");
-  ATC_THROW_UNLESS(heartbeat_timeout_s > heartbeat_period_s,
-                   "TechnosoftStageOptions.heartbeat_timeout_s = "
-                       << heartbeat_timeout_s
-                       << ": must exceed heartbeat_period_s = " << heartbeat_period_s);
-  ATC_THROW_UNLESS(state_timeout_s > 0.0, "TechnosoftStageOptions.state_timeout_s = "
-                                              << state_timeout_s << ": must be > 0");
-  ATC_THROW_UNLESS(boot_timeout_s > 0.0,
-                   "TechnosoftStageOptions.boot_timeout_s = " << boot_timeout_s << ": must be > 0");
-  ATC_THROW_UNLESS(feedback_timeout_s > 0.0, "TechnosoftStageOptions.feedback_timeout_s = "
-                                                 << feedback_timeout_s << ": must be > 0");
-  ATC_THROW_UNLESS(max_missed_feedback >= 1, "TechnosoftStageOptions.max_missed_feedback = "
-                                                 << max_missed_feedback << ": must be >= 1");
-  ATC_THROW_UNLESS(
-      bus_load_limit > 0.0 && bus_load_limit <= 1.0,
-      "TechnosoftStageOptions.bus_load_limit = " << bus_load_limit << ": must be in (0, 1]");
-  ValidateSupervision();
-  master.Validate();
-}
-
-void TechnosoftStageOptions::ValidateSupervision() const {
-  ATC_THROW_UNLESS(
-      master_node_id >= 1 && master_node_id <= 127,
-      "TechnosoftStageOptions.master_node_id = " << int{master_node_id} << ": must be in 1..127");
-  for (std::uint8_t id : node_ids) {
-    ATC_THROW_UNLESS(id != master_node_id, "TechnosoftStageOptions.master_node_id = "
-                                               << int{master_node_id} << ": used by a drive");
-  }
-  ATC_THROW_UNLESS(master_heartbeat_period_s >= 0.001 && master_heartbeat_period_s <= 1.0,
-                   "TechnosoftStageOptions.master_heartbeat_period_s = "
-                       << master_heartbeat_period_s << ": must be in [1 ms, 1 s]");
-  // CiA 301: the consumer time must leave room for a late heartbeat.
-  ATC_THROW_UNLESS(drive_heartbeat_timeout_s >= 2.0 * master_heartbeat_period_s &&
-                       drive_heartbeat_timeout_s <= 65.535,
-                   "TechnosoftStageOptions.drive_heartbeat_timeout_s = "
-                       << drive_heartbeat_timeout_s
-                       << ": must be in [2 x master_heartbeat_period_s = "
-                       << 2.0 * master_heartbeat_period_s << " s, 65.535 s]");
-  ATC_THROW_UNLESS(abort_connection_option >= 1 && abort_connection_option <= 3,
-                   "TechnosoftStageOptions.abort_connection_option = "
-                       << abort_connection_option
-                       << ": must be 1 (fault), 2 (disable voltage) or 3 (quick stop); 0 would "
-                          "leave the drives enabled when the master is lost");
-  ATC_THROW_UNLESS(quick_stop_option >= 1 && quick_stop_option <= 8,
-                   "TechnosoftStageOptions.quick_stop_option = " << quick_stop_option
-                                                                 << ": must be in 1..8 (0x605A)");
-  ATC_THROW_UNLESS(shutdown_option == 0 || shutdown_option == 1,
-                   "TechnosoftStageOptions.shutdown_option = " << shutdown_option
-                                                               << ": must be 0 or 1 (0x605B)");
-  ATC_THROW_UNLESS(disable_operation_option == 0 || disable_operation_option == 1,
-                   "TechnosoftStageOptions.disable_operation_option = "
-                       << disable_operation_option << ": must be 0 or 1 (0x605C)");
-  ATC_THROW_UNLESS(fault_reaction_option >= 0 && fault_reaction_option <= 2,
-                   "TechnosoftStageOptions.fault_reaction_option = "
-                       << fault_reaction_option << ": must be in 0..2 (0x605E)");
-  ATC_THROW_UNLESS(quick_stop_decel_mm_per_s2 > 0.0 && quick_stop_decel_mm_per_s2 <= 1.0e6,
-                   "TechnosoftStageOptions.quick_stop_decel_mm_per_s2 = "
-                       << quick_stop_decel_mm_per_s2 << ": must be in (0, 1e6]");
-  if (spindle.enabled) {
-    bool known = false;
-    for (std::uint8_t id : node_ids) known = known || id == spindle.node;
-    ATC_THROW_UNLESS(known, "TechnosoftStageOptions.spindle.node = "
-                                << int{spindle.node} << ": must be one of the axes' node ids");
-    ATC_THROW_UNLESS(
-        spindle.bit >= 0 && spindle.bit <= 31,
-        "TechnosoftStageOptions.spindle.bit = " << spindle.bit << ": must be in 0..31");
-    ATC_THROW_UNLESS(spindle.refresh_cycles >= 1 && spindle.refresh_cycles <= 1000,
-                     "TechnosoftStageOptions.spindle.refresh_cycles = " << spindle.refresh_cycles
-                                                                        << ": must be in 1..1000");
-  }
-}
 
 BusTraffic StageBusTraffic(const TechnosoftStageOptions& o) {
   BusTraffic t;
@@ -241,6 +124,7 @@ void TechnosoftStage::Configure() {
   master_.ClearBusOff();
   spindle_out_ = false;
   spindle_rpm_ = 0.0;
+  sync_due_ = false;
   // From now on the master's heartbeat goes out from every Poll and SDO wait.
   master_.ProduceHeartbeat(options_.master_node_id, options_.master_heartbeat_period_s);
   master_.Poll();
@@ -440,14 +324,18 @@ bool TechnosoftStage::ProcessFeedback(double now) noexcept {
       Latch(MotorFaultBitsFromEmcy(e.code), "drive EMCY");
     }
     const NodeMonitor::Tpdo& t = m.tpdo[0];
-    const bool fresh = t.count > a.tpdo_count_at_sync;
+    // Fresh: an answer to the previous SYNC (or to the one just sent). The
+    // current SYNC's answers are on their way while the tick computes.
+    const bool fresh = t.count > a.tpdo_count_at_prev_sync;
     if (t.count != a.tpdo_count_seen && t.dlc >= 6) {
       a.tpdo_count_seen = t.count;
       a.statusword = canopen::GetU16(&t.data[0]);
       a.actual_counts = static_cast<std::int32_t>(canopen::GetU32(&t.data[2]));
       const AxisScaling& sc = options_.scaling[static_cast<std::size_t>(&a - axes_.data())];
       const double mm = sc.CountsToMm(a.actual_counts);
-      const double stamp = last_sync_t_s_;
+      // A TPDO answers the SYNC that preceded its arrival: the drive sampled
+      // the position at that SYNC.
+      const double stamp = t.count > a.tpdo_count_at_sync ? last_sync_t_s_ : prev_sync_t_s_;
       // Velocity over a window of samples: one count per period would
       // quantise a one-step difference to 0 or 37.5 mm/s at 2000 counts/rev.
       if (!a.have_feedback) {
@@ -465,24 +353,31 @@ bool TechnosoftStage::ProcessFeedback(double now) noexcept {
       a.actual_mm = mm;
       a.sample_stamp_s = stamp;
       a.have_feedback = true;
-      a.controlword = a.drive.Update(a.statusword, now);
-      const bool enabled = a.drive.state() == Ds402State::kOperationEnabled;
-      if (a.was_enabled && !enabled && !stopping_ &&
-          a.drive.target() == Ds402State::kOperationEnabled) {
-        Latch(pipeline::kFaultDriveState, "a drive left Operation Enabled");
-      }
-      a.was_enabled = enabled;
-      // A requested transition (e.g. a fault reset) that never completes.
-      if (active_ && !stopping_ && a.drive.timed_out()) {
-        Latch(pipeline::kFaultDriveState, "a drive did not reach the requested state in time");
-      }
+      // After a fault reset the statusword counts only from the first SYNC that
+      // applied the reset's controlwords: the answers before it still show the
+      // state before the stop that was in flight (e.g. Operation Enabled).
+      if (sync_count_ >= reset_sync_ && t.count > a.reset_count) UpdateDriveState(a, now);
     }
     all_fresh = all_fresh && fresh && a.have_feedback;
   }
   return all_fresh;
 }
 
-void TechnosoftStage::SendSetpoints(double t_s, const Eigen::Vector3d* goal_mm) noexcept {
+void TechnosoftStage::UpdateDriveState(Axis& a, double now) noexcept {
+  a.controlword = a.drive.Update(a.statusword, now);
+  const bool enabled = a.drive.state() == Ds402State::kOperationEnabled;
+  if (a.was_enabled && !enabled && !stopping_ &&
+      a.drive.target() == Ds402State::kOperationEnabled) {
+    Latch(pipeline::kFaultDriveState, "a drive left Operation Enabled");
+  }
+  a.was_enabled = enabled;
+  // A requested transition (e.g. a fault reset) that never completes.
+  if (active_ && !stopping_ && a.drive.timed_out()) {
+    Latch(pipeline::kFaultDriveState, "a drive did not reach the requested state in time");
+  }
+}
+
+void TechnosoftStage::SendSetpoints(const Eigen::Vector3d* goal_mm) noexcept {
   if (master_.bus_off() || transport_->sending_closed()) return;  // Never queue after a bus-off.
   bool refused = false;
   for (int i = 0; i < kNumAxes; ++i) {
@@ -507,12 +402,22 @@ void TechnosoftStage::SendSetpoints(double t_s, const Eigen::Vector3d* goal_mm) 
                  !stopping_ && active_;
   for (const Axis& a : axes_) spindle = spindle && a.drive.state() == Ds402State::kOperationEnabled;
   if (!refused) SendSpindle(spindle, false);
-  if (!refused && master_.SendSync() == CanIoStatus::kBusOff) refused = true;
   if (refused) {
     Latch(pipeline::kFaultBusOff, "CAN bus-off");
     return;
   }
+  sync_due_ = true;
+}
+
+void TechnosoftStage::SendSync(double t_s) noexcept {
+  sync_due_ = false;
+  if (master_.bus_off() || transport_->sending_closed()) return;  // Never queue after a bus-off.
+  if (master_.SendSync() == CanIoStatus::kBusOff) {
+    Latch(pipeline::kFaultBusOff, "CAN bus-off");
+    return;
+  }
   ++sync_count_;
+  prev_sync_t_s_ = last_sync_t_s_;
   last_sync_t_s_ = t_s;
   for (Axis& a : axes_) {
     const std::uint64_t count = master_.node(a.node).tpdo[0].count;
@@ -521,12 +426,22 @@ void TechnosoftStage::SendSetpoints(double t_s, const Eigen::Vector3d* goal_mm) 
     } else if (active_ && ++a.missed >= options_.max_missed_feedback) {
       Latch(pipeline::kFaultCommunication, "no TPDO from a drive for several SYNC periods");
     }
+    a.tpdo_count_at_prev_sync = a.tpdo_count_at_sync;
     a.tpdo_count_at_sync = count;
+    if (sync_count_ == reset_sync_) a.reset_count = count;
   }
 }
 
 HwStatus TechnosoftStage::Read(double t_s, JointState* state) noexcept {
-  (void)t_s;
+  // The SYNC goes out first thing in the tick, at a fixed phase whatever the
+  // tick then computes: the drives apply the previous Write's targets and
+  // sample their feedback at it (CiA 301/402 synchronous operation). Drained
+  // first, so a bus-off already reported keeps it from being queued; once
+  // per Write, so a Read repeated within the tick sends no second SYNC.
+  if (configured_ && sync_due_) {
+    master_.Poll();
+    SendSync(t_s);
+  }
   const bool fresh = configured_ ? ProcessFeedback(CanopenMaster::Now()) : false;
   bool enabled = active_ && faults_ == pipeline::kFaultNone && !stopping_;
   double stamp = 0.0;
@@ -547,6 +462,7 @@ HwStatus TechnosoftStage::Read(double t_s, JointState* state) noexcept {
 
 HwStatus TechnosoftStage::Write(double t_s, const Eigen::Vector3d& joint_setpoint,
                                 double spindle_rpm) noexcept {
+  (void)t_s;  // The next Read's SYNC, stamped with its own t_s, applies these targets.
   if (!configured_ || !active_) {
     spindle_rpm_ = 0.0;
     if (spindle_out_) SendSpindle(false, true);
@@ -567,7 +483,7 @@ HwStatus TechnosoftStage::Write(double t_s, const Eigen::Vector3d& joint_setpoin
   }
   // The spindle command of this cycle goes out with this cycle's setpoints.
   spindle_rpm_ = plausible && faults_ == pipeline::kFaultNone ? std::max(0.0, spindle_rpm) : 0.0;
-  SendSetpoints(t_s, &goal);
+  SendSetpoints(&goal);
   if (faults_ != pipeline::kFaultNone || !plausible) {
     spindle_rpm_ = 0.0;
     return HwStatus::kError;
@@ -595,6 +511,9 @@ bool TechnosoftStage::ResetFaults() noexcept {
       a.drive.RequestState(Ds402State::kOperationEnabled, now);
       a.was_enabled = false;
     }
+    // The next Write's controlwords apply at the SYNC after the one that is
+    // due (which applies the stop still in flight).
+    reset_sync_ = sync_count_ + (sync_due_ ? 2 : 1);
   }
   // Cleared means healthy again: every drive back in Operation Enabled.
   for (const Axis& a : axes_) {
@@ -606,7 +525,8 @@ bool TechnosoftStage::ResetFaults() noexcept {
 void TechnosoftStage::HoldCycle(double* next_tick) noexcept {
   internal_t_s_ += options_.sync_period_s;
   ProcessFeedback(CanopenMaster::Now());
-  SendSetpoints(internal_t_s_, nullptr);
+  SendSetpoints(nullptr);
+  SendSync(internal_t_s_);  // Blocking cycles apply their targets at once.
   // Wait for this SYNC's TPDOs (bounded), then keep the SYNC period.
   const double deadline = CanopenMaster::Now() + options_.feedback_timeout_s;
   while (CanopenMaster::Now() < deadline) {

@@ -226,6 +226,7 @@ void AtcPipeline::ReadJointFeedback(double t_s, TickState* s) noexcept {
   TelemetryRecord& rec = result_.record;
   const HwStatus read_status = motors_->Read(t_s, &joints_);
   rec.faults = joints_.faults;
+  rec.spindle_on = joints_.spindle_on ? 1 : 0;  // The actual state, next to the command.
   Store(joints_.position, rec.q_meas);
   const SafeCause joint_cause = CheckJoints(t_s, read_status);
   if (joint_cause == SafeCause::kDriveDisabled && t_s - ack_at_s_ < options_.enable_timeout_s) {
