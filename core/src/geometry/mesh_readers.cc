@@ -169,18 +169,30 @@ PolygonSoup ReadOffSoup(std::string_view text, const std::string& name) {
 
 // ------------------------------------------------------------------ PLY
 
-PolygonSoup ReadPlySoup(std::string_view bytes, const std::string& name) {
-  const PlyHeader header = ParsePlyHeader(bytes, name);
-  const std::vector<PlyElement>& elements = header.elements;
+namespace {
 
-  // The vertex element with x, y, z and the face element with its index list.
-  std::size_t vertex_el = elements.size(), face_el = elements.size();
+// Where the mesh is in a PLY file: the vertex element and its x, y, z
+// properties, the face element (if any) and its index list, and the last
+// element that has to be read.
+struct PlyLayout {
+  std::size_t vertex_el{0};
+  std::size_t face_el{0};  // elements.size() when the file has no faces.
+  int xyz[3] = {-1, -1, -1};
+  int index_list{-1};
+  std::size_t last{0};
+};
+
+PlyLayout FindPlyLayout(const std::vector<PlyElement>& elements, const std::string& name) {
+  PlyLayout layout;
+  std::size_t& vertex_el = layout.vertex_el;
+  std::size_t& face_el = layout.face_el;
+  vertex_el = face_el = elements.size();
   for (std::size_t e = 0; e < elements.size(); ++e) {
     if (elements[e].name == "vertex" && vertex_el == elements.size()) vertex_el = e;
     if (elements[e].name == "face" && face_el == elements.size()) face_el = e;
   }
   ATC_THROW_UNLESS(vertex_el < elements.size(), name << ": PLY has no 'vertex' element");
-  int xyz[3] = {-1, -1, -1};
+  int* xyz = layout.xyz;
   for (std::size_t k = 0; k < elements[vertex_el].properties.size(); ++k) {
     const PlyProperty& p = elements[vertex_el].properties[k];
     for (int a = 0; a < 3; ++a) {
@@ -192,7 +204,7 @@ PolygonSoup ReadPlySoup(std::string_view bytes, const std::string& name) {
   }
   ATC_THROW_UNLESS(xyz[0] >= 0 && xyz[1] >= 0 && xyz[2] >= 0,
                    name << ": PLY vertex element lacks x, y or z");
-  int index_list = -1;
+  int& index_list = layout.index_list;
   if (face_el < elements.size()) {
     for (std::size_t k = 0; k < elements[face_el].properties.size(); ++k) {
       const PlyProperty& p = elements[face_el].properties[k];
@@ -205,76 +217,93 @@ PolygonSoup ReadPlySoup(std::string_view bytes, const std::string& name) {
     }
     ATC_THROW_UNLESS(index_list >= 0, name << ": PLY face element has no vertex_indices list");
   }
-  const std::size_t last = face_el < elements.size() ? std::max(vertex_el, face_el) : vertex_el;
+  layout.last = face_el < elements.size() ? std::max(vertex_el, face_el) : vertex_el;
+  return layout;
+}
 
+// ASCII data: one record per line.
+PolygonSoup ReadPlyAsciiData(std::string_view bytes, const PlyHeader& header,
+                             const PlyLayout& layout, const std::string& name) {
+  const std::vector<PlyElement>& elements = header.elements;
+  const std::size_t vertex_el = layout.vertex_el, face_el = layout.face_el;
+  const int* xyz = layout.xyz;
+  const int index_list = layout.index_list;
   PolygonSoup soup;
   std::vector<double> values;  // Scalar values of the current record, by property.
   std::vector<std::size_t> poly;
-  if (header.format == PlyFormat::kAscii) {
-    Lines lines(bytes, header.data_offset, header.end_header_line);
-    std::vector<std::string_view> tok;
-    for (std::size_t e = 0; e <= last; ++e) {
-      const PlyElement& el = elements[e];
-      // Every record takes at least one line of two bytes.
-      if (e == vertex_el) soup.points.reserve(ReserveFor(el.count, lines.remaining(), 2));
-      if (e == face_el) soup.polygons.reserve(ReserveFor(el.count, lines.remaining(), 2));
-      for (std::uint64_t r = 0; r < el.count; ++r) {
-        ATC_THROW_UNLESS(lines.NextNonBlank(&tok), name << ": data end after " << r << " of "
-                                                        << el.count << " '" << el.name
-                                                        << "' records");
-        const std::string where =
-            At(name, lines.line_no()) + el.name + " " + std::to_string(r) + ": ";
-        values.assign(el.properties.size(), 0.0);
-        std::size_t t = 0;
-        for (std::size_t k = 0; k < el.properties.size(); ++k) {
-          const PlyProperty& prop = el.properties[k];
-          ATC_THROW_UNLESS(t < tok.size(), where << "too few values");
-          if (!prop.is_list) {
-            ATC_THROW_UNLESS(ParseDoubleToken(tok[t], &values[k]),
-                             where << "property '" << prop.name << "' is not a number: '"
-                                   << tok[t].substr(0, 40) << "'");
-            ++t;
-            continue;
-          }
-          std::int64_t n = 0;
-          ATC_THROW_UNLESS(
-              ParseInteger(tok[t], &n) && n >= 0 && static_cast<std::uint64_t>(n) < tok.size() - t,
-              where << "bad list length '" << tok[t].substr(0, 40) << "' for '" << prop.name
-                    << "'");
+  Lines lines(bytes, header.data_offset, header.end_header_line);
+  std::vector<std::string_view> tok;
+  for (std::size_t e = 0; e <= layout.last; ++e) {
+    const PlyElement& el = elements[e];
+    // Every record takes at least one line of two bytes.
+    if (e == vertex_el) soup.points.reserve(ReserveFor(el.count, lines.remaining(), 2));
+    if (e == face_el) soup.polygons.reserve(ReserveFor(el.count, lines.remaining(), 2));
+    for (std::uint64_t r = 0; r < el.count; ++r) {
+      ATC_THROW_UNLESS(lines.NextNonBlank(&tok), name << ": data end after " << r << " of "
+                                                      << el.count << " '" << el.name
+                                                      << "' records");
+      const std::string where =
+          At(name, lines.line_no()) + el.name + " " + std::to_string(r) + ": ";
+      values.assign(el.properties.size(), 0.0);
+      std::size_t t = 0;
+      for (std::size_t k = 0; k < el.properties.size(); ++k) {
+        const PlyProperty& prop = el.properties[k];
+        ATC_THROW_UNLESS(t < tok.size(), where << "too few values");
+        if (!prop.is_list) {
+          ATC_THROW_UNLESS(ParseDoubleToken(tok[t], &values[k]),
+                           where << "property '" << prop.name << "' is not a number: '"
+                                 << tok[t].substr(0, 40) << "'");
           ++t;
-          const bool indices = e == face_el && static_cast<int>(k) == index_list;
-          if (indices) poly.clear();
-          for (std::int64_t i = 0; i < n; ++i, ++t) {
-            if (indices) {
-              std::int64_t idx = 0;
-              ATC_THROW_UNLESS(ParseInteger(tok[t], &idx) && idx >= 0,
-                               where << "vertex index '" << tok[t].substr(0, 40)
-                                     << "' is not a non-negative integer");
-              poly.push_back(static_cast<std::size_t>(idx));
-            } else {
-              double v = 0;
-              ATC_THROW_UNLESS(ParseDoubleToken(tok[t], &v), where << "list '" << prop.name
-                                                                   << "' holds a non-number: '"
-                                                                   << tok[t].substr(0, 40) << "'");
-            }
+          continue;
+        }
+        std::int64_t n = 0;
+        ATC_THROW_UNLESS(
+            ParseInteger(tok[t], &n) && n >= 0 && static_cast<std::uint64_t>(n) < tok.size() - t,
+            where << "bad list length '" << tok[t].substr(0, 40) << "' for '" << prop.name << "'");
+        ++t;
+        const bool indices = e == face_el && static_cast<int>(k) == index_list;
+        if (indices) poly.clear();
+        for (std::int64_t i = 0; i < n; ++i, ++t) {
+          if (indices) {
+            std::int64_t idx = 0;
+            ATC_THROW_UNLESS(ParseInteger(tok[t], &idx) && idx >= 0,
+                             where << "vertex index '" << tok[t].substr(0, 40)
+                                   << "' is not a non-negative integer");
+            poly.push_back(static_cast<std::size_t>(idx));
+          } else {
+            double v = 0;
+            ATC_THROW_UNLESS(ParseDoubleToken(tok[t], &v), where << "list '" << prop.name
+                                                                 << "' holds a non-number: '"
+                                                                 << tok[t].substr(0, 40) << "'");
           }
-          if (indices) soup.polygons.push_back(poly);
         }
-        ATC_THROW_UNLESS(t == tok.size(),
-                         where << "expected " << t << " values, found " << tok.size());
-        if (e == vertex_el) {
-          const Eigen::Vector3d p(values[xyz[0]], values[xyz[1]], values[xyz[2]]);
-          ATC_THROW_UNLESS(p.allFinite(), where << "a NaN or Inf coordinate");
-          soup.points.push_back(p);
-        }
+        if (indices) soup.polygons.push_back(poly);
+      }
+      ATC_THROW_UNLESS(t == tok.size(),
+                       where << "expected " << t << " values, found " << tok.size());
+      if (e == vertex_el) {
+        const Eigen::Vector3d p(values[xyz[0]], values[xyz[1]], values[xyz[2]]);
+        ATC_THROW_UNLESS(p.allFinite(), where << "a NaN or Inf coordinate");
+        soup.points.push_back(p);
       }
     }
-    return soup;
   }
+  return soup;
+}
 
+// Binary data (either byte order): records are checked against the bytes left.
+PolygonSoup ReadPlyBinaryData(std::string_view bytes, const PlyHeader& header,
+                              const PlyLayout& layout, const std::string& name) {
+  const std::vector<PlyElement>& elements = header.elements;
+  const std::size_t vertex_el = layout.vertex_el, face_el = layout.face_el;
+  const int* xyz = layout.xyz;
+  const int index_list = layout.index_list;
+  PolygonSoup soup;
+  std::vector<double> values;  // Scalar values of the current record, by property.
+  std::vector<std::size_t> poly;
   const bool swap = PlyNeedsByteSwap(header.format);
   std::size_t offset = header.data_offset;
-  for (std::size_t e = 0; e <= last; ++e) {
+  for (std::size_t e = 0; e <= layout.last; ++e) {
     const PlyElement& el = elements[e];
     if (el.properties.empty()) continue;  // Records of no bytes.
     std::size_t min_record = 0;
@@ -343,6 +372,15 @@ PolygonSoup ReadPlySoup(std::string_view bytes, const std::string& name) {
     }
   }
   return soup;
+}
+
+}  // namespace
+
+PolygonSoup ReadPlySoup(std::string_view bytes, const std::string& name) {
+  const PlyHeader header = ParsePlyHeader(bytes, name);
+  const PlyLayout layout = FindPlyLayout(header.elements, name);
+  return header.format == PlyFormat::kAscii ? ReadPlyAsciiData(bytes, header, layout, name)
+                                            : ReadPlyBinaryData(bytes, header, layout, name);
 }
 
 }  // namespace atc::geometry::internal
