@@ -203,6 +203,7 @@ Cast CastShell(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::
     const Eigen::Vector3d& p0 = *corners[k];
     const Eigen::Vector3d e = *corners[(k + 1) % 3] - p0;
     const double ee = e.squaredNorm();
+    if (!(ee > 0.0)) continue;  // The repeated corner of a segment (a, b, b).
     const Eigen::Vector3d w = l - p0;
     const double we = w.dot(e) / ee, me = m.dot(e) / ee;
     const Eigen::Vector3d w_perp = w - we * e;
@@ -583,10 +584,19 @@ void CollisionWorld::Build() {
   prims_.reserve(triangles_.size());
   for (std::size_t i = 0; i < triangles_.size(); ++i) {
     const Triangle& t = triangles_[i];
-    const Eigen::Vector3d cr = (t.b - t.a).cross(t.c - t.a);
-    const double len = cr.norm();
-    // Zero-area triangles have no interior to protect; their edges belong to
-    // neighbours in any sane mesh. LoadMesh already drops them with a count.
+    Eigen::Vector3d cr = (t.b - t.a).cross(t.c - t.a);
+    double len = cr.norm();
+    // Zero-area triangles have no interior to protect, except (a, b, b) with
+    // a != b: the segment ab, which LoadMesh keeps for an edge of a collapsed
+    // needle that no other triangle covers. Any unit normal perpendicular to
+    // it keeps the plane culls and the closest point exact.
+    if (!(len > 0.0) && t.b == t.c && t.a != t.b) {
+      const Eigen::Vector3d e = t.b - t.a;
+      Eigen::Index axis = 0;
+      e.cwiseAbs().minCoeff(&axis);
+      cr = e.cross(Eigen::Vector3d::Unit(axis));
+      len = cr.norm();
+    }
     if (!(len > 0.0)) continue;
     const Eigen::Vector3d centroid = (t.a + t.b + t.c) * (1.0 / 3.0);
     const double radius =

@@ -100,6 +100,14 @@ LoadedMesh LoadMesh(const std::filesystem::path& path, const MeshLoadOptions& op
 
   LoadedMesh out;
   out.report.polygons_read = polygons.size();
+  // float32 storage (binary STL, PLY "float", or text written from floats):
+  // every coordinate as read is a float value.
+  out.report.float32_input = std::all_of(soup.points.begin(), soup.points.end(), [](const auto& p) {
+    for (int k = 0; k < 3; ++k) {
+      if (static_cast<double>(static_cast<float>(p[k])) != p[k]) return false;
+    }
+    return true;
+  });
   auto& mesh = out.mesh;
   mesh.vertices.reserve(soup.points.size());
   for (std::size_t i = 0; i < soup.points.size(); ++i) {
@@ -123,17 +131,29 @@ LoadedMesh LoadMesh(const std::filesystem::path& path, const MeshLoadOptions& op
       const std::array<std::int32_t, 3> tri{static_cast<std::int32_t>(poly[0]),
                                             static_cast<std::int32_t>(poly[k]),
                                             static_cast<std::int32_t>(poly[k + 1])};
-      if (TriangleArea(mesh.vertices[tri[0]], mesh.vertices[tri[1]], mesh.vertices[tri[2]]) <=
-          options.min_triangle_area_mm2) {
+      if (!options.clean && TriangleArea(mesh.vertices[tri[0]], mesh.vertices[tri[1]],
+                                         mesh.vertices[tri[2]]) <= options.min_triangle_area_mm2) {
         ++out.report.degenerate_dropped;
         continue;
       }
       mesh.faces.push_back(tri);
     }
   }
-  ATC_THROW_UNLESS(!mesh.faces.empty(), name << ": empty mesh (all "
-                                             << out.report.degenerate_dropped
-                                             << " triangles are degenerate)");
+  if (options.clean) {
+    double max_abs = 0.0;
+    for (const auto& v : mesh.vertices) max_abs = std::max(max_abs, v.cwiseAbs().maxCoeff());
+    MeshCleanOptions clean;
+    clean.weld_tolerance_mm = tolerances::WeldToleranceMm(max_abs, out.report.float32_input);
+    clean.min_triangle_area_mm2 = options.min_triangle_area_mm2;
+    out.report.weld_tolerance_mm = clean.weld_tolerance_mm;
+    out.report.clean = CleanMesh(&mesh, clean);
+    out.report.degenerate_dropped = out.report.clean.degenerate_collapsed;
+  }
+  const std::size_t removed = out.report.degenerate_dropped + out.report.clean.needles_collapsed +
+                              out.report.clean.points_dropped;
+  ATC_THROW_UNLESS(
+      std::any_of(mesh.faces.begin(), mesh.faces.end(), [](const auto& f) { return f[1] != f[2]; }),
+      name << ": empty mesh (all " << removed << " triangles are degenerate)");
   return out;
 }
 
@@ -239,6 +259,11 @@ MeshStats AnalyzeMesh(const TriangleMesh& mesh) {
     const Triangle t = mesh.triangle(i);
     const double area = TriangleArea(t.a, t.b, t.c);
     stats.area_mm2 += area;
+    // A segment (a, b, b) of CleanMesh is no face: it has no open edge either.
+    if (mesh.faces[i][1] == mesh.faces[i][2] && mesh.faces[i][0] != mesh.faces[i][1]) {
+      ++stats.segments;
+      continue;
+    }
     if (area <= 1e-12) ++stats.degenerate_faces;
     std::array<std::int32_t, 3> w{remap[mesh.faces[i][0]], remap[mesh.faces[i][1]],
                                   remap[mesh.faces[i][2]]};

@@ -79,11 +79,44 @@ TEST_F(MeshIo, OpenNonManifoldMultiComponentMeshesAreValid) {
   EXPECT_EQ(LoadMesh(dir_ / "m.ply").mesh.num_triangles(), m.num_triangles());
 }
 
-TEST_F(MeshIo, DegenerateTrianglesAreDroppedAndCounted) {
+TEST_F(MeshIo, DegenerateTrianglesAreCollapsedToTheirEdgesAndCounted) {
   const fs::path p = Write("d.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n2 0 0\n3 0 1 2\n3 0 1 3\n");
+  // Was dropped whole, which lost the open edges 1-3 and 3-0 as constraints:
+  // they now stay as segments (a, b, b); 0-1 belongs to the kept triangle.
   const LoadedMesh m = LoadMesh(p);
-  EXPECT_EQ(m.mesh.num_triangles(), 1u);
+  ASSERT_EQ(m.mesh.num_triangles(), 3u);
   EXPECT_EQ(m.report.degenerate_dropped, 1u);
+  EXPECT_EQ(m.report.clean.segments_kept, 2u);
+  EXPECT_EQ(m.mesh.faces[1][1], m.mesh.faces[1][2]);
+  EXPECT_EQ(m.mesh.faces[2][1], m.mesh.faces[2][2]);
+  // Without cleaning, the old drop.
+  MeshLoadOptions raw;
+  raw.clean = false;
+  const LoadedMesh r = LoadMesh(p, raw);
+  EXPECT_EQ(r.mesh.num_triangles(), 1u);
+  EXPECT_EQ(r.report.degenerate_dropped, 1u);
+}
+
+TEST_F(MeshIo, RecognisesFloat32InputAndWeldsAtItsPrecision) {
+  // Vertex 3 is vertex 2 one float ulp (2^-20 at 10) off in x: one vertex
+  // written twice by a float32 exporter. Every coordinate is a float.
+  const std::string off =
+      "OFF\n5 2 0\n0 0 0\n10 0 0\n0 10 0\n10.00000095367431640625 0 0\n10 10 0\n"
+      "3 0 1 2\n3 3 4 2\n";
+  const LoadedMesh f = LoadMesh(Write("f.off", off));
+  EXPECT_TRUE(f.report.float32_input);
+  EXPECT_NEAR(f.report.weld_tolerance_mm, 16 * 0x1p-24 * 10.00000095367431640625, 1e-18);
+  EXPECT_EQ(f.report.clean.vertices_welded, 1u);
+  EXPECT_EQ(f.mesh.vertices.size(), 4u);
+  EXPECT_EQ(f.mesh.faces[1][0], 1);
+  // The same offset in a double file (0.1 is no float) is a distinct vertex.
+  const std::string dbl =
+      "OFF\n5 2 0\n0 0 0.1\n10 0 0.1\n0 10 0.1\n10.00000095367431640625 0 0.1\n10 10 0.1\n"
+      "3 0 1 2\n3 3 4 2\n";
+  const LoadedMesh d = LoadMesh(Write("d.off", dbl));
+  EXPECT_FALSE(d.report.float32_input);
+  EXPECT_EQ(d.report.clean.vertices_welded, 0u);
+  EXPECT_EQ(d.mesh.vertices.size(), 5u);
 }
 
 TEST_F(MeshIo, BadInputNamesTheFileAndElement) {

@@ -84,4 +84,33 @@ inline constexpr double kPushOutRel = 8.0 * kEps;
 /// (1e-6 mm); the value is the sweep's contact tolerance.
 inline constexpr double kCoplanarPointMm = 1e-9;
 
+// ------------------------------------------------------------ mesh loading
+// LoadMesh welds vertices and collapses needles (CleanMesh); the reasons for
+// the values are in docs/controller.md, "Meshes as they come".
+
+/// Unit roundoff of the two storage precisions of mesh files: float32 (binary
+/// STL always, PLY "float") and double.
+inline constexpr double kFloatRoundoff = 0x1p-24;
+inline constexpr double kDoubleRoundoff = 0x1p-53;
+
+/// Two vertices closer than this many roundoffs of the storage times the
+/// largest coordinate magnitude of the mesh are one vertex written twice
+/// (an exporter that rounds the shared corner of two facets differently).
+/// Distinct features of a constraint are micrometres apart, far above it.
+inline constexpr double kWeldRoundoffs = 16.0;
+
+/// The weld tolerance (mm) of a mesh whose largest |coordinate| is
+/// `max_abs_coordinate_mm`, stored as float32 or as double.
+inline double WeldToleranceMm(double max_abs_coordinate_mm, bool float32_storage) {
+  return kWeldRoundoffs * (float32_storage ? kFloatRoundoff : kDoubleRoundoff) *
+         max_abs_coordinate_mm;
+}
+
+/// A triangle whose smallest altitude is below this times its longest edge
+/// is a needle: the sweep's normal (b - a) x (c - a) / |...| is then off by
+/// about eps / aspect, which at 1e-10 and below made a sphere touching the
+/// long edge pass through it. Collapsing it to its edges moves the surface by
+/// at most this times the edge (1e-7 mm for a 10 mm edge).
+inline constexpr double kNeedleAspect = 1e-8;
+
 }  // namespace atc::geometry::tolerances

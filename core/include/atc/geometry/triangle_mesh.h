@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 
 #include "atc/geometry/rigid_transform.h"
+#include "atc/geometry/tolerances.h"
 
 namespace atc::geometry {
 
@@ -38,19 +39,64 @@ struct TriangleMesh {
   void Transform(const RigidTransform& X_AB);
 };
 
+/// Options of CleanMesh.
+struct MeshCleanOptions {
+  /// Vertices closer than this (mm) are welded onto the first of them in file
+  /// order (tolerances::WeldToleranceMm). 0 welds exact duplicates only.
+  double weld_tolerance_mm{0.0};
+  /// Triangles whose smallest altitude is below needle_aspect times their
+  /// longest edge, or below weld_tolerance_mm, are needles.
+  double needle_aspect{tolerances::kNeedleAspect};
+  /// Triangles whose area is at or below this (mm^2) are degenerate.
+  double min_triangle_area_mm2{1e-12};
+  /// @throws atc::Error naming the field when a value is negative or not finite.
+  void Validate() const;
+};
+
+/// What CleanMesh changed.
+struct MeshCleanReport {
+  std::size_t vertices_welded{0};       ///< Distinct positions moved onto another vertex.
+  double max_weld_distance_mm{0.0};     ///< The farthest such move.
+  std::size_t needles_collapsed{0};     ///< Thin triangles of positive area removed.
+  std::size_t degenerate_collapsed{0};  ///< Zero-area triangles (or repeated corners) removed.
+  /// Edges of removed triangles that no kept triangle has: kept as segments
+  /// (a, b, b), which CollisionWorld sweeps as an edge cylinder with its caps.
+  std::size_t segments_kept{0};
+  std::size_t points_dropped{0};  ///< Removed triangles whose corners all welded into one.
+};
+
+/// Welds vertices within a tolerance (hash grid, O(n)), then replaces every
+/// needle and degenerate triangle by its edges: an edge another kept triangle
+/// has is dropped, any other edge becomes a segment (a, b, b), so no boundary
+/// is lost. The surface moves by at most the weld tolerance plus the removed
+/// triangles' altitudes. Vertices welded onto another are removed, the others
+/// keep their order; kept triangles keep their order, segments follow them.
+MeshCleanReport CleanMesh(TriangleMesh* mesh, const MeshCleanOptions& options);
+
 /// Options of LoadMesh.
 struct MeshLoadOptions {
-  /// Triangles whose area is at or below this (mm^2) are dropped and counted.
+  /// Triangles whose area is at or below this (mm^2) are degenerate: collapsed
+  /// to their edges (clean) or dropped (not clean). Negative keeps them all.
   double min_triangle_area_mm2{1e-12};
   /// Scale applied to coordinates after reading (1 = file is in mm).
   double scale_to_mm{1.0};
+  /// Runs CleanMesh with the weld tolerance of the file's storage precision
+  /// (float32 when every coordinate is a float, else double). False keeps the
+  /// file's vertices and drops degenerate triangles (what `atc mesh check`
+  /// analyses).
+  bool clean{true};
 };
 
 /// What LoadMesh read and what it dropped.
 struct MeshLoadReport {
   std::size_t polygons_read{0};          ///< Faces in the file.
   std::size_t polygons_triangulated{0};  ///< Faces with more than 3 corners (fan-split).
-  std::size_t degenerate_dropped{0};     ///< Zero-area triangles removed (a warning, not an error).
+  /// Zero-area triangles removed (a warning, not an error); with `clean`,
+  /// collapsed to their edges (clean.degenerate_collapsed).
+  std::size_t degenerate_dropped{0};
+  bool float32_input{false};      ///< Every coordinate of the file is a float32 value.
+  double weld_tolerance_mm{0.0};  ///< What CleanMesh used (0 when not clean).
+  MeshCleanReport clean{};        ///< What CleanMesh changed (zero when not clean).
 };
 
 /// A loaded mesh and its report.
@@ -78,7 +124,8 @@ struct MeshStats {
   std::size_t components{0};          ///< Connected through shared vertices.
   std::size_t boundary_edges{0};      ///< Edges used by exactly one triangle (open edges).
   std::size_t non_manifold_edges{0};  ///< Edges used by more than two triangles.
-  std::size_t degenerate_faces{0};    ///< Area <= 1e-12 mm^2.
+  std::size_t degenerate_faces{0};    ///< Area <= 1e-12 mm^2 (segments not counted).
+  std::size_t segments{0};            ///< Faces (a, b, b), a != b: segments (CleanMesh).
   Eigen::Vector3d bbox_min{Eigen::Vector3d::Zero()};
   Eigen::Vector3d bbox_max{Eigen::Vector3d::Zero()};
   double area_mm2{0.0};
