@@ -97,6 +97,40 @@ TEST_F(MeshIo, DegenerateTrianglesAreCollapsedToTheirEdgesAndCounted) {
   EXPECT_EQ(r.report.degenerate_dropped, 1u);
 }
 
+TEST(ShippedMeshes, LoadUnchangedByTheWeldAndTheCollapse) {
+  // Run from the source root (as CTest does). Every shipped geometry is clean:
+  // loading welds nothing and collapses nothing, so its triangles are the
+  // file's (what the experiment and the golden values were computed on).
+  int files = 0;
+  for (const auto& dir : fs::directory_iterator("datasets/geometries")) {
+    if (!dir.is_directory()) continue;
+    for (const auto& entry : fs::directory_iterator(dir.path())) {
+      const std::string ext = entry.path().extension().string();
+      if (ext != ".stl" && ext != ".ply") continue;
+      ++files;
+      const LoadedMesh clean = LoadMesh(entry.path());
+      MeshLoadOptions raw_options;
+      raw_options.clean = false;
+      const LoadedMesh raw = LoadMesh(entry.path(), raw_options);
+      const std::string name = entry.path().string();
+      // Binary STL is float32; a PLY of round coordinates may be too.
+      if (ext == ".stl") {
+        EXPECT_TRUE(clean.report.float32_input) << name;
+      }
+      EXPECT_EQ(clean.report.clean.vertices_welded, 0u) << name;
+      EXPECT_EQ(clean.report.clean.needles_collapsed, 0u) << name;
+      EXPECT_EQ(clean.report.clean.degenerate_collapsed, 0u) << name;
+      EXPECT_EQ(clean.report.clean.segments_kept, 0u) << name;
+      ASSERT_EQ(clean.mesh.num_triangles(), raw.mesh.num_triangles()) << name;
+      for (std::size_t i = 0; i < raw.mesh.num_triangles(); ++i) {
+        const Triangle a = clean.mesh.triangle(i), b = raw.mesh.triangle(i);
+        ASSERT_TRUE(a.a == b.a && a.b == b.b && a.c == b.c) << name << " triangle " << i;
+      }
+    }
+  }
+  EXPECT_EQ(files, 12);
+}
+
 TEST_F(MeshIo, RecognisesFloat32InputAndWeldsAtItsPrecision) {
   // Vertex 3 is vertex 2 one float ulp (2^-20 at 10) off in x: one vertex
   // written twice by a float32 exporter. Every coordinate is a float.
