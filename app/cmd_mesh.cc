@@ -53,7 +53,12 @@ std::string CheckOne(const std::string& file, const MeshCheckArgs& args, json* o
   // Keep zero-area triangles: counting them is part of the check.
   geometry::MeshLoadOptions options;
   options.min_triangle_area_mm2 = -1.0;
+  options.clean = false;
   const geometry::LoadedMesh loaded = geometry::LoadMesh(file, options);
+  // What the toolkit's own load (as `atc run` reads constraints) welds and
+  // collapses; it throws when nothing but degenerate triangles remains.
+  const geometry::MeshLoadReport cleaned = geometry::LoadMesh(file).report;
+  const geometry::MeshCleanReport& c = cleaned.clean;
   const geometry::MeshStats s = geometry::AnalyzeMesh(loaded.mesh);
   const OrientationReport o = CheckOrientation(loaded.mesh);
   const Eigen::Vector3d size = s.bbox_max - s.bbox_min;
@@ -86,6 +91,14 @@ std::string CheckOne(const std::string& file, const MeshCheckArgs& args, json* o
             {"area_mm2", s.area_mm2},
             {"polygons_read", loaded.report.polygons_read},
             {"polygons_triangulated", loaded.report.polygons_triangulated},
+            {"float32_input", cleaned.float32_input},
+            {"weld_tolerance_mm", cleaned.weld_tolerance_mm},
+            {"vertices_welded", c.vertices_welded},
+            {"max_weld_distance_mm", c.max_weld_distance_mm},
+            {"needles_collapsed", c.needles_collapsed},
+            {"degenerate_collapsed", c.degenerate_collapsed},
+            {"segments_kept", c.segments_kept},
+            {"points_dropped", c.points_dropped},
             {"warnings", warnings}};
     return StrictProblems(s, o);
   }
@@ -117,6 +130,13 @@ std::string CheckOne(const std::string& file, const MeshCheckArgs& args, json* o
       s.bbox_min.x(), s.bbox_min.y(), s.bbox_min.z(), s.bbox_max.x(), s.bbox_max.y(),
       s.bbox_max.z(), size.x(), size.y(), size.z(), s.area_mm2, loaded.report.polygons_read,
       loaded.report.polygons_triangulated);
+  std::printf(
+      "welded:             %zu vertices within %.3g mm (%s coordinates), farthest %.3g mm\n"
+      "collapsed:          %zu needles, %zu degenerate faces to their edges; %zu edges kept as "
+      "segments, %zu point-sized faces dropped\n",
+      c.vertices_welded, cleaned.weld_tolerance_mm, cleaned.float32_input ? "float32" : "double",
+      c.max_weld_distance_mm, c.needles_collapsed, c.degenerate_collapsed, c.segments_kept,
+      c.points_dropped);
   return StrictProblems(s, o);
 }
 
@@ -160,7 +180,8 @@ void Setup(CLI::App& root) {
   CLI::App* check = mesh->add_subcommand(
       "check",
       "Print triangles, vertices, components, open and non-manifold edges, degenerate faces, "
-      "orientation, bounding box and area of meshes (STL/OBJ/OFF/PLY, mm)");
+      "orientation, bounding box and area of meshes (STL/OBJ/OFF/PLY, mm), and what loading "
+      "welds and collapses");
   check->add_option("files", args->files, "Mesh files")->required();
   check->add_flag("--json", args->json, "Print a JSON array, one object per mesh");
   check->add_flag("--strict", args->strict,

@@ -76,7 +76,36 @@ TEST_F(CliTest, MeshCheckJsonAgreesWithAnalyzeMesh) {
     EXPECT_EQ(k["components"], s.components);
     EXPECT_EQ(k["open_edges"], s.boundary_edges);
     EXPECT_NEAR(k["area_mm2"].get<double>(), s.area_mm2, 1e-9 * s.area_mm2);
+    // The shipped meshes are clean: loading changes nothing.
+    EXPECT_EQ(k["vertices_welded"], 0);
+    EXPECT_EQ(k["needles_collapsed"], 0);
+    EXPECT_EQ(k["degenerate_collapsed"], 0);
+    EXPECT_EQ(k["segments_kept"], 0);
   }
+}
+
+TEST_F(CliTest, MeshCheckReportsWeldedVerticesAndCollapsedNeedles) {
+  // Vertex 5 is vertex 3 written 1e-15 mm off; face 2 is a needle whose
+  // corner 4 lies 1e-12 mm off the edge 1-2 of face 1 (its other two edges
+  // are open: they stay as segments).
+  WriteFileAtomically(dir_ / "cad.obj",
+                      "v 0 0 0\nv 10 0 0\nv 0 10 0\nv 5 -1e-12 0\nv 1e-15 10 0\nv 10 10 0\n"
+                      "f 1 2 3\nf 1 4 2\nf 2 6 5\n");
+  const Result text = Atc({"mesh", "check", (dir_ / "cad.obj").string()});
+  ASSERT_EQ(text.code, 0) << text.err;
+  EXPECT_THAT(text.out, HasSubstr("welded:             1 vertices within 1.78e-14 mm (double "
+                                  "coordinates), farthest 1e-15 mm"));
+  EXPECT_THAT(text.out, HasSubstr("collapsed:          1 needles, 0 degenerate faces to their "
+                                  "edges; 2 edges kept as segments"));
+  const Result json = Atc({"mesh", "check", "--json", (dir_ / "cad.obj").string()});
+  ASSERT_EQ(json.code, 0) << json.err;
+  const auto j = nlohmann::json::parse(json.out)[0];
+  EXPECT_EQ(j["float32_input"], false);
+  EXPECT_EQ(j["vertices_welded"], 1);
+  EXPECT_EQ(j["needles_collapsed"], 1);
+  EXPECT_EQ(j["degenerate_collapsed"], 0);
+  EXPECT_EQ(j["segments_kept"], 2);
+  EXPECT_EQ(j["triangles"], 3);  // The file as written.
 }
 
 TEST_F(CliTest, MeshCheckExitCodes) {
