@@ -36,8 +36,9 @@ std::vector<std::int32_t> WeldMap(const std::vector<Eigen::Vector3d>& v, double 
   std::vector<std::int32_t> rep(v.size());
   struct ExactHash {
     std::size_t operator()(const Eigen::Vector3d& p) const {
-      return std::hash<double>()(p.x()) ^ (std::hash<double>()(p.y()) * 31u) ^
-             (std::hash<double>()(p.z()) * 1009u);
+      // + 0.0 hashes -0.0 as 0.0, which compares equal to it.
+      return std::hash<double>()(p.x() + 0.0) ^ (std::hash<double>()(p.y() + 0.0) * 31u) ^
+             (std::hash<double>()(p.z() + 0.0) * 1009u);
     }
   };
   struct ExactEq {
@@ -136,6 +137,7 @@ void MeshCleanOptions::Validate() const {
 
 MeshCleanReport CleanMesh(TriangleMesh* mesh, const MeshCleanOptions& options) {
   options.Validate();
+  ValidateMesh(*mesh, "CleanMesh");
   MeshCleanReport report;
   const std::vector<std::int32_t> rep = WeldMap(mesh->vertices, options.weld_tolerance_mm, &report);
   std::vector<std::array<std::int32_t, 3>> kept;
