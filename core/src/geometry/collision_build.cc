@@ -101,10 +101,19 @@ void HierarchyBuilder::MakePrims() {
   w_.prims_.reserve(w_.triangles_.size());
   for (std::size_t i = 0; i < w_.triangles_.size(); ++i) {
     const Triangle& t = w_.triangles_[i];
-    const Eigen::Vector3d cr = (t.b - t.a).cross(t.c - t.a);
-    const double len = cr.norm();
-    // Zero-area triangles have no interior to protect; their edges belong to
-    // neighbours in any sane mesh. LoadMesh already drops them with a count.
+    Eigen::Vector3d cr = (t.b - t.a).cross(t.c - t.a);
+    double len = cr.norm();
+    // Zero-area triangles have no interior to protect, except (a, b, b) with
+    // a != b: the segment ab, which LoadMesh keeps for an edge of a collapsed
+    // needle that no other triangle covers. Any unit normal perpendicular to
+    // it keeps the plane culls and the closest point exact.
+    if (!(len > 0.0) && t.b == t.c && t.a != t.b) {
+      const Eigen::Vector3d e = t.b - t.a;
+      Eigen::Index axis = 0;
+      e.cwiseAbs().minCoeff(&axis);
+      cr = e.cross(Eigen::Vector3d::Unit(axis));
+      len = cr.norm();
+    }
     if (!(len > 0.0)) continue;
     const Eigen::Vector3d centroid = (t.a + t.b + t.c) * (1.0 / 3.0);
     const double radius =

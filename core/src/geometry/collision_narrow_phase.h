@@ -169,6 +169,7 @@ inline Cast CastShell(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const 
     const Eigen::Vector3d& p0 = *corners[k];
     const Eigen::Vector3d e = *corners[(k + 1) % 3] - p0;
     const double ee = e.squaredNorm();
+    if (!(ee > 0.0)) continue;  // The repeated corner of a segment (a, b, b).
     const Eigen::Vector3d w = l - p0;
     const double we = w.dot(e) / ee, me = m.dot(e) / ee;
     const Eigen::Vector3d w_perp = w - we * e;
