@@ -619,8 +619,6 @@ void WriteTables(const fs::path& dir, const std::vector<ComparisonTable>& tables
   const std::pair<const char*, std::string> table_files[] = {{"tables.md", TablesMarkdown(tables)},
                                                              {"tables.csv", TablesCsv(tables)},
                                                              {"tables.tex", TablesLatex(tables)}};
-  const ModeStatistics statistics = ComputeModeStatistics(run);
-  WriteModeStatisticsFiles(dir, statistics, &summary.files);
   for (const auto& [name, text] : table_files) {
     WriteFileAtomically(dir / name, text);
     written->push_back(dir / name);
@@ -648,7 +646,8 @@ std::string MetaHtml(const LoadedRun& loaded, const std::vector<ComparisonTable>
 // Step 6: the self-contained page.
 std::string ReportHtml(const LoadedRun& loaded, const std::vector<ComparisonTable>& tables,
                        const std::vector<TrialData>& data, const std::vector<std::string>& warnings,
-                       const FigurePlan& plan, const std::map<std::string, std::string>& svgs) {
+                       const FigurePlan& plan, const std::map<std::string, std::string>& svgs,
+                       const std::string& analysis_html) {
   const auto caption = [&](const std::string& stem) {
     const auto it = plan.captions.find(stem);
     return it == plan.captions.end() ? std::string() : it->second;
@@ -693,8 +692,7 @@ std::string ReportHtml(const LoadedRun& loaded, const std::vector<ComparisonTabl
     const std::string f = FigureHtml(svgs, stem, caption(stem));
     h << (f.empty() ? "<p>No " + HtmlEscape(Pretty(t.geometry)) + " trials.</p>\n" : f);
   }
-  h << ModeStatisticsHtml(statistics);
-  h << internal::SurfaceViewHtml(internal::ReadSurfacePoints(dir, run));
+  h << analysis_html;  // Statistics across users, then the 3D view of the surfaces.
   h << "<h2 id=\"trials\">Trials</h2>\n" << TrialsHtml(data);
   h << "<h2 id=\"config\">Configuration</h2>\n<pre>" << HtmlEscape(loaded.run.config_json)
     << "</pre>\n";
@@ -717,8 +715,13 @@ ReportSummary GenerateReport(const fs::path& dir, const ReportOptions& options) 
   for (const auto& table : tables) AddGeometryFigures(table, data, &plan);
   const auto svgs = RenderFigures(plan.jobs, loaded.gnuplot, dir, options, &summary.files);
   WriteTables(dir, tables, &summary.files);
-  WriteFileAtomically(dir / "report.html",
-                      ReportHtml(loaded, tables, data, summary.warnings, plan, svgs));
+  const ModeStatistics statistics = ComputeModeStatistics(run);
+  WriteModeStatisticsFiles(dir, statistics, &summary.files);
+  const std::string analysis_html =
+      ModeStatisticsHtml(statistics) +
+      internal::SurfaceViewHtml(internal::ReadSurfacePoints(dir, run));
+  WriteFileAtomically(dir / "report.html", ReportHtml(loaded, tables, data, summary.warnings, plan,
+                                                      svgs, analysis_html));
   summary.files.push_back(dir / "report.html");
   return summary;
 }
