@@ -7,6 +7,9 @@ atc_add_tests_in_dir(DEPS atc::hw LABELS vcan)
 # run in the VM (the host test itself keeps the sanitizers).
 find_package(Threads REQUIRED)
 file(GLOB _guest_hw_srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/hw/src/*.cc)
+# The Slicer live view is no part of the bus (it needs libOpenIGTLink and core's
+# pipeline names), and the guest does not serve one.
+list(FILTER _guest_hw_srcs EXCLUDE REGEX "/igtl_live_view\\.cc$")
 add_executable(atc_vcan_guest vcan_guest_main.cc ${_guest_hw_srcs}
                               ${PROJECT_SOURCE_DIR}/core/src/common/error.cc)
 set_target_properties(atc_vcan_guest PROPERTIES COMPILE_OPTIONS "" LINK_OPTIONS "")
