@@ -89,6 +89,93 @@ std::optional<std::size_t> NumericTable::FindColumn(std::string_view name) const
   return std::nullopt;
 }
 
+namespace {
+
+// The first line with content: a header (returns true) or, when every field
+// is a number, the first data row, whose width then names the columns c0, c1...
+bool ReadFirstLine(const std::vector<std::string_view>& fields, int line_no,
+                   const std::string& source_name, const NumericTableOptions& options,
+                   NumericTable* table) {
+  bool all_numeric = true;
+  double dummy = 0;
+  bool numeric_or_comma = true;
+  std::size_t first_comma = fields.size();
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    const bool number = ParseNumber(fields[i], &dummy);
+    const bool comma = !number && IsDecimalCommaNumber(fields[i]);
+    all_numeric = all_numeric && number;
+    numeric_or_comma = numeric_or_comma && (number || comma);
+    if (comma && first_comma == fields.size()) first_comma = i;
+  }
+  // "1,5;2;3" as the first line is data with decimal commas, not a header.
+  ATC_THROW_UNLESS(!numeric_or_comma || first_comma == fields.size(),
+                   source_name << ":" << line_no << ": field " << (first_comma + 1) << " '"
+                               << std::string(fields[first_comma]) << "' has a decimal comma; "
+                               << kDecimalCommaFix);
+  if (!all_numeric) {
+    table->had_header = true;
+    for (auto f : fields) {
+      ATC_THROW_UNLESS(!f.empty(), source_name << ":" << line_no << ": empty column name");
+      table->columns.emplace_back(f);
+    }
+    table->num_columns = fields.size();
+    for (const auto& req : options.required_columns) {
+      ATC_THROW_UNLESS(table->FindColumn(req).has_value(), source_name << ":" << line_no
+                                                                       << ": missing column '"
+                                                                       << req << "' in header");
+    }
+    return true;
+  }
+  ATC_THROW_UNLESS(options.required_columns.empty(),
+                   source_name << ":" << line_no << ": expected a header line naming "
+                               << options.required_columns.front() << ", ...");
+  table->num_columns = fields.size();
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    std::string name = "c";
+    name += std::to_string(i);
+    table->columns.push_back(std::move(name));
+  }
+  ATC_THROW_UNLESS(table->num_columns >= options.min_columns,
+                   source_name << ":" << line_no << ": expected at least " << options.min_columns
+                               << " columns, found " << table->num_columns);
+  return false;
+}
+
+// One data row: as many fields as columns, each a number (a decimal comma is
+// explained); a row with NaN or Inf is skipped when the options allow it.
+void AppendRow(const std::vector<std::string_view>& fields, int line_no,
+               const std::string& source_name, const NumericTableOptions& options,
+               std::vector<double>* row, NumericTable* table) {
+  ATC_THROW_UNLESS(fields.size() == table->num_columns,
+                   source_name << ":" << line_no << ": expected " << table->num_columns
+                               << " fields, found " << fields.size());
+  row->clear();
+  bool finite = true;
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    double v = 0;
+    ATC_THROW_UNLESS(ParseNumber(fields[i], &v) || !IsDecimalCommaNumber(fields[i]),
+                     source_name << ":" << line_no << ": field " << (i + 1) << " ("
+                                 << table->columns[i] << ") '" << std::string(fields[i])
+                                 << "' has a decimal comma; " << kDecimalCommaFix);
+    ATC_THROW_UNLESS(ParseNumber(fields[i], &v),
+                     source_name << ":" << line_no << ": field " << (i + 1) << " ("
+                                 << table->columns[i] << ") is not a number: '"
+                                 << std::string(fields[i].substr(0, 40)) << "'");
+    finite = finite && std::isfinite(v);
+    row->push_back(v);
+  }
+  if (!finite) {
+    ATC_THROW_UNLESS(options.skip_non_finite_rows,
+                     source_name << ":" << line_no << ": non-finite value (NaN or Inf)");
+    table->skipped_lines.push_back(line_no);
+  } else {
+    table->values.insert(table->values.end(), row->begin(), row->end());
+    table->line_numbers.push_back(line_no);
+  }
+}
+
+}  // namespace
+
 NumericTable ParseNumericTable(std::string_view text, const std::string& source_name,
                                const NumericTableOptions& options) {
   NumericTable table;
@@ -114,77 +201,12 @@ NumericTable ParseNumericTable(std::string_view text, const std::string& source_
     const std::vector<std::string_view> fields = SplitFields(line);
     if (first_content) {
       first_content = false;
-      bool all_numeric = true;
-      double dummy = 0;
-      bool numeric_or_comma = true;
-      std::size_t first_comma = fields.size();
-      for (std::size_t i = 0; i < fields.size(); ++i) {
-        const bool number = ParseNumber(fields[i], &dummy);
-        const bool comma = !number && IsDecimalCommaNumber(fields[i]);
-        all_numeric = all_numeric && number;
-        numeric_or_comma = numeric_or_comma && (number || comma);
-        if (comma && first_comma == fields.size()) first_comma = i;
-      }
-      // "1,5;2;3" as the first line is data with decimal commas, not a header.
-      ATC_THROW_UNLESS(!numeric_or_comma || first_comma == fields.size(),
-                       source_name << ":" << line_no << ": field " << (first_comma + 1) << " '"
-                                   << std::string(fields[first_comma]) << "' has a decimal comma; "
-                                   << kDecimalCommaFix);
-      if (!all_numeric) {
-        table.had_header = true;
-        for (auto f : fields) {
-          ATC_THROW_UNLESS(!f.empty(), source_name << ":" << line_no << ": empty column name");
-          table.columns.emplace_back(f);
-        }
-        table.num_columns = fields.size();
-        for (const auto& req : options.required_columns) {
-          ATC_THROW_UNLESS(table.FindColumn(req).has_value(), source_name << ":" << line_no
-                                                                          << ": missing column '"
-                                                                          << req << "' in header");
-        }
+      if (ReadFirstLine(fields, line_no, source_name, options, &table)) {
         if (eol == text.size()) break;
-        continue;
+        continue;  // A header.
       }
-      ATC_THROW_UNLESS(options.required_columns.empty(),
-                       source_name << ":" << line_no << ": expected a header line naming "
-                                   << options.required_columns.front() << ", ...");
-      table.num_columns = fields.size();
-      for (std::size_t i = 0; i < fields.size(); ++i) {
-        std::string name = "c";
-        name += std::to_string(i);
-        table.columns.push_back(std::move(name));
-      }
-      ATC_THROW_UNLESS(table.num_columns >= options.min_columns,
-                       source_name << ":" << line_no << ": expected at least "
-                                   << options.min_columns << " columns, found "
-                                   << table.num_columns);
     }
-    ATC_THROW_UNLESS(fields.size() == table.num_columns,
-                     source_name << ":" << line_no << ": expected " << table.num_columns
-                                 << " fields, found " << fields.size());
-    row.clear();
-    bool finite = true;
-    for (std::size_t i = 0; i < fields.size(); ++i) {
-      double v = 0;
-      ATC_THROW_UNLESS(ParseNumber(fields[i], &v) || !IsDecimalCommaNumber(fields[i]),
-                       source_name << ":" << line_no << ": field " << (i + 1) << " ("
-                                   << table.columns[i] << ") '" << std::string(fields[i])
-                                   << "' has a decimal comma; " << kDecimalCommaFix);
-      ATC_THROW_UNLESS(ParseNumber(fields[i], &v),
-                       source_name << ":" << line_no << ": field " << (i + 1) << " ("
-                                   << table.columns[i] << ") is not a number: '"
-                                   << std::string(fields[i].substr(0, 40)) << "'");
-      finite = finite && std::isfinite(v);
-      row.push_back(v);
-    }
-    if (!finite) {
-      ATC_THROW_UNLESS(options.skip_non_finite_rows,
-                       source_name << ":" << line_no << ": non-finite value (NaN or Inf)");
-      table.skipped_lines.push_back(line_no);
-    } else {
-      table.values.insert(table.values.end(), row.begin(), row.end());
-      table.line_numbers.push_back(line_no);
-    }
+    AppendRow(fields, line_no, source_name, options, &row, &table);
     if (eol == text.size()) break;
   }
   ATC_THROW_UNLESS(!first_content, source_name << ": no data (empty table)");

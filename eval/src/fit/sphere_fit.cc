@@ -118,6 +118,45 @@ void PolishGaussNewton(const Eigen::Matrix3Xd& q, bool fix_radius, Eigen::Vector
   }
 }
 
+// The covariance of the centre (and the radius unless fixed), scaled by the
+// residual variance: from Ceres for robust losses (or when asked), else from
+// the closed-form normal matrix of the sphere's residuals. `c` and `radius`
+// are the problem's parameter blocks.
+void AddCovariance(ceres::Problem* problem, const Eigen::Matrix3Xd& q, bool radius_fixed,
+                   const FitSolverOptions& solver, Eigen::Vector3d* c, double* radius,
+                   SphereFitResult* out) {
+  const int n_params = radius_fixed ? 3 : 4;
+  std::vector<internal::CovarianceBlock> blocks = {{c->data(), 3, false}};
+  if (!radius_fixed) blocks.push_back({radius, 1, false});
+  Eigen::MatrixXd cov;
+  bool ok = false;
+  if (solver.loss != RobustLoss::kNone || solver.covariance_from_full_jacobian) {
+    ok = internal::CeresCovariance(problem, blocks, &cov);
+  } else {
+    // Rows of J: (-u_i, -1) with u_i = (q_i - c) / |q_i - c|.
+    Eigen::Matrix4d jtj = Eigen::Matrix4d::Zero();
+    for (Eigen::Index i = 0; i < q.cols(); ++i) {
+      const Eigen::Vector3d v = q.col(i) - *c;
+      const double dist = v.norm();
+      if (!(dist > 0)) continue;
+      const Eigen::Vector4d j(-v(0) / dist, -v(1) / dist, -v(2) / dist, -1.0);
+      jtj.selfadjointView<Eigen::Lower>().rankUpdate(j);
+    }
+    const Eigen::Matrix4d full = jtj.selfadjointView<Eigen::Lower>();
+    ok = internal::CeresCovarianceFromNormalMatrix(full.topLeftCorner(n_params, n_params), blocks,
+                                                   &cov);
+  }
+  if (ok) {
+    out->covariance.setZero();
+    out->covariance.topLeftCorner(n_params, n_params) =
+        cov * (out->sigma_hat_mm * out->sigma_hat_mm);
+    out->center_sigma_mm = out->covariance.diagonal().head<3>().cwiseMax(0).cwiseSqrt();
+    out->radius_sigma_mm = std::sqrt(std::max(0.0, out->covariance(3, 3)));
+  } else {
+    out->summary.message += "; covariance not computed (rank-deficient Jacobian)";
+  }
+}
+
 SphereFitResult FitSphereImpl(const Eigen::Ref<const Eigen::Matrix3Xd>& points_mm,
                               std::optional<double> fixed_radius, const SphereFitOptions& options) {
   options.Validate();
@@ -186,35 +225,7 @@ SphereFitResult FitSphereImpl(const Eigen::Ref<const Eigen::Matrix3Xd>& points_m
   }
 
   if (options.solver.compute_covariance && n_pts > n_params && out.summary.IsUsable()) {
-    std::vector<internal::CovarianceBlock> blocks = {{c.data(), 3, false}};
-    if (!fixed_radius) blocks.push_back({&radius, 1, false});
-    Eigen::MatrixXd cov;
-    bool ok = false;
-    if (options.solver.loss != RobustLoss::kNone || options.solver.covariance_from_full_jacobian) {
-      ok = internal::CeresCovariance(&problem, blocks, &cov);
-    } else {
-      // Rows of J: (-u_i, -1) with u_i = (q_i - c) / |q_i - c|.
-      Eigen::Matrix4d jtj = Eigen::Matrix4d::Zero();
-      for (Eigen::Index i = 0; i < n_pts; ++i) {
-        const Eigen::Vector3d v = q.col(i) - c;
-        const double dist = v.norm();
-        if (!(dist > 0)) continue;
-        const Eigen::Vector4d j(-v(0) / dist, -v(1) / dist, -v(2) / dist, -1.0);
-        jtj.selfadjointView<Eigen::Lower>().rankUpdate(j);
-      }
-      const Eigen::Matrix4d full = jtj.selfadjointView<Eigen::Lower>();
-      ok = internal::CeresCovarianceFromNormalMatrix(full.topLeftCorner(n_params, n_params), blocks,
-                                                     &cov);
-    }
-    if (ok) {
-      out.covariance.setZero();
-      out.covariance.topLeftCorner(n_params, n_params) =
-          cov * (out.sigma_hat_mm * out.sigma_hat_mm);
-      out.center_sigma_mm = out.covariance.diagonal().head<3>().cwiseMax(0).cwiseSqrt();
-      out.radius_sigma_mm = std::sqrt(std::max(0.0, out.covariance(3, 3)));
-    } else {
-      out.summary.message += "; covariance not computed (rank-deficient Jacobian)";
-    }
+    AddCovariance(&problem, q, fixed_radius.has_value(), options.solver, &c, &radius, &out);
   }
 
   if (options.solver.compute_min_zone) {

@@ -52,6 +52,96 @@ bool ClipToBox(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::
   return *s0 <= *s1;
 }
 
+// One of the two long edges of a capsule's xy shadow (a 2D stadium): x(y) on
+// y in [y0, y1], for the row chords.
+struct ShadowEdge {
+  double y0, y1, x_at_y0, slope;
+};
+
+// The shadow's long edges of the step a -> b (none when the step is vertical
+// or parallel to x: then the two discs' chords bound every row).
+int ShadowEdges(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double radius,
+                std::array<ShadowEdge, 2>* edges) {
+  const double wx = b.x() - a.x();
+  const double wy = b.y() - a.y();
+  int num_edges = 0;
+  const double wlen = std::hypot(wx, wy);
+  if (wlen > 1e-9 && std::abs(wy) > 1e-12) {
+    const double nx = -wy * radius / wlen;
+    const double ny = wx * radius / wlen;
+    for (const double sign : {1.0, -1.0}) {
+      const double px = a.x() + sign * nx;
+      const double py = a.y() + sign * ny;
+      ShadowEdge& e = (*edges)[static_cast<std::size_t>(num_edges++)];
+      e.slope = wx / wy;
+      e.y0 = std::min(py, py + wy);
+      e.y1 = std::max(py, py + wy);
+      e.x_at_y0 = px + (e.y0 - py) * e.slope;
+    }
+  }
+  return num_edges;
+}
+
+// Chord [x_lo, x_hi] of the stadium on the row at y: hull of the two disc
+// chords and the crossings of the two long edges (the shadow is convex).
+// half_a is the start disc's half chord (-1 when the row misses it).
+void RowChord(double y, const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r2,
+              const std::array<ShadowEdge, 2>& edges, int num_edges, double* x_lo, double* x_hi,
+              double* half_a) {
+  const double qy_a = y - a.y();
+  const double sa = r2 - qy_a * qy_a;
+  *half_a = sa >= 0.0 ? std::sqrt(sa) : -1.0;
+  if (*half_a >= 0.0) {
+    *x_lo = a.x() - *half_a;
+    *x_hi = a.x() + *half_a;
+  }
+  const double qy_b = y - b.y();
+  const double sb = r2 - qy_b * qy_b;
+  if (sb >= 0.0) {
+    const double half_b = std::sqrt(sb);
+    *x_lo = std::min(*x_lo, b.x() - half_b);
+    *x_hi = std::max(*x_hi, b.x() + half_b);
+  }
+  for (int k = 0; k < num_edges; ++k) {
+    const ShadowEdge& e = edges[static_cast<std::size_t>(k)];
+    if (y < e.y0 || y > e.y1) continue;
+    const double x = e.x_at_y0 + (y - e.y0) * e.slope;
+    *x_lo = std::min(*x_lo, x);
+    *x_hi = std::max(*x_hi, x);
+  }
+}
+
+// A step chained to the previous one: columns inside the start sphere's
+// shadow where the capsule's interval cannot exceed that sphere's (already
+// removed by the previous step) are left out of the row. lower(t) is convex
+// and upper(t) concave along the step, so nothing changes where
+// lower'(0) >= 0 and upper'(0) <= 0, i.e. where q.w + |w_z| S <= 0 (q = column
+// - A in xy, S the sphere's half chord); S <= half_a makes that a half-line in
+// x on this row.
+void TrimUnchangedColumns(const Eigen::Vector3d& a, double qy_a, double half_a, double wx,
+                          double wy, double abs_wz, double inv_wx, double* x_lo, double* x_hi) {
+  const double offset = qy_a * wy + abs_wz * half_a;
+  double s0 = a.x() - half_a;
+  double s1 = a.x() + half_a;
+  if (std::abs(wx) < 1e-15) {
+    if (offset > 0.0) s1 = s0 - 1.0;  // the whole chord may change
+  } else if (wx > 0.0) {
+    s1 = std::min(s1, a.x() - offset * inv_wx);
+  } else {
+    s0 = std::max(s0, a.x() - offset * inv_wx);
+  }
+  // Shrink by 1e-6 mm so that rounding never skips a changing column.
+  s0 += 1e-6;
+  s1 -= 1e-6;
+  if (s0 <= s1) {
+    if (s0 <= *x_lo + 1e-6) {
+      *x_lo = std::max(*x_lo, s1);
+    } else if (s1 >= *x_hi - 1e-6) {
+      *x_hi = std::min(*x_hi, s0);
+    }
+  }
+}
+
 }  // namespace
 
 void DexelBlockOptions::Validate() const {
@@ -298,27 +388,8 @@ CutStatus DexelBlock::Cut(const Eigen::Vector3d& p_from_K, const Eigen::Vector3d
   const double wx = b.x() - a.x();
   const double wy = b.y() - a.y();
   const double abs_wz = std::abs(b.z() - a.z());
-  // The two long edges of the capsule's xy shadow (a 2D stadium): x(y) on
-  // y in [y0, y1], for the row chords.
-  struct Edge {
-    double y0, y1, x_at_y0, slope;
-  };
-  std::array<Edge, 2> edges{};
-  int num_edges = 0;
-  const double wlen = std::hypot(wx, wy);
-  if (wlen > 1e-9 && std::abs(wy) > 1e-12) {
-    const double nx = -wy * radius / wlen;
-    const double ny = wx * radius / wlen;
-    for (const double sign : {1.0, -1.0}) {
-      const double px = a.x() + sign * nx;
-      const double py = a.y() + sign * ny;
-      Edge& e = edges[num_edges++];
-      e.slope = wx / wy;
-      e.y0 = std::min(py, py + wy);
-      e.y1 = std::max(py, py + wy);
-      e.x_at_y0 = px + (e.y0 - py) * e.slope;
-    }
-  }
+  std::array<ShadowEdge, 2> edges{};
+  const int num_edges = ShadowEdges(a, b, radius, &edges);
   // Products instead of divisions in the row setup (an ulp of difference can
   // only drop a column whose centre lies exactly on the shadow's edge).
   const double inv_h = 1.0 / h_;
@@ -329,59 +400,14 @@ CutStatus DexelBlock::Cut(const Eigen::Vector3d& p_from_K, const Eigen::Vector3d
   const float az = static_cast<float>(a.z());
   for (int j = j0; j <= j1; ++j) {
     const double y = (j + 0.5) * h_;
-    // Chord of the stadium on this row: hull of the two disc chords and the
-    // crossings of the two long edges (the shadow is convex).
+    const double qy_a = y - a.y();
     double x_lo = kInf;
     double x_hi = -kInf;
-    const double qy_a = y - a.y();
-    const double sa = r2 - qy_a * qy_a;
-    const double half_a = sa >= 0.0 ? std::sqrt(sa) : -1.0;
-    if (half_a >= 0.0) {
-      x_lo = a.x() - half_a;
-      x_hi = a.x() + half_a;
-    }
-    const double qy_b = y - b.y();
-    const double sb = r2 - qy_b * qy_b;
-    if (sb >= 0.0) {
-      const double half_b = std::sqrt(sb);
-      x_lo = std::min(x_lo, b.x() - half_b);
-      x_hi = std::max(x_hi, b.x() + half_b);
-    }
-    for (int k = 0; k < num_edges; ++k) {
-      const Edge& e = edges[k];
-      if (y < e.y0 || y > e.y1) continue;
-      const double x = e.x_at_y0 + (y - e.y0) * e.slope;
-      x_lo = std::min(x_lo, x);
-      x_hi = std::max(x_hi, x);
-    }
+    double half_a = -1.0;
+    RowChord(y, a, b, r2, edges, num_edges, &x_lo, &x_hi, &half_a);
     if (!(x_lo <= x_hi)) continue;
     if (chained && half_a > 0.0) {
-      // Columns inside the start sphere's shadow where the capsule's interval
-      // cannot exceed that sphere's (already removed by the previous step):
-      // lower(t) is convex and upper(t) concave along the step, so nothing
-      // changes where lower'(0) >= 0 and upper'(0) <= 0, i.e. where
-      // q.w + |w_z| S <= 0 (q = column - A in xy, S the sphere's half chord);
-      // S <= half_a makes that a half-line in x on this row.
-      const double offset = qy_a * wy + abs_wz * half_a;
-      double s0 = a.x() - half_a;
-      double s1 = a.x() + half_a;
-      if (std::abs(wx) < 1e-15) {
-        if (offset > 0.0) s1 = s0 - 1.0;  // the whole chord may change
-      } else if (wx > 0.0) {
-        s1 = std::min(s1, a.x() - offset * inv_wx);
-      } else {
-        s0 = std::max(s0, a.x() - offset * inv_wx);
-      }
-      // Shrink by 1e-6 mm so that rounding never skips a changing column.
-      s0 += 1e-6;
-      s1 -= 1e-6;
-      if (s0 <= s1) {
-        if (s0 <= x_lo + 1e-6) {
-          x_lo = std::max(x_lo, s1);
-        } else if (s1 >= x_hi - 1e-6) {
-          x_hi = std::min(x_hi, s0);
-        }
-      }
+      TrimUnchangedColumns(a, qy_a, half_a, wx, wy, abs_wz, inv_wx, &x_lo, &x_hi);
     }
     int i0 = std::max(0, CeilToInt(x_lo * inv_h - 0.5));
     const int i1 = std::min(nx_ - 1, FloorToInt(x_hi * inv_h - 0.5));

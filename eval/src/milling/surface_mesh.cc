@@ -123,6 +123,39 @@ class Lattice {
   std::vector<float> z_;
 };
 
+// The vertex of cell (a, b) of slab k (the mean of its edge crossings), in
+// the block frame B; false when the surface does not cross the cell.
+bool CellVertex(const Lattice& lat, const std::vector<float>& f_lo, const std::vector<float>& f_hi,
+                int a, int b, int k, Eigen::Vector3d* v_B) {
+  float f[8];
+  Eigen::Vector3d p[8];
+  int inside = 0;
+  for (int corner = 0; corner < 8; ++corner) {
+    const int da = corner & 1;
+    const int db = (corner >> 1) & 1;
+    const int dk = (corner >> 2) & 1;
+    const std::vector<float>& slice = dk ? f_hi : f_lo;
+    f[corner] = slice[lat.Index(a + da, b + db)];
+    p[corner] = lat.Position(a + da, b + db, k + dk);
+    inside += f[corner] < 0.0f ? 1 : 0;
+  }
+  if (inside == 0 || inside == 8) return false;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int crossings = 0;
+  for (int e0 = 0; e0 < 8; ++e0) {
+    for (int bit = 1; bit < 8; bit <<= 1) {
+      if (e0 & bit) continue;
+      const int e1 = e0 | bit;
+      if ((f[e0] < 0.0f) == (f[e1] < 0.0f)) continue;
+      const double t = static_cast<double>(f[e0]) / (static_cast<double>(f[e0]) - f[e1]);
+      sum += p[e0] + t * (p[e1] - p[e0]);
+      ++crossings;
+    }
+  }
+  *v_B = sum / crossings;
+  return true;
+}
+
 }  // namespace
 
 void SurfaceMeshOptions::Validate() const {
@@ -166,32 +199,8 @@ SurfaceMesh ExtractSurfaceMesh(const DexelBlock& block, const SurfaceMeshOptions
     // Cell vertices of slab k: mean of the edge crossings.
     for (int b = 0; b + 1 < ny; ++b) {
       for (int a = 0; a + 1 < nx; ++a) {
-        float f[8];
-        Eigen::Vector3d p[8];
-        int inside = 0;
-        for (int corner = 0; corner < 8; ++corner) {
-          const int da = corner & 1;
-          const int db = (corner >> 1) & 1;
-          const int dk = (corner >> 2) & 1;
-          const std::vector<float>& slice = dk ? f_hi : f_lo;
-          f[corner] = slice[lat.Index(a + da, b + db)];
-          p[corner] = lat.Position(a + da, b + db, k + dk);
-          inside += f[corner] < 0.0f ? 1 : 0;
-        }
-        if (inside == 0 || inside == 8) continue;
-        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-        int crossings = 0;
-        for (int e0 = 0; e0 < 8; ++e0) {
-          for (int bit = 1; bit < 8; bit <<= 1) {
-            if (e0 & bit) continue;
-            const int e1 = e0 | bit;
-            if ((f[e0] < 0.0f) == (f[e1] < 0.0f)) continue;
-            const double t = static_cast<double>(f[e0]) / (static_cast<double>(f[e0]) - f[e1]);
-            sum += p[e0] + t * (p[e1] - p[e0]);
-            ++crossings;
-          }
-        }
-        const Eigen::Vector3d v_B = sum / crossings;
+        Eigen::Vector3d v_B;
+        if (!CellVertex(lat, f_lo, f_hi, a, b, k, &v_B)) continue;
         v_cur[cell(a, b)] = static_cast<std::int32_t>(mesh.vertices_K.size());
         mesh.vertices_K.push_back((X_KB * v_B).cast<float>());
       }

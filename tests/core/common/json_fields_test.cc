@@ -111,7 +111,7 @@ TEST(JsonFields, WholeNumbersMayBeStoredAsFloats) {
   const JsonFields h(huge, "h.json");
   const std::int64_t max = std::numeric_limits<std::int64_t>::max();
   EXPECT_EQ(ErrorOf([&] { h.WholeNumber("x", 0, max); }),
-            "h.json: field 'x': expected an integer >= 0, got 9.223372036854776e+18");
+            "h.json: field 'x': expected an integer >= 0, got 9223372036854775808");
   EXPECT_EQ(h.WholeNumber("y", 0, max), std::int64_t{1} << 62);
   EXPECT_EQ(f.WholeNumbers("ids", 3, 1, 127), (std::vector<std::int64_t>{1, 2, 3}));
   EXPECT_EQ(ErrorOf([&] { f.WholeNumbers("bad", 3, 1, 127); }),
