@@ -1,4 +1,4 @@
-// Material removal benchmarks (issue 5). BM_MillTrial mills one full trial:
+// Material removal benchmarks. BM_MillTrial mills one full trial:
 // the default pocket raster (99.4 s of motion at 1 kHz, 15 mm/s, 7 layers,
 // tremor and drift, fixed seed) into the default 50 x 50 x 30 mm block at
 // 0.05 mm. Goal: under 2 s per trial on one thread.
@@ -135,7 +135,7 @@ BENCHMARK(BM_SurfaceMesh)->Unit(benchmark::kMillisecond);
 // block at the same 0.05 mm. 10.0.1 has no capsule level sets, so each step is
 // the sphere at its end point (a sphere chain); spheres are rasterised in
 // batches (ParticlesToLevelSet) and each batch removed with one csgDifference,
-// the fastest use measured in /work/shared/notes/milling-anchors.md. Compare
+// the fastest use measured in the milling peers' notes. Compare
 // with BM_MillPeer_Dexel on the same steps for the ratio.
 constexpr int kPeerSteps = 2000;
 constexpr int kPeerBatch = 250;

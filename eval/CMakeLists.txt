@@ -11,7 +11,7 @@ if(NOT TARGET atc_eval)
 endif()
 target_include_directories(atc_eval SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(atc_eval PRIVATE ${PCL_DEFINITIONS})
-# Material removal (issue 5): the column kernel vectorises only without errno
+# Material removal: the column kernel vectorises only without errno
 # and FP-trap semantics; neither changes IEEE results (see dexel_kernel.h).
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/milling/dexel_kernel.cc
   PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

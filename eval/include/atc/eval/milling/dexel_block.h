@@ -3,8 +3,8 @@
 /// Material removal: a foam block from which the swept volume of a spherical
 /// burr is subtracted, one capsule per simulation step.
 ///
-/// Representation (see /work/shared/notes/milling-anchors.md and the report of
-/// issue 5 for the measurements behind it):
+/// Representation (chosen against the milling peers; the measurements are in
+/// docs/performance.md):
 ///  - A z-dexel grid in the block frame B: nx * ny vertical columns of spacing h
 ///    (column (i, j) is sampled on the line x = (i + 1/2) h, y = (j + 1/2) h);
 ///    each column keeps up to K sorted, disjoint material intervals [z0, z1]

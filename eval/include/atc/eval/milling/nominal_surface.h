@@ -40,7 +40,7 @@ class NominalSurface {
 /// |x - centre.x| <= length_x / 2 - margin, |y - centre.y| <= length_y / 2 -
 /// margin; normal +z. Defaults: the paper's pocket (30 x 30 mm floor at
 /// z = -15, opening at z = 0) sampled 3 mm from the walls, i.e. [3, 27]^2 as in
-/// /work/shared/notes/tables-feasibility.md.
+/// the feasibility model of the tables (docs/experiment.md).
 struct PocketFloorOptions {
   Eigen::Vector3d centre_K{0.0, 0.0, -15.0};  ///< Centre of the floor, mm.
   double length_x{30.0};                      ///< mm.

@@ -12,7 +12,7 @@
 /// Geometry conventions (frame K, mm): the pocket or half sphere opens in the
 /// plane z = top (pocket) or z = centre.z (half sphere), material below; the
 /// tool shaft is along z, so "lateral" noise is in x, y and "axial" in z.
-/// Defaults follow /work/shared/notes/tables-feasibility.md (15 mm/s, 4.5 mm
+/// Defaults follow the feasibility model of the tables (15 mm/s, 4.5 mm
 /// stroke spacing, 0.22 / 0.05 mm rms tremor, 0.5 / 0.1 mm rms drift).
 
 #include <cstdint>

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// The simulated surgeon (issue 5): the pose of the hand-held device over
+/// The simulated surgeon: the pose of the hand-held device over
 /// time, so that PCM, EM and SM can be compared without a lab.
 ///
 /// The hand pose X_KD(t) in the block frame K: its origin is the *home

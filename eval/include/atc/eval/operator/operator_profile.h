@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// Parameters of a simulated surgeon (issue 5, "The operator"): how the hand
+/// Parameters of a simulated surgeon: how the hand
 /// plans and executes the milling path, and how it moves around that plan.
 ///
 /// Units: mm, s, Hz. Every amplitude is an rms *per axis* of the tool frame T
