@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstddef>
 #include <filesystem>
+#include <memory>
 #include <thread>
 
 #include <gmock/gmock.h>
@@ -152,9 +153,11 @@ TEST(Telemetry, RefusesSymlinksAndCreatesAPrivateFile) {
   const fs::path victim = dir / "victim.txt";
   WriteFileAtomically(victim, "precious");
   const fs::path path = dir / "run.atctlm";
+  // Writers on the heap: each holds its 3 MB ring, two of them in one frame
+  // overflow the stack under ASan's redzones.
   auto error_of = [](const fs::path& p) -> std::string {
     try {
-      TelemetryWriter writer(p);
+      const auto writer = std::make_unique<TelemetryWriter>(p);
     } catch (const Error& e) {
       return e.what();
     }
@@ -170,11 +173,11 @@ TEST(Telemetry, RefusesSymlinksAndCreatesAPrivateFile) {
 
   WriteFileAtomically(path.string() + ".partial", "leftover of a killed run");
   {
-    TelemetryWriter writer(path);
+    const auto writer = std::make_unique<TelemetryWriter>(path);
     TelemetryRecord r;
     r.t_s = 0.5;
-    while (!writer.Push(r)) std::this_thread::yield();
-    writer.Stop();
+    while (!writer->Push(r)) std::this_thread::yield();
+    writer->Stop();
   }
   const auto records = ReadTelemetry(path);
   ASSERT_EQ(records.size(), 1u);

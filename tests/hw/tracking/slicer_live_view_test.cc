@@ -23,6 +23,11 @@
 #include <openigtlink/igtlStringMessage.h>
 #include <openigtlink/igtlTransformMessage.h>
 
+// libOpenIGTLink's own POLYDATA unpacking (the client side of this test, not
+// the live view) leaks the small info arrays igtl_polydata_alloc_info makes;
+// LeakSanitizer is told to ignore that one library function here.
+extern "C" const char* __lsan_default_suppressions() { return "leak:igtl_polydata_alloc_info\n"; }
+
 namespace atc::hw {
 namespace {
 
