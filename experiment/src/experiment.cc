@@ -110,8 +110,6 @@ const NumberField kNumberFields[] = {
     {"settle_s", &ExperimentConfig::settle_s, FieldRange::Closed(0, 3600)},
 };
 
-constexpr std::int64_t kIntMax = std::numeric_limits<int>::max();
-
 // "operators": profile names, JSON objects or profile files (relative to the
 // config file, whose path is source_name).
 std::vector<eval::OperatorProfile> ParseOperators(const JsonFields& f) {
