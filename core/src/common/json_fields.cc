@@ -5,6 +5,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "atc/common/edit_distance.h"
 #include "atc/common/error.h"
 
 namespace atc {
@@ -26,22 +27,6 @@ std::string JoinKeys(const std::vector<std::string>& keys) {
   std::string out;
   for (const auto& k : keys) out += (out.empty() ? "" : ", ") + k;
   return out;
-}
-
-// Levenshtein distance, capped: only "is it within two edits" matters.
-std::size_t EditDistance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] != b[j - 1])});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
 }
 
 std::string IntegerExpected(std::int64_t lo, std::int64_t hi) {
