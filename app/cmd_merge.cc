@@ -1,7 +1,8 @@
 // atc merge DIR... --out DIR [--no-report]: the shard directories of one
 // experiment (atc experiment --shard K/N, e.g. the tasks of a Slurm job array)
 // combined into the results.json one run writes, then the tables and the
-// report as atc experiment prints and writes them.
+// report as atc experiment prints and writes them; the shard directories of
+// one study (atc study --shard K/N) into its replicates and study.json.
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -9,9 +10,11 @@
 #include <vector>
 
 #include "atc/experiment/runner.h"
+#include "atc/experiment/study.h"
 
 #include "command.h"
 #include "experiment_summary.h"
+#include "study_summary.h"
 
 namespace atc::app {
 namespace {
@@ -25,6 +28,16 @@ struct MergeArgs {
 
 void RunMergeCommand(const MergeArgs& args) {
   std::vector<std::filesystem::path> dirs(args.dirs.begin(), args.dirs.end());
+  if (experiment::AreStudyShards(dirs)) {
+    const experiment::StudyMergeResult merged =
+        experiment::MergeStudyShards(dirs, args.out, args.reference_dir);
+    std::size_t trials = 0;
+    for (const auto& r : merged.replicates) trials += r.size();
+    std::fprintf(stderr, "merged %d study shard(s), %zu replicates, %zu trials -> %s\n",
+                 merged.split.count, merged.replicates.size(), trials, args.out.c_str());
+    FinishStudy(merged.summary, args.out, args.no_report);
+    return;
+  }
   const experiment::MergeResult merged = experiment::MergeShards(dirs, args.out);
   std::fprintf(stderr, "merged %d shard(s), %zu trials -> %s\n", merged.split.count,
                merged.trials.size(), args.out.c_str());
@@ -33,8 +46,9 @@ void RunMergeCommand(const MergeArgs& args) {
 
 void Setup(CLI::App& root) {
   auto args = std::make_shared<MergeArgs>();
-  CLI::App* cmd = root.add_subcommand(
-      "merge", "Combine the shard directories of atc experiment --shard into one run");
+  CLI::App* cmd = root.add_subcommand("merge",
+                                      "Combine the shard directories of atc experiment --shard (or "
+                                      "atc study --shard) into one run");
   cmd->add_option("DIR", args->dirs, "Shard directories: every shard K/N of one split, once")
       ->required()
       ->check(CLI::ExistingDirectory);

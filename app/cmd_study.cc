@@ -1,8 +1,9 @@
-// atc study CONFIG --replicates N --out DIR [--jobs J] [--resume]: N
-// independent replicates of the whole simulated experiment, every trial of
-// every replicate on one pool of J threads; DIR/replicate-<k>/ as `atc
-// experiment` writes a run, DIR/study.json the summary, DIR/study.html the
-// report. Ctrl-C keeps the finished trials; --resume runs the others.
+// atc study CONFIG --replicates N --out DIR [--jobs J] [--shard K/N] [--resume]:
+// N independent replicates of the whole simulated experiment, every trial of
+// every replicate on one pool of J threads (or one slice of them, or over MPI
+// ranks); DIR/replicate-<k>/ as `atc experiment` writes a run, DIR/study.json
+// the summary, DIR/study.html the report. Ctrl-C keeps the finished trials;
+// --resume runs the others.
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -17,11 +18,9 @@
 #include "atc/experiment/runner.h"
 #include "atc/experiment/study.h"
 
-#ifdef ATC_HAVE_REPORTS
-#include "atc/reports/study_report.h"
-#endif
-
 #include "command.h"
+#include "mpi_experiment.h"
+#include "study_summary.h"
 
 namespace atc::app {
 namespace {
@@ -36,46 +35,23 @@ struct StudyArgs {
   int jobs = 0;  ///< 0: the number of cores.
   bool resume = false;
   bool no_report = false;
+  std::string shard;  ///< "K/N"; empty: the whole study.
   std::string reference_dir;
 };
 
-void PrintProgress(const experiment::RunProgress& p, std::chrono::steady_clock::time_point start) {
+// One line on stderr, rewritten in place: every job's trials summed (under
+// mpirun, rank 0's line sums the ranks instead, see mpi_experiment.h).
+void PrintProgress(const experiment::RunProgress& p, std::chrono::steady_clock::time_point start,
+                   const std::string& prefix) {
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const int ran = p.done - p.kept;
   char eta[32] = "?";
   if (ran > 0) std::snprintf(eta, sizeof(eta), "%.0f s", elapsed / ran * (p.total - p.done));
-  std::fprintf(stderr, "\r%d/%d trials (%d kept), %d of %d jobs running, elapsed %.0f s, ETA %s   ",
-               p.done, p.total, p.kept, p.running, p.jobs, elapsed, eta);
+  std::fprintf(stderr,
+               "\r%s%d/%d trials (%d kept), %d of %d jobs running, elapsed %.0f s, ETA %s   ",
+               prefix.c_str(), p.done, p.total, p.kept, p.running, p.jobs, elapsed, eta);
   std::fflush(stderr);
-}
-
-std::string Fixed(const std::optional<double>& v) {
-  if (!v) return "-";
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.3f", *v);
-  return buf;
-}
-
-void PrintSummary(const experiment::StudySummary& s) {
-  std::printf("%-12s %-4s %8s %8s %17s %8s %17s %7s\n", "geometry", "mode", "mean_mm", "sd_mm",
-              "ci95_mm", "paper_mm", "paper_ci95_mm", "within");
-  for (const auto& c : s.cells) {
-    const std::string ci = "[" + Fixed(c.ci95_low_mm) + ", " + Fixed(c.ci95_high_mm) + "]";
-    const std::string pci =
-        "[" + Fixed(c.paper_ci95_low_mm) + ", " + Fixed(c.paper_ci95_high_mm) + "]";
-    std::printf("%-12s %-4s %8.3f %8.3f %17s %8s %17s %7s\n", c.geometry.c_str(), c.mode.c_str(),
-                c.mean_rms_mm, c.sd_rms_mm, ci.c_str(), Fixed(c.paper_mean_mm).c_str(), pci.c_str(),
-                Fixed(c.within_0_05_fraction).c_str());
-  }
-  for (const auto& o : s.orderings) {
-    std::printf("%s: %s in %.0f %% of %d replicates", o.geometry.c_str(), o.order.c_str(),
-                100.0 * o.fraction, o.replicates);
-    for (const auto& st : o.steps)
-      std::printf("; %s-%s %+.3f mm (paired t p = %.3g)", st.higher.c_str(), st.lower.c_str(),
-                  st.mean_difference_mm, st.p_value);
-    std::printf("\n");
-  }
 }
 
 void RunStudyCommand(const StudyArgs& args) {
@@ -84,19 +60,29 @@ void RunStudyCommand(const StudyArgs& args) {
   options.replicates = args.replicates;
   options.runner.jobs = args.jobs;
   options.runner.resume = args.resume;
+  if (!args.shard.empty()) options.runner.shard = experiment::ParseShard(args.shard);
   options.Validate();
-  const std::size_t total =
-      experiment::EnumerateTrials(config).size() * static_cast<std::size_t>(args.replicates);
-  std::fprintf(stderr, "study '%s': %d replicates, %zu trials on up to %d jobs -> %s\n",
-               config.name.c_str(), args.replicates, total,
-               experiment::ResolveJobs(options.runner.jobs), args.out.c_str());
   g_stop = false;
   std::signal(SIGINT, OnStudySigint);
   std::signal(SIGTERM, OnStudySigint);
+  if (LauncherWorldSize() > 1) {
+    // Under mpirun the ranks are the parallelism: one trial per rank unless --jobs says more.
+    if (options.runner.jobs == 0) options.runner.jobs = 1;
+    const auto merged = RunStudyOnRanks(config, args.out, options, args.reference_dir, &g_stop);
+    if (merged) FinishStudy(merged->summary, args.out, args.no_report);
+    return;
+  }
+  const experiment::Shard& shard = options.runner.shard;
+  const std::size_t total = experiment::StudyShardTrials(config, args.replicates, shard).size();
+  const std::string prefix = shard.IsWhole() ? "" : "shard " + experiment::ToString(shard) + " ";
+  std::fprintf(stderr, "study '%s': %d replicates, %s%zu trials on up to %d jobs -> %s\n",
+               config.name.c_str(), args.replicates, prefix.c_str(), total,
+               experiment::ResolveJobs(options.runner.jobs), args.out.c_str());
   const auto start = std::chrono::steady_clock::now();
   const auto results = experiment::RunStudy(
       config, args.out, options, args.reference_dir,
-      [start](const experiment::RunProgress& p) { PrintProgress(p, start); }, &g_stop);
+      [start, &prefix](const experiment::RunProgress& p) { PrintProgress(p, start, prefix); },
+      &g_stop);
   std::fprintf(stderr, "\n");
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
@@ -107,16 +93,20 @@ void RunStudyCommand(const StudyArgs& args) {
                  finished, total, args.out.c_str());
     throw WorkFailed("interrupted");
   }
+  if (!shard.IsWhole()) {
+    // A slice of the replicates has no summary: study.json comes with atc merge.
+    std::printf(
+        "study shard %s: %zu trials in %s; combine every shard with: atc merge DIR... "
+        "--out DIR\n",
+        experiment::ToString(shard).c_str(), finished, args.out.c_str());
+    return;
+  }
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  PrintSummary(experiment::SummarizeStudy(
-      config, results, experiment::LoadPaperTables(config.geometries, args.reference_dir)));
-#ifdef ATC_HAVE_REPORTS
-  if (!args.no_report) {
-    const auto page = reports::WriteStudyReport(args.out);
-    std::printf("report: %s\n", page.string().c_str());
-  }
-#endif
+  FinishStudy(
+      experiment::SummarizeStudy(
+          config, results, experiment::LoadPaperTables(config.geometries, args.reference_dir)),
+      args.out, args.no_report);
   std::printf("study: %s/study.json (%zu trials, wall time %.1f s)\n", args.out.c_str(), finished,
               wall);
 }
@@ -141,6 +131,19 @@ void Setup(CLI::App& root) {
                   "Trials run at once across all replicates (threads); default: the number of "
                   "cores. Results do not depend on it")
       ->check(CLI::Range(1, experiment::RunnerOptions::kMaxJobs));
+  cmd->add_option("--shard", args->shard,
+                  "Run only the K-th of N slices of all replicates' trials (1 <= K <= N), e.g. "
+                  "one Slurm array task; combine the shard directories with atc merge")
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            try {
+              experiment::ParseShard(text);
+            } catch (const Error& e) {
+              return e.what();
+            }
+            return "";
+          },
+          "K/N"));
   cmd->add_flag("--resume", args->resume, "Keep the finished trials found in --out");
   cmd->add_flag("--no-report", args->no_report, "Do not write study.html");
   cmd->add_option("--reference", args->reference_dir,

@@ -5,7 +5,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -25,11 +27,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
+#ifdef ATC_HAVE_MPI
 fs::path RankDir(const std::string& out_dir, int rank, int size) {
   return fs::path(out_dir) / "ranks" / (std::to_string(rank + 1) + "_of_" + std::to_string(size));
 }
 
-#ifdef ATC_HAVE_MPI
 // MPI_Init .. MPI_Finalize, also when an exception leaves the run.
 class MpiSession {
  public:
@@ -48,12 +50,11 @@ class MpiSession {
   int rank_{0}, size_{1};
 };
 
-// Finished trials of every rank, read from their results.json (the ranks
-// share DIR): the progress line of rank 0 sums all ranks without messages.
-int TrialsDone(const std::string& out_dir, int size) {
+// Finished trials of every rank, read from their results.json files (the
+// ranks share DIR): the progress line of rank 0 sums all ranks without messages.
+int TrialsDone(const std::vector<fs::path>& files) {
   int done = 0;
-  for (int r = 0; r < size; ++r) {
-    const fs::path path = RankDir(out_dir, r, size) / "results.json";
+  for (const auto& path : files) {
     try {
       if (fs::exists(path)) {
         done += static_cast<int>(nlohmann::json::parse(ReadFileToString(path)).at("trials").size());
@@ -68,8 +69,8 @@ int TrialsDone(const std::string& out_dir, int size) {
 // Rank 0's progress line, once a second until stopped.
 class RanksProgress {
  public:
-  RanksProgress(std::string out_dir, int size, int total)
-      : out_dir_(std::move(out_dir)), size_(size), total_(total), thread_([this] { Loop(); }) {}
+  RanksProgress(std::vector<fs::path> files, int size, int total)
+      : files_(std::move(files)), size_(size), total_(total), thread_([this] { Loop(); }) {}
   ~RanksProgress() {
     {
       std::lock_guard<std::mutex> lock(mu_);
@@ -89,7 +90,7 @@ class RanksProgress {
     while (!cv_.wait_for(lock, std::chrono::seconds(1), [this] { return done_; })) Print();
   }
   void Print() {
-    const int done = TrialsDone(out_dir_, size_);
+    const int done = TrialsDone(files_);
     if (first_ < 0) first_ = done;
     const double elapsed =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -100,7 +101,7 @@ class RanksProgress {
                  elapsed, eta);
     std::fflush(stderr);
   }
-  std::string out_dir_;
+  std::vector<fs::path> files_;
   int size_, total_;
   int first_{-1};
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
@@ -109,6 +110,64 @@ class RanksProgress {
   bool done_{false};
   std::thread thread_;
 };
+
+// What a rank runs: its shard into its directory; true when every trial of the
+// shard finished.
+using RankRun = std::function<bool(const experiment::Shard& shard, const fs::path& rank_dir)>;
+
+// Runs `run` on every rank with shard rank+1/size, rank 0 printing `banner`
+// and the progress line over `results_files` of every rank's directory.
+// Returns on every rank once all finished. @throws WorkFailed when one did not.
+void RunRanks(const MpiSession& mpi, const std::string& out_dir, const std::string& banner,
+              int total, const std::function<std::vector<fs::path>(const fs::path&)>& results_files,
+              const RankRun& run) {
+  const int rank = mpi.rank(), size = mpi.size();
+  std::string error;
+  bool complete = false;
+  {
+    std::optional<RanksProgress> line;
+    if (rank == 0) {
+      std::fprintf(stderr, "%s\n", banner.c_str());
+      std::vector<fs::path> files;
+      for (int r = 0; r < size; ++r) {
+        for (auto& f : results_files(RankDir(out_dir, r, size))) files.push_back(std::move(f));
+      }
+      line.emplace(std::move(files), size, total);
+    }
+    try {
+      complete = run({rank + 1, size}, RankDir(out_dir, rank, size));
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+    int ok = complete ? 1 : 0, all_ok = 0;
+    MPI_Allreduce(&ok, &all_ok, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    complete = all_ok == 1;
+  }
+  if (!error.empty()) std::fprintf(stderr, "rank %d: %s\n", rank, error.c_str());
+  if (!complete) {
+    if (rank == 0) {
+      std::fprintf(stderr,
+                   "not every rank finished: the finished trials are kept under %s/ranks; rerun "
+                   "with --resume and the same -n %d\n",
+                   out_dir.c_str(), size);
+    }
+    throw WorkFailed(error.empty() ? "interrupted" : "rank " + std::to_string(rank) + " failed");
+  }
+}
+
+std::vector<fs::path> RankDirs(const std::string& out_dir, int size) {
+  std::vector<fs::path> dirs;
+  for (int r = 0; r < size; ++r) dirs.push_back(RankDir(out_dir, r, size));
+  return dirs;
+}
+#endif
+
+#ifndef ATC_HAVE_MPI
+[[noreturn]] void NoMpi() {
+  throw WorkFailed("started by an MPI launcher with " + std::to_string(LauncherWorldSize()) +
+                   " ranks, but this atc was built without MPI (configure with "
+                   "-DATC_WITH_MPI=ON), so every rank would run every trial");
+}
 #endif
 
 }  // namespace
@@ -131,49 +190,64 @@ std::optional<std::vector<experiment::TrialResult>> RunExperimentOnRanks(
   (void)out_dir;
   (void)options;
   (void)stop;
-  throw WorkFailed("started by an MPI launcher with " + std::to_string(LauncherWorldSize()) +
-                   " ranks, but this atc was built without MPI (configure with "
-                   "-DATC_WITH_MPI=ON), so every rank would run every trial");
+  NoMpi();
 #else
   ATC_THROW_UNLESS(options.shard.IsWhole(),
                    "--shard and mpirun do not mix: the ranks already split the trials");
   MpiSession mpi;
-  const int rank = mpi.rank(), size = mpi.size();
-  options.shard = {rank + 1, size};
-  std::string error;
-  bool complete = false;
-  {
-    std::optional<RanksProgress> line;
-    if (rank == 0) {
-      std::fprintf(stderr, "experiment '%s': %zu trials on %d ranks -> %s\n", config.name.c_str(),
-                   experiment::EnumerateTrials(config).size(), size, out_dir.c_str());
-      line.emplace(out_dir, size, static_cast<int>(experiment::EnumerateTrials(config).size()));
-    }
-    try {
-      const auto results =
-          experiment::RunExperiment(config, RankDir(out_dir, rank, size), options, {}, stop);
-      complete = results.size() == experiment::ShardTrials(config, options.shard).size();
-    } catch (const std::exception& e) {
-      error = e.what();
-    }
-    int ok = complete ? 1 : 0, all_ok = 0;
-    MPI_Allreduce(&ok, &all_ok, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
-    complete = all_ok == 1;
-  }
-  if (!error.empty()) std::fprintf(stderr, "rank %d: %s\n", rank, error.c_str());
-  if (!complete) {
-    if (rank == 0) {
-      std::fprintf(stderr,
-                   "not every rank finished: the finished trials are kept under %s/ranks; rerun "
-                   "with --resume and the same -n %d\n",
-                   out_dir.c_str(), size);
-    }
-    throw WorkFailed(error.empty() ? "interrupted" : "rank " + std::to_string(rank) + " failed");
-  }
-  if (rank != 0) return std::nullopt;
-  std::vector<fs::path> dirs;
-  for (int r = 0; r < size; ++r) dirs.push_back(RankDir(out_dir, r, size));
-  return experiment::MergeShards(dirs, out_dir).trials;
+  const std::size_t total = experiment::EnumerateTrials(config).size();
+  const std::string banner = "experiment '" + config.name + "': " + std::to_string(total) +
+                             " trials on " + std::to_string(mpi.size()) + " ranks -> " + out_dir;
+  RunRanks(
+      mpi, out_dir, banner, static_cast<int>(total),
+      [](const fs::path& dir) { return std::vector<fs::path>{dir / "results.json"}; },
+      [&](const experiment::Shard& shard, const fs::path& dir) {
+        options.shard = shard;
+        const auto results = experiment::RunExperiment(config, dir, options, {}, stop);
+        return results.size() == experiment::ShardTrials(config, shard).size();
+      });
+  if (mpi.rank() != 0) return std::nullopt;
+  return experiment::MergeShards(RankDirs(out_dir, mpi.size()), out_dir).trials;
+#endif
+}
+
+std::optional<experiment::StudyMergeResult> RunStudyOnRanks(
+    const experiment::ExperimentConfig& config, const std::string& out_dir,
+    experiment::StudyOptions options, const std::string& reference_dir, std::atomic<bool>* stop) {
+#ifndef ATC_HAVE_MPI
+  (void)config;
+  (void)out_dir;
+  (void)options;
+  (void)reference_dir;
+  (void)stop;
+  NoMpi();
+#else
+  ATC_THROW_UNLESS(options.runner.shard.IsWhole(),
+                   "--shard and mpirun do not mix: the ranks already split the trials");
+  MpiSession mpi;
+  const std::size_t total =
+      experiment::EnumerateTrials(config).size() * static_cast<std::size_t>(options.replicates);
+  const std::string banner = "study '" + config.name + "': " + std::to_string(options.replicates) +
+                             " replicates, " + std::to_string(total) + " trials on " +
+                             std::to_string(mpi.size()) + " ranks -> " + out_dir;
+  const int replicates = options.replicates;
+  RunRanks(
+      mpi, out_dir, banner, static_cast<int>(total),
+      [replicates](const fs::path& dir) {
+        std::vector<fs::path> files;
+        for (int k = 1; k <= replicates; ++k)
+          files.push_back(experiment::ReplicateDir(dir, k) / "results.json");
+        return files;
+      },
+      [&](const experiment::Shard& shard, const fs::path& dir) {
+        options.runner.shard = shard;
+        const auto results = experiment::RunStudy(config, dir, options, reference_dir, {}, stop);
+        std::size_t done = 0;
+        for (const auto& r : results) done += r.size();
+        return done == experiment::StudyShardTrials(config, replicates, shard).size();
+      });
+  if (mpi.rank() != 0) return std::nullopt;
+  return experiment::MergeStudyShards(RankDirs(out_dir, mpi.size()), out_dir, reference_dir);
 #endif
 }
 

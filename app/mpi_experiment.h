@@ -1,10 +1,11 @@
 #pragma once
-/// @file `mpirun -n N atc experiment ...`: the trials distributed over the
-/// ranks. Rank r (0-based) runs shard r+1/N of the trials into
-/// DIR/ranks/<r+1>_of_<N>/ (an ordinary shard directory, so a killed rank
-/// loses only its unfinished trials and --resume with the same N reruns
-/// exactly those); rank 0 then merges the ranks' directories into DIR, whose
-/// results.json is the one a single process writes.
+/// @file `mpirun -n N atc experiment|study ...`: the trials distributed over
+/// the ranks. Rank r (0-based) runs shard r+1/N of the trials (of a study:
+/// study shard r+1/N) into DIR/ranks/<r+1>_of_<N>/ (an ordinary shard
+/// directory, so a killed rank loses only its unfinished trials and --resume
+/// with the same N reruns exactly those); rank 0 then merges the ranks'
+/// directories into DIR, whose results.json (of a study: replicate
+/// directories and study.json) is the one a single process writes.
 
 #include <atomic>
 #include <optional>
@@ -13,6 +14,7 @@
 
 #include "atc/experiment/experiment.h"
 #include "atc/experiment/runner.h"
+#include "atc/experiment/study.h"
 
 namespace atc::app {
 
@@ -29,5 +31,12 @@ int LauncherWorldSize();
 std::optional<std::vector<experiment::TrialResult>> RunExperimentOnRanks(
     const experiment::ExperimentConfig& config, const std::string& out_dir,
     experiment::RunnerOptions options, std::atomic<bool>* stop);
+
+/// Runs the study on the MPI ranks (options.runner.shard must be whole). On
+/// rank 0, returns the merge (study.json written); on the other ranks, nullopt.
+/// @throws WorkFailed as RunExperimentOnRanks.
+std::optional<experiment::StudyMergeResult> RunStudyOnRanks(
+    const experiment::ExperimentConfig& config, const std::string& out_dir,
+    experiment::StudyOptions options, const std::string& reference_dir, std::atomic<bool>* stop);
 
 }  // namespace atc::app

@@ -175,18 +175,19 @@ struct Batch {
 
 // Checks a batch's directory for a resume, keeps its finished trials and
 // writes its starting state; `slice` are the trials it must end with.
-Batch PrepareBatch(const ExperimentConfig& config, const fs::path& out_dir,
-                   const RunnerOptions& options, const std::vector<TrialKey>& slice) {
+Batch PrepareBatch(const ExperimentConfig& config, const fs::path& out_dir, const Shard& shard,
+                   bool resume) {
+  const std::vector<TrialKey> slice = ShardTrials(config, shard);
   Batch b;
   b.config = &config;
   b.out_dir = out_dir;
-  if (options.resume) {
-    CheckResumedShard(out_dir, options.shard);
+  if (resume) {
+    CheckResumedShard(out_dir, shard);
     b.done = ReadFinishedTrials(config, out_dir);
-    CheckKeptTrials(b.done, slice, out_dir, options.shard);
+    CheckKeptTrials(b.done, slice, out_dir, shard);
   }
   std::sort(b.done.begin(), b.done.end(), internal::TrialBefore);
-  PrepareRunDirectory(config, b.done, out_dir, options.shard, slice.size());
+  PrepareRunDirectory(config, b.done, out_dir, shard, slice.size());
   for (const auto& k : slice) {
     if (std::none_of(b.done.begin(), b.done.end(),
                      [&](const TrialResult& r) { return SameTrial(r, k); }))
@@ -274,7 +275,7 @@ std::vector<TrialResult> RunExperiment(const ExperimentConfig& config, const fs:
   config.Validate();
   options.Validate();
   std::vector<Batch> batches;
-  batches.push_back(PrepareBatch(config, out_dir, options, ShardTrials(config, options.shard)));
+  batches.push_back(PrepareBatch(config, out_dir, options.shard, options.resume));
   RunPool(batches, options.jobs, progress, stop);
   return std::move(batches.front().done);
 }
@@ -286,12 +287,14 @@ std::vector<std::vector<TrialResult>> RunExperiments(const std::vector<RunSpec>&
   options.Validate();
   ATC_THROW_UNLESS(options.shard.IsWhole(), "experiment: a batch of runs takes no shard (got "
                                                 << ToString(options.shard) << ")");
-  for (const auto& r : runs) r.config.Validate();
+  for (const auto& r : runs) {
+    r.config.Validate();
+    r.shard.Validate();
+  }
   std::vector<Batch> batches;
   batches.reserve(runs.size());
-  for (const auto& r : runs) {
-    batches.push_back(PrepareBatch(r.config, r.out_dir, options, EnumerateTrials(r.config)));
-  }
+  for (const auto& r : runs)
+    batches.push_back(PrepareBatch(r.config, r.out_dir, r.shard, options.resume));
   RunPool(batches, options.jobs, progress, stop);
   std::vector<std::vector<TrialResult>> out;
   out.reserve(batches.size());

@@ -1,16 +1,20 @@
 #pragma once
-// Shared by the runner (parallel_runner.cc) and the merge (shards.cc): the one
-// order of the trials in results.json and the checked reading of small JSON
-// integers.
+// Shared by the runner (parallel_runner.cc), the merge (shards.cc) and the
+// study merge (study_shards.cc): the one order of the trials in results.json,
+// the checked reading of small JSON integers and the two halves of a merge.
 
 #include <cstdint>
+#include <filesystem>
 #include <string>
 #include <tuple>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "atc/common/error.h"
 #include "atc/experiment/experiment.h"
+#include "atc/experiment/runner.h"
 
 namespace atc::experiment::internal {
 
@@ -39,5 +43,22 @@ inline std::int64_t GetCheckedInt(const nlohmann::json& j, const char* key, std:
                                            << ", " << hi << "]");
   return i;
 }
+
+/// A checked merge of shard directories, not written yet: a study merges all
+/// its replicates' plans before it writes the first, so that a refused merge
+/// leaves the output untouched.
+struct MergePlan {
+  nlohmann::json merged;  ///< The results.json of the merged run.
+  /// (shard directory, trial directory relative to it) to copy.
+  std::vector<std::pair<std::filesystem::path, std::filesystem::path>> copies;
+  MergeResult result;
+};
+
+/// Every check of MergeShards; nothing is written. @throws atc::Error as MergeShards.
+MergePlan PlanMerge(const std::vector<std::filesystem::path>& shard_dirs,
+                    const std::filesystem::path& out_dir);
+
+/// Writes a plan into out_dir: the trial files, then results.json.
+void WriteMerge(const MergePlan& plan, const std::filesystem::path& out_dir);
 
 }  // namespace atc::experiment::internal

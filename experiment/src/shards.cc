@@ -188,7 +188,9 @@ bool SameDirectory(const fs::path& a, const fs::path& b) {
 
 }  // namespace
 
-MergeResult MergeShards(const std::vector<fs::path>& shard_dirs, const fs::path& out_dir) {
+namespace internal {
+
+MergePlan PlanMerge(const std::vector<fs::path>& shard_dirs, const fs::path& out_dir) {
   ATC_THROW_UNLESS(!shard_dirs.empty(), "merge: no shard directories given");
   std::vector<ShardDir> shards;
   for (const auto& d : shard_dirs) {
@@ -206,7 +208,7 @@ MergeResult MergeShards(const std::vector<fs::path>& shard_dirs, const fs::path&
       ParseExperimentConfig(shards.front().results.at("config").dump(), first_src);
   CheckTrials(shards, config);
 
-  // Trials in the canonical order, files copied, results.json last.
+  // Trials in the canonical order.
   std::vector<std::pair<json, const ShardDir*>> trials;
   for (const auto& s : shards) {
     for (const auto& t : s.results.at("trials")) trials.emplace_back(t, &s);
@@ -218,23 +220,34 @@ MergeResult MergeShards(const std::vector<fs::path>& shard_dirs, const fs::path&
     return std::tie(std::get<0>(ka), std::get<1>(ka), std::get<2>(ka)) <
            std::tie(std::get<0>(kb), std::get<1>(kb), std::get<2>(kb));
   });
-  json merged = shards.front().results;
-  merged["trials"] = json::array();
-  MergeResult out;
-  out.split = shards.front().shard;
-  std::vector<std::pair<const ShardDir*, fs::path>> copies;
+  MergePlan plan;
+  plan.merged = shards.front().results;
+  plan.merged["trials"] = json::array();
+  plan.result.split = shards.front().shard;
   for (const auto& [t, s] : trials) {
     const std::string src = (s->dir / "results.json").string();
-    for (const auto& rel : TrialDirs(t, src)) copies.emplace_back(s, rel);
-    merged["trials"].push_back(t);
-    out.trials.push_back(SummaryOf(t, src));
+    for (const auto& rel : TrialDirs(t, src)) plan.copies.emplace_back(s->dir, rel);
+    plan.merged["trials"].push_back(t);
+    plan.result.trials.push_back(SummaryOf(t, src));
   }
-  for (const auto& [s, rel] : copies) CopyTrialDir(s->dir, rel, out_dir);
+  return plan;
+}
+
+void WriteMerge(const MergePlan& plan, const fs::path& out_dir) {
+  // Files copied first, results.json last: out_dir never looks complete before it is.
+  for (const auto& [from_root, rel] : plan.copies) CopyTrialDir(from_root, rel, out_dir);
   std::error_code ec;
   fs::remove(out_dir / kShardFileName, ec);
   ATC_THROW_UNLESS(!ec, (out_dir / kShardFileName).string() << ": cannot remove: " << ec.message());
-  WriteFileAtomically(out_dir / "results.json", merged.dump(2) + "\n");
-  return out;
+  WriteFileAtomically(out_dir / "results.json", plan.merged.dump(2) + "\n");
+}
+
+}  // namespace internal
+
+MergeResult MergeShards(const std::vector<fs::path>& shard_dirs, const fs::path& out_dir) {
+  const internal::MergePlan plan = internal::PlanMerge(shard_dirs, out_dir);
+  internal::WriteMerge(plan, out_dir);
+  return plan.result;
 }
 
 }  // namespace atc::experiment

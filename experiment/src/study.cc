@@ -223,7 +223,6 @@ void StudyOptions::Validate() const {
                    "study: replicates = " << replicates << " out of [2, " << kMaxReplicates
                                           << "] (a sample SD needs two)");
   runner.Validate();
-  ATC_THROW_UNLESS(runner.shard.IsWhole(), "study: shards are not supported");
 }
 
 std::uint64_t ReplicateSeed(std::uint64_t config_seed, int replicate) {
@@ -308,18 +307,28 @@ std::vector<std::vector<TrialResult>> RunStudy(const ExperimentConfig& config,
   options.Validate();
   // Read before any trial runs: a bad reference folder fails in a second, not after hours.
   const auto paper = LoadPaperTables(config.geometries, reference_dir);
+  // Checked first: a refused resume leaves the directory as it was.
+  PrepareStudyDirectory(config, out_dir, options);
   // A study.json of an earlier run must not outlive replicates about to change.
   std::error_code ec;
   fs::remove(out_dir / "study.json", ec);
   ATC_THROW_UNLESS(!ec, (out_dir / "study.json").string() << ": cannot remove: " << ec.message());
-  std::vector<RunSpec> runs;
-  for (int k = 1; k <= options.replicates; ++k)
-    runs.push_back({ReplicateConfig(config, k), ReplicateDir(out_dir, k)});
-  auto results = RunExperiments(runs, options.runner, progress, stop);
+  const Shard& shard = options.runner.shard;
   const std::size_t per_replicate = EnumerateTrials(config).size();
-  const bool complete = std::all_of(results.begin(), results.end(),
-                                    [&](const auto& r) { return r.size() == per_replicate; });
-  if (complete) WriteStudy(config, SummarizeStudy(config, results, paper), out_dir);
+  std::vector<RunSpec> runs;
+  for (int k = 1; k <= options.replicates; ++k) {
+    runs.push_back({ReplicateConfig(config, k), ReplicateDir(out_dir, k),
+                    ReplicateShard(shard, k, per_replicate)});
+  }
+  RunnerOptions runner = options.runner;
+  runner.shard = Shard{};  // Each run's slice is in its RunSpec.
+  auto results = RunExperiments(runs, runner, progress, stop);
+  bool complete = true;
+  for (std::size_t k = 0; k < runs.size(); ++k)
+    complete = complete && results[k].size() == ShardTrials(runs[k].config, runs[k].shard).size();
+  // A shard's replicates are slices: the summary comes with MergeStudyShards.
+  if (complete && shard.IsWhole())
+    WriteStudy(config, SummarizeStudy(config, results, paper), out_dir);
   return results;
 }
 

@@ -3,10 +3,12 @@
 // closed form (2p - 1) sqrt(2 / (4 p (1 - p))) = 4.30265...), the paired t test in its closed form
 // for two degrees of freedom (P(|T| > t) = 1 - t / sqrt(t^2 + 2)), the exact
 // Wilcoxon signed-rank p of three differences (2^3 sign patterns), and the
-// paper's intervals over its Table 1 rows. Also the replicate seeds and the
-// refusals of incomplete input.
+// paper's intervals over its Table 1 rows. Also the replicate seeds, the
+// refusals of incomplete input, and the study shards against the flat list
+// of all replicates' trials cut by brute force.
 #include "atc/experiment/study.h"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <string>
@@ -176,6 +178,64 @@ TEST(StudyTest, ReplicateSeedsDifferPerReplicateAndConfigSeed) {
   EXPECT_EQ(c.seed, ReplicateSeed(1, 2));
   EXPECT_EQ(c.trials, 2);
   EXPECT_EQ(ReplicateDir("out", 7), std::filesystem::path("out") / "replicate-7");
+}
+
+// A study shard is the K-th round-robin slice of the flat list of every
+// replicate's trials (StudyShardTrials); what it runs of replicate k is the
+// experiment shard ReplicateShard names. Against the flat list cut by hand,
+// for splits below, at and above the list's length.
+TEST(StudyTest, StudyShardsAreTheFlatListsSlicesAndExperimentShardsOfEachReplicate) {
+  ExperimentConfig c;
+  c.geometries = {"cuboid", "half_sphere"};
+  c.trials = 2;
+  const std::vector<TrialKey> keys = EnumerateTrials(c);
+  const std::size_t per_replicate = keys.size();
+  ASSERT_EQ(per_replicate, 12u);
+  for (int replicates : {2, 3, 5}) {
+    const std::size_t flat_size = per_replicate * static_cast<std::size_t>(replicates);
+    for (int n : {1, 2, 5, 7, 12, 13, 64}) {
+      std::set<std::string> seen;
+      std::size_t smallest = flat_size, largest = 0;
+      for (int k = 1; k <= n; ++k) {
+        const auto slice = StudyShardTrials(c, replicates, {k, n});
+        // By hand: flat position p = (replicate - 1) * T + j belongs to shard p mod n + 1.
+        std::vector<std::string> expected;
+        for (std::size_t p = 0; p < flat_size; ++p) {
+          if (static_cast<int>(p % static_cast<std::size_t>(n)) + 1 != k) continue;
+          expected.push_back(std::to_string(p / per_replicate + 1) + ":" +
+                             keys[p % per_replicate].ToString());
+        }
+        std::vector<std::string> got;
+        for (const auto& [r, key] : slice) got.push_back(std::to_string(r) + ":" + key.ToString());
+        EXPECT_EQ(got, expected) << k << "/" << n << ", " << replicates << " replicates";
+        // The same trials as the replicates' experiment shards.
+        std::vector<std::string> parts;
+        for (int r = 1; r <= replicates; ++r) {
+          for (const auto& key : ShardTrials(c, ReplicateShard({k, n}, r, per_replicate)))
+            parts.push_back(std::to_string(r) + ":" + key.ToString());
+        }
+        std::sort(parts.begin(), parts.end());
+        std::sort(got.begin(), got.end());
+        EXPECT_EQ(parts, got) << k << "/" << n << ", " << replicates << " replicates";
+        for (const auto& g : got) EXPECT_TRUE(seen.insert(g).second) << g << " in two shards";
+        smallest = std::min(smallest, slice.size());
+        largest = std::max(largest, slice.size());
+      }
+      EXPECT_EQ(seen.size(), flat_size) << n << " shards";
+      EXPECT_LE(largest - smallest, 1u) << n << " shards";
+      // For each replicate the N study shards hold its N distinct shards.
+      for (int r = 1; r <= replicates; ++r) {
+        std::set<int> indices;
+        for (int k = 1; k <= n; ++k) {
+          const Shard part = ReplicateShard({k, n}, r, per_replicate);
+          EXPECT_EQ(part.count, n);
+          indices.insert(part.index);
+        }
+        EXPECT_EQ(indices.size(), static_cast<std::size_t>(n));
+      }
+    }
+  }
+  EXPECT_THROW(StudyShardTrials(c, 2, {3, 2}), Error);
 }
 
 }  // namespace

@@ -105,10 +105,12 @@ std::vector<TrialResult> RunExperiment(const ExperimentConfig& config,
                                        const RunProgressCallback& progress,
                                        std::atomic<bool>* stop);
 
-/// One experiment of a batch (a replicate of a study): its config and directory.
+/// One experiment of a batch (a replicate of a study): its config, directory
+/// and the slice of its trials to run (a study shard's part of the replicate).
 struct RunSpec {
   ExperimentConfig config;
   std::filesystem::path out_dir;
+  Shard shard;
 };
 
 /// Runs every trial of several whole experiments, each in its own directory
@@ -116,7 +118,8 @@ struct RunSpec {
 /// one pool of ResolveJobs(jobs) threads: the threads stay busy across the
 /// experiments, and the list is run experiment by experiment, so an
 /// interrupted batch leaves its first experiments complete. options.shard must
-/// be whole; resume applies to every directory. `progress` sums all trials.
+/// be whole (each run's slice is its RunSpec::shard, a shard directory when not
+/// whole); resume applies to every directory. `progress` sums all trials.
 /// @returns per run its finished trials (canonical order). @throws atc::Error.
 std::vector<std::vector<TrialResult>> RunExperiments(const std::vector<RunSpec>& runs,
                                                      const RunnerOptions& options,

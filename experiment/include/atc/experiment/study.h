@@ -14,12 +14,18 @@
 /// and ordering (PCM > EM > SM) hold across them. DIR/study.json holds the
 /// summary (contract in README.md): "cells" per geometry and mode,
 /// "orderings" per geometry and "trials" per geometry, mode and trial.
+///
+/// A study shard (--shard K/N, a task of a Slurm job array or an MPI rank)
+/// runs the K-th of N round-robin slices of the flat list of every
+/// replicate's trials; MergeStudyShards combines the N shard directories into
+/// the replicate directories and study.json of one run.
 
 #include <cstdint>
 #include <filesystem>
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "atc/datasets/reference_tables.h"
@@ -32,7 +38,8 @@ namespace atc::experiment {
 struct StudyOptions {
   /// Independent replicates; at least 2, so that a sample SD exists.
   int replicates{3};
-  /// jobs and resume; the shard must be whole.
+  /// jobs, resume and the study shard (a slice of the flat list of all
+  /// replicates' trials, see StudyShardTrials).
   RunnerOptions runner;
   /// @throws atc::Error naming the field.
   void Validate() const;
@@ -121,9 +128,71 @@ StudySummary SummarizeStudy(const ExperimentConfig& config,
 void WriteStudy(const ExperimentConfig& config, const StudySummary& summary,
                 const std::filesystem::path& out_dir);
 
+/// The trials of study shard `shard` as (replicate, trial), in the order of
+/// the study's flat list: replicate 1's EnumerateTrials, then replicate 2's,
+/// ...; the shard takes positions K, K+N, K+2N, ... of it (as ShardTrials cuts
+/// an experiment), so slices differ by one trial at most.
+std::vector<std::pair<int, TrialKey>> StudyShardTrials(const ExperimentConfig& config,
+                                                       int replicates, const Shard& shard);
+
+/// The part of replicate k that study shard K/N runs, as an experiment shard:
+/// with T trials per replicate, replicate k's trial j sits at flat position
+/// (k-1)T + j, so the part is the experiment shard K'/N with
+/// K' = ((K-1 - (k-1)T) mod N) + 1. A study shard's replicate directory is
+/// therefore an ordinary experiment shard directory, and for each k the N
+/// study shards hold the N distinct shards of replicate k.
+Shard ReplicateShard(const Shard& study_shard, int replicate, std::size_t trials_per_replicate);
+
+/// The marker a study shard leaves in its directory before any replicate:
+/// {"index", "count", "replicates", "trials", "toolkit_version", "config"}.
+/// A whole study has none; experiment shards have shard.json instead.
+inline constexpr const char* kStudyShardFileName = "study-shard.json";
+
+struct StudyShardMarker {
+  Shard shard;
+  int replicates{0};
+  std::size_t trials{0};        ///< Of the shard (all replicates).
+  std::string toolkit_version;  ///< Of the atc that wrote it.
+  std::string config_json;      ///< ExperimentConfigToJson of the study's config.
+};
+
+/// DIR/study-shard.json, or nullopt when DIR has none.
+/// @throws atc::Error naming the file when it is malformed.
+std::optional<StudyShardMarker> ReadStudyShardFile(const std::filesystem::path& dir);
+
+/// Before a study's first trial: with resume, checks that DIR holds the same
+/// study shard (or whole study) of the same config and replicate count; then
+/// writes the marker of a shard (or removes a whole study's). @throws atc::Error.
+void PrepareStudyDirectory(const ExperimentConfig& config, const std::filesystem::path& out_dir,
+                           const StudyOptions& options);
+
+/// Whether every directory is a study shard (true) or none is (false).
+/// @throws atc::Error naming two directories when study shards and other
+/// directories (experiment shards) are mixed.
+bool AreStudyShards(const std::vector<std::filesystem::path>& dirs);
+
+/// What MergeStudyShards wrote.
+struct StudyMergeResult {
+  Shard split;  ///< count: the number of shards merged.
+  ExperimentConfig config;
+  std::vector<std::vector<TrialResult>> replicates;
+  StudySummary summary;
+};
+
+/// Combines study shard directories (every shard K/N of one split once, each
+/// complete, all of one config, replicate count and toolkit version) into
+/// out_dir: replicate-<k>/ as MergeShards writes a run, then study.json, the
+/// files of one `atc study` (but wall-clock fields). Every check runs before
+/// anything is written. @throws atc::Error naming the offending directory.
+StudyMergeResult MergeStudyShards(const std::vector<std::filesystem::path>& shard_dirs,
+                                  const std::filesystem::path& out_dir,
+                                  const std::string& reference_dir);
+
 /// Runs (or, with options.runner.resume, completes) every replicate, then
-/// writes study.json. @returns the replicates' trials; when `stop` ended the
-/// run early, those finished so far and no study.json. @throws atc::Error.
+/// writes study.json. With a study shard, runs only the shard's trials (each
+/// replicate directory an experiment shard directory) and writes no
+/// study.json. @returns the replicates' trials; when `stop` ended the run
+/// early, those finished so far and no study.json. @throws atc::Error.
 std::vector<std::vector<TrialResult>> RunStudy(const ExperimentConfig& config,
                                                const std::filesystem::path& out_dir,
                                                const StudyOptions& options,
