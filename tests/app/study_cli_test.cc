@@ -3,19 +3,31 @@
 // with the replicate's seed), replicate seeds that differ, one job against
 // two (study.json bit for bit, results.json but wall-clock fields), a resume
 // of a finished study, the report, and the refusal of a single replicate.
+// Study shards (--shard K/N) merged by `atc merge` against the single study
+// (study.json bit for bit, results.json but wall-clock fields, trial files),
+// the merge's and the resume's refusals, and a shard killed (SIGKILL) part way
+// then resumed: the finished trials are kept, only the others run.
+#include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <set>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <sys/wait.h>
 
 #include "atc/common/file_io.h"
 
 #include "utils/cli_runner.h"
+#include <fcntl.h>
+#include <unistd.h>
 
 namespace atc {
 namespace {
@@ -51,8 +63,44 @@ class StudyCliTest : public ::testing::Test {
     return ::atc::testing::RunCommandLine(ATC_BINARY, args);
   }
   std::string Config() const { return (dir_ / "small.json").string(); }
+  // Starts atc in the background (output to dir_/bg.txt).
+  pid_t Spawn(const std::vector<std::string>& args) {
+    const std::string log = (dir_ / "bg.txt").string();
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      ::dup2(fd, 1);
+      ::dup2(fd, 2);
+      std::vector<char*> argv;
+      argv.push_back(const_cast<char*>(ATC_BINARY));
+      for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+      argv.push_back(nullptr);
+      ::execv(ATC_BINARY, argv.data());
+      ::_exit(127);
+    }
+    return pid;
+  }
   fs::path dir_;
 };
+
+// The trials of every replicate of a study (shard) directory, "k:geometry mode
+// trial" -> wall_time_s, each checked once and with its files.
+std::map<std::string, double> StudyTrials(const fs::path& dir, int replicates) {
+  std::map<std::string, double> out;
+  for (int k = 1; k <= replicates; ++k) {
+    const fs::path rep = dir / ("replicate-" + std::to_string(k));
+    if (!fs::exists(rep / "results.json")) continue;
+    const json results = ReadJson(rep / "results.json");  // Outlives the loop.
+    for (const auto& t : results.at("trials")) {
+      const std::string key = std::to_string(k) + ":" + t.at("geometry").get<std::string>() + " " +
+                              t.at("mode").get<std::string>() + " " +
+                              std::to_string(t.at("trial").get<int>());
+      EXPECT_TRUE(out.emplace(key, t.at("wall_time_s").get<double>()).second) << key << " twice";
+      for (const auto& f : t.at("files")) EXPECT_TRUE(fs::exists(rep / f.get<std::string>())) << f;
+    }
+  }
+  return out;
+}
 
 TEST_F(StudyCliTest, WritesReplicatesAndStudyJsonTheSameForOneAndTwoJobs) {
   const fs::path a = dir_ / "a", b = dir_ / "b";
@@ -157,6 +205,151 @@ TEST_F(StudyCliTest, RefusesASingleReplicate) {
   EXPECT_NE(r.code, 0);
   EXPECT_THAT(r.err, HasSubstr("--replicates"));
   EXPECT_FALSE(fs::exists(dir_ / "x" / "study.json"));
+}
+
+// Four shards of two replicates of three trials: slices of 2, 2, 1 and 1
+// trials, shard 4/4 with nothing of replicate 1. Merged in any order, they
+// are the single study.
+TEST_F(StudyCliTest, ShardsMergeIntoTheSingleStudy) {
+  const fs::path whole = dir_ / "whole";
+  ASSERT_EQ(
+      Run("study " + Config() + " --replicates 2 --out " + whole.string() + " --jobs 2 --no-report")
+          .code,
+      0);
+  std::vector<fs::path> shards;
+  for (int k = 1; k <= 4; ++k) {
+    shards.push_back(dir_ / ("s" + std::to_string(k)));
+    const auto r = Run("study " + Config() + " --replicates 2 --out " + shards.back().string() +
+                       " --shard " + std::to_string(k) + "/4 --jobs 1");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_THAT(r.out, HasSubstr("study shard " + std::to_string(k) + "/4"));
+    EXPECT_FALSE(fs::exists(shards.back() / "study.json"));
+    EXPECT_FALSE(fs::exists(shards.back() / "study.html"));
+  }
+  EXPECT_EQ(StudyTrials(shards[0], 2).size(), 2u);
+  EXPECT_EQ(StudyTrials(shards[3], 2).size(), 1u);
+  const fs::path merged = dir_ / "merged";
+  const auto m = Run("merge " + shards[2].string() + " " + shards[0].string() + " " +
+                     shards[3].string() + " " + shards[1].string() + " --out " + merged.string());
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_THAT(m.err, HasSubstr("merged 4 study shard(s), 2 replicates, 6 trials"));
+  EXPECT_THAT(m.out, HasSubstr("PCM > EM > SM"));
+  EXPECT_EQ(ReadFileToString(merged / "study.json"), ReadFileToString(whole / "study.json"));
+  EXPECT_TRUE(fs::exists(merged / "study.html"));
+  EXPECT_FALSE(fs::exists(merged / "study-shard.json"));
+  for (const char* rep : {"replicate-1", "replicate-2"}) {
+    EXPECT_EQ(WithoutWallClock(merged / rep / "results.json"),
+              WithoutWallClock(whole / rep / "results.json"))
+        << rep;
+    EXPECT_FALSE(fs::exists(merged / rep / "shard.json")) << rep;
+    const json trials = ReadJson(whole / rep / "results.json").at("trials");
+    for (const auto& t : trials) {
+      for (const auto& f : t.at("files")) {
+        EXPECT_EQ(ReadFileToString(merged / rep / f.get<std::string>()),
+                  ReadFileToString(whole / rep / f.get<std::string>()))
+            << rep << " " << f;
+      }
+    }
+  }
+}
+
+TEST_F(StudyCliTest, MergeAndResumeRefuseShardsOfAnotherStudy) {
+  std::vector<std::string> s;
+  for (int k = 1; k <= 2; ++k) {
+    s.push_back((dir_ / ("s" + std::to_string(k))).string());
+    ASSERT_EQ(Run("study " + Config() + " --replicates 2 --out " + s.back() + " --shard " +
+                  std::to_string(k) + "/2 --jobs 1")
+                  .code,
+              0);
+  }
+  const std::string out = " --out " + (dir_ / "m").string();
+  auto refused = [&](const std::string& dirs, const std::string& message) {
+    const auto r = Run("merge " + dirs + out);
+    EXPECT_EQ(r.code, 1) << dirs;
+    EXPECT_THAT(r.err, HasSubstr(message)) << dirs;
+    EXPECT_FALSE(fs::exists(dir_ / "m" / "study.json")) << dirs;
+    EXPECT_FALSE(fs::exists(dir_ / "m" / "replicate-1" / "results.json")) << dirs;
+  };
+  refused(s[0], "study shard(s) 2/2 missing");
+  refused(s[0] + " " + s[1] + " " + s[0], s[0] + " overlap");
+  // A study shard's replicate directory is an experiment shard: they do not mix.
+  refused(s[1] + " " + s[0] + "/replicate-1",
+          s[0] + "/replicate-1 is an experiment shard (shard.json)");
+  // Another config (seed) and another replicate count, each a real shard 2/2.
+  json seed2 = json::parse(kSmallConfig);
+  seed2["seed"] = 2;
+  WriteFileAtomically(dir_ / "seed2.json", seed2.dump());
+  const std::string other = (dir_ / "other").string(), three = (dir_ / "three").string();
+  ASSERT_EQ(Run("study " + (dir_ / "seed2.json").string() + " --replicates 2 --out " + other +
+                " --shard 2/2 --jobs 1")
+                .code,
+            0);
+  refused(s[0] + " " + other, other + ": written with another config");
+  ASSERT_EQ(
+      Run("study " + Config() + " --replicates 3 --out " + three + " --shard 2/2 --jobs 1").code,
+      0);
+  refused(s[0] + " " + three, three + ": 3 replicates");
+  // A shard that lost a trial (killed before writing it) is incomplete.
+  const fs::path cut = dir_ / "cut";
+  fs::copy(s[1], cut, fs::copy_options::recursive);
+  json r2 = ReadJson(cut / "replicate-2" / "results.json");
+  r2["trials"].erase(r2["trials"].begin());
+  WriteFileAtomically(cut / "replicate-2" / "results.json", r2.dump(1));
+  refused(s[0] + " " + cut.string(), cut.string() +
+                                         ": study shard 2/2 of 2 replicates is "
+                                         "incomplete (replicate-2: 1 of 2 trials)");
+
+  // --resume refuses another shard, another replicate count and a whole study.
+  const auto other_shard =
+      Run("study " + Config() + " --replicates 2 --out " + s[0] + " --shard 2/2 --resume");
+  EXPECT_EQ(other_shard.code, 1);
+  EXPECT_THAT(other_shard.err, HasSubstr("cannot resume: it holds study shard 1/2"));
+  const auto other_count =
+      Run("study " + Config() + " --replicates 3 --out " + s[0] + " --shard 1/2 --resume");
+  EXPECT_EQ(other_count.code, 1);
+  EXPECT_THAT(other_count.err, HasSubstr("not study shard 1/2 of 3 replicates"));
+  const auto as_whole = Run("study " + Config() + " --replicates 2 --out " + s[0] + " --resume");
+  EXPECT_EQ(as_whole.code, 1);
+  EXPECT_THAT(as_whole.err, HasSubstr("not a whole study"));
+  EXPECT_EQ(Run("study " + Config() + " --replicates 2 --out " + s[0] + " --shard 3/2").code, 2);
+}
+
+// A study shard killed part way keeps its finished trials (each with its
+// files) and no half trial; --resume runs exactly the others, none twice.
+TEST_F(StudyCliTest, KilledStudyShardResumesOnlyItsUnfinishedTrials) {
+  json two = json::parse(kSmallConfig);
+  two["trials"] = 2;  // 6 trials a replicate, 12 in all, 6 in shard 1/2.
+  WriteFileAtomically(dir_ / "two.json", two.dump());
+  const std::string config = (dir_ / "two.json").string();
+  const fs::path s = dir_ / "s";
+  const pid_t pid = Spawn(
+      {"study", config, "--replicates", "2", "--out", s.string(), "--shard", "1/2", "--jobs", "1"});
+  for (;;) {
+    int status = 0;
+    ASSERT_NE(::waitpid(pid, &status, WNOHANG), pid) << "atc ended before it was killed";
+    if (!StudyTrials(s, 2).empty()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
+  const std::map<std::string, double> kept = StudyTrials(s, 2);
+  ASSERT_GE(kept.size(), 1u);
+  ASSERT_LT(kept.size(), 6u) << "all trials finished before the kill";
+  EXPECT_FALSE(fs::exists(s / "study.json"));
+
+  const auto r = Run("study " + config + " --replicates 2 --out " + s.string() +
+                     " --shard 1/2 --resume --jobs 2");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("shard 1/2 6/6 trials (" + std::to_string(kept.size()) + " kept)"));
+  const std::map<std::string, double> all = StudyTrials(s, 2);
+  EXPECT_EQ(all.size(), 6u);
+  // The kept trials were not run again: their wall times are the killed run's.
+  for (const auto& [key, wall] : kept) {
+    ASSERT_EQ(all.count(key), 1u) << key;
+    EXPECT_EQ(all.at(key), wall) << key;
+  }
 }
 
 }  // namespace
