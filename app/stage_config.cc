@@ -18,13 +18,24 @@ using nlohmann::json;
 
 // The integer fields have always accepted 2.0 for 2: WholeNumber, not Integer.
 void ParseSpindle(const JsonFields& sp, hw::TechnosoftStageOptions* o) {
-  sp.RejectUnknown({"node", "output", "bit", "refresh_cycles"});
+  sp.RejectUnknown({"node", "output", "bit", "refresh_cycles", "readback", "readback_bit",
+                    "mismatch_timeout_ms"});
   sp.Choice("output", {"digital_output_0x60FE"});  // The only backend.
   o->spindle.enabled = true;
   o->spindle.node = static_cast<std::uint8_t>(sp.WholeNumber("node", 1, 127));
   o->spindle.bit = static_cast<int>(sp.WholeNumber("bit", o->spindle.bit, 0, 31));
   o->spindle.refresh_cycles =
       static_cast<int>(sp.WholeNumber("refresh_cycles", o->spindle.refresh_cycles, 1, 1000));
+  // The read-back: the output object itself, or an input wired to the enable line.
+  const bool input = sp.Has("readback") &&
+                     sp.Choice("readback", {"digital_output_0x60FE", "digital_input_0x60FD"}) ==
+                         "digital_input_0x60FD";
+  o->spindle.readback = input ? hw::SpindleOutputOptions::Readback::kDigitalInput
+                              : hw::SpindleOutputOptions::Readback::kOutputObject;
+  o->spindle.readback_bit = static_cast<int>(sp.WholeNumber("readback_bit", o->spindle.bit, 0, 31));
+  if (sp.Has("mismatch_timeout_ms")) {
+    o->spindle.mismatch_timeout_s = 1e-3 * sp.Number("mismatch_timeout_ms", FieldRange::Any());
+  }
 }
 
 void ParseAxes(const JsonFields& root, hw::TechnosoftStageOptions* o) {

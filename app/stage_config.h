@@ -24,7 +24,12 @@
 ///     "quick_stop_decel_mm_per_s2": 20000,  // 0x6085
 ///     // Spindle enable: bit `bit` of 0x60FE:01 of drive `node`, wired to the
 ///     // milling console's enable input (hw/README.md). Absent: no output.
-///     "spindle": {"node": 1, "output": "digital_output_0x60FE", "bit": 16},
+///     // Read back every refresh_cycles SYNCs from 0x60FE:01 or from input
+///     // readback_bit of 0x60FD wired to the enable line; a read-back that
+///     // does not follow for mismatch_timeout_ms latches a spindle fault.
+///     "spindle": {"node": 1, "output": "digital_output_0x60FE", "bit": 16,
+///                 "refresh_cycles": 10, "readback": "digital_output_0x60FE",
+///                 "readback_bit": 16, "mismatch_timeout_ms": 50},
 ///     "axes": [ { "pitch_mm_per_rev": 75, "counts_per_rev": 2000, "reverse": false,
 ///                 "offset_mm": 0, "min_mm": -12.5, "max_mm": 12.5 }, {...}, {...} ]
 ///   }

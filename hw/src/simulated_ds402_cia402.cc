@@ -53,6 +53,18 @@ void SimulatedDs402Node::Impl::UpdateFeedbackObjects() {
   Set(0x6063, 0, pos);
   Set(0x606C, 0, static_cast<std::int64_t>(std::lround(motor_.velocity())));
   Set(0x6041, 0, Statusword());
+  // The inputs are sampled with the feedback: the wired output pin, if any.
+  std::uint32_t inputs = 0;
+  if (o_.loopback_output_bit >= 0) {
+    const std::uint32_t pins = sim::EffectiveOutputs(static_cast<std::uint32_t>(Get(0x60FE, 1)),
+                                                     static_cast<std::uint32_t>(Get(0x60FE, 2)));
+    if (((pins >> o_.loopback_output_bit) & 1u) != 0) inputs |= 1u << o_.loopback_input_bit;
+  }
+  Set(0x60FD, 0, inputs);
+}
+
+void SimulatedDs402Node::Impl::DropOutputs() {
+  if (!outputs_stuck_) Set(0x60FE, 1, 0);
 }
 
 void SimulatedDs402Node::Impl::EnterState(S next) {
@@ -63,7 +75,7 @@ void SimulatedDs402Node::Impl::EnterState(S next) {
   if (next != state_) snap_.state_entered_s = now_;
   // Outputs drop with a quick stop or a fault (the spindle enable is wired to one).
   if (next == S::kQuickStopActive || next == S::kFaultReactionActive || next == S::kFault) {
-    Set(0x60FE, 1, 0);
+    DropOutputs();
   }
   state_ = next;
   UpdateFeedbackObjects();
@@ -217,7 +229,7 @@ void SimulatedDs402Node::Impl::SuperviseLocked(double now) {
 }
 
 void SimulatedDs402Node::Impl::OnMasterLost() {
-  Set(0x60FE, 1, 0);
+  DropOutputs();
   const sim::AbortConnectionAction action = sim::DecodeAbortConnectionOption(Get(0x6007, 0));
   if (action == sim::AbortConnectionAction::kFault) {
     RaiseFault(sim::kEmcyHeartbeatLost, false);

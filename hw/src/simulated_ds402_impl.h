@@ -71,6 +71,10 @@ class SimulatedDs402Node::Impl {
     std::lock_guard<std::mutex> lock(mu_);
     muted_ = muted;
   }
+  void StickOutputs(bool stuck) {
+    std::lock_guard<std::mutex> lock(mu_);
+    outputs_stuck_ = stuck;
+  }
   void PowerCycle() {
     std::lock_guard<std::mutex> lock(mu_);
     pending_power_cycle_ = true;
@@ -94,6 +98,7 @@ class SimulatedDs402Node::Impl {
     s.clock_s = timers_s_;
     s.digital_outputs = sim::EffectiveOutputs(static_cast<std::uint32_t>(Get(0x60FE, 1)),
                                               static_cast<std::uint32_t>(Get(0x60FE, 2)));
+    s.digital_inputs = static_cast<std::uint32_t>(Get(0x60FD, 0));
     s.consumer_entry = static_cast<std::uint32_t>(Get(0x1016, 1));
     s.master_supervised = consumer_.running() && !consumer_.lost();
     s.master_heartbeat_s = consumer_.last_heartbeat_s();
@@ -157,6 +162,8 @@ class SimulatedDs402Node::Impl {
 
   /// The master's heartbeat stopped: EMCY, the 0x6007 action, outputs off.
   void OnMasterLost();
+  /// Outputs off (heartbeat loss, fault, quick stop), unless they are stuck.
+  void DropOutputs();
 
   struct TpdoRuntime {
     std::int64_t sync_counter{0};
@@ -196,6 +203,7 @@ class SimulatedDs402Node::Impl {
   double next_tmlcan_{0.0};
   std::uint32_t tmlcan_counter_{0};
   bool muted_{false};
+  bool outputs_stuck_{false};
   bool pending_fault_{false};
   std::uint16_t pending_fault_code_{0};
   bool pending_fault_persistent_{false};

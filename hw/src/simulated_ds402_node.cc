@@ -51,6 +51,12 @@ void SimulatedDs402NodeOptions::Validate() const {
   ATC_THROW_UNLESS(
       boot_time_s >= 0.0 && boot_time_s <= 10.0,
       "SimulatedDs402NodeOptions.boot_time_s = " << boot_time_s << ": must be in [0, 10] s");
+  const bool no_wire = loopback_output_bit == -1 && loopback_input_bit == -1;
+  ATC_THROW_UNLESS(no_wire || (loopback_output_bit >= 0 && loopback_output_bit <= 31 &&
+                               loopback_input_bit >= 0 && loopback_input_bit <= 31),
+                   "SimulatedDs402NodeOptions.loopback_output_bit = "
+                       << loopback_output_bit << ", loopback_input_bit = " << loopback_input_bit
+                       << ": both -1 (no wire) or both in 0..31");
   ATC_THROW_UNLESS(tmlcan_frame_period_s > 0.0, "SimulatedDs402NodeOptions.tmlcan_frame_period_s = "
                                                     << tmlcan_frame_period_s << ": must be > 0");
 }
@@ -170,6 +176,7 @@ void SimulatedDs402Node::Impl::ResetApplication() {
   Add(0x60FE, 0, OdType::kU8, false, 2);
   Add(0x60FE, 1, OdType::kU32, true, 0, true);
   Add(0x60FE, 2, OdType::kU32, true, 0);
+  Add(0x60FD, 0, OdType::kU32, false, 0, true);
   Add(0x6060, 0, OdType::kI8, true, 0, true);
   Add(0x6061, 0, OdType::kI8, false, 0, true);
   Add(0x6063, 0, OdType::kI32, false, 0, true);
@@ -438,6 +445,7 @@ void SimulatedDs402Node::InjectFault(std::uint16_t code, bool persistent) {
 }
 void SimulatedDs402Node::ClearFaultCondition() { impl_->ClearFaultCondition(); }
 void SimulatedDs402Node::SetMuted(bool muted) { impl_->SetMuted(muted); }
+void SimulatedDs402Node::StickOutputs(bool stuck) { impl_->StickOutputs(stuck); }
 void SimulatedDs402Node::PowerCycle() { impl_->PowerCycle(); }
 SimulatedNodeSnapshot SimulatedDs402Node::snapshot() const { return impl_->Snapshot(); }
 

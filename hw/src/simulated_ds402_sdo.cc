@@ -200,6 +200,7 @@ std::uint32_t SimulatedDs402Node::Impl::Download(const canopen::SdoRequest& r) {
 }
 
 void SimulatedDs402Node::Impl::WriteObject(std::uint16_t index, std::uint8_t sub, std::int64_t v) {
+  if (index == 0x60FE && sub == 1 && outputs_stuck_) return;  // The pins do not follow.
   Set(index, sub, v);
   if (index == 0x6040) ApplyControlword(static_cast<std::uint16_t>(v));
   if (index == 0x6060) Set(0x6061, 0, v);

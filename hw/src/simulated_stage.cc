@@ -24,6 +24,9 @@ void SimulatedStageOptions::Validate() const {
   ATC_THROW_UNLESS(max_speed_mm_per_s > 0.0 && max_speed_mm_per_s <= kStageMaxSpeedMmPerS,
                    "SimulatedStageOptions.max_speed_mm_per_s = "
                        << max_speed_mm_per_s << ": must be in (0, " << kStageMaxSpeedMmPerS << "]");
+  ATC_THROW_UNLESS(spindle_mismatch_timeout_s > 0.0 && spindle_mismatch_timeout_s <= 1.0,
+                   "SimulatedStageOptions.spindle_mismatch_timeout_s = "
+                       << spindle_mismatch_timeout_s << ": must be in (0, 1] s");
   ATC_THROW_UNLESS(
       cycle_period_s > 0.0 && cycle_period_s <= 0.1,
       "SimulatedStageOptions.cycle_period_s = " << cycle_period_s << ": must be in (0, 0.1] s");
@@ -87,8 +90,21 @@ void SimulatedStage::Advance(double t_s) noexcept {
   }
 }
 
+void SimulatedStage::CheckSpindle() noexcept {
+  if (!spindle_stuck_) spindle_actual_ = spindle_on();
+  if (spindle_actual_ == spindle_on()) {
+    mismatch_since_s_ = -1.0;
+    return;
+  }
+  if (mismatch_since_s_ < 0.0) mismatch_since_s_ = t_s_;
+  if (t_s_ - mismatch_since_s_ > options_.spindle_mismatch_timeout_s) {
+    InjectFault(pipeline::kFaultSpindle);
+  }
+}
+
 HwStatus SimulatedStage::Read(double t_s, JointState* state) noexcept {
   Advance(t_s);
+  CheckSpindle();
   for (int i = 0; i < 3; ++i) {
     state->position[i] = motors_[static_cast<std::size_t>(i)].position();
     state->velocity[i] = motors_[static_cast<std::size_t>(i)].velocity();
@@ -96,7 +112,7 @@ HwStatus SimulatedStage::Read(double t_s, JointState* state) noexcept {
   state->stamp_s = t_s_;
   state->faults = faults_;
   state->enabled = active_ && faults_ == pipeline::kFaultNone;
-  state->spindle_on = spindle_on();
+  state->spindle_on = spindle_actual_;  // The read-back, not the command.
   if (!configured_ || faults_ != pipeline::kFaultNone) return HwStatus::kError;
   const bool fresh = t_s_ != last_read_t_s_;
   last_read_t_s_ = t_s_;

@@ -26,8 +26,6 @@ const char* const kAxisNames[kNumAxes] = {"x", "y", "z"};
 // CSP mapping (hardware-anchors §0: 6-byte PDOs each way).
 const PdoConfig kRpdo1{true, 1, true, 0, 1, 0, 0, 0, {{0x6040, 0, 16}, {0x607A, 0, 32}}};
 const PdoConfig kTpdo1{false, 1, true, 0, 1, 0, 0, 0, {{0x6041, 0, 16}, {0x6064, 0, 32}}};
-// Spindle output: RPDO2 = digital outputs, acting on receipt (no wait for the SYNC).
-const PdoConfig kRpdo2Spindle{true, 2, true, 0, 255, 0, 0, 0, {{0x60FE, 1, 32}}};
 
 void SleepUntil(double t_monotonic) {
   const double dt = t_monotonic - CanopenMaster::Now();
@@ -61,8 +59,12 @@ BusTraffic StageBusTraffic(const TechnosoftStageOptions& o) {
   if (o.spindle.enabled) {
     // At most a refresh and an immediate switch-off per refresh window.
     t.background_frames_per_s.push_back(
-        {"RPDO2 spindle output", kRpdo2Spindle.data_bytes(),
+        {"RPDO2 spindle output", SpindleOutputPdo().data_bytes(),
          static_cast<int>(std::ceil(2.0 / (o.spindle.refresh_cycles * o.sync_period_s))), false});
+    // The read-back answers every refresh_cycles-th SYNC.
+    t.background_frames_per_s.push_back(
+        {"TPDO2 spindle read-back", SpindleReadbackPdo(o.spindle).data_bytes(),
+         static_cast<int>(std::ceil(1.0 / (o.spindle.refresh_cycles * o.sync_period_s))), false});
   }
   return t;
 }
@@ -123,6 +125,8 @@ void TechnosoftStage::Configure() {
   }
   master_.ClearBusOff();
   spindle_out_ = false;
+  spindle_actual_ = false;
+  readbacks_ = 0;
   spindle_rpm_ = 0.0;
   sync_due_ = false;
   // From now on the master's heartbeat goes out from every Poll and SDO wait.
@@ -239,38 +243,6 @@ void TechnosoftStage::ConfigureSupervision(int axis) {
       "0x1016:01 consumer heartbeat");
 }
 
-void TechnosoftStage::ConfigureSpindleOutput(std::uint8_t n) {
-  const std::uint32_t mask = 1u << options_.spindle.bit;
-  master_.WriteU32(n, 0x60FE, 1, 0);  // Off before the mask enables the pin.
-  master_.WriteU32(n, 0x60FE, 2, mask);
-  const std::uint32_t out = master_.ReadU32(n, 0x60FE, 1);
-  const std::uint32_t back = master_.ReadU32(n, 0x60FE, 2);
-  ATC_THROW_UNLESS(out == 0 && back == mask,
-                   "node " << int{n} << ": spindle output read-back 0x60FE:01 = " << out
-                           << ", 0x60FE:02 = " << back << ", expected 0 and " << mask);
-  master_.ConfigurePdo(n, kRpdo2Spindle);
-}
-
-void TechnosoftStage::SendSpindle(bool on, bool force) noexcept {
-  if (!options_.spindle.enabled) {
-    spindle_out_ = false;
-    return;
-  }
-  ++spindle_age_;
-  const bool due = force || spindle_age_ >= options_.spindle.refresh_cycles;
-  // Switching off never waits for the refresh; switching on does (bus load).
-  if (!due && !(spindle_out_ && !on)) return;
-  if (master_.bus_off() || transport_->sending_closed()) {
-    spindle_out_ = false;  // The drive drops it on the heartbeat loss that follows.
-    return;
-  }
-  std::uint8_t d[4];
-  canopen::PutU32(d, on ? (1u << options_.spindle.bit) : 0u);
-  const CanIoStatus st = master_.SendPdo(canopen::RpdoCobId(2, options_.spindle.node), d, 4);
-  spindle_age_ = 0;
-  spindle_out_ = on && st == CanIoStatus::kOk;
-}
-
 void TechnosoftStage::Latch(std::uint32_t bits, const char* reason) noexcept {
   if ((faults_ & bits) == bits) return;
   const bool first = faults_ == pipeline::kFaultNone;
@@ -360,6 +332,7 @@ bool TechnosoftStage::ProcessFeedback(double now) noexcept {
     }
     all_fresh = all_fresh && fresh && a.have_feedback;
   }
+  CheckSpindleReadback(now);
   return all_fresh;
 }
 
@@ -455,7 +428,7 @@ HwStatus TechnosoftStage::Read(double t_s, JointState* state) noexcept {
   state->stamp_s = stamp;
   state->faults = faults_;
   state->enabled = enabled;
-  state->spindle_on = spindle_out_;
+  state->spindle_on = spindle_actual_;  // The read-back, not the command.
   if (!configured_ || faults_ != pipeline::kFaultNone) return HwStatus::kError;
   return fresh ? HwStatus::kOk : HwStatus::kNoData;
 }
@@ -496,10 +469,11 @@ HwStatus TechnosoftStage::Write(double t_s, const Eigen::Vector3d& joint_setpoin
 
 bool TechnosoftStage::ResetFaults() noexcept {
   if (!configured_ || !active_) return false;
-  const std::uint32_t drive_faults =
-      pipeline::kFaultOverCurrent | pipeline::kFaultVoltage | pipeline::kFaultTemperature |
-      pipeline::kFaultLimitSwitch | pipeline::kFaultFollowingError | pipeline::kFaultI2t |
-      pipeline::kFaultDriveState | pipeline::kFaultSoftwareLimit | pipeline::kFaultOther;
+  const std::uint32_t drive_faults = pipeline::kFaultOverCurrent | pipeline::kFaultVoltage |
+                                     pipeline::kFaultTemperature | pipeline::kFaultLimitSwitch |
+                                     pipeline::kFaultFollowingError | pipeline::kFaultI2t |
+                                     pipeline::kFaultDriveState | pipeline::kFaultSoftwareLimit |
+                                     pipeline::kFaultSpindle | pipeline::kFaultOther;
   // Bus-off, heartbeat loss and rebooted nodes need Activate() or Configure().
   if ((faults_ & ~drive_faults) != 0 || needs_configure_) return false;
   const double now = CanopenMaster::Now();
@@ -620,6 +594,9 @@ void TechnosoftStage::Activate() {
     // Every drive answered with TPDOs (operational): heartbeats from now on must say so.
     a.heartbeats_at_active = master_.node(a.node).heartbeats;
   }
+  // The read-back answers the enabling cycles' SYNCs too; its deadline starts now.
+  readback_at_s_ = CanopenMaster::Now();
+  mismatch_since_s_ = -1.0;
   active_ = true;
 }
 

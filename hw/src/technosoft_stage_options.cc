@@ -126,9 +126,24 @@ void TechnosoftStageOptions::ValidateSupervision() const {
     ATC_THROW_UNLESS(
         spindle.bit >= 0 && spindle.bit <= 31,
         "TechnosoftStageOptions.spindle.bit = " << spindle.bit << ": must be in 0..31");
-    ATC_THROW_UNLESS(spindle.refresh_cycles >= 1 && spindle.refresh_cycles <= 1000,
+    // The read-back TPDO answers every refresh_cycles-th SYNC (transmission type 1..240).
+    ATC_THROW_UNLESS(spindle.refresh_cycles >= 1 && spindle.refresh_cycles <= 240,
                      "TechnosoftStageOptions.spindle.refresh_cycles = " << spindle.refresh_cycles
-                                                                        << ": must be in 1..1000");
+                                                                        << ": must be in 1..240");
+    ATC_THROW_UNLESS(spindle.readback_bit >= 0 && spindle.readback_bit <= 31,
+                     "TechnosoftStageOptions.spindle.readback_bit = " << spindle.readback_bit
+                                                                      << ": must be in 0..31");
+    ATC_THROW_UNLESS(spindle.readback != SpindleOutputOptions::Readback::kOutputObject ||
+                         spindle.readback_bit == spindle.bit,
+                     "TechnosoftStageOptions.spindle.readback_bit = "
+                         << spindle.readback_bit << ": must equal spindle.bit = " << spindle.bit
+                         << " when reading back the output object 0x60FE:01");
+    // A healthy read-back lags the output by up to refresh_cycles + 1 periods.
+    const double lag_s = (spindle.refresh_cycles + 1) * sync_period_s;
+    ATC_THROW_UNLESS(spindle.mismatch_timeout_s >= 2.0 * lag_s && spindle.mismatch_timeout_s <= 1.0,
+                     "TechnosoftStageOptions.spindle.mismatch_timeout_s = "
+                         << spindle.mismatch_timeout_s << ": must be in [2 x (refresh_cycles + 1) "
+                         << "x sync_period_s = " << 2.0 * lag_s << " s, 1 s]");
   }
 }
 

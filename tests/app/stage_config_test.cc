@@ -31,6 +31,20 @@ TEST(StageConfigSupervision, ShippedExampleParses) {
   EXPECT_EQ(o.spindle.node, 1);
   EXPECT_EQ(o.spindle.bit, 16);
   EXPECT_EQ(o.spindle.refresh_cycles, 10);
+  EXPECT_EQ(o.spindle.readback, hw::SpindleOutputOptions::Readback::kOutputObject);
+  EXPECT_EQ(o.spindle.readback_bit, 16);
+  EXPECT_DOUBLE_EQ(o.spindle.mismatch_timeout_s, 0.05);
+}
+
+TEST(StageConfigSupervision, SpindleReadBackFromAWiredInput) {
+  const StageConfig c = ParseStageConfig(
+      R"({"spindle": {"node": 2, "output": "digital_output_0x60FE", "bit": 17,
+                      "readback": "digital_input_0x60FD", "readback_bit": 21,
+                      "mismatch_timeout_ms": 80}})",
+      "stage.json");
+  EXPECT_EQ(c.options.spindle.readback, hw::SpindleOutputOptions::Readback::kDigitalInput);
+  EXPECT_EQ(c.options.spindle.readback_bit, 21);
+  EXPECT_DOUBLE_EQ(c.options.spindle.mismatch_timeout_s, 0.08);
 }
 
 TEST(StageConfigSupervision, DefaultsHaveNoSpindleOutput) {
@@ -54,7 +68,19 @@ TEST(StageConfigSupervision, BadValuesNameTheKey) {
             "stage.json: field 'spindle.bit': expected an integer in [0, 31], got 40");
   EXPECT_EQ(ErrorOf(R"({"spindle": {"node": 1, "output": "digital_output_0x60FE", "pin": 4}})"),
             "stage.json: unknown field 'spindle.pin' (expected one of: node, output, bit, "
-            "refresh_cycles)");
+            "refresh_cycles, readback, readback_bit, mismatch_timeout_ms)");
+  EXPECT_EQ(ErrorOf(R"({"spindle": {"node": 1, "output": "digital_output_0x60FE",
+                                     "readback": "relay"}})"),
+            "stage.json: field 'spindle.readback': expected one of: digital_output_0x60FE, "
+            "digital_input_0x60FD, got 'relay'");
+  EXPECT_NE(ErrorOf(R"({"spindle": {"node": 1, "output": "digital_output_0x60FE",
+                                     "mismatch_timeout_ms": 10}})")
+                .find("spindle.mismatch_timeout_s = 0.01: must be in [2 x (refresh_cycles + 1)"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(R"({"spindle": {"node": 1, "output": "digital_output_0x60FE",
+                                     "readback_bit": 3}})")
+                .find("spindle.readback_bit = 3: must equal spindle.bit = 16"),
+            std::string::npos);
   EXPECT_NE(ErrorOf(R"({"abort_connection_option": 0})").find("abort_connection_option = 0"),
             std::string::npos);
   EXPECT_EQ(ErrorOf(R"({"abort_connection_option": 2.5})"),

@@ -31,6 +31,7 @@ std::string FaultNames(std::uint32_t faults) {
       {pipeline::kFaultBusOff, "bus off"},
       {pipeline::kFaultDriveState, "drive state"},
       {pipeline::kFaultSoftwareLimit, "software limit"},
+      {pipeline::kFaultSpindle, "spindle output"},
       {pipeline::kFaultOther, "other"},
   };
   std::string out;

@@ -272,6 +272,48 @@ TEST_F(SimulatedNodeTest, MutedNodeIsSilent) {
   EXPECT_EQ(master_.ReadU32(kNode, 0x1000, 0), 0x00020192u);
 }
 
+TEST_F(SimulatedNodeTest, DigitalInputsSeeTheWiredOutputAndStuckOutputsKeepTheirLevel) {
+  SimulatedDs402NodeOptions o;
+  o.loopback_output_bit = 16;
+  o.loopback_input_bit = 20;
+  Start(o);
+  SetUpCsp();
+  // TPDO2 answering every 2nd SYNC: outputs object and inputs.
+  master_.ConfigurePdo(
+      kNode, PdoConfig{false, 2, true, 0, 2, 0, 0, 0, {{0x60FE, 1, 32}, {0x60FD, 0, 32}}});
+  master_.WriteU32(kNode, 0x60FE, 2, 1u << 16);
+  auto sample = [&](std::uint32_t* outputs, std::uint32_t* inputs) {
+    const std::uint64_t before = master_.node(kNode).tpdo[1].count;
+    for (int k = 0; k < 2; ++k) Cycle(0x06, 0);
+    for (int i = 0; i < 500 && master_.node(kNode).tpdo[1].count == before; ++i) {
+      endpoint_->WaitReadable(0.002);
+      master_.Poll();
+    }
+    ASSERT_EQ(master_.node(kNode).tpdo[1].count, before + 1);  // One per 2 SYNCs.
+    *outputs = canopen::GetU32(&master_.node(kNode).tpdo[1].data[0]);
+    *inputs = canopen::GetU32(&master_.node(kNode).tpdo[1].data[4]);
+  };
+  std::uint32_t out = 0, in = 0;
+  master_.WriteU32(kNode, 0x60FE, 1, 1u << 16);
+  sample(&out, &in);
+  EXPECT_EQ(out, 1u << 16);
+  EXPECT_EQ(in, 1u << 20);
+  EXPECT_EQ(master_.ReadU32(kNode, 0x60FD, 0), 1u << 20);
+  // Stuck: neither a write nor a quick stop changes the pins.
+  node_->StickOutputs(true);
+  master_.WriteU32(kNode, 0x60FE, 1, 0);
+  sample(&out, &in);
+  EXPECT_EQ(out, 1u << 16);
+  EXPECT_EQ(in, 1u << 20);
+  EXPECT_EQ(node_->snapshot().digital_outputs, 1u << 16);
+  node_->StickOutputs(false);
+  master_.WriteU32(kNode, 0x60FE, 1, 0);
+  sample(&out, &in);
+  EXPECT_EQ(out, 0u);
+  EXPECT_EQ(in, 0u);
+  EXPECT_EQ(AbortOfWrite(0x60FD, 0, 1, 4), canopen::kSdoAbortReadOnly);
+}
+
 TEST(SimulatedNodeOptions, ForAxisConvertsMillimetres) {
   AxisScaling s;
   const auto o = SimulatedDs402NodeOptions::ForAxis(3, s, {0.002, 877.5, 2e4}, 1.5);

@@ -52,8 +52,11 @@ TEST(BusLoad, SpindleOutputFitsTheBudgetAt1kHz) {
   options.spindle.node = 1;
   const BusLoadReport r = ComputeBusLoad(StageBusTraffic(options));
   EXPECT_EQ(r.cycle_frames, 7);  // The spindle frame is not sent every cycle ...
-  // ... but at most twice per 10-cycle refresh window: 200 frames/s of 4 bytes.
-  EXPECT_NEAR(r.background_load_worst, ((30 + 50) * 65 + 200 * CanFrameBits(4).worst) / 1e6, 1e-12);
+  // ... but at most twice per 10-cycle refresh window: 200 frames/s of 4 bytes;
+  // its read-back (TPDO2) answers every 10th SYNC: 100 frames/s of 4 bytes.
+  EXPECT_NEAR(r.background_load_worst, ((30 + 50) * 65 + (200 + 100) * CanFrameBits(4).worst) / 1e6,
+              1e-12);
+  EXPECT_LT(r.total_load_worst, 0.8);
   EXPECT_NO_THROW(CheckBusLoad(r, 0.8));
 }
 

@@ -113,6 +113,44 @@ TEST(SimulatedStage, SpindleCommandedAndActualStateAndTheSafeState) {
   EXPECT_FALSE(stage.spindle_on());
 }
 
+TEST(SimulatedStage, StuckSpindleOutputLatchesASpindleFaultAfterTheTimeout) {
+  SimulatedStageOptions o = Options();
+  o.spindle_mismatch_timeout_s = 0.05;
+  SimulatedStage stage(o);
+  stage.Configure();
+  stage.Activate();
+  const Eigen::Vector3d p0 = o.initial_position_mm;
+  JointState js;
+  double t = 0.0;
+  ASSERT_EQ(stage.Write(t, p0, 20000.0), HwStatus::kOk);
+  stage.Read(t += 0.001, &js);
+  EXPECT_TRUE(js.spindle_on);
+  stage.StickSpindleOutput(true);  // A welded relay.
+  // Commanded off: the actual state stays on; 50 ms of mismatch are tolerated.
+  double latched_at = -1.0;
+  for (int k = 0; k < 200 && latched_at < 0.0; ++k) {
+    stage.Write(t, p0, 0.0);
+    if (stage.Read(t += 0.001, &js) == HwStatus::kError) latched_at = t;
+  }
+  ASSERT_GT(latched_at, 0.0);
+  // The mismatch starts at the first Read after the off command (t = 0.002).
+  EXPECT_GT(latched_at - 0.002, 0.05 - 1e-9);
+  EXPECT_LE(latched_at - 0.002, 0.05 + 0.001 + 1e-9);
+  EXPECT_NE(js.faults & pipeline::kFaultSpindle, 0u);
+  EXPECT_TRUE(js.spindle_on);  // The actual state.
+  EXPECT_FALSE(js.enabled);
+  // Acknowledged while still stuck: latched again at the next Read.
+  EXPECT_TRUE(stage.ResetFaults());
+  EXPECT_EQ(stage.Read(t += 0.001, &js), HwStatus::kError);
+  stage.StickSpindleOutput(false);
+  EXPECT_TRUE(stage.ResetFaults());
+  stage.Write(t, p0, 0.0);
+  EXPECT_EQ(stage.Read(t += 0.001, &js), HwStatus::kOk);
+  EXPECT_FALSE(js.spindle_on);
+  o.spindle_mismatch_timeout_s = 0.0;
+  EXPECT_THROW(o.Validate(), atc::Error);
+}
+
 TEST(SimulatedStage, InjectedFaultsStopAndReset) {
   SimulatedStage stage(Options());
   stage.Configure();

@@ -4,6 +4,7 @@
 // drives on the in-process bus.
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <functional>
 #include <thread>
 
@@ -36,7 +37,8 @@ class SupervisionTest : public ::testing::Test {
  protected:
   void SetUp() override { Build(Options()); }
 
-  void Build(const TechnosoftStageOptions& options, std::uint16_t node2_ignores = 0) {
+  void Build(const TechnosoftStageOptions& options, std::uint16_t node2_ignores = 0,
+             int node1_loopback_input = -1) {
     stage_.reset();
     nodes_.clear();
     monitor_.reset();
@@ -46,6 +48,10 @@ class SupervisionTest : public ::testing::Test {
       SimulatedDs402NodeOptions n = SimulatedDs402NodeOptions::ForAxis(
           options.node_ids[k], options.scaling[k], {0.002, 877.5, 2.0e4}, kStart[i]);
       if (i == 1) n.ack_without_storing = node2_ignores;
+      if (i == 0 && node1_loopback_input >= 0) {
+        n.loopback_output_bit = 16;  // The spindle enable wired back to an input.
+        n.loopback_input_bit = node1_loopback_input;
+      }
       nodes_.push_back(std::make_unique<SimulatedDs402Node>(
           bus_->CreateEndpoint("node" + std::to_string(i)), n));
       nodes_.back()->Start();
@@ -98,12 +104,25 @@ class SupervisionTest : public ::testing::Test {
     return pred(nodes_[i]->snapshot());
   }
 
-  /// Cycles with the spindle on until node 1 drives the output.
+  /// Cycles with the spindle on until node 1 drives the output and the
+  /// stage's read-back reports it.
   void SpindleOn() {
     for (int i = 0; i < 50 && !stage_->spindle_output(); ++i) Cycle(kStart, 20000.0);
     ASSERT_TRUE(stage_->spindle_output());
     ASSERT_TRUE(WaitForNode(
         0, [](const SimulatedNodeSnapshot& s) { return s.digital_outputs == kSpindleBit; }));
+    ASSERT_TRUE(CycleUntilReadback(true, 20000.0));
+  }
+
+  /// Cycles until the read-back (JointState::spindle_on) equals `on`; the
+  /// read-back answers every refresh_cycles-th SYNC.
+  bool CycleUntilReadback(bool on, double rpm, const Eigen::Vector3d& setpoint = kStart) {
+    JointState js;
+    for (int i = 0; i < 100; ++i) {
+      Cycle(setpoint, rpm, &js);
+      if (js.spindle_on == on) return true;
+    }
+    return false;
   }
 
   /// Frames the master sent since the monitor was cleared (after they arrived).
@@ -241,9 +260,10 @@ TEST_F(SupervisionTest, DriveFaultClearsTheSpindleOutputInTheCycleItIsRead) {
   HwStatus r = HwStatus::kOk;
   for (int i = 0; i < 500 && r != HwStatus::kError; ++i) r = Cycle(kStart, 20000.0, &js);
   ASSERT_EQ(r, HwStatus::kError);
-  // The Read that latched the fault already sent the off frame.
-  EXPECT_FALSE(js.spindle_on);
+  // The Read that latched the fault already sent the off frame; its read-back
+  // (js.spindle_on) is a sample from before it, the next samples show it off.
   EXPECT_FALSE(stage_->spindle_output());
+  EXPECT_TRUE(CycleUntilReadback(false, 20000.0));
   EXPECT_TRUE(
       WaitForNode(0, [](const SimulatedNodeSnapshot& s) { return s.digital_outputs == 0; }));
   // Deactivate keeps it off.
@@ -266,7 +286,9 @@ TEST_F(SupervisionTest, NmtStateChangeOfADriveLatchesTheSafeState) {
   ASSERT_EQ(r, HwStatus::kError);
   EXPECT_NE(js.faults & pipeline::kFaultCommunication, 0u);
   EXPECT_STREQ(stage_->fault_reason(), "a drive left NMT operational");
-  EXPECT_FALSE(js.spindle_on);
+  EXPECT_FALSE(stage_->spindle_output());
+  EXPECT_TRUE(CycleUntilReadback(false, 20000.0));  // Sent off in that Read, then read back.
+  Cycle(kStart, 20000.0, &js);
   EXPECT_FALSE(js.enabled);
   EXPECT_FALSE(stage_->ResetFaults());  // Needs Activate (NMT start).
   ASSERT_NO_THROW(stage_->Activate());
@@ -306,7 +328,9 @@ TEST_F(SupervisionTest, BusOffRecoverySendsTheStopCommandsFirst) {
   Cycle(kStart, 20000.0, &js);
   EXPECT_EQ(stage_->Read(t_, &js), HwStatus::kError);
   EXPECT_NE(js.faults & pipeline::kFaultBusOff, 0u);
-  EXPECT_FALSE(js.spindle_on);
+  // Nothing is sent after a bus-off (no SYNC, so no new read-back sample):
+  // the output as sent is off and the drive drops it on the heartbeat loss.
+  EXPECT_FALSE(stage_->spindle_output());
   bus_->InjectControllerRestart("master");
   std::this_thread::sleep_for(std::chrono::milliseconds(5));
   monitor_->Clear();
@@ -341,8 +365,125 @@ TEST_F(SupervisionTest, ErrorPassiveFlushesTheQueueAndLatchesTheSafeState) {
   EXPECT_STREQ(stage_->fault_reason(), "CAN error passive");
   EXPECT_EQ(stage_->error_passive_flushes(), 1u);
   EXPECT_GT(stage_->master().transport().stats().flushes, flushes);
-  EXPECT_FALSE(js.spindle_on);
+  EXPECT_FALSE(stage_->spindle_output());
+  EXPECT_TRUE(CycleUntilReadback(false, 20000.0));
+  Cycle(kStart, 20000.0, &js);
   EXPECT_FALSE(js.enabled);
+}
+
+// Spindle read-back. The latency printed is from the first cycle with the
+// mismatch to the Read that latched; it cannot be shorter than the timeout
+// (the stage measures the mismatch on the clock), which is asserted.
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+TEST_F(SupervisionTest, StuckSpindleOutputLatchesASpindleFaultAndDisablesTheDrives) {
+  TechnosoftStageOptions o = Options();
+  // Late TPDOs on a loaded machine would latch a communication fault, which
+  // the acknowledge below cannot reset; it is not what this test is about.
+  o.max_missed_feedback = 100000;
+  Build(o);
+  ConfigureAndActivate();
+  SpindleOn();
+  nodes_[0]->StickOutputs(true);  // A welded relay: the output stays on.
+  JointState js;
+  HwStatus r = HwStatus::kOk;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < 3000 && r != HwStatus::kError; ++i) r = Cycle(kStart, 0.0, &js);
+  const double ms = MsSince(t0);
+  ASSERT_EQ(r, HwStatus::kError);
+  std::printf("stuck-on spindle output: latched %.1f ms after the command went off\n", ms);
+  EXPECT_GE(ms, 1e3 * Options().spindle.mismatch_timeout_s);
+  EXPECT_NE(js.faults & pipeline::kFaultSpindle, 0u);
+  EXPECT_STREQ(stage_->fault_reason(), "the spindle output does not follow its command");
+  EXPECT_TRUE(js.spindle_on);  // The actual state, as telemetry records it.
+  EXPECT_FALSE(js.enabled);
+  EXPECT_FALSE(stage_->spindle_output());
+  // The safe state: every drive quick-stops to Switch On Disabled.
+  auto all_disabled = [&] {
+    for (const auto& n : nodes_)
+      if (n->snapshot().state != S::kSwitchOnDisabled) return false;
+    return true;
+  };
+  for (int i = 0; i < 1000 && !all_disabled(); ++i) Cycle(kStart, 0.0, &js);
+  EXPECT_TRUE(all_disabled());
+  // An acknowledge while the output is still stuck latches the fault again.
+  stage_->ResetFaults();
+  ASSERT_EQ(stage_->latched_faults(), pipeline::kFaultNone) << stage_->fault_reason();
+  EXPECT_EQ(Cycle(kStart, 0.0, &js), HwStatus::kError);
+  EXPECT_NE(js.faults & pipeline::kFaultSpindle, 0u);
+  // Repaired: the refresh writes the off state, the read-back follows, the
+  // acknowledge brings the drives back.
+  nodes_[0]->StickOutputs(false);
+  bool cleared = false;
+  for (int i = 0; i < 3000 && !cleared; ++i) {
+    Cycle(stage_->commanded_mm(), 0.0, &js);
+    cleared = stage_->ResetFaults();
+  }
+  EXPECT_TRUE(cleared) << stage_->fault_reason();
+  EXPECT_FALSE(js.spindle_on);
+}
+
+TEST_F(SupervisionTest, SpindleOutputThatDoesNotSwitchOnLatchesASpindleFault) {
+  ConfigureAndActivate();
+  nodes_[0]->StickOutputs(true);  // Stuck off: a drive that does not act on RPDO2.
+  JointState js;
+  HwStatus r = HwStatus::kOk;
+  for (int i = 0; i < 50 && !stage_->spindle_output(); ++i) r = Cycle(kStart, 20000.0, &js);
+  ASSERT_TRUE(stage_->spindle_output());
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < 3000 && r != HwStatus::kError; ++i) r = Cycle(kStart, 20000.0, &js);
+  const double ms = MsSince(t0);
+  ASSERT_EQ(r, HwStatus::kError);
+  std::printf("spindle output not switching on: latched %.1f ms after it was sent\n", ms);
+  EXPECT_GE(ms, 1e3 * Options().spindle.mismatch_timeout_s);
+  EXPECT_NE(js.faults & pipeline::kFaultSpindle, 0u);
+  EXPECT_FALSE(js.spindle_on);
+  EXPECT_FALSE(stage_->spindle_output());
+  EXPECT_FALSE(js.enabled);
+}
+
+TEST_F(SupervisionTest, SpindleReadBackFromAWiredInputAnswersEveryRefreshWindow) {
+  TechnosoftStageOptions o = Options();
+  o.spindle.readback = SpindleOutputOptions::Readback::kDigitalInput;
+  o.spindle.readback_bit = 20;
+  Build(o, 0, 20);  // Output 16 of node 1 wired to its input 20.
+  ConfigureAndActivate();
+  EXPECT_EQ(stage_->master().ReadPdo(1, false, 2).mapping,
+            (std::vector<PdoMapping>{{0x60FD, 0, 32}}));
+  EXPECT_EQ(stage_->master().ReadPdo(1, false, 2).transmission_type, 10);
+  SpindleOn();
+  EXPECT_EQ(nodes_[0]->snapshot().digital_inputs, 1u << 20);
+  // One read-back per refresh_cycles SYNCs, whatever the cycle's duration.
+  const std::uint64_t readbacks = stage_->spindle_readbacks();
+  const std::uint64_t syncs = stage_->sync_count();
+  for (int i = 0; i < 100; ++i) Cycle(kStart, 20000.0);
+  const double per_sync = static_cast<double>(stage_->spindle_readbacks() - readbacks) /
+                          static_cast<double>(stage_->sync_count() - syncs);
+  EXPECT_NEAR(per_sync, 0.1, 0.021);
+  EXPECT_TRUE(CycleUntilReadback(false, 0.0));
+  // An output that does not switch on is seen at the wired input too.
+  nodes_[0]->StickOutputs(true);
+  JointState js;
+  HwStatus r = HwStatus::kOk;
+  for (int i = 0; i < 3000 && r != HwStatus::kError; ++i) r = Cycle(kStart, 20000.0, &js);
+  ASSERT_EQ(r, HwStatus::kError);
+  EXPECT_NE(js.faults & pipeline::kFaultSpindle, 0u);
+}
+
+TEST_F(SupervisionTest, MissingSpindleReadBackLatchesASpindleFault) {
+  ConfigureAndActivate();
+  SpindleOn();
+  bus_->DropNext(1 << 30, CanFilter{0x281, 0x7FF});  // TPDO2 of node 1 never arrives.
+  JointState js;
+  HwStatus r = HwStatus::kOk;
+  for (int i = 0; i < 3000 && r != HwStatus::kError; ++i) r = Cycle(kStart, 20000.0, &js);
+  ASSERT_EQ(r, HwStatus::kError);
+  EXPECT_NE(js.faults & pipeline::kFaultSpindle, 0u);
+  EXPECT_STREQ(stage_->fault_reason(), "no read-back of the spindle output");
+  EXPECT_FALSE(stage_->spindle_output());
+  bus_->DropNext(0);
 }
 
 TEST(SupervisionOptions, Validate) {
@@ -366,6 +507,17 @@ TEST(SupervisionOptions, Validate) {
   o.spindle.node = 3;
   EXPECT_NO_THROW(o.Validate());
   o.spindle.bit = 32;
+  EXPECT_THROW(o.Validate(), atc::Error);
+  o.spindle.bit = 16;
+  o.spindle.readback_bit = 17;  // The output object reports the output's own bit.
+  EXPECT_THROW(o.Validate(), atc::Error);
+  o.spindle.readback = SpindleOutputOptions::Readback::kDigitalInput;
+  EXPECT_NO_THROW(o.Validate());
+  o.spindle.mismatch_timeout_s = 0.021;  // Below 2 x (10 + 1) SYNC periods.
+  EXPECT_THROW(o.Validate(), atc::Error);
+  o.spindle.mismatch_timeout_s = 0.022;
+  EXPECT_NO_THROW(o.Validate());
+  o.spindle.refresh_cycles = 241;  // Beyond a SYNC-cyclic transmission type.
   EXPECT_THROW(o.Validate(), atc::Error);
 }
 

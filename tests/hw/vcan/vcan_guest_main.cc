@@ -429,6 +429,9 @@ int RunMasterProcess(int fd) {
   o.spindle.enabled = true;
   o.spindle.node = o.node_ids[0];
   o.spindle.bit = 16;
+  // TCG stalls the loop now and then: a generous read-back timeout, so that only
+  // the kill (not a late read-back sample) ends the master's cycle.
+  o.spindle.mismatch_timeout_s = 0.5;
   Rig rig;
   rig.stage = std::make_unique<TechnosoftStage>(Open(), o);
   rig.stage->Configure();

@@ -38,6 +38,7 @@ enum MotorFault : std::uint32_t {
   kFaultBusOff = 1u << 8,
   kFaultDriveState = 1u << 9,  ///< Drive left Operation Enabled unexpectedly.
   kFaultSoftwareLimit = 1u << 10,
+  kFaultSpindle = 1u << 11,  ///< The spindle output's read-back does not follow its command.
   kFaultOther = 1u << 31,
 };
 
@@ -49,7 +50,8 @@ struct JointState {
   double stamp_s{0.0};                                ///< Loop-clock time of the measurement.
   std::uint32_t faults{kFaultNone};                   ///< MotorFault bits.
   bool enabled{false};                                ///< All drives in Operation Enabled.
-  bool spindle_on{false};  ///< Spindle enable as the backend last set it (false: power off).
+  /// Spindle enable as the backend reads it back (the actual state; false: off).
+  bool spindle_on{false};
 };
 
 /// The motor controller (MC) seam: three joint drives plus the spindle power.

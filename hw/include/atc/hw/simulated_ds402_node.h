@@ -29,7 +29,10 @@
 ///    stop objects 0x605B, 0x605C, 0x605E and the quick-stop deceleration 0x6085
 ///    (a quick stop brakes on the node's own clock when no SYNC comes);
 ///  - digital outputs 0x60FE (sub 1 outputs, sub 2 enable mask, mappable in an
-///    RPDO); they drop to 0 on heartbeat loss, on a fault and on a quick stop.
+///    RPDO or a TPDO); they drop to 0 on heartbeat loss, on a fault and on a
+///    quick stop; digital inputs 0x60FD (mappable in a TPDO), with an optional
+///    wire from one output pin back to one input (the spindle read-back), and
+///    stuck outputs as an injected fault.
 /// Optionally it plays a drive with TMLCAN firmware instead: it ignores every
 /// CANopen frame and sends 29-bit frames now and then (synthetic payload).
 
@@ -73,6 +76,10 @@ struct SimulatedDs402NodeOptions {
   /// An object the node acknowledges on download but does not store (0: none),
   /// playing a firmware that ignores it: a master must read back what it wrote.
   std::uint16_t ack_without_storing{0};
+  /// A wire from output pin `loopback_output_bit` (0x60FE) to input
+  /// `loopback_input_bit` (0x60FD); -1 for both: no wire.
+  int loopback_output_bit{-1};
+  int loopback_input_bit{-1};
   /// The node's clock in seconds; empty: the steady clock. Tests pass a manual
   /// clock to assert on simulated time (the thread still polls every 2 ms).
   std::function<double()> clock{};
@@ -116,6 +123,7 @@ struct SimulatedNodeSnapshot {
   double clock_s{0.0};               ///< Node clock at its last timer run (after it).
   double state_entered_s{0.0};       ///< Node clock when `state` was entered.
   std::uint32_t digital_outputs{0};  ///< 0x60FE:01 AND 0x60FE:02: the output pins.
+  std::uint32_t digital_inputs{0};   ///< 0x60FD as last sampled.
   std::uint32_t consumer_entry{0};   ///< 0x1016:01.
   bool master_supervised{false};     ///< The consumer heartbeat runs (a heartbeat came).
   double master_heartbeat_s{0.0};    ///< Node clock of the master's last heartbeat.
@@ -144,6 +152,10 @@ class SimulatedDs402Node {
   void ClearFaultCondition();
   /// Muted: sends nothing and ignores everything (a pulled cable, lost power).
   void SetMuted(bool muted);
+  /// Stuck outputs: the digital outputs keep their present level whatever is
+  /// written or dropped (a welded relay, a shorted output stage, a firmware
+  /// that does not act on 0x60FE:01); false repairs them.
+  void StickOutputs(bool stuck);
   /// Power cycle: object dictionary back to defaults (the axis keeps its
   /// mechanical position), boot-up message after boot_time_s.
   void PowerCycle();

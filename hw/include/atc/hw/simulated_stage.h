@@ -29,6 +29,9 @@ struct SimulatedStageOptions {
   Eigen::Vector3d joint_max_mm{12.5, 12.5, 12.5};
   double max_speed_mm_per_s{kStageMaxSpeedMmPerS};  ///< Setpoint step limit per cycle.
   double cycle_period_s{0.001};                     ///< Setpoint cycle and integration step.
+  /// The modelled read-back of the spindle enable: differing from the output
+  /// for longer than this latches kFaultSpindle (as TechnosoftStage).
+  double spindle_mismatch_timeout_s{0.05};
   /// @throws atc::Error naming the field, value and rule.
   void Validate() const;
 };
@@ -55,26 +58,38 @@ class SimulatedStage final : public pipeline::MotorBus {
   /// until ClearFaultCondition().
   void InjectFault(std::uint32_t faults, bool persistent = false) noexcept;
   void ClearFaultCondition() noexcept { persistent_ = false; }
+  /// Stuck spindle enable (a welded relay): the actual state keeps its level
+  /// whatever the output does; false repairs it.
+  void StickSpindleOutput(bool stuck) noexcept { spindle_stuck_ = stuck; }
 
   double spindle_rpm() const noexcept { return spindle_rpm_; }
   /// What the last Write asked for (rpm > 0), accepted or not.
   bool spindle_commanded() const noexcept { return spindle_commanded_; }
   /// The modelled enable output: on only while commanded, accepted, active and
-  /// fault-free; a fault or Deactivate() drops it at once (JointState::spindle_on).
+  /// fault-free; a fault or Deactivate() drops it at once.
   bool spindle_on() const noexcept {
     return spindle_rpm_ > 0.0 && active_ && faults_ == pipeline::kFaultNone;
   }
+  /// The actual state as read back at the last Read (JointState::spindle_on):
+  /// the output, unless it is stuck.
+  bool spindle_actual() const noexcept { return spindle_actual_; }
   Eigen::Vector3d commanded_mm() const noexcept { return commanded_mm_; }
   bool active() const noexcept { return active_; }
 
  private:
   void Advance(double t_s) noexcept;
+  /// Samples the actual spindle state and latches kFaultSpindle on a mismatch
+  /// older than spindle_mismatch_timeout_s.
+  void CheckSpindle() noexcept;
 
   SimulatedStageOptions options_;
   std::array<MotorDynamics, 3> motors_;
   Eigen::Vector3d commanded_mm_{Eigen::Vector3d::Zero()};
   double spindle_rpm_{0.0};
   bool spindle_commanded_{false};
+  bool spindle_stuck_{false};
+  bool spindle_actual_{false};
+  double mismatch_since_s_{-1.0};
   std::uint32_t faults_{pipeline::kFaultNone};
   bool persistent_{false};
   bool configured_{false};

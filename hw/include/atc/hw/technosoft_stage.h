@@ -55,6 +55,11 @@
 /// fault, Deactivate() or a refused setpoint clears it in the same cycle, and
 /// the drive clears it by itself on heartbeat loss, fault and quick stop.
 /// spindle_rpm() keeps the commanded speed; spindle_output() what was sent.
+/// The actual state is read back cyclically (TPDO2 of that drive, every
+/// refresh_cycles-th SYNC: 0x60FE:01 or a digital input 0x60FD wired to the
+/// enable line); a read-back that does not follow the output as sent, or
+/// none, for longer than spindle.mismatch_timeout_s latches kFaultSpindle.
+/// JointState::spindle_on is the read-back.
 
 #include <array>
 #include <cstdint>
@@ -75,10 +80,22 @@ namespace atc::hw {
 
 /// The spindle enable: one bit of a drive's digital outputs (0x60FE).
 struct SpindleOutputOptions {
+  /// Where the actual state of the output is read back from (TPDO2 of the
+  /// spindle node, answering every refresh_cycles-th SYNC).
+  enum class Readback : std::uint8_t {
+    kOutputObject,  ///< 0x60FE:01 as the drive reports it (drive not acting, dropped output).
+    kDigitalInput,  ///< 0x60FD, an input wired to the enable line (also relay and wire faults).
+  };
   bool enabled{false};     ///< false: no output (the command is only kept as a value).
   std::uint8_t node{0};    ///< Node id of the drive whose output is wired; one of node_ids.
   int bit{16};             ///< Bit of 0x60FE:01 (16..31 are the manufacturer's outputs).
-  int refresh_cycles{10};  ///< Re-sent every this many cycles when unchanged (bus load).
+  int refresh_cycles{10};  ///< Re-sent (and read back) every this many cycles (bus load).
+  Readback readback{Readback::kOutputObject};
+  int readback_bit{16};  ///< Bit of the read-back object; equals `bit` for kOutputObject.
+  /// A read-back that differs from the output as sent for longer than this, or
+  /// none for this long, is a latched kFaultSpindle. At least twice the
+  /// read-back period (refresh_cycles + 1 SYNC periods).
+  double mismatch_timeout_s{0.05};
 };
 
 /// Options of TechnosoftStage.
@@ -151,6 +168,10 @@ class TechnosoftStage final : public pipeline::MotorBus {
   /// The spindle enable as last sent to the output (false without `spindle`,
   /// while sending is closed, and from the cycle of any fault).
   bool spindle_output() const noexcept { return spindle_out_; }
+  /// The output as last read back from the drive (JointState::spindle_on).
+  bool spindle_readback() const noexcept { return spindle_actual_; }
+  /// Read-back frames received since Configure().
+  std::uint64_t spindle_readbacks() const noexcept { return readbacks_; }
   const BusLoadReport& bus_load() const noexcept { return bus_load_; }
   const std::array<NodeIdentity, 3>& identities() const noexcept { return identities_; }
   Ds402State axis_state(int axis) const noexcept;
@@ -211,6 +232,9 @@ class TechnosoftStage final : public pipeline::MotorBus {
   /// Writes and reads back the supervision and stop objects of one axis.
   void ConfigureSupervision(int axis);
   void ConfigureSpindleOutput(std::uint8_t node);
+  /// Takes the read-back TPDO2 and latches kFaultSpindle when it does not
+  /// follow the output as sent for longer than mismatch_timeout_s.
+  void CheckSpindleReadback(double now) noexcept;
   /// Restarts the transport after a bus-off and sends the stop commands first
   /// (spindle off, quick stop or disable voltage, SYNC). False: no restart.
   bool RecoverBus() noexcept;
@@ -228,7 +252,12 @@ class TechnosoftStage final : public pipeline::MotorBus {
   double max_step_mm_{0.0};
   double spindle_rpm_{0.0};
   bool spindle_out_{false};
-  int spindle_age_{0};  ///< Cycles since the spindle output was last sent.
+  int spindle_age_{0};              ///< Cycles since the spindle output was last sent.
+  bool spindle_actual_{false};      ///< The read-back state.
+  std::uint64_t readbacks_{0};      ///< Read-back TPDOs taken.
+  std::uint64_t readback_seen_{0};  ///< Count of the TPDO2 last taken.
+  double readback_at_s_{0.0};       ///< Master clock of the last read-back (or of Activate).
+  double mismatch_since_s_{-1.0};   ///< Start of the current mismatch; < 0: none.
   std::uint32_t faults_{pipeline::kFaultNone};
   const char* fault_reason_{""};
   bool configured_{false};
