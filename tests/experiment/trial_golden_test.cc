@@ -54,19 +54,20 @@ TEST_F(TrialGoldenTest, HalfSphereEmTrialOne) {
 #endif
   const TrialResult r = RunTrial(ShortConfig(), "half_sphere", control::Mode::kEm, 1, dir_);
   EXPECT_TRUE(r.fit.converged) << r.fit.message;
-  // Values of the controller's exact projection (docs/controller.md); a
+  // Values of the controller's exact projection (docs/controller.md) and of
+  // the hand model's own sine (multisine_sin.h, last bits against libm's); a
   // change of the controller, the sampler or the fit moves them on purpose.
-  EXPECT_EQ(r.fit.iterations, 13);
+  EXPECT_EQ(r.fit.iterations, 15);
   EXPECT_EQ(r.seed, 1000003ull + 101ull + 7ull);
   EXPECT_EQ(r.digitizer.requested, 321);
   EXPECT_EQ(r.digitizer.attempts, 321);
   EXPECT_EQ(r.n, 321u);
   EXPECT_EQ(r.ticks, 83939);
   EXPECT_EQ(r.powered_ticks, 83889);
-  EXPECT_EQ(Hex(r.rms_mm), "0x1.82532d6103db3p-2");
-  EXPECT_EQ(Hex(r.min_mm), "-0x1.15d49579d0bdp+0");
-  EXPECT_EQ(Hex(r.max_mm), "0x1.28879f792105p+0");
-  EXPECT_EQ(Hex(r.mean_mm), "-0x1.a0dc0fd7d03dp-5");
+  EXPECT_EQ(Hex(r.rms_mm), "0x1.82532d6103d6fp-2");
+  EXPECT_EQ(Hex(r.min_mm), "-0x1.15d49579d0bbp+0");
+  EXPECT_EQ(Hex(r.max_mm), "0x1.28879f7921078p+0");
+  EXPECT_EQ(Hex(r.mean_mm), "-0x1.a0dc0fd7d0294p-5");
 }
 
 // results.json records how the run was made, and a trial written before the

@@ -201,6 +201,7 @@ DexelBlock::DexelBlock(const DexelBlockOptions& options) : options_(options) {
     ncz_ = std::max(1, static_cast<int>(std::ceil(options_.size.z() / cell_)));
     bins_.resize(static_cast<std::size_t>(ncx_) * ncy_ * ncz_);
     capsules_.reserve(static_cast<std::size_t>(options_.reserve_capsules));
+    bounds_.reserve(static_cast<std::size_t>(options_.reserve_capsules));
   }
 }
 
@@ -225,12 +226,12 @@ double DexelBlock::RemovedVolume() const {
 }
 
 std::size_t DexelBlock::MemoryBytes() const {
-  std::size_t bytes = counts_.capacity() * sizeof(std::uint8_t) +
-                      (top_lo_.capacity() + top_hi_.capacity() + rest_.capacity()) * sizeof(float) +
-                      (row_lo_.capacity() + row_hi_.capacity()) * sizeof(float) +
-                      row_general_.capacity() * sizeof(std::int32_t) +
-                      capsules_.capacity() * sizeof(Capsule) +
-                      bins_.capacity() * sizeof(std::vector<Run>);
+  std::size_t bytes =
+      counts_.capacity() * sizeof(std::uint8_t) +
+      (top_lo_.capacity() + top_hi_.capacity() + rest_.capacity()) * sizeof(float) +
+      (row_lo_.capacity() + row_hi_.capacity()) * sizeof(float) +
+      row_general_.capacity() * sizeof(std::int32_t) + capsules_.capacity() * sizeof(Capsule) +
+      bounds_.capacity() * sizeof(BoundSphere) + bins_.capacity() * sizeof(std::vector<Run>);
   for (const auto& bin : bins_) bytes += bin.capacity() * sizeof(Run);
   return bytes;
 }
@@ -374,6 +375,11 @@ CutStatus DexelBlock::Cut(const Eigen::Vector3d& p_from_K, const Eigen::Vector3d
   if (options_.keep_capsules) {
     const auto index = static_cast<std::uint32_t>(capsules_.size());
     capsules_.push_back({a, b, radius});
+    const Eigen::Vector3d mid = 0.5 * (a + b);
+    // A margin of 1e-6 mm plus 1e-9 relative: far above the rounding of the
+    // exact test at block coordinates (about 1e-14 mm).
+    const double bound = (radius + 0.5 * (b - a).norm()) * (1.0 + 1e-9) + 1e-6;
+    bounds_.push_back({mid.x(), mid.y(), mid.z(), bound * bound});
     IndexCapsule(index, lo, hi);
   }
 
@@ -497,8 +503,18 @@ bool DexelBlock::InsideAnyCapsule(const Eigen::Vector3d& p_B) const {
   const int cx = std::clamp(FloorToInt(p_B.x() / cell_), 0, ncx_ - 1);
   const int cy = std::clamp(FloorToInt(p_B.y() / cell_), 0, ncy_ - 1);
   const int cz = std::clamp(FloorToInt(p_B.z() / cell_), 0, ncz_ - 1);
-  for (const Run& run : bins_[CellIndex(cx, cy, cz)]) {
-    for (std::uint32_t k = run.first; k <= run.last; ++k) {
+  // Newest capsules first: a point in air is most often inside the burr's
+  // latest steps, and the answer does not depend on the order. The bounding
+  // sphere (with a margin far above rounding) rejects a capsule without the
+  // exact test, so the answer is the exact test's.
+  const std::vector<Run>& runs = bins_[CellIndex(cx, cy, cz)];
+  for (auto run = runs.rbegin(); run != runs.rend(); ++run) {
+    for (std::uint32_t k = run->last + 1; k-- > run->first;) {
+      const BoundSphere& s = bounds_[k];
+      const double dx = p_B.x() - s.x;
+      const double dy = p_B.y() - s.y;
+      const double dz = p_B.z() - s.z;
+      if (dx * dx + dy * dy + dz * dz > s.r2) continue;
       if (CapsuleContains(capsules_[k], p_B)) return true;
     }
   }

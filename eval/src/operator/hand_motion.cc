@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "atc/common/error.h"
+#include "atc/eval/operator/multisine_sin.h"
 
 namespace atc::eval {
 namespace {
@@ -62,11 +63,52 @@ Multisine Multisine::LowPass2(double rms_mm, double cutoff_hz, int components,
   return m;
 }
 
-double Multisine::operator()(double t_s) const noexcept {
+namespace {
+
+// The components' sines into a block of the stack, then their sum in index
+// order: the sines vectorise (SinFdlibm has no branches), the sum keeps the
+// order of a plain loop. The AVX2 clone runs the same IEEE operations four
+// lanes wide (no FMA), so both give the same bits.
+constexpr std::size_t kSinBlock = 64;
+
+template <typename Sines>
+double SumOfSines(const double* omega, const double* phase, std::size_t n, double t_s,
+                  Sines sines) noexcept {
   double sum = 0.0;
+  double block[kSinBlock];
+  for (std::size_t i0 = 0; i0 < n; i0 += kSinBlock) {
+    const std::size_t m = std::min(kSinBlock, n - i0);
+    sines(omega + i0, phase + i0, m, t_s, block);
+    for (std::size_t i = 0; i < m; ++i) sum += block[i];
+  }
+  return sum;
+}
+
+void SinesDefault(const double* omega, const double* phase, std::size_t m, double t_s,
+                  double* out) noexcept {
+  for (std::size_t i = 0; i < m; ++i) out[i] = SinFdlibm(omega[i] * t_s + phase[i]);
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target("avx2"))) void SinesAvx2(const double* omega, const double* phase,
+                                               std::size_t m, double t_s, double* out) noexcept {
+  for (std::size_t i = 0; i < m; ++i) out[i] = SinFdlibm(omega[i] * t_s + phase[i]);
+}
+
+bool HasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
+#endif
+
+}  // namespace
+
+double Multisine::operator()(double t_s) const noexcept {
   const std::size_t n = omega_.size();
-  for (std::size_t i = 0; i < n; ++i) sum += std::sin(omega_[i] * t_s + phase_[i]);
-  return amplitude_ * sum;
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (HasAvx2()) return amplitude_ * SumOfSines(omega_.data(), phase_.data(), n, t_s, SinesAvx2);
+#endif
+  return amplitude_ * SumOfSines(omega_.data(), phase_.data(), n, t_s, SinesDefault);
 }
 
 HandMotion::HandMotion(const OperatorProfile& profile, std::mt19937_64& rng) {

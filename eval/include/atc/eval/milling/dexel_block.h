@@ -94,7 +94,7 @@ struct DexelBlockOptions {
   /// and K = 4 overflows ~6e4 times (~80 mm^3); the half sphere needs <= 5.
   /// 12 leaves headroom for noisier or deeper-layered trajectories.
   int max_intervals{12};
-  /// Keep the cutting capsules for exact probe queries (costs 56 bytes per
+  /// Keep the cutting capsules for exact probe queries (costs 88 bytes per
   /// capsule plus the bins). Without them probes answer from the dexels only.
   bool keep_capsules{true};
   /// Edge of the cubic bins of the capsule index, mm.
@@ -250,6 +250,12 @@ class DexelBlock {
   double last_cut_radius_{0.0};
 
   std::vector<Capsule> capsules_;  // in B
+  // Per capsule: a sphere around it (centre, squared radius with a margin),
+  // the cheap rejection of the point queries.
+  struct BoundSphere {
+    double x, y, z, r2;
+  };
+  std::vector<BoundSphere> bounds_;
   double cell_{1.0};
   int ncx_{0};
   int ncy_{0};

@@ -53,7 +53,7 @@ class Multisine {
   /// at 5 cutoff_hz, ensemble rms `rms_mm`.
   static Multisine LowPass2(double rms_mm, double cutoff_hz, int components, std::mt19937_64& rng);
 
-  /// x(t) in mm. noexcept, no allocation.
+  /// x(t) in mm, with the sine of multisine_sin.h. noexcept, no allocation.
   double operator()(double t_s) const noexcept;
   /// The ensemble rms (the time rms over a long window tends to it).
   double rms_mm() const { return rms_; }
