@@ -69,10 +69,14 @@ inline double SinFdlibm(double x) noexcept {
   const double hz = 0.5 * z;
   const double one_hz = 1.0 - hz;
   const double c = one_hz + (((1.0 - one_hz) - hz) + (z * rc - y0 * y1));
-  // Quadrant n: sin, cos, -sin, -cos.
-  const double value = (quadrant & 1u) != 0 ? c : s;
+  // Quadrant n: sin, cos, -sin, -cos. Selected by bit masks: a conditional
+  // here becomes a branch (mispredicted half the time) and stops the
+  // vectorisation.
+  const std::uint64_t pick_cos = 0 - (quadrant & 1u);
   const std::uint64_t sign = (quadrant & 2u) << 62;
-  return std::bit_cast<double>(std::bit_cast<std::uint64_t>(value) ^ sign);
+  const std::uint64_t bits =
+      (std::bit_cast<std::uint64_t>(c) & pick_cos) | (std::bit_cast<std::uint64_t>(s) & ~pick_cos);
+  return std::bit_cast<double>(bits ^ sign);
 }
 
 }  // namespace atc::eval
