@@ -12,6 +12,7 @@
 #include <random>
 #include <thread>
 #include <type_traits>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -292,6 +293,9 @@ bool ReadFitAndDigitizer(const json& t, const std::string& src, TrialResult* r) 
   return true;
 }
 
+// A value that may be absent (a trial resumed from an older results.json): null.
+json OptionalJson(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+
 json TrialJson(const TrialResult& t) {
   return {{"geometry", t.geometry == "cuboid" ? "cuboid" : "half_sphere"},
           {"trial", t.trial},
@@ -313,6 +317,8 @@ json TrialJson(const TrialResult& t) {
           {"powered_ticks", t.powered_ticks},
           {"safe_ticks", t.safe_ticks},
           {"interval_overflows", t.overflows},
+          {"overcut_volume_mm3", OptionalJson(t.overcut_volume_mm3)},
+          {"undercut_volume_mm3", OptionalJson(t.undercut_volume_mm3)},
           {"files",
            {{"deviations_csv", t.dir + "/deviations.csv"},
             {"cloud_pcd", t.dir + "/cloud.pcd"},
@@ -397,6 +403,12 @@ std::vector<TrialResult> ReadFinishedTrials(const ExperimentConfig& config,
         GetInteger(t, "powered_ticks", &r.powered_ticks, src);
         GetInteger(t, "safe_ticks", &r.safe_ticks, src);
         GetInteger(t, "interval_overflows", &r.overflows, src);
+        for (const auto& [key, field] :
+             {std::pair{"overcut_volume_mm3", &r.overcut_volume_mm3},
+              std::pair{"undercut_volume_mm3", &r.undercut_volume_mm3}}) {
+          if (const auto it = t.find(key); it != t.end() && it->is_number())
+            *field = it->get<double>();
+        }
         // A trial without a fit record predates the half-sphere sign of the
         // contract: it is run again rather than mixed into this run.
         if (!ReadFitAndDigitizer(t, src, &r)) continue;

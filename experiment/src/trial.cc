@@ -309,6 +309,9 @@ TrialResult RunTrial(const ExperimentConfig& config, const std::string& geometry
   Eigen::Matrix3Xd pts;
   const CloudEvaluation evaluation = DigitizeAndFit(block, *nominal, setup, rng, &pts, &res);
   WriteTrialFiles(block, *nominal, pts, evaluation.d_mm, out_dir, res);
+  const eval::PlanVolumes volumes = TrialPlanVolumes(block, *nominal);
+  res.overcut_volume_mm3 = volumes.overcut_volume_mm3;
+  res.undercut_volume_mm3 = volumes.undercut_volume_mm3;
   res.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   return res;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include <nlohmann/json.hpp>
 
@@ -107,6 +108,26 @@ std::string DeviationMapCsv(const eval::DexelBlock& block, const eval::NominalSu
     }
   }
   return map;
+}
+
+eval::PlanVolumes TrialPlanVolumes(const eval::DexelBlock& block,
+                                   const eval::NominalSurface& nominal) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  if (const auto* floor = dynamic_cast<const eval::PocketFloor*>(&nominal)) {
+    const eval::PocketFloorOptions& o = floor->options();
+    const Vector3d half(o.length_x / 2, o.length_y / 2, 0.0);
+    // Everything above the floor inside the pocket's footprint is planned
+    // removal; the block's top face bounds it.
+    const eval::BoxCavity cavity(
+        o.centre_K - half, Vector3d(o.centre_K.x() + half.x(), o.centre_K.y() + half.y(), kInf));
+    return eval::ComputePlanVolumes(block, cavity);
+  }
+  if (const auto* bowl = dynamic_cast<const eval::Hemisphere*>(&nominal)) {
+    const eval::HemisphereOptions& o = bowl->options();
+    return eval::ComputePlanVolumes(block,
+                                    eval::SphereCapCavity(o.centre_K, o.radius, o.centre_K.z()));
+  }
+  ATC_THROW_UNLESS(false, "TrialPlanVolumes: no planned cavity for this nominal surface");
 }
 
 }  // namespace atc::experiment

@@ -127,6 +127,42 @@ TEST(TrialEvaluation, CuboidOvercutIsNegativeAndMaterialLeftPositive) {
   EXPECT_GT(patch_cells, 4);
 }
 
+// The trial's volumes against the plan: an unmilled block leaves the whole
+// pocket (30 x 30 x 15 mm, whose walls fall on column boundaries) as
+// undercut; the groove milled 0.5 mm below the floor is the only overcut,
+// the capsule's part below z = -15: a circular segment (r 2.5, height 0.5)
+// along 6 mm plus a spherical cap (the two half caps at the ends).
+TEST(TrialEvaluation, PlanVolumesOfThePocket) {
+  const eval::PocketFloor floor{eval::PocketFloorOptions{}};
+  const eval::DexelBlock fresh = MakeBlock();
+  const eval::PlanVolumes none = TrialPlanVolumes(fresh, floor);
+  EXPECT_DOUBLE_EQ(none.undercut_volume_mm3, 30.0 * 30.0 * 15.0);
+  EXPECT_EQ(none.overcut_volume_mm3, 0.0);
+  eval::DexelBlock plain = MakeBlock(), grooved = MakeBlock();
+  MillPocket(&plain, /*overcut=*/false, /*left=*/false);
+  MillPocket(&grooved, /*overcut=*/true, /*left=*/false);
+  const eval::PlanVolumes p = TrialPlanVolumes(plain, floor);
+  const eval::PlanVolumes g = TrialPlanVolumes(grooved, floor);
+  const double r = kBurr, h = 0.5;
+  const double segment = r * r * std::acos((r - h) / r) - (r - h) * std::sqrt(2 * r * h - h * h);
+  const double groove = 6.0 * segment + M_PI * h * h * (3 * r - h) / 3.0;
+  // The raster's balls touch the floor and walls exactly: no overcut of their own.
+  EXPECT_LT(p.overcut_volume_mm3, 1e-3);
+  // Column sampling at 0.2 mm across the groove's 21 mm outline: 2 %.
+  EXPECT_NEAR(g.overcut_volume_mm3 - p.overcut_volume_mm3, groove, 0.02 * groove);
+  EXPECT_GT(p.undercut_volume_mm3, 0.0);  // The scallops and the corners the ball cannot reach.
+  EXPECT_LT(p.undercut_volume_mm3, 0.05 * none.undercut_volume_mm3);
+}
+
+TEST(TrialEvaluation, PlanVolumesOfTheHalfSphere) {
+  const eval::Hemisphere bowl{eval::HemisphereOptions{}};
+  const eval::PlanVolumes v = TrialPlanVolumes(MakeBlock(), bowl);
+  const double half_ball = 2.0 / 3.0 * M_PI * 15.0 * 15.0 * 15.0;
+  EXPECT_NEAR(v.planned_volume_mm3, half_ball, 0.005 * half_ball);
+  EXPECT_EQ(v.undercut_volume_mm3, v.planned_volume_mm3);
+  EXPECT_EQ(v.overcut_volume_mm3, 0.0);
+}
+
 TEST(TrialEvaluation, CuboidMapSeesTheFloorUnderAnOverhang) {
   eval::DexelBlock block = MakeBlock();
   MillPocket(&block, /*overcut=*/false, /*left=*/false, /*overhang=*/true);

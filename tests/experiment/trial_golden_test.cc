@@ -5,6 +5,7 @@
 // (atc/common/random.h), so a standard library cannot change them, but a libm
 // with other sin/cos/log roundings can: elsewhere the test is skipped.
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -94,6 +95,12 @@ TEST_F(TrialGoldenTest, ResultsRecordProvenanceAndResumeRerunsOldTrials) {
   EXPECT_EQ(t.at("fit").at("converged"), true);
   EXPECT_EQ(t.at("fit").at("termination"), "converged");
   EXPECT_EQ(t.at("digitizer").at("points"), t.at("n"));
+  // The volumes against the plan (new fields; the six means above are not
+  // affected): the bowl is milled, so most of the planned cavity is gone.
+  ASSERT_TRUE(t.at("overcut_volume_mm3").is_number());
+  EXPECT_GE(t.at("overcut_volume_mm3").get<double>(), 0.0);
+  EXPECT_LT(t.at("undercut_volume_mm3").get<double>(), 0.05 * 2.0 / 3.0 * M_PI * 15 * 15 * 15);
+  const nlohmann::json volumes = {t.at("overcut_volume_mm3"), t.at("undercut_volume_mm3")};
   const double min_mm = t.at("min_mm");
 
   // As an older runner wrote it: no fit record, the opposite half-sphere sign.
@@ -106,6 +113,8 @@ TEST_F(TrialGoldenTest, ResultsRecordProvenanceAndResumeRerunsOldTrials) {
   EXPECT_EQ(again.at("trials").size(), 1u);
   EXPECT_TRUE(again.at("trials").at(0).contains("fit"));
   EXPECT_EQ(again.at("trials").at(0).at("min_mm"), min_mm);
+  EXPECT_EQ(again.at("trials").at(0).at("overcut_volume_mm3"), volumes[0]);
+  EXPECT_EQ(again.at("trials").at(0).at("undercut_volume_mm3"), volumes[1]);
 }
 
 }  // namespace

@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -102,6 +103,10 @@ struct TrialResult {
   std::int64_t ticks{0}, powered_ticks{0}, safe_ticks{0}, overflows{0};
   std::string dir;   ///< Relative to the run directory.
   FitQuality fit{};  ///< Whether the fit converged and its numbers may be used.
+  /// Material removed outside the planned cavity and planned cavity left
+  /// standing, mm^3, from the dexel block (eval/milling/plan_volume.h); empty
+  /// for a trial resumed from a results.json that predates them.
+  std::optional<double> overcut_volume_mm3{}, undercut_volume_mm3{};
   /// The digitizer's counters (eval::DigitizedCloud): points requested, probe
   /// rays cast, rays that found no material, rays that started inside it, and
   /// the points obtained (n).

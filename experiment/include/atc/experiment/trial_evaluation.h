@@ -20,6 +20,7 @@
 #include "atc/eval/fit/deviation_stats.h"
 #include "atc/eval/milling/dexel_block.h"
 #include "atc/eval/milling/nominal_surface.h"
+#include "atc/eval/milling/plan_volume.h"
 
 namespace atc::experiment {
 
@@ -67,5 +68,13 @@ CloudEvaluation EvaluateCloud(const std::string& geometry,
 /// material within 5 mm beyond the nominal, or starts inside material, are
 /// left out.
 std::string DeviationMapCsv(const eval::DexelBlock& block, const eval::NominalSurface& nominal);
+
+/// Overcut and undercut volume of the milled block against the trial's plan
+/// (eval::ComputePlanVolumes): the cavity is the pocket's box from its floor
+/// up (PocketFloor: centre, length_x, length_y) or the ball below the
+/// half sphere's centre plane (Hemisphere: centre, radius).
+/// @throws atc::Error for a nominal surface of another kind.
+eval::PlanVolumes TrialPlanVolumes(const eval::DexelBlock& block,
+                                   const eval::NominalSurface& nominal);
 
 }  // namespace atc::experiment
