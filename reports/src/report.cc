@@ -26,6 +26,7 @@
 #include "encoding.h"
 #include "figures.h"
 #include "surface_view.h"
+#include "volume_table.h"
 #include <stdlib.h>
 
 namespace atc::reports {
@@ -677,6 +678,7 @@ std::string ReportHtml(const LoadedRun& loaded, const std::vector<ComparisonTabl
        "are. &delta;<sub>var</sub> is the population variance (/n). Paper values have two "
        "decimals as printed. Also in tables.md, tables.csv and tables.tex.</p>\n";
   for (const auto& t : tables) h << ComparisonHtml(t) << ModeSummaryHtml(t);
+  h << internal::PlanVolumesHtml(tables);
   h << "<h2 id=\"boxplots\">Figs. 12 and 13: deviations per trial and mode</h2>\n";
   bool any_box = false;
   for (const auto& t : tables) {

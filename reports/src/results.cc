@@ -69,6 +69,8 @@ TrialResult ParseTrial(const JsonFields& t, std::size_t index) {
   }
   r.pv_minzone_mm = OptionalNumber(t, "pv_minzone_mm", FieldRange::AtLeast(0));
   r.milling_time_s = OptionalNumber(t, "milling_time_s", FieldRange::AtLeast(0));
+  r.overcut_volume_mm3 = OptionalNumber(t, "overcut_volume_mm3", FieldRange::AtLeast(0));
+  r.undercut_volume_mm3 = OptionalNumber(t, "undercut_volume_mm3", FieldRange::AtLeast(0));
   if (const auto model = OptionalObject(t, "model")) r.model_json = model->json().dump();
   if (const auto files = OptionalObject(t, "files")) {
     r.files.deviations_csv = OptionalPath(*files, "deviations_csv");

@@ -273,6 +273,34 @@ TEST_F(ReportTest, UnconvergedFitsAreListedAsInconsistentInputs) {
   EXPECT_THAT(html, HasSubstr("converged, 3 iterations"));  // Trials table.
 }
 
+// The volumes against the plan: a column per trial and the mean per mode;
+// a trial without them shows a dash, a run without any says so.
+TEST_F(ReportTest, VolumesAreTabulatedPerTrialAndMode) {
+  testing::WriteSyntheticRun(dir_, {.seed = 4, .geometries = {"cuboid"}, .trials = 2});
+  GenerateReport(dir_);
+  EXPECT_THAT(Read("report.html"), HasSubstr("Volumes against the plan</h2>\n<p class=\"note\">"));
+  EXPECT_THAT(Read("report.html"), HasSubstr("Not recorded in results.json"));
+  auto doc = nlohmann::json::parse(Read("results.json"));
+  // Two trials per mode: the first mode's trials get 12 and 13 mm^3 (mean
+  // 12.50), undercut 3.25 and null (mean 3.25 over the one that has it).
+  const std::string mode = doc["trials"][0]["mode"];
+  int k = 0;
+  for (auto& t : doc["trials"]) {
+    if (t["mode"] != mode) continue;
+    t["overcut_volume_mm3"] = k == 0 ? 12.0 : 13.0;
+    t["undercut_volume_mm3"] = k == 0 ? nlohmann::json(3.25) : nlohmann::json(nullptr);
+    ++k;
+  }
+  ASSERT_EQ(k, 2);
+  WriteFileAtomically(dir_ / "results.json", doc.dump());
+  GenerateReport(dir_);
+  const std::string html = Read("report.html");
+  EXPECT_THAT(html, Not(HasSubstr("Not recorded in results.json")));
+  EXPECT_THAT(html, HasSubstr("<td>12.00</td><td>3.25</td>"));
+  EXPECT_THAT(html, HasSubstr("<td>13.00</td><td>&ndash;</td>"));
+  EXPECT_THAT(html, HasSubstr(">" + mode + "</td><td>2</td><td>12.50</td><td>3.25</td>"));
+}
+
 TEST_F(ReportTest, AMapThatContradictsItsPointsIsListed) {
   testing::WriteSyntheticRun(dir_, {.seed = 4, .geometries = {"cuboid"}, .trials = 1});
   const auto doc = nlohmann::json::parse(Read("results.json"));

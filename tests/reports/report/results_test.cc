@@ -83,6 +83,22 @@ TEST(ResultsTest, ParsesTheFitRecordAndRevision) {
   EXPECT_EQ(run.trials[1].fit->iterations, 200);
 }
 
+// The volumes against the plan are optional: a results.json written before
+// they existed (ValidDoc has none) is read with them absent; null is absent.
+TEST(ResultsTest, VolumesAreOptional) {
+  json doc = ValidDoc();
+  doc["trials"][0]["overcut_volume_mm3"] = 12.25;
+  doc["trials"][0]["undercut_volume_mm3"] = 0.0;
+  doc["trials"][1]["overcut_volume_mm3"] = nullptr;
+  const RunResults run = ParseRunResults(doc.dump(), "results.json");
+  EXPECT_EQ(run.trials[0].overcut_volume_mm3.value_or(-1), 12.25);
+  EXPECT_EQ(run.trials[0].undercut_volume_mm3.value_or(-1), 0.0);
+  EXPECT_FALSE(run.trials[1].overcut_volume_mm3.has_value());
+  EXPECT_FALSE(run.trials[1].undercut_volume_mm3.has_value());
+  const RunResults old = ParseRunResults(ValidDoc().dump(), "results.json");
+  EXPECT_FALSE(old.trials[0].overcut_volume_mm3.has_value());
+}
+
 struct Mutation {
   const char* name;
   std::function<void(json&)> apply;
@@ -154,6 +170,10 @@ TEST(ResultsTest, ErrorsNameTheFileAndTheField) {
        "field 'trials[0].model': expected an object, got 1"},
       {"time negative", [](json& d) { d["trials"][0]["milling_time_s"] = -1; },
        "field 'trials[0].milling_time_s': expected a number >= 0, got -1"},
+      {"overcut negative", [](json& d) { d["trials"][0]["overcut_volume_mm3"] = -0.5; },
+       "field 'trials[0].overcut_volume_mm3': expected a number >= 0, got -0.5"},
+      {"undercut type", [](json& d) { d["trials"][0]["undercut_volume_mm3"] = "1"; },
+       "field 'trials[0].undercut_volume_mm3': expected a number >= 0, got '1'"},
       {"duplicate", [](json& d) { d["trials"][1]["geometry"] = "cuboid"; },
        "field 'trials[1]': duplicate entry for geometry cuboid, trial 1, mode EM"},
   };

@@ -45,7 +45,11 @@ struct TrialResult {
   double mean_mm{0.0};
   std::optional<double> pv_minzone_mm{};   ///< Minimum-zone peak-to-valley, if computed.
   std::optional<double> milling_time_s{};  ///< Simulated or measured milling time.
-  std::string model_json{};                ///< The fitted model as compact JSON ("" if absent).
+  /// Material removed inside the planned remaining material (overcut) and
+  /// planned removal left standing (undercut), mm^3; absent in older runs.
+  std::optional<double> overcut_volume_mm3{};
+  std::optional<double> undercut_volume_mm3{};
+  std::string model_json{};  ///< The fitted model as compact JSON ("" if absent).
   TrialFiles files{};
   std::optional<TrialFit> fit{};  ///< Absent in runs that do not record it.
 };
