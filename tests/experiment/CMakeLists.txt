@@ -1,1 +1,9 @@
 atc_add_tests_in_dir(DEPS atc::experiment)
+
+# scripts/ablation_table.py (standard-library Python) against hand-computed intervals.
+find_program(ATC_PYTHON3 python3)
+if(ATC_PYTHON3)
+  add_test(NAME experiment/ablation_table_test
+           COMMAND ${ATC_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/ablation_table_test.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+endif()
