@@ -88,16 +88,23 @@ struct NumberField {
   double ExperimentConfig::*member;
   FieldRange range;
 };
+// More passes over the final layer than any user would mill.
+constexpr int kMaxFinishingPasses = 10;
+
 const NumberField kNumberFields[] = {
     {"burr_radius_mm", &ExperimentConfig::burr_radius_mm, FieldRange::AboveUpTo(0, 10)},
     {"rate_hz", &ExperimentConfig::rate_hz, FieldRange::AboveUpTo(0, 1e5)},
     {"camera_rate_hz", &ExperimentConfig::camera_rate_hz, FieldRange::AboveUpTo(0, 1e4)},
     {"camera_latency_s", &ExperimentConfig::camera_latency_s, {0, 1, true, false}},
     {"camera_noise_mm", &ExperimentConfig::camera_noise_mm, FieldRange::Closed(0, 10)},
+    {"camera_rotation_noise_rad", &ExperimentConfig::camera_rotation_noise_rad,
+     FieldRange::Closed(0, 1)},
     {"pcm_release_band_mm", &ExperimentConfig::pcm_release_band_mm, FieldRange::Closed(0, 5)},
     {"spin_up_s", &ExperimentConfig::spin_up_s, FieldRange::Closed(0, 10)},
     {"spin_down_s", &ExperimentConfig::spin_down_s, FieldRange::Closed(0, 10)},
     {"dead_time_s", &ExperimentConfig::dead_time_s, FieldRange::Closed(0, 10)},
+    {"sm_amplitude_mm", &ExperimentConfig::sm_amplitude_mm, FieldRange::Closed(0, 10)},
+    {"sm_frequency_hz", &ExperimentConfig::sm_frequency_hz, FieldRange::AboveUpTo(0, 1000)},
     {"stage_time_constant_s", &ExperimentConfig::stage_time_constant_s,
      FieldRange::AboveUpTo(0, 10)},
     {"stage_max_accel_mm_per_s2", &ExperimentConfig::stage_max_accel_mm_per_s2,
@@ -162,6 +169,19 @@ void ExperimentConfig::Validate() const {
                                                                 << " out of "
                                                                 << f.range.Interval());
   }
+  ATC_THROW_UNLESS(finishing_passes >= 1 && finishing_passes <= kMaxFinishingPasses,
+                   "experiment: field 'finishing_passes' = " << finishing_passes << " out of [1, "
+                                                             << kMaxFinishingPasses << "]");
+  // The circle's peak speed must stay within what the stage follows; checked
+  // here so that a bad pair of fields is reported before any trial runs.
+  control::SmoothingOscillatorOptions sm;
+  sm.amplitude_mm = sm_amplitude_mm;
+  sm.frequency_hz = sm_frequency_hz;
+  try {
+    sm.Validate();
+  } catch (const std::exception& e) {
+    ATC_THROW_UNLESS(false, "experiment: fields 'sm_amplitude_mm'/'sm_frequency_hz': " << e.what());
+  }
   ATC_THROW_UNLESS(min_points >= 10 && max_points >= min_points && max_points <= 10000000,
                    "experiment: fields 'min_points'/'max_points' must satisfy 10 <= min <= max "
                    "<= 1e7");
@@ -181,8 +201,9 @@ ExperimentConfig LoadExperimentConfig(const std::filesystem::path& path) {
 ExperimentConfig ParseExperimentConfig(std::string_view text, const std::string& source_name) {
   const json j = ParseExternalJson<json>(text, source_name);
   const JsonFields f(j, source_name);
-  std::vector<std::string> known = {"name", "geometries", "modes",      "operators", "trials",
-                                    "seed", "min_points", "max_points", "comment"};
+  std::vector<std::string> known = {
+      "name",       "geometries",       "modes",   "operators", "trials", "seed", "min_points",
+      "max_points", "finishing_passes", "comment", "ablation"};
   for (const NumberField& n : kNumberFields) known.emplace_back(n.key);
   f.RejectUnknown(known);
   ExperimentConfig c;
@@ -219,6 +240,12 @@ ExperimentConfig ParseExperimentConfig(std::string_view text, const std::string&
   }
   c.min_points = static_cast<int>(f.WholeNumber("min_points", c.min_points, 10, 10000000));
   c.max_points = static_cast<int>(f.WholeNumber("max_points", c.max_points, 10, 10000000));
+  c.finishing_passes = static_cast<int>(
+      f.WholeNumber("finishing_passes", c.finishing_passes, 1, kMaxFinishingPasses));
+  // "ablation": the fields in which an ablation config differs from the
+  // baseline config it ablates (documentation for readers and the test that
+  // checks ablation configs against it); the run does not use it.
+  if (f.Has("ablation")) static_cast<void>(f.Strings("ablation"));
   for (const NumberField& n : kNumberFields) {
     c.*n.member = f.Number(n.key, c.*n.member, n.range);
   }
@@ -249,10 +276,13 @@ std::string ExperimentConfigToJson(const ExperimentConfig& c) {
   j["camera_rate_hz"] = c.camera_rate_hz;
   j["camera_latency_s"] = c.camera_latency_s;
   j["camera_noise_mm"] = c.camera_noise_mm;
+  j["camera_rotation_noise_rad"] = c.camera_rotation_noise_rad;
   j["pcm_release_band_mm"] = c.pcm_release_band_mm;
   j["spin_up_s"] = c.spin_up_s;
   j["spin_down_s"] = c.spin_down_s;
   j["dead_time_s"] = c.dead_time_s;
+  j["sm_amplitude_mm"] = c.sm_amplitude_mm;
+  j["sm_frequency_hz"] = c.sm_frequency_hz;
   j["stage_time_constant_s"] = c.stage_time_constant_s;
   j["stage_max_accel_mm_per_s2"] = c.stage_max_accel_mm_per_s2;
   j["resolution_mm"] = c.resolution_mm;
@@ -262,6 +292,7 @@ std::string ExperimentConfigToJson(const ExperimentConfig& c) {
   j["half_sphere_max_polar_deg"] = c.half_sphere_max_polar_deg;
   j["floor_margin_mm"] = c.floor_margin_mm;
   j["settle_s"] = c.settle_s;
+  j["finishing_passes"] = c.finishing_passes;
   return j.dump(2);
 }
 

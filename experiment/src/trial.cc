@@ -191,9 +191,8 @@ void SimulateMilling(const ExperimentConfig& config, const internal::TrialGeomet
   const double dt = 1.0 / config.rate_hz;
 
   // Operator.
-  eval::MillingTaskOptions task;
+  eval::MillingTaskOptions task = setup.task;
   task.geometry = geometry.task;
-  task.burr_radius_mm = r;
   eval::Operator op(eval::PlanMillingPath(task, profile), profile, rng);
 
   // Constraints, kinematics (device frame D = stage frame C; the home position

@@ -119,11 +119,16 @@ TrialSetup MakeTrialSetup(const ExperimentConfig& config, control::Mode mode) {
   s.camera.rate_hz = config.camera_rate_hz;
   s.camera.latency_s = config.camera_latency_s;
   s.camera.position_noise_mm = config.camera_noise_mm;
+  s.camera.rotation_noise_rad = config.camera_rotation_noise_rad;
   s.pipeline.mode = mode;
   s.pipeline.radius_mm = config.burr_radius_mm;
   s.pipeline.recover_hold_s = 0.02;
   s.pipeline.tracker_timeout_s = 0.25;
   s.pipeline.pcm.release_band_mm = config.pcm_release_band_mm;
+  s.pipeline.smoothing.amplitude_mm = config.sm_amplitude_mm;
+  s.pipeline.smoothing.frequency_hz = config.sm_frequency_hz;
+  s.task.burr_radius_mm = config.burr_radius_mm;
+  s.task.finishing_passes = config.finishing_passes;
   s.spindle.spin_up_s = config.spin_up_s;
   s.spindle.spin_down_s = config.spin_down_s;
   s.spindle.dead_time_s = config.dead_time_s;
@@ -137,7 +142,15 @@ TrialSetup MakeTrialSetup(const ExperimentConfig& config, control::Mode mode) {
 }
 
 json TrialSetupJson(const TrialSetup& s) {
-  json j = {{"pipeline", PipelineJson(s.pipeline)}};
+  json j = {{"pipeline", PipelineJson(s.pipeline)},
+            {"milling_task",
+             {{"burr_radius_mm", s.task.burr_radius_mm},
+              {"pocket_half_width_mm", s.task.pocket_half_width_mm},
+              {"pocket_depth_mm", s.task.pocket_depth_mm},
+              {"sphere_radius_mm", s.task.sphere_radius_mm},
+              {"clearance_mm", s.task.clearance_mm},
+              {"max_segment_mm", s.task.max_segment_mm},
+              {"finishing_passes", s.task.finishing_passes}}}};
   j.update(HardwareJson(s));
   j.update(MeasurementJson(s));
   return j;

@@ -8,6 +8,7 @@
 #include "atc/eval/milling/dexel_block.h"
 #include "atc/eval/milling/nominal_surface.h"
 #include "atc/eval/operator/burr_spindle.h"
+#include "atc/eval/operator/milling_path.h"
 #include "atc/experiment/experiment.h"
 #include "atc/hw/simulated_stage.h"
 #include "atc/hw/tracking/simulated_camera.h"
@@ -20,6 +21,7 @@ struct TrialSetup {
   hw::SimulatedStageOptions stage{};
   hw::SimulatedCameraOptions camera{};  ///< seed: set per trial by RunTrial.
   eval::BurrSpindleOptions spindle{};
+  eval::MillingTaskOptions task{};  ///< geometry: set per trial by RunTrial.
   eval::DexelBlockOptions block{};
   eval::DigitizerOptions digitizer{};
   eval::PocketFloorOptions floor{};

@@ -92,5 +92,47 @@ TEST(ExperimentConfig, GeometriesAndCrossChecks) {
       ThrowsMessage<Error>(HasSubstr("experiment: field 'settle_s' = 4000 out of [0, 3600]")));
 }
 
+// The ablation fields: SM circle, tracker rotation noise, finishing passes.
+// Their defaults are the paper experiment's (the SM oscillator's own defaults),
+// so a config without them runs as before.
+TEST(ExperimentConfig, SmTrackerAndFinishingPassFields) {
+  const ExperimentConfig d = ParseExperimentConfig("{}", "c.json");
+  EXPECT_EQ(d.sm_amplitude_mm, control::SmoothingOscillatorOptions{}.amplitude_mm);
+  EXPECT_EQ(d.sm_frequency_hz, control::SmoothingOscillatorOptions{}.frequency_hz);
+  EXPECT_EQ(d.camera_rotation_noise_rad, 0.0);
+  EXPECT_EQ(d.finishing_passes, 1);
+  const ExperimentConfig c = ParseExperimentConfig(
+      R"({"sm_amplitude_mm": 0.75, "sm_frequency_hz": 20, "camera_rotation_noise_rad": 0.002,
+          "finishing_passes": 2})",
+      "c.json");
+  EXPECT_EQ(c.sm_amplitude_mm, 0.75);
+  EXPECT_EQ(c.sm_frequency_hz, 20.0);
+  EXPECT_EQ(c.camera_rotation_noise_rad, 0.002);
+  EXPECT_EQ(c.finishing_passes, 2);
+  EXPECT_NO_THROW(ParseExperimentConfig(R"({"sm_amplitude_mm": 0})", "c.json"));
+  const std::string json = ExperimentConfigToJson(c);
+  EXPECT_EQ(ExperimentConfigToJson(ParseExperimentConfig(json, "results.json")), json);
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"sm_amplitude_mm": -1})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("c.json: field 'sm_amplitude_mm': expected a number "
+                                             "in [0, 10], got -1")));
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"sm_frequency_hz": 0})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("c.json: field 'sm_frequency_hz'")));
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"camera_rotation_noise_rad": 2})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr("c.json: field 'camera_rotation_noise_rad'")));
+  EXPECT_THAT([] { ParseExperimentConfig(R"({"finishing_passes": 1.5})", "c.json"); },
+              ThrowsMessage<Error>(HasSubstr(
+                  "c.json: field 'finishing_passes': expected an integer in [1, 10], got 1.5")));
+  // 10 mm at 20 Hz is a 1257 mm/s circle, faster than the stage follows.
+  EXPECT_THAT(
+      [] { ParseExperimentConfig(R"({"sm_amplitude_mm": 10, "sm_frequency_hz": 20})", "c.json"); },
+      ThrowsMessage<Error>(HasSubstr("c.json: experiment: fields 'sm_amplitude_mm'/"
+                                     "'sm_frequency_hz': SmoothingOscillatorOptions: peak path "
+                                     "speed")));
+  ExperimentConfig bad;
+  bad.finishing_passes = 0;
+  EXPECT_THAT([&] { bad.Validate(); },
+              ThrowsMessage<Error>(HasSubstr("experiment: field 'finishing_passes' = 0")));
+}
+
 }  // namespace
 }  // namespace atc::experiment

@@ -151,8 +151,8 @@ void SmoothingOscillatorOptions::Validate() const {
   ATC_THROW_UNLESS(pattern_ok, "SmoothingOscillatorOptions: pattern = "
                                    << static_cast<int>(pattern) << " is not a known pattern");
   ATC_THROW_UNLESS(
-      std::isfinite(amplitude_mm) && amplitude_mm > 0.0,
-      "SmoothingOscillatorOptions: amplitude_mm = " << amplitude_mm << " must be finite and > 0");
+      std::isfinite(amplitude_mm) && amplitude_mm >= 0.0,
+      "SmoothingOscillatorOptions: amplitude_mm = " << amplitude_mm << " must be finite and >= 0");
   ATC_THROW_UNLESS(
       std::isfinite(frequency_hz) && frequency_hz > 0.0,
       "SmoothingOscillatorOptions: frequency_hz = " << frequency_hz << " must be finite and > 0");

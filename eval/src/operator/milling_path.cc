@@ -28,8 +28,10 @@ void PlanPocket(const MillingTaskOptions& task, const OperatorProfile& profile, 
   const double e = task.pocket_half_width_mm - r + profile.push_mm;  // pushed wall
   const double e_nominal = task.pocket_half_width_mm - r;
   const double s = profile.stroke_spacing_mm;
-  const std::vector<double> layer_z = PocketLayerCentreZ(task, profile);
+  std::vector<double> layer_z = PocketLayerCentreZ(task, profile);
+  layer_z.insert(layer_z.end(), task.finishing_passes - 1, layer_z.back());
   const int num_layers = static_cast<int>(layer_z.size());
+  const int first_finish = num_layers - task.finishing_passes;
 
   std::vector<double> stroke_y;
   for (double y = -e; y < e - 1e-9; y += s) stroke_y.push_back(y);
@@ -42,7 +44,7 @@ void PlanPocket(const MillingTaskOptions& task, const OperatorProfile& profile, 
   double y = -e;
   for (int layer = 0; layer < num_layers; ++layer) {
     const PathSegmentKind kind =
-        layer + 1 == num_layers ? PathSegmentKind::kFinish : PathSegmentKind::kRough;
+        layer >= first_finish ? PathSegmentKind::kFinish : PathSegmentKind::kRough;
     const double z = layer_z[layer];
     // The plunge into this layer (for layer 0: from the nominal into the pushed corner).
     path->LineTo(Vector3d(x, y, z), up, kind, layer);
@@ -97,11 +99,13 @@ void PlanHalfSphere(const MillingTaskOptions& task, const OperatorProfile& profi
   const double r = task.burr_radius_mm;
   const double clear_z = r + task.clearance_mm;
   const double blend = profile.shaft_normal_blend;
-  const std::vector<double> radii = SphereShellCentreRadii(task, profile);
+  std::vector<double> radii = SphereShellCentreRadii(task, profile);
+  radii.insert(radii.end(), task.finishing_passes - 1, radii.back());
   const int num_layers = static_cast<int>(radii.size());
+  const int first_finish = num_layers - task.finishing_passes;
   for (int layer = 0; layer < num_layers; ++layer) {
     const PathSegmentKind kind =
-        layer + 1 == num_layers ? PathSegmentKind::kFinish : PathSegmentKind::kRough;
+        layer >= first_finish ? PathSegmentKind::kFinish : PathSegmentKind::kRough;
     std::vector<Vector3d> shell =
         ShellRimToPole(radii[layer], r, profile.stroke_spacing_mm, task.max_segment_mm);
     if (profile.spiral_from_pole) std::reverse(shell.begin(), shell.end());
@@ -256,6 +260,9 @@ void MillingTaskOptions::Validate() const {
   ATC_THROW_UNLESS(
       positive(max_segment_mm) && max_segment_mm <= 5.0,
       "MillingTaskOptions: field 'max_segment_mm' = " << max_segment_mm << " must be in (0, 5]");
+  ATC_THROW_UNLESS(finishing_passes >= 1 && finishing_passes <= 10,
+                   "MillingTaskOptions: field 'finishing_passes' = " << finishing_passes
+                                                                     << " must be in [1, 10]");
 }
 
 std::vector<double> PocketLayerCentreZ(const MillingTaskOptions& task,

@@ -148,7 +148,7 @@ TEST(SmoothingOscillator, ValidateNamesTheField) {
     }
     EXPECT_THROW(SmoothingOscillator{o}, Error);
   };
-  expect_error({.amplitude_mm = 0.0}, "amplitude_mm = 0");
+  expect_error({.amplitude_mm = -0.5}, "amplitude_mm = -0.5");
   expect_error({.frequency_hz = -10.0}, "frequency_hz = -10");
   expect_error({.pattern = OscillationPattern::kLissajous, .lissajous_a = 0}, "lissajous_a = 0");
   expect_error({.lissajous_b = 17}, "lissajous_b = 17");
@@ -158,6 +158,19 @@ TEST(SmoothingOscillator, ValidateNamesTheField) {
   // 20 mm at 10 Hz would need 1257 mm/s, beyond the stage's 877.5 mm/s.
   expect_error({.amplitude_mm = 20.0}, "exceeds max_speed_mm_per_s = 877.5");
   EXPECT_NO_THROW(SmoothingOscillatorOptions{}.Validate());
+}
+
+// Amplitude 0 is the "no oscillation" ablation: a valid option whose offset is
+// zero at every time and for every pattern.
+TEST(SmoothingOscillator, ZeroAmplitudeIsValidAndGivesNoOffset) {
+  for (const auto pattern : {OscillationPattern::kCircle, OscillationPattern::kFigureEight,
+                             OscillationPattern::kLissajous}) {
+    const SmoothingOscillator osc({.pattern = pattern, .amplitude_mm = 0.0});
+    EXPECT_EQ(osc.PeakSpeedMmPerS(), 0.0);
+    for (int i = 0; i < 500; ++i) {
+      EXPECT_EQ(osc.Offset(i * 1.7e-3, Eigen::Vector3d(0.2, -0.1, 1.0)).norm(), 0.0);
+    }
+  }
 }
 
 TEST(SmoothingOscillator, OffsetNoAlloc) {

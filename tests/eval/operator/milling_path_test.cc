@@ -348,6 +348,64 @@ TEST(HalfSphereSpiral, EntersFromAboveStaysInsideThePushAndCanStartAtThePole) {
   }
 }
 
+// Vertices (end points of the segments) of one layer, in path order.
+std::vector<Vector3d> LayerVertices(const MillingPath& path, int layer, PathSegmentKind kind) {
+  std::vector<Vector3d> out;
+  for (int i = 0; i < path.num_segments(); ++i) {
+    if (path.layer(i) == layer && path.kind(i) == kind) out.push_back(path.vertices()[i + 1].p_K);
+  }
+  return out;
+}
+
+// A second finishing pass repeats the final layer (pocket: the same strokes,
+// back the other way; sphere: the same shell in the same order) and leaves the
+// path up to the end of the first pass unchanged.
+TEST(PlanMillingPath, ExtraFinishingPassRepeatsTheFinalLayer) {
+  for (MillingTaskOptions task : {Pocket(), Sphere()}) {
+    const MillingPath one = PlanMillingPath(task, OperatorProfile{});
+    task.finishing_passes = 2;
+    const MillingPath two = PlanMillingPath(task, OperatorProfile{});
+    const int last = one.num_layers() - 1;
+    ASSERT_EQ(two.num_layers(), one.num_layers() + 1);
+    // Unchanged up to the last finishing segment of the first pass.
+    int end_one = 0;
+    while (end_one < one.num_segments() && one.kind(end_one) != PathSegmentKind::kRetract) {
+      ++end_one;
+    }
+    ASSERT_LT(end_one, two.num_segments());
+    for (int i = 0; i < end_one; ++i) {
+      ASSERT_EQ(two.kind(i), one.kind(i)) << i;
+      ASSERT_EQ(two.layer(i), one.layer(i)) << i;
+      ASSERT_EQ((two.vertices()[i + 1].p_K - one.vertices()[i + 1].p_K).norm(), 0.0) << i;
+    }
+    std::vector<Vector3d> first = LayerVertices(one, last, PathSegmentKind::kFinish);
+    std::vector<Vector3d> second = LayerVertices(two, last + 1, PathSegmentKind::kFinish);
+    ASSERT_FALSE(first.empty());
+    if (task.geometry == TaskGeometry::kCuboidPocket) {
+      // Back the other way: the second pass visits the first's vertices in
+      // reverse order (its first vertex is where the first pass ended).
+      first.pop_back();
+      std::reverse(first.begin(), first.end());
+    }
+    ASSERT_EQ(second.size(), first.size());
+    for (std::size_t i = 0; i < first.size(); ++i) {
+      EXPECT_LT((second[i] - first[i]).norm(), 1e-12) << i;
+    }
+    // Nothing else is added: the pass, its transit (sphere) and the retract.
+    for (int i = end_one; i < two.num_segments(); ++i) {
+      EXPECT_TRUE(two.layer(i) == last + 1 || two.kind(i) == PathSegmentKind::kRetract) << i;
+    }
+  }
+  MillingTaskOptions bad = Pocket();
+  bad.finishing_passes = 0;
+  try {
+    PlanMillingPath(bad, OperatorProfile{});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("'finishing_passes' = 0"));
+  }
+}
+
 TEST(PlanMillingPath, RejectsStrokesWiderThanTheBurrAndBadTasks) {
   OperatorProfile p;
   p.stroke_spacing_mm = 5.5;

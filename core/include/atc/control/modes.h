@@ -98,6 +98,8 @@ std::string_view ToString(OscillationPattern pattern) noexcept;
 struct SmoothingOscillatorOptions {
   OscillationPattern pattern{OscillationPattern::kCircle};
   /// Peak excursion along each in-plane axis (the radius for the circle), mm.
+  /// 0 switches the oscillation off (the offset is zero; SM then commands what
+  /// EM does), which the experiment's ablations use.
   double amplitude_mm{1.25};
   /// Base frequency f (w = 2 pi f), Hz.
   double frequency_hz{10.0};

@@ -52,6 +52,9 @@ struct ExperimentConfig {
   double camera_rate_hz{30.0};
   double camera_latency_s{0.030};
   double camera_noise_mm{0.0};
+  /// Rotation noise of every tracked pose, rad per axis (SimulatedCameraOptions
+  /// rotation_noise_rad); 0 in the paper experiment.
+  double camera_rotation_noise_rad{0.0};
   // PCM's power switch: the band beyond contact the burr must leave before the
   // power returns (control/modes.h PcmPowerOptions). 0 is the paper's PCM,
   // which switched at the contact itself; `atc run` uses 0.05 mm.
@@ -60,6 +63,10 @@ struct ExperimentConfig {
   double spin_up_s{0.05};
   double spin_down_s{0.05};
   double dead_time_s{0.05};
+  // SM's oscillation (control/modes.h SmoothingOscillatorOptions): circle
+  // radius and frequency. 0 mm disables it (SM then runs as EM), an ablation.
+  double sm_amplitude_mm{1.25};
+  double sm_frequency_hz{10.0};
   // Stage dynamics (hw/simulated_stage.h): first-order time constant.
   double stage_time_constant_s{0.002};
   double stage_max_accel_mm_per_s2{2.0e4};
@@ -72,6 +79,9 @@ struct ExperimentConfig {
   double floor_margin_mm{3.0};
   /// Extra time after the operator's path (s).
   double settle_s{0.2};
+  /// Passes over the final layer (eval::MillingTaskOptions finishing_passes):
+  /// 1 in the paper experiment, 2 for the extra-finishing-pass ablation.
+  int finishing_passes{1};
   /// @throws atc::Error naming the field.
   void Validate() const;
 };

@@ -135,6 +135,13 @@ struct MillingTaskOptions {
   /// 0.6 um at 0.25 mm on a 12.5 mm circle; near the pole, where the spiral's
   /// turns are small, the azimuth step is also capped at 0.25 rad).
   double max_segment_mm{0.25};
+  /// How often the final layer (pocket) or final shell (half sphere) is
+  /// milled: 1 is the strategy above; each further pass repeats it, the pocket
+  /// raster continuing back and forth from where the last pass ended, the
+  /// sphere again from its start after the usual transit through the
+  /// clearance height. Every pass is PathSegmentKind::kFinish with its own
+  /// layer index. In [1, 10].
+  int finishing_passes{1};
   /// @throws atc::Error naming the field, its value and the rule.
   void Validate() const;
 };
