@@ -91,14 +91,14 @@ def build(baseline, ablations):
     means = [header, rule]
     deltas = [header, rule]
 
-    def mean_row(study):
+    def mean_row(study, suffix=""):
         out = []
         for k in keys:
             v = study["cells"].get(k)
             out.append(fmt_ci(*mean_ci(v)) if v else "-")
-        return f"| {study['name']} | " + " | ".join(out) + " |"
+        return f"| {study['name']}{suffix} | " + " | ".join(out) + " |"
 
-    means.append(mean_row(baseline))
+    means.append(mean_row(baseline, " (baseline)"))
     for a in ablations:
         if a["seeds"] != baseline["seeds"]:
             sys.exit(f"ablation_table.py: {a['path']}: replicate seeds {a['seeds']} differ from "

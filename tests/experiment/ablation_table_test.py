@@ -52,7 +52,7 @@ class AblationTableTest(unittest.TestCase):
         # Columns in geometry and mode order.
         self.assertIn("| study | cuboid PCM | cuboid SM | half_sphere SM |", text)
         # 0.52 +- 4.303 * 0.02 / sqrt(3) = 0.52 +- 0.0497.
-        self.assertIn("| paper | 0.520 [0.470, 0.570] | 0.210 [0.185, 0.235] | 0.400 [0.400, 0.400] |",
+        self.assertIn("| paper (baseline) | 0.520 [0.470, 0.570] | 0.210 [0.185, 0.235] | 0.400 [0.400, 0.400] |",
                       text)
         # Paired: d = -0.10, -0.09, -0.11: -0.1 +- 4.303 * 0.01 / sqrt(3) = -0.1 +- 0.0248;
         # cuboid SM: d = 0.01, -0.01, 0: 0 +- 0.0248, not marked; sphere: exactly -0.1.
