@@ -17,7 +17,10 @@ if(GIT_FOUND)
 endif()
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/version.h.in
                ${CMAKE_CURRENT_BINARY_DIR}/generated/atc/common/version.h @ONLY)
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/version_git.cc.in
+               ${CMAKE_CURRENT_BINARY_DIR}/generated/version_git.cc @ONLY)
 atc_add_library(core DEPS Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE_DEPS CGAL::CGAL)
+target_sources(atc_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated/version_git.cc)
 target_include_directories(atc_core PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
 find_package(Threads REQUIRED)
 target_link_libraries(atc_core PUBLIC Threads::Threads)

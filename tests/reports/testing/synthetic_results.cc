@@ -38,8 +38,10 @@ std::vector<SyntheticTrial> WriteSyntheticRun(const std::filesystem::path& dir,
         // points carry it plus pointer noise (0.15 mm) and rare outliers, so
         // the map agrees with its points as a run's does (rms about sigma).
         const double phase = 2 * M_PI * unit(rng);
+        // A copy: clang 14 cannot capture a structured binding.
+        const double amplitude = 2 * sigma;
         auto surface = [&](double x, double y) {
-          return 2 * sigma * std::sin(x / 3 + phase) * std::cos(y / 4);
+          return amplitude * std::sin(x / 3 + phase) * std::cos(y / 4);
         };
         std::normal_distribution<double> pointer(0.0, 0.15);
         std::string csv = "x_mm,y_mm,z_mm,d_mm\n";
