@@ -335,7 +335,7 @@ PositionController::PhaseEnd PositionController::SlidePhase(const Eigen::Vector3
     l = l + sweep_.s * (to - l);
     if (travel > options_.near_contact_mm) {
       if (!options_.slide_after_contact) return PhaseEnd::kStop;
-      out.num_normals = 0;
+      KeepTouchedFaces(l);
     }
   }
   // More constraints than the projection holds: stay (allowed).
@@ -357,14 +357,15 @@ bool PositionController::AddContactNormals(double move_mm) noexcept {
   bool full = false;
   for (int i = 0; i < sweep_.num_contacts; ++i) {
     if (sweep_.contacts[i].s > sweep_.s + tie_s || ImpliedByAFace(sweep_, i)) continue;
-    full |= !AddNormal(sweep_.contacts[i].eta);
+    const geometry::SweepContact& c = sweep_.contacts[i];
+    full |= !AddNormal(c.eta, c.feature == geometry::ContactFeature::kFace ? c.triangle : -1);
   }
   return !full;
 }
 
 // Constraints touched at l: move plane normals that the next move must not
 // enter. Only normals equal up to rounding are merged (tol::kSameNormal).
-bool PositionController::AddNormal(const Eigen::Vector3d& eta) noexcept {
+bool PositionController::AddNormal(const Eigen::Vector3d& eta, std::int32_t face) noexcept {
   ControlOutput& out = out_;
   for (int i = 0; i < out.num_normals; ++i) {
     if ((out.normals[i] - eta).squaredNorm() <= tol::kSameNormal * tol::kSameNormal) {
@@ -374,12 +375,36 @@ bool PositionController::AddNormal(const Eigen::Vector3d& eta) noexcept {
                                        out.normals[i].data() + 3)) {
         out.normals[i] = eta;
       }
+      if (normal_faces_[i] < 0) normal_faces_[i] = face;
       return true;
     }
   }
   if (out.num_normals >= ControlOutput::kMaxNormals) return false;
+  normal_faces_[out.num_normals] = face;
   out.normals[out.num_normals++] = eta;
   return true;
+}
+
+// Sliding on from a first contact at s > 0 starts a new set of normals at
+// the contact l. A face the slide moved along (its projection kept the move
+// in or above that face's plane) may still hold the burr there: the sweep
+// from l would report it at s = 0 as soon as the next move entered it, one
+// sweep per crease crossed. So the faces of the set that the sphere at l
+// still touches as a sweep from l would classify them (face interior, within
+// r + contact_tolerance) stay in the set with their exact normal. Their
+// constraints are then active at l, so the cone's projection is the one the
+// extra sweep would have led to; edge and vertex contacts, whose move plane
+// normal turns as the burr moves, are left to the sweeps.
+void PositionController::KeepTouchedFaces(const Eigen::Vector3d& l) noexcept {
+  ControlOutput& out = out_;
+  int kept = 0;
+  for (int i = 0; i < out.num_normals; ++i) {
+    const std::int32_t face = normal_faces_[i];
+    if (face < 0 || !world_->TouchesFace(face, l, options_.radius_mm, options_.sweep)) continue;
+    out.normals[kept] = out.normals[i];
+    normal_faces_[kept++] = face;
+  }
+  out.num_normals = kept;
 }
 
 Eigen::Vector3d PositionController::ChordTarget(

@@ -107,6 +107,16 @@ void CollisionWorld::SweepSphereBruteForce(const Eigen::Vector3d& l, const Eigen
   if (result->status == SweepStatus::kPenetrating) DeepestPenetration(l, radius_mm, false, result);
 }
 
+bool CollisionWorld::TouchesFace(std::int32_t triangle, const Eigen::Vector3d& q, double radius_mm,
+                                 const SweepOptions& options) const noexcept {
+  if (triangle < 0 || static_cast<std::size_t>(triangle) >= triangles_.size()) return false;
+  const Triangle& t = triangles_[static_cast<std::size_t>(triangle)];
+  if (!((t.b - t.a).cross(t.c - t.a).norm() > 0.0)) return false;
+  const internal::Closest cl = ClosestOnTriangle(q, t.a, t.b, t.c);
+  return cl.feature == ContactFeature::kFace &&
+         (q - cl.point).norm() <= radius_mm + options.contact_tolerance_mm;
+}
+
 double CollisionWorld::Distance(const Eigen::Vector3d& q, double max_distance_mm,
                                 std::int32_t* triangle) const noexcept {
   if (triangle != nullptr) *triangle = -1;

@@ -530,6 +530,34 @@ TEST(SweepCache, GatherAndCachedSweepsNoAlloc) {
   EXPECT_EQ(counter.count(), 0u);
 }
 
+// TouchesFace against the geometry worked out by hand: the closest point of
+// the triangle z = 0, x, y >= 0, x + y <= 10 lies on its face exactly when the
+// foot (x, y) of q is inside it, and the distance is then |z|.
+TEST(CollisionWorld, TouchesFaceOnlyInTheFaceInteriorWithinTheContactTolerance) {
+  const CollisionWorld world(std::vector<Triangle>{
+      {{0, 0, 0}, {10, 0, 0}, {0, 10, 0}}, {{20, 0, 0}, {21, 0, 0}, {22, 0, 0}}});  // No area.
+  const SweepOptions options;
+  EXPECT_TRUE(world.TouchesFace(0, {2, 2, kR}, kR, options));
+  EXPECT_TRUE(world.TouchesFace(0, {2, 2, -kR}, kR, options));  // The back side.
+  EXPECT_TRUE(world.TouchesFace(0, {2, 2, kR + 0.5 * options.contact_tolerance_mm}, kR, options));
+  EXPECT_FALSE(world.TouchesFace(0, {2, 2, kR + 2.0 * options.contact_tolerance_mm}, kR, options));
+  // Touching, but at the edge x = 0 (the foot is outside the face).
+  EXPECT_FALSE(world.TouchesFace(0, {-0.5, 2, std::sqrt(kR * kR - 0.25)}, kR, options));
+  // At the vertex (10, 0, 0).
+  EXPECT_FALSE(world.TouchesFace(0, {10.5, -0.5, 2.4}, kR, options));
+  EXPECT_FALSE(world.TouchesFace(1, {21, 0, kR}, kR, options));
+  EXPECT_FALSE(world.TouchesFace(-1, {2, 2, kR}, kR, options));
+  EXPECT_FALSE(world.TouchesFace(2, {2, 2, kR}, kR, options));
+  // What a sweep from there reports for a move into the face: a face contact at s = 0.
+  SweepResult r;
+  world.SweepSphere({2, 2, kR}, {2.1, 2, kR - 1}, kR, &r, options);
+  ASSERT_EQ(r.status, SweepStatus::kHit);
+  EXPECT_EQ(r.s, 0.0);
+  ASSERT_GE(r.num_contacts, 1);
+  EXPECT_EQ(r.contacts[0].triangle, 0);
+  EXPECT_EQ(r.contacts[0].feature, ContactFeature::kFace);
+}
+
 TEST(CollisionWorld, RejectsNonFinite) {
   EXPECT_THROW(CollisionWorld(std::vector<Triangle>{{{0, 0, NAN}, {1, 0, 0}, {0, 1, 0}}}),
                std::exception);

@@ -24,11 +24,11 @@
 ///  "longest allowed move" (Pythagoras: |d|^2 = |m|^2 - |m - d|^2).
 ///  By default the iteration ends at the first contact with s > 0, as in the
 ///  paper. With `slide_after_contact` it slides on from there (up to
-///  `max_sweeps` sweeps), so a burr crossing a crease or a rounded internal
-///  edge follows home in the same iteration instead of lagging one iteration
-///  per edge; the straight path from the last target to the new one (what the
-///  stage moves along) is then swept as well, and cut at its first contact
-///  when it is not free.
+///  `max_sweeps` sweeps, keeping the faces the burr still rests on), so a
+///  burr crossing a crease or a rounded internal edge follows home in the
+///  same iteration instead of lagging one iteration per edge; the straight
+///  path from the last target to the new one (what the stage moves along) is
+///  then swept as well, and cut at its first contact when it is not free.
 ///
 /// Step() is noexcept and allocation-free (all storage is fixed-size).
 
@@ -144,7 +144,8 @@ class PositionController {
   PhaseEnd SlidePhase(const Eigen::Vector3d& home, const geometry::SweepCache* cache,
                       Slide* slide) noexcept;
   bool AddContactNormals(double move_mm) noexcept;
-  bool AddNormal(const Eigen::Vector3d& eta) noexcept;
+  bool AddNormal(const Eigen::Vector3d& eta, std::int32_t face) noexcept;
+  void KeepTouchedFaces(const Eigen::Vector3d& l) noexcept;
   /// Refills the sweep cache when l has left its inner half (see cache_margin_mm).
   void RefillCache(const Eigen::Vector3d& l, ControlOutput* out) noexcept;
   /// The target whose straight path from `start` is free (see the .cc).
@@ -157,6 +158,10 @@ class PositionController {
   bool has_last_valid_{false};
   Eigen::Vector3d last_valid_{Eigen::Vector3d::Zero()};
   ControlOutput out_{};
+  /// For each of out_.normals: the triangle whose face contact gave it, or -1
+  /// (an edge or vertex contact), so a slide on from a later contact can keep
+  /// the faces it still rests on (see KeepTouchedFaces in the .cc).
+  std::array<std::int32_t, ControlOutput::kMaxNormals> normal_faces_{};
   geometry::SweepResult sweep_{};
   geometry::SweepCache cache_;
   double cache_margin_mm_;  ///< Current margin (see cache_margin_mm).

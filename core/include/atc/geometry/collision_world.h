@@ -169,6 +169,15 @@ class CollisionWorld {
   /// not finite. noexcept and allocation-free.
   bool Gather(const Eigen::Vector3d& centre, double radius_mm, SweepCache* cache) const noexcept;
 
+  /// True when the sphere of radius `radius_mm` at q touches the interior of
+  /// the face of `triangle` (index into the world's triangles) as a sweep
+  /// starting at q would classify it: the closest point of the triangle lies
+  /// on its face, not on an edge or vertex, within radius_mm +
+  /// options.contact_tolerance_mm of q. False for an invalid index or a
+  /// triangle without area. noexcept and allocation-free.
+  bool TouchesFace(std::int32_t triangle, const Eigen::Vector3d& q, double radius_mm,
+                   const SweepOptions& options = {}) const noexcept;
+
   /// The same query without the hierarchy: every triangle runs the narrow
   /// phase. A baseline for benchmarks and a cross-check for tests.
   void SweepSphereBruteForce(const Eigen::Vector3d& l, const Eigen::Vector3d& p, double radius_mm,
