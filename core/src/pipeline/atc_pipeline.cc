@@ -96,6 +96,7 @@ void PipelineOptions::Validate() const {
   pcm.Validate();
   speed.Validate();
   smoothing.Validate();
+  prediction.Validate();
 }
 
 namespace {
@@ -118,7 +119,8 @@ AtcPipeline::AtcPipeline(const geometry::CollisionWorld* world,
       controller_(world, WithRadius(options.controller, options.radius_mm)),
       speed_(options.speed),
       oscillator_(options.smoothing),
-      pcm_gate_(options.pcm) {
+      pcm_gate_(options.pcm),
+      predictor_(options.prediction) {
   ATC_THROW_UNLESS(model_ != nullptr && motors_ != nullptr && tracker_ != nullptr,
                    "pipeline: model, motors and tracker are required");
   ATC_THROW_UNLESS(calibration_.X_CD.IsRigid(1e-6), "pipeline: calibration X_CD is not rigid");
@@ -316,7 +318,13 @@ Eigen::Vector3d AtcPipeline::BehaviourTarget(const Eigen::Vector3d& p_KH,
 void AtcPipeline::Control(double t_s, const TrackedPose& device, const TrackedPose& bone,
                           TickState* s) noexcept {
   TelemetryRecord& rec = result_.record;
-  const geometry::RigidTransform X_KD = bone.X_WM.inverse() * device.X_WM;
+  geometry::RigidTransform X_KD = bone.X_WM.inverse() * device.X_WM;
+  if (options_.prediction.enabled) {
+    // The poses passed every check of ReadPoses; both come from one camera
+    // frame (max_pose_skew_s), stamped at the device's acquisition.
+    predictor_.Update(X_KD, device.stamp_s);
+    X_KD = predictor_.Predict(t_s);
+  }
   const geometry::RigidTransform X_CK = calibration_.X_CD * X_KD.inverse();
   const geometry::RigidTransform X_KC = X_CK.inverse();
   Eigen::Vector3d p_KH = X_KD * calibration_.p_DH_D;
@@ -403,6 +411,9 @@ const TickResult& AtcPipeline::Tick(double t_s) noexcept {
   ReadJointFeedback(t_s, &s);
   TrackedPose device, bone;
   const bool poses_ok = ReadPoses(t_s, &s, &device, &bone);
+  // No prediction across refused, stale or missing poses: restart from the
+  // next good frame.
+  if (!poses_ok) predictor_.Reset();
   s.q_cmd = q_hold_;
   if (poses_ok && s.joints_finite) Control(t_s, device, bone, &s);
   UpdateSafeState(s.detected, t_s);

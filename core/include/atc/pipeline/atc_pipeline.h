@@ -15,8 +15,10 @@
 ///     re-sent unchanged for frozen_pose_timeout_s), future-stamped, hidden,
 ///     NaN or non-rigid poses, poses of different camera frames and jumps fall
 ///     to the safe state;
-///  2. home in K: p_KH = X_WK^-1 X_WD p_DH; in SM the oscillation offset is
-///     added in the plane normal to the shaft;
+///  2. home in K: p_KH = X_KD p_DH with X_KD = X_WK^-1 X_WD, or with the
+///     latency compensation on (options.prediction, pose_predictor.h) X_KD
+///     predicted to the loop time; in SM the oscillation offset is added in
+///     the plane normal to the shaft;
 ///  3. BC: PCM powers off while the burr at home touches a constraint (target =
 ///     home, no deflection); EM/SM run the position controller;
 ///  4. target into C, IK and the reachability margin; unreachable -> safe state;
@@ -48,6 +50,7 @@
 #include "atc/geometry/rigid_transform.h"
 #include "atc/kinematics/kinematic_model.h"
 #include "atc/pipeline/hardware.h"
+#include "atc/pipeline/pose_predictor.h"
 #include "atc/pipeline/telemetry.h"
 
 namespace atc::pipeline {
@@ -106,6 +109,8 @@ struct PipelineOptions {
   control::SpeedLawOptions speed{};
   control::SmoothingOscillatorOptions smoothing{};
   control::PositionControllerOptions controller{};  ///< radius_mm is overridden.
+  /// Latency compensation: X_KD predicted to the loop time (off by default).
+  PosePredictorOptions prediction{};
   /// @throws atc::Error naming the field.
   void Validate() const;
 };
@@ -166,6 +171,8 @@ class AtcPipeline {
   const TickResult& last() const { return result_; }
   const PipelineOptions& options() const { return options_; }
   const control::PositionController& controller() const { return controller_; }
+  /// The latency compensation's predictor (idle unless options.prediction.enabled).
+  const PosePredictor& predictor() const { return predictor_; }
 
  private:
   void Latch(SafeCause cause, double t_s) noexcept;
@@ -215,6 +222,7 @@ class AtcPipeline {
   control::SpeedLaw speed_;
   control::SmoothingOscillator oscillator_;
   control::PcmPowerGate pcm_gate_;
+  PosePredictor predictor_;
   TelemetryWriter* telemetry_{nullptr};
 
   TickResult result_{};
