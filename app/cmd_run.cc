@@ -367,6 +367,7 @@ void Run(const RunArgs& args) {
   po.mode = cfg.mode;
   po.radius_mm = cal.radius_mm;
   ApplyChecks(cfg.checks, &po);
+  po.prediction = cfg.prediction;
   pipeline::LoopOptions lo;
   lo.period_s = cfg.period_s;
   lo.duration_s = args.duration_s;

@@ -11,6 +11,7 @@
 #include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
 #include "atc/common/json_fields.h"
+#include "atc/pipeline/pose_predictor_json.h"
 
 namespace atc::app {
 namespace {
@@ -20,8 +21,9 @@ using nlohmann::json;
 // Keys of the top level and of the nested objects, in the order
 // FormatRunConfig writes them.
 const std::initializer_list<std::string_view> kTopKeys = {
-    "comment", "constraints", "mode",   "radius_mm",   "calibration", "motors",    "stage_config",
-    "tracker", "hand",        "camera", "igtl_bodies", "period_s",    "telemetry", "checks"};
+    "comment",     "constraints",  "mode",      "radius_mm", "calibration",
+    "motors",      "stage_config", "tracker",   "hand",      "camera",
+    "igtl_bodies", "period_s",     "telemetry", "checks",    "prediction"};
 const std::initializer_list<std::string_view> kCameraKeys = {"rate_hz", "latency_s", "noise_mm"};
 const std::initializer_list<std::string_view> kBodyKeys = {"device", "bone"};
 const std::initializer_list<std::string_view> kCheckKeys = {
@@ -211,6 +213,7 @@ RunConfig ParseRunConfig(std::string_view text, const std::string& source) {
   c.period_s = f.Number("period_s", c.period_s, FieldRange::Closed(1e-5, 1));
   c.telemetry = TextField(f, "telemetry", c.telemetry);
   ParseChecks(f, &c);
+  c.prediction = pipeline::ReadPosePredictorOptions(f, "prediction");
   return c;
 }
 
@@ -271,6 +274,7 @@ std::string FormatRunConfig(const RunConfig& c) {
                  {"joint_feedback_timeout_s", k.joint_feedback_timeout_s},
                  {"enable_timeout_s", k.enable_timeout_s},
                  {"following_error_limit_mm", k.following_error_limit_mm}};
+  j["prediction"] = pipeline::PosePredictorOptionsJson(c.prediction);
   return j.dump(2) + "\n";
 }
 

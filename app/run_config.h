@@ -25,7 +25,9 @@
 ///       "max_pose_skew_s": 0.005, "frozen_pose_timeout_s": 0.5,
 ///       "max_pose_jump_mm": 20, "max_pose_jump_rad": 0.5,
 ///       "joint_feedback_timeout_s": 0.02, "enable_timeout_s": 0.5,
-///       "following_error_limit_mm": 3.0}
+///       "following_error_limit_mm": 3.0},
+///     "prediction": {"enabled": false, "theta": 0.5, "lead_s": 0.0,   // latency compensation
+///       "max_horizon_s": 0.1, "max_frame_gap_s": 0.1}  // (pipeline/pose_predictor_json.h)
 ///   }
 ///
 /// Keys that the chosen backends do not use (e.g. `camera` with an igtl
@@ -111,6 +113,7 @@ struct RunConfig {
   double period_s{1e-3};                ///< "period_s": control period, [1e-5, 1] s.
   std::string telemetry{"run.atctlm"};  ///< "telemetry": output file (`--telemetry` overrides).
   RunChecksConfig checks{};             ///< "checks".
+  pipeline::PosePredictorOptions prediction{};  ///< "prediction" (off by default).
 
   bool operator==(const RunConfig&) const = default;
 };

@@ -35,6 +35,7 @@
 #include "atc/hw/tracking/simulated_camera.h"
 #include "atc/kinematics/xyz_stage.h"
 #include "atc/pipeline/atc_pipeline.h"
+#include "atc/pipeline/pose_predictor_json.h"
 
 #include "trial_geometry.h"
 #include "trial_setup.h"
@@ -165,6 +166,10 @@ void ExperimentConfig::Validate() const {
   ATC_THROW_UNLESS(min_points >= 10 && max_points >= min_points && max_points <= 10000000,
                    "experiment: fields 'min_points'/'max_points' must satisfy 10 <= min <= max "
                    "<= 1e7");
+  prediction.Validate();
+  ATC_THROW_UNLESS(
+      device == "stage" || device == "handheld_2r1p",
+      "experiment: field 'device' = '" << device << "' (expected stage or handheld_2r1p)");
   for (std::size_t i = 0; i < operators.size(); ++i) {
     try {
       operators[i].Validate();
@@ -181,8 +186,9 @@ ExperimentConfig LoadExperimentConfig(const std::filesystem::path& path) {
 ExperimentConfig ParseExperimentConfig(std::string_view text, const std::string& source_name) {
   const json j = ParseExternalJson<json>(text, source_name);
   const JsonFields f(j, source_name);
-  std::vector<std::string> known = {"name", "geometries", "modes",      "operators", "trials",
-                                    "seed", "min_points", "max_points", "comment"};
+  std::vector<std::string> known = {"name",    "geometries", "modes",      "operators",
+                                    "trials",  "seed",       "min_points", "max_points",
+                                    "comment", "prediction", "device"};
   for (const NumberField& n : kNumberFields) known.emplace_back(n.key);
   f.RejectUnknown(known);
   ExperimentConfig c;
@@ -222,6 +228,8 @@ ExperimentConfig ParseExperimentConfig(std::string_view text, const std::string&
   for (const NumberField& n : kNumberFields) {
     c.*n.member = f.Number(n.key, c.*n.member, n.range);
   }
+  c.prediction = pipeline::ReadPosePredictorOptions(f, "prediction");
+  if (f.Has("device")) c.device = f.Choice("device", {"stage", "handheld_2r1p"});
   try {
     c.Validate();
   } catch (const std::exception& e) {
@@ -262,6 +270,8 @@ std::string ExperimentConfigToJson(const ExperimentConfig& c) {
   j["half_sphere_max_polar_deg"] = c.half_sphere_max_polar_deg;
   j["floor_margin_mm"] = c.floor_margin_mm;
   j["settle_s"] = c.settle_s;
+  j["prediction"] = pipeline::PosePredictorOptionsJson(c.prediction);
+  j["device"] = c.device;
   return j.dump(2);
 }
 

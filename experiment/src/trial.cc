@@ -23,6 +23,7 @@
 #include "atc/kinematics/xyz_stage.h"
 #include "atc/pipeline/atc_pipeline.h"
 
+#include "trial_device.h"
 #include "trial_geometry.h"
 #include "trial_setup.h"
 
@@ -199,10 +200,9 @@ void SimulateMilling(const ExperimentConfig& config, const internal::TrialGeomet
   // Constraints, kinematics (device frame D = stage frame C; the home position
   // is the origin of D, the shaft its z axis), stage, camera, pipeline.
   const geometry::CollisionWorld world(internal::ConstraintMesh(geometry));
-  const kinematics::XyzStage model{kinematics::XyzStageOptions{}};
-  hw::SimulatedStage stage(setup.stage);
-  stage.Configure();
-  stage.Activate();
+  const internal::TrialDevice device = internal::MakeTrialDevice(setup);
+  const kinematics::KinematicModel& model = *device.model;
+  pipeline::MotorBus& stage = *device.bus;
   HandHistory history(dt);
   hw::SimulatedCameraOptions camera_options = setup.camera;
   camera_options.seed = res->seed ^ 0x5eedull;

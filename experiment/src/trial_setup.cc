@@ -2,6 +2,10 @@
 
 #include <cmath>
 
+#include "atc/pipeline/pose_predictor_json.h"
+
+#include "trial_device.h"
+
 namespace atc::experiment::internal {
 namespace {
 
@@ -48,7 +52,8 @@ json PipelineJson(const pipeline::PipelineOptions& p) {
         {"near_contact_mm", pc.near_contact_mm},
         {"cache_margin_mm", pc.cache_margin_mm},
         {"cache_capacity", pc.cache_capacity},
-        {"sweep", SweepJson(pc.sweep)}}}};
+        {"sweep", SweepJson(pc.sweep)}}},
+      {"prediction", pipeline::PosePredictorOptionsJson(p.prediction)}};
 }
 
 json HardwareJson(const TrialSetup& s) {
@@ -133,6 +138,9 @@ TrialSetup MakeTrialSetup(const ExperimentConfig& config, control::Mode mode) {
   s.digitizer.noise_sigma = config.pointer_sigma_mm;
   s.floor.margin = config.floor_margin_mm;
   s.hemisphere.max_polar_angle = config.half_sphere_max_polar_deg * M_PI / 180.0;
+  s.pipeline.prediction = config.prediction;
+  s.device = config.device;
+  s.handheld = TrialHandheldOptions();
   return s;
 }
 
@@ -140,6 +148,7 @@ json TrialSetupJson(const TrialSetup& s) {
   json j = {{"pipeline", PipelineJson(s.pipeline)}};
   j.update(HardwareJson(s));
   j.update(MeasurementJson(s));
+  j["device"] = TrialDeviceJson(s);
   return j;
 }
 

@@ -11,6 +11,7 @@
 #include "atc/experiment/experiment.h"
 #include "atc/hw/simulated_stage.h"
 #include "atc/hw/tracking/simulated_camera.h"
+#include "atc/kinematics/handheld_2r1p.h"
 #include "atc/pipeline/atc_pipeline.h"
 
 namespace atc::experiment::internal {
@@ -24,6 +25,8 @@ struct TrialSetup {
   eval::DigitizerOptions digitizer{};
   eval::PocketFloorOptions floor{};
   eval::HemisphereOptions hemisphere{};
+  std::string device{"stage"};                 ///< trial_device.h
+  kinematics::Handheld2R1POptions handheld{};  ///< For device "handheld_2r1p".
 };
 
 /// The options of a trial of `mode` under `config`.

@@ -486,5 +486,31 @@ TEST(RunConfig, RandomConfigsRoundTrip) {
   }
 }
 
+// "prediction": the pipeline's latency compensation, off unless asked for.
+TEST(RunConfig, PredictionIsReadCheckedAndRoundTrips) {
+  EXPECT_FALSE(ParseRunConfig(With(""), "cfg.json").prediction.enabled);
+  const RunConfig c =
+      ParseRunConfig(With(R"(, "prediction": {"enabled": true, "theta": 0.6, "lead_s": 0.005,
+             "max_horizon_s": 0.08, "max_frame_gap_s": 0.2})"),
+                     "cfg.json");
+  EXPECT_TRUE(c.prediction.enabled);
+  EXPECT_EQ(c.prediction.theta, 0.6);
+  EXPECT_EQ(c.prediction.lead_s, 0.005);
+  EXPECT_EQ(c.prediction.max_horizon_s, 0.08);
+  EXPECT_EQ(c.prediction.max_frame_gap_s, 0.2);
+  EXPECT_EQ(ParseRunConfig(FormatRunConfig(c), "again.json"), c);
+  pipeline::PipelineOptions po;
+  po.prediction = c.prediction;
+  EXPECT_NO_THROW(po.Validate());
+  EXPECT_THAT(ErrorOf(With(R"(, "prediction": {"theta": 0})")),
+              HasSubstr("cfg.json: field 'prediction.theta'"));
+  EXPECT_THAT(ErrorOf(With(R"(, "prediction": {"max_horizon_s": 0.9})")),
+              HasSubstr("cfg.json: field 'prediction.max_horizon_s'"));
+  EXPECT_THAT(ErrorOf(With(R"(, "prediction": {"lead_s": 0.2})")),
+              HasSubstr("cfg.json: field 'prediction.lead_s'"));
+  EXPECT_THAT(ErrorOf(With(R"(, "prediction": {"horizon_s": 0.05})")),
+              HasSubstr("prediction.horizon_s"));
+}
+
 }  // namespace
 }  // namespace atc::app

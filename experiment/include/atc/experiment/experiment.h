@@ -29,6 +29,7 @@
 #include "atc/control/modes.h"
 #include "atc/eval/operator/operator_profile.h"
 #include "atc/experiment/trial_evaluation.h"
+#include "atc/pipeline/pose_predictor.h"
 
 namespace atc::experiment {
 
@@ -72,6 +73,11 @@ struct ExperimentConfig {
   double floor_margin_mm{3.0};
   /// Extra time after the operator's path (s).
   double settle_s{0.2};
+  /// "prediction": the pipeline's latency compensation (pose_predictor_json.h); off by default.
+  pipeline::PosePredictorOptions prediction{};
+  /// "device": the kinematics in the operator's hand, "stage" (the paper's
+  /// xyz table, Sec. 2.7) or "handheld_2r1p" (Fig. 1's device; trial_device.h).
+  std::string device{"stage"};
   /// @throws atc::Error naming the field.
   void Validate() const;
 };
