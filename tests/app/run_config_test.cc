@@ -232,7 +232,7 @@ TEST(RunConfig, EachErrorNamesTheFileAndTheField) {
       {R"(, "moters": "sim")",
        "unknown field 'moters' (expected one of: comment, constraints, mode, radius_mm, "
        "calibration, motors, stage_config, tracker, hand, camera, igtl_bodies, period_s, "
-       "telemetry, checks; did you mean 'motors'?)"},
+       "telemetry, checks, prediction; did you mean 'motors'?)"},
       {R"(, "camera": {"rate": 60})",
        "unknown field 'camera.rate' (expected one of: rate_hz, latency_s, noise_mm; did you mean "
        "'rate_hz'?)"},
@@ -498,7 +498,7 @@ TEST(RunConfig, PredictionIsReadCheckedAndRoundTrips) {
   EXPECT_EQ(c.prediction.lead_s, 0.005);
   EXPECT_EQ(c.prediction.max_horizon_s, 0.08);
   EXPECT_EQ(c.prediction.max_frame_gap_s, 0.2);
-  EXPECT_EQ(ParseRunConfig(FormatRunConfig(c), "again.json"), c);
+  EXPECT_EQ(ParseRunConfig(FormatRunConfig(c), c.source), c);
   pipeline::PipelineOptions po;
   po.prediction = c.prediction;
   EXPECT_NO_THROW(po.Validate());
