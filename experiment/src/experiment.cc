@@ -36,6 +36,7 @@
 #include "atc/hw/tracking/simulated_camera.h"
 #include "atc/kinematics/xyz_stage.h"
 #include "atc/pipeline/atc_pipeline.h"
+#include "atc/pipeline/pose_predictor_json.h"
 
 #include "trial_geometry.h"
 #include "trial_setup.h"
@@ -186,6 +187,10 @@ void ExperimentConfig::Validate() const {
   ATC_THROW_UNLESS(min_points >= 10 && max_points >= min_points && max_points <= 10000000,
                    "experiment: fields 'min_points'/'max_points' must satisfy 10 <= min <= max "
                    "<= 1e7");
+  prediction.Validate();
+  ATC_THROW_UNLESS(
+      device == "stage" || device == "handheld_2r1p",
+      "experiment: field 'device' = '" << device << "' (expected stage or handheld_2r1p)");
   for (std::size_t i = 0; i < operators.size(); ++i) {
     try {
       operators[i].Validate();
@@ -203,8 +208,8 @@ ExperimentConfig ParseExperimentConfig(std::string_view text, const std::string&
   const json j = ParseExternalJson<json>(text, source_name);
   const JsonFields f(j, source_name);
   std::vector<std::string> known = {
-      "name",       "geometries",       "modes",   "operators", "trials", "seed", "min_points",
-      "max_points", "finishing_passes", "comment", "ablation"};
+      "name",       "geometries",       "modes",   "operators", "trials",     "seed",  "min_points",
+      "max_points", "finishing_passes", "comment", "ablation",  "prediction", "device"};
   for (const NumberField& n : kNumberFields) known.emplace_back(n.key);
   f.RejectUnknown(known);
   ExperimentConfig c;
@@ -250,6 +255,8 @@ ExperimentConfig ParseExperimentConfig(std::string_view text, const std::string&
   for (const NumberField& n : kNumberFields) {
     c.*n.member = f.Number(n.key, c.*n.member, n.range);
   }
+  c.prediction = pipeline::ReadPosePredictorOptions(f, "prediction");
+  if (f.Has("device")) c.device = f.Choice("device", {"stage", "handheld_2r1p"});
   try {
     c.Validate();
   } catch (const std::exception& e) {
@@ -294,6 +301,8 @@ std::string ExperimentConfigToJson(const ExperimentConfig& c) {
   j["floor_margin_mm"] = c.floor_margin_mm;
   j["settle_s"] = c.settle_s;
   j["finishing_passes"] = c.finishing_passes;
+  j["prediction"] = pipeline::PosePredictorOptionsJson(c.prediction);
+  j["device"] = c.device;
   return j.dump(2);
 }
 

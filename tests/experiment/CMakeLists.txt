@@ -7,3 +7,5 @@ if(ATC_PYTHON3)
            COMMAND ${ATC_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/ablation_table_test.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endif()
+# The device choice is internal to the experiment (experiment/src/trial_device.h).
+target_include_directories(experiment_trial_device_test PRIVATE ${PROJECT_SOURCE_DIR}/experiment/src)

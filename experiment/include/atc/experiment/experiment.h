@@ -30,6 +30,7 @@
 #include "atc/control/modes.h"
 #include "atc/eval/operator/operator_profile.h"
 #include "atc/experiment/trial_evaluation.h"
+#include "atc/pipeline/pose_predictor.h"
 
 namespace atc::experiment {
 
@@ -83,6 +84,11 @@ struct ExperimentConfig {
   /// Passes over the final layer (eval::MillingTaskOptions finishing_passes):
   /// 1 in the paper experiment, 2 for the extra-finishing-pass ablation.
   int finishing_passes{1};
+  /// "prediction": the pipeline's latency compensation (pose_predictor_json.h); off by default.
+  pipeline::PosePredictorOptions prediction{};
+  /// "device": the kinematics in the operator's hand, "stage" (the paper's
+  /// xyz table, Sec. 2.7) or "handheld_2r1p" (Fig. 1's device; trial_device.h).
+  std::string device{"stage"};
   /// @throws atc::Error naming the field.
   void Validate() const;
 };
