@@ -154,7 +154,9 @@ TEST_F(CliTest, PlanErrorsAndExitCodes) {
       {"type": "sphere", "centre_mm": [0, 0, 0], "radius_mm": "big"}]})");
   const Result bad = Atc({"plan", (dir_ / "bad.json").string(), "--out", (dir_ / "o").string()});
   EXPECT_EQ(bad.code, 1);
-  EXPECT_THAT(bad.err, HasSubstr("bad.json: primitives[1] (sphere): radius_mm: expected a number"));
+  EXPECT_THAT(
+      bad.err,
+      HasSubstr("bad.json: field 'primitives[1].radius_mm': expected a number > 0, got 'big'"));
   EXPECT_FALSE(fs::exists(dir_ / "o"));
 }
 

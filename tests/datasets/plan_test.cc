@@ -91,6 +91,9 @@ std::string PlanWith(const std::string& primitives, const std::string& extra = "
          extra + R"("primitives": [)" + primitives + "]}";
 }
 
+// A field's error is in the wording of every reader (JsonFields): the file,
+// the field's path, what it expects and what it got; an error of a whole
+// primitive (its geometry, its budget) adds its type and name.
 TEST(PlanTest, ErrorsNameFilePrimitiveAndField) {
   const struct {
     std::string text;
@@ -98,46 +101,54 @@ TEST(PlanTest, ErrorsNameFilePrimitiveAndField) {
   } cases[] = {
       {PlanWith(R"({"type": "box", "min_mm": [0, 0, 0], "max_mm": [1, 1, 1]},
                    {"type": "plane", "point_mm": [0, 0], "normal": "+z", "size_mm": [1, 1]})"),
-       {"my.json: primitives[1] (plane): point_mm: expected [x, y, z] in mm"}},
+       {"my.json: field 'primitives[1].point_mm': expected an array of 3 numbers, got an array of "
+        "2"}},
       {PlanWith(R"({"type": "sphere", "name": "s", "centre_mm": [0, 0, 0], "radius_mm": -2})"),
-       {"primitives[0] (sphere 's'): radius_mm: must be > 0"}},
+       {"my.json: field 'primitives[0].radius_mm': expected a number > 0, got -2"}},
       {PlanWith(R"({"type": "box", "min_mm": [0, 0, 0], "max_mm": [1, 1, 1], "cels": 3})"),
-       {"primitives[0] (box): unknown field 'cels'"}},
-      {PlanWith(R"({"type": "cone", "x": 1})"), {"primitives[0] (cone): type: unknown primitive"}},
+       {"my.json: unknown field 'primitives[0].cels' (expected one of: type, name, in, transform, "
+        "min_mm, max_mm, open, cells, normals, note, comment; did you mean 'cells'?)"}},
+      {PlanWith(R"({"type": "cone", "x": 1})"),
+       {"my.json: field 'primitives[0].type': expected one of: point, line, plane, box, sphere, "
+        "cylinder, revolution, got 'cone'"}},
       {PlanWith(R"({"type": "plane", "point_mm": "origin", "normal": "+z", "size_mm": [1, 1]},
                    {"type": "point", "name": "origin", "at_mm": [0, 0, 0]})"),
-       {"primitives[0] (plane): point_mm: unknown point 'origin'", "declared before"}},
+       {"my.json: field 'primitives[0].point_mm': unknown point 'origin' (points must be declared "
+        "before they are used)"}},
       {PlanWith(R"({"type": "plane", "point_mm": [0, 0, 0], "normal": "axis", "size_mm": [1, 1]})"),
-       {"primitives[0] (plane): normal: unknown line 'axis'"}},
+       {"my.json: field 'primitives[0].normal': unknown line 'axis' (a direction is"}},
       {PlanWith(R"({"type": "plane", "in": "cad", "point_mm": [0, 0, 0], "normal": "+z",
                     "size_mm": [1, 1]})"),
-       {"primitives[0] (plane): in: unknown mesh 'cad'"}},
+       {"my.json: field 'primitives[0].in': unknown mesh 'cad' (declare it in \"meshes\")"}},
       {PlanWith(R"({"type": "plane", "point_mm": [0, 0, 0], "normal": "+z", "size_mm": [10, 10],
                     "hole": {"size_mm": [20, 2]}})"),
-       {"primitives[0] (plane): plane: the hole must lie strictly inside the outline"}},
+       {"my.json: field 'primitives[0]' (plane): plane: the hole must lie strictly inside the "
+        "outline"}},
       {PlanWith(R"({"type": "point", "at_mm": [0, 0, 0]})"),
-       {"primitives[0] (point): missing field 'name'"}},
+       {"my.json: missing field 'primitives[0].name' (a point is referenced by name)"}},
       {PlanWith(R"({"type": "point", "name": "p", "at_mm": [0, 0, 0]},
                    {"type": "point", "name": "p", "at_mm": [1, 0, 0]})"),
-       {"primitives[1]: name: 'p' is already used"}},
+       {"my.json: field 'primitives[1].name': 'p' is already used by an earlier primitive"}},
       {PlanWith(R"({"type": "box", "min_mm": [0, 0, 0], "max_mm": [1, 1, 1], "open": ["top"]})"),
-       {"primitives[0] (box): open[0]: unknown face 'top'"}},
+       {"my.json: field 'primitives[0].open[0]': expected one of: -x, +x, -y, +y, -z, +z, got "
+        "'top'"}},
       {PlanWith(R"({"type": "revolution", "name": "r", "base_mm": [0, 0, 0], "axis": "+x",
                     "profile": [{"type": "cone", "s0_mm": 0, "r0_mm": 1, "s1_mm": 5, "r1_mm": 1}],
                     "exclude_s_mm": [[-1, 2]]})"),
-       {"primitives[0] (revolution 'r'): revolution: excluded interval [-1, 2]"}},
+       {"my.json: field 'primitives[0]' (revolution 'r'): revolution: excluded interval [-1, 2]"}},
       {PlanWith(R"({"type": "plane", "point_mm": [0, 0, 0], "normal": "+z",
                     "radius_mm": {"section_of": "nothing"}})"),
-       {"primitives[0] (plane): radius_mm: section_of: unknown revolution 'nothing'"}},
+       {"my.json: field 'primitives[0].radius_mm.section_of': unknown revolution 'nothing'"}},
       {PlanWith(R"({"type": "point", "name": "p", "at_mm": [0, 0, 0]})"),
-       {"my.json: meshes.constraint: no primitive goes into this mesh"}},
+       {"my.json: field 'meshes.constraint': no primitive goes into this mesh"}},
       {PlanWith(R"({"type": "box", "min_mm": [0, 0, 0], "max_mm": [1, 1, 1]})",
                 R"("formats": ["step"], )"),
-       {"my.json: formats[0]: unknown format 'step'"}},
+       {"my.json: field 'formats[0]': expected one of: stl, ply, obj, got 'step'"}},
       {R"({"name": "t", "title": "T", "frame": "F", "protected": "P",
            "meshes": {"constraint": "c", "cad": "d"},
            "primitives": [{"type": "box", "min_mm": [0, 0, 0], "max_mm": [1, 1, 1]}]})",
-       {"primitives[0] (box): missing field 'in'"}},
+       {"my.json: missing field 'primitives[0].in' (which of the declared meshes receive this "
+        "surface)"}},
       {R"({"name": "t", "title": "T", "frame": "F", "meshes": {"constraint": "c"},
            "primitives": [{"type": "box", "min_mm": [0, 0, 0], "max_mm": [1, 1, 1]}]})",
        {"my.json: missing field 'protected'"}},
@@ -155,6 +166,92 @@ TEST(PlanTest, ErrorsNameFilePrimitiveAndField) {
   }
 }
 
+// The checks the plan reader gained with JsonFields: types, integer and
+// number ranges, nested objects, and "note"/"comment" anywhere.
+TEST(PlanTest, FieldErrorsNameTheJsonPathAndTheExpectedRange) {
+  const std::string box = R"({"type": "box", "min_mm": [0, 0, 0], "max_mm": [1, 1, 1]})";
+  const struct {
+    std::string text;
+    std::string expected;
+  } cases[] = {
+      {"[1, 2]", "my.json: expected a JSON object at the top level, found an array"},
+      {PlanWith(box, R"("primitive": [], )"),
+       "my.json: unknown field 'primitive' (expected one of: name, title, description, frame, "
+       "protected, units, meshes, formats, weld_mm, transform, primitives, note, comment; did you "
+       "mean 'primitives'?)"},
+      {PlanWith(box, R"("units": "inch", )"),
+       "my.json: field 'units': expected one of: mm, got 'inch'"},
+      {PlanWith(box, R"("weld_mm": -1, )"),
+       "my.json: field 'weld_mm': expected a number >= 0, got -1"},
+      {PlanWith(box, R"("formats": ["stl", 3], )"),
+       "my.json: field 'formats[1]': expected a string, got 3"},
+      {PlanWith(box, R"("transform": {"translation_mm": [1, 2, 3], "scale": 2}, )"),
+       "my.json: unknown field 'transform.scale' (expected one of: translation_mm, "
+       "rotation_vector_deg, note, comment)"},
+      {R"({"name": "a b", "title": "T", "frame": "F", "protected": "P"})",
+       "my.json: field 'name': expected a name of 1 to 64 characters A-Z, a-z, 0-9, '_' or '-', "
+       "got 'a b'"},
+      {PlanWith(R"({"type": "box", "min_mm": [0, 0, 0], "max_mm": [1, 1, 1], "cells": 2.5})"),
+       "my.json: field 'primitives[0].cells': expected an integer in [1, 1000], got 2.5"},
+      {PlanWith(R"({"type": "box", "min_mm": [0, 0, 0], "max_mm": [1, 1, 1], "cells": 1001})"),
+       "my.json: field 'primitives[0].cells': expected an integer in [1, 1000], got 1001"},
+      {PlanWith(R"({"type": "box", "min_mm": [0, 0, 0], "max_mm": [1, 1, "z"]})"),
+       "my.json: field 'primitives[0].max_mm[2]': expected a finite number, got 'z'"},
+      {PlanWith(R"({"type": "box", "min_mm": true, "max_mm": [1, 1, 1]})"),
+       "my.json: field 'primitives[0].min_mm': expected a position: [x, y, z] in mm, a point "
+       "name"},
+      {PlanWith(R"({"type": "box", "min_mm": [0, 0, 0], "max_mm": [1, 1, 1], "normals": "up"})"),
+       "my.json: field 'primitives[0].normals': expected one of: outward, inward, got 'up'"},
+      {PlanWith(R"({"type": "sphere", "centre_mm": [0, 0, 0], "radius_mm": 1,
+                    "cap": {"axis": "+z", "max_polar_deg": 200}})"),
+       "my.json: field 'primitives[0].cap.max_polar_deg': expected a number in (0, 180], got 200"},
+      {PlanWith(R"({"type": "plane", "point_mm": [0, 0, 0], "normal": [0, 0, 0],
+                    "size_mm": [1, 1]})"),
+       "my.json: field 'primitives[0].normal': expected a non-zero direction, got [0,0,0]"},
+      {PlanWith(R"({"type": "plane", "point_mm": [0, 0, 0], "normal": "+z", "size_mm": [1, 0]})"),
+       "my.json: field 'primitives[0].size_mm[1]': expected a number > 0, got 0"},
+      {PlanWith(R"({"type": "plane", "point_mm": [0, 0, 0], "normal": "+z", "size_mm": [4, 4],
+                    "hole": {"radius_mm": 1, "centre": [0, 0]}})"),
+       "my.json: unknown field 'primitives[0].hole.centre' (expected one of: size_mm, radius_mm, "
+       "centre_mm, segments, note, comment; did you mean 'centre_mm'?)"},
+      {PlanWith(R"({"type": "cylinder", "base_mm": {"from": [0, 0, 0], "offset_mm": [1, 2]},
+                    "axis": "+z", "radius_mm": 1, "height_mm": 1})"),
+       "my.json: field 'primitives[0].base_mm.offset_mm': expected an array of 3 numbers, got an "
+       "array of 2"},
+      {PlanWith(R"({"type": "cylinder", "base_mm": [0, 0, 0], "axis": "+z", "radius_mm": 1,
+                    "height_mm": 1, "caps": ["side"]})"),
+       "my.json: field 'primitives[0].caps[0]': expected one of: base, top, got 'side'"},
+      {PlanWith(R"({"type": "revolution", "base_mm": [0, 0, 0], "axis": "+x",
+                    "profile": [{"type": "cone", "s0_mm": 5, "r0_mm": 1, "s1_mm": 2, "r1_mm": 1}]})"),
+       "my.json: field 'primitives[0].profile[0].s1_mm': expected a number > 5, got 2"},
+      {PlanWith(R"({"type": "revolution", "base_mm": [0, 0, 0], "axis": "+x", "profile": []})"),
+       "my.json: field 'primitives[0].profile': expected a non-empty array of sphere/cone pieces, "
+       "got an empty array"},
+      {PlanWith(R"({"type": "revolution", "base_mm": [0, 0, 0], "axis": "+x",
+                    "profile": [{"type": "cone", "s0_mm": 0, "r0_mm": 1, "s1_mm": 5, "r1_mm": 1}],
+                    "exclude_s_mm": [[1, 2, 3]]})"),
+       "my.json: field 'primitives[0].exclude_s_mm[0]': expected an array of 2 numbers, got an "
+       "array of 3"},
+      {PlanWith(R"({"type": "line", "name": "l", "from_mm": [0, 0, 0], "to_mm": [0, 0, 0]})"),
+       "my.json: field 'primitives[0].to_mm': expected a point other than from_mm"},
+      {R"({"name": "t", "title": "T", "frame": "F", "protected": "P", "meshes": {"constraint": 1},
+           "primitives": [{"type": "box", "min_mm": [0, 0, 0], "max_mm": [1, 1, 1]}]})",
+       "my.json: field 'meshes.constraint': expected a string, got 1"},
+  };
+  for (const auto& c : cases) {
+    EXPECT_THAT([&] { ParsePlan(c.text, "my.json"); },
+                ::testing::ThrowsMessage<Error>(HasSubstr(c.expected)))
+        << c.text;
+  }
+  // "note" and "comment" are accepted in every object of a plan, and ignored.
+  const Plan noted =
+      ParsePlan(PlanWith(R"({"type": "box", "note": "n", "min_mm": [0, 0, 0], "max_mm": [1, 1, 1],
+                   "transform": {"comment": "c", "translation_mm": [0, 0, 1]}})",
+                         R"("comment": "c", )"),
+                "noted.json");
+  EXPECT_NEAR(AnalyzeMesh(noted.meshes[0].mesh).bbox_max.z(), 2, 1e-12);
+}
+
 // A plan of a few hundred bytes could ask for 1e7 triangles per primitive;
 // the budget refuses it before building, naming the primitive.
 TEST(PlanTest, TriangleBudgetIsChargedBeforeBuilding) {
@@ -169,10 +266,11 @@ TEST(PlanTest, TriangleBudgetIsChargedBeforeBuilding) {
   const std::string big = PlanWith(
       R"({"type": "cylinder", "base_mm": [0, 0, 0], "axis": "+z", "radius_mm": 5,
           "height_mm": 10, "segments": 10000, "rings": 1000})");
-  EXPECT_THAT([&] { ParsePlan(big, "big.json", {.max_triangles = 1000000}); },
-              ::testing::ThrowsMessage<Error>(HasSubstr(
-                  "big.json: primitives[0] (cylinder): about 2e+07 triangles, more than the "
-                  "1000000 left of the plan's budget of 1000000")));
+  EXPECT_THAT(
+      [&] { ParsePlan(big, "big.json", {.max_triangles = 1000000}); },
+      ::testing::ThrowsMessage<Error>(HasSubstr(
+          "big.json: field 'primitives[0]' (cylinder): about 2e+07 triangles, more than the "
+          "1000000 left of the plan's budget of 1000000")));
   // A box in two meshes counts twice: 2 x 12 x 10^2.
   const std::string twice = R"({"name": "t", "title": "T", "frame": "F", "protected": "P",
       "meshes": {"constraint": "c", "cad": "d"},
@@ -188,8 +286,9 @@ TEST(PlanTest, RevolutionRingCountIsBoundedBeforeTheCast) {
       R"({"type": "revolution", "base_mm": [0, 0, 0], "axis": "+z", "segments": 8,
           "profile": [{"type": "cone", "s0_mm": 0, "r0_mm": 1, "s1_mm": 5, "r1_mm": 2}],
           "max_edge_mm": 1e-300})");
-  EXPECT_THAT([&] { ParsePlan(rev, "r.json"); },
-              ::testing::ThrowsMessage<Error>(HasSubstr("r.json: primitives[0] (revolution)")));
+  EXPECT_THAT(
+      [&] { ParsePlan(rev, "r.json"); },
+      ::testing::ThrowsMessage<Error>(HasSubstr("r.json: field 'primitives[0]' (revolution)")));
   const std::string fine = PlanWith(
       R"({"type": "revolution", "base_mm": [0, 0, 0], "axis": "+z", "segments": 3,
           "profile": [{"type": "cone", "s0_mm": 0, "r0_mm": 1, "s1_mm": 5, "r1_mm": 2}],
