@@ -39,7 +39,8 @@ json PipelineJson(const pipeline::PipelineOptions& p) {
         {"lissajous_phase_rad", sm.lissajous_phase_rad},
         {"fade_in_s", sm.fade_in_s},
         {"max_speed_mm_per_s", sm.max_speed_mm_per_s},
-        {"reference_direction_D", Vec(sm.reference_direction_D)}}},
+        // A K direction under its first key: results.json is a contract (docs/frames.md).
+        {"reference_direction_D", Vec(sm.reference_direction_K)}}},
       {"controller",
        {{"radius_mm", pc.radius_mm},
         {"max_sweeps", pc.max_sweeps},

@@ -63,10 +63,10 @@ Eigen::Matrix3Xd PlanePoints(int n, double sigma, std::uint64_t seed) {
   std::normal_distribution<double> g(0, sigma);
   const Eigen::Matrix3d R =
       Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 0.5).normalized()).toRotationMatrix();
-  const geometry::RigidTransform X_WP(R, Eigen::Vector3d(800, -600, 250));
+  const geometry::RigidTransform X_WF(R, Eigen::Vector3d(800, -600, 250));
   Eigen::Matrix3Xd p(3, n);
   for (int i = 0; i < n; ++i) {
-    p.col(i) = X_WP * Eigen::Vector3d(u(rng) + g(rng), u(rng) + g(rng), g(rng));
+    p.col(i) = X_WF * Eigen::Vector3d(u(rng) + g(rng), u(rng) + g(rng), g(rng));
   }
   return p;
 }

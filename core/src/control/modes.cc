@@ -171,9 +171,9 @@ void SmoothingOscillatorOptions::Validate() const {
   ATC_THROW_UNLESS(std::isfinite(max_speed_mm_per_s) && max_speed_mm_per_s > 0.0,
                    "SmoothingOscillatorOptions: max_speed_mm_per_s = "
                        << max_speed_mm_per_s << " must be finite and > 0");
-  ATC_THROW_UNLESS(reference_direction_D.allFinite() && reference_direction_D.norm() > 1e-9,
-                   "SmoothingOscillatorOptions: reference_direction_D = ("
-                       << reference_direction_D.transpose() << ") must be finite and non-zero");
+  ATC_THROW_UNLESS(reference_direction_K.allFinite() && reference_direction_K.norm() > 1e-9,
+                   "SmoothingOscillatorOptions: reference_direction_K = ("
+                       << reference_direction_K.transpose() << ") must be finite and non-zero");
   const double peak = PeakSpeed(*this);
   ATC_THROW_UNLESS(peak <= max_speed_mm_per_s,
                    "SmoothingOscillatorOptions: peak path speed "
@@ -185,7 +185,7 @@ void SmoothingOscillatorOptions::Validate() const {
 SmoothingOscillator::SmoothingOscillator(const SmoothingOscillatorOptions& options)
     : options_(options) {
   options_.Validate();
-  options_.reference_direction_D.normalize();
+  options_.reference_direction_K.normalize();
 }
 
 double SmoothingOscillator::PeakSpeedMmPerS() const noexcept { return PeakSpeed(options_); }
@@ -199,7 +199,7 @@ Eigen::Vector3d SmoothingOscillator::Offset(double t_s,
   const Eigen::Vector3d n = shaft_axis_unit / norm;
   // In-plane basis from the reference direction; continuous in n as long as
   // the shaft stays away from the reference (sin 8 deg ~ 0.14).
-  Eigen::Vector3d e1 = options_.reference_direction_D - options_.reference_direction_D.dot(n) * n;
+  Eigen::Vector3d e1 = options_.reference_direction_K - options_.reference_direction_K.dot(n) * n;
   if (e1.norm() < 0.14) {
     int axis = 0;
     n.cwiseAbs().minCoeff(&axis);

@@ -154,7 +154,7 @@ TEST(SmoothingOscillator, ValidateNamesTheField) {
   expect_error({.lissajous_b = 17}, "lissajous_b = 17");
   expect_error({.fade_in_s = -0.1}, "fade_in_s = -0.1");
   expect_error({.max_speed_mm_per_s = 0.0}, "max_speed_mm_per_s = 0");
-  expect_error({.reference_direction_D = Eigen::Vector3d::Zero()}, "reference_direction_D");
+  expect_error({.reference_direction_K = Eigen::Vector3d::Zero()}, "reference_direction_K");
   // 20 mm at 10 Hz would need 1257 mm/s, beyond the stage's 877.5 mm/s.
   expect_error({.amplitude_mm = 20.0}, "exceeds max_speed_mm_per_s = 877.5");
   EXPECT_NO_THROW(SmoothingOscillatorOptions{}.Validate());

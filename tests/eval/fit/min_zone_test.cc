@@ -34,18 +34,18 @@ TEST(MinZone, PlaneAlternatingGridHasKnownZone) {
   auto rng = atc::testing::MakeRng(31);
   constexpr double kEps = 0.07;
   for (int trial = 0; trial < 10; ++trial) {
-    const auto X_WP = RandomPose(rng, 1000.0);
+    const auto X_WF = RandomPose(rng, 1000.0);
     Eigen::Matrix3Xd p(3, 21 * 21);
     int k = 0;
     for (int i = 0; i < 21; ++i) {
       for (int j = 0; j < 21; ++j, ++k) {
         const double z = ((i + j) % 2 == 0 ? 1 : -1) * kEps;
-        p.col(k) = X_WP * Eigen::Vector3d(i - 10.0, j - 10.0, z);
+        p.col(k) = X_WF * Eigen::Vector3d(i - 10.0, j - 10.0, z);
       }
     }
     // Start 0.05 rad off the truth.
-    const Eigen::Vector3d n_true = X_WP.rotation().col(2);
-    const Eigen::Vector3d start = Eigen::AngleAxisd(0.05, X_WP.rotation().col(0)) * n_true;
+    const Eigen::Vector3d n_true = X_WF.rotation().col(2);
+    const Eigen::Vector3d start = Eigen::AngleAxisd(0.05, X_WF.rotation().col(0)) * n_true;
     const PlaneMinZone mz = ComputePlaneMinZone(p, start);
     EXPECT_NEAR(mz.pv_mm, 2 * kEps, 1e-10) << trial;
     EXPECT_LT((mz.normal - n_true).norm(), 1e-9);
@@ -77,25 +77,25 @@ TEST(MinZone, SphereAlternatingCapHasKnownZone) {
   auto rng = atc::testing::MakeRng(33);
   constexpr double kEps = 0.05;
   for (int trial = 0; trial < 10; ++trial) {
-    const auto X_WS = RandomPose(rng, 1000.0);
+    const auto X_WF = RandomPose(rng, 1000.0);
     Eigen::Matrix3Xd cap = testing::FibonacciCap(1500, 15.0, 80.0 * std::numbers::pi / 180);
     for (int i = 0; i < cap.cols(); ++i) cap.col(i) *= (15.0 + (i % 2 ? kEps : -kEps)) / 15.0;
     Eigen::Matrix3Xd p(3, cap.cols());
-    for (int i = 0; i < cap.cols(); ++i) p.col(i) = X_WS * Eigen::Vector3d(cap.col(i));
-    const Eigen::Vector3d start = X_WS.translation() + 0.3 * atc::testing::RandomUnitVector(rng);
+    for (int i = 0; i < cap.cols(); ++i) p.col(i) = X_WF * Eigen::Vector3d(cap.col(i));
+    const Eigen::Vector3d start = X_WF.translation() + 0.3 * atc::testing::RandomUnitVector(rng);
     const SphereMinZone mz = ComputeSphereMinZone(p, start);
     EXPECT_TRUE(mz.converged);
     EXPECT_NEAR(mz.pv_mm, 2 * kEps, 1e-9) << trial;
-    EXPECT_LT((mz.center_mm - X_WS.translation()).norm(), 1e-6) << trial;
+    EXPECT_LT((mz.center_mm - X_WF.translation()).norm(), 1e-6) << trial;
   }
 }
 
 TEST(MinZone, SphereIsLocallyOptimal) {
   auto rng = atc::testing::MakeRng(34);
   for (int trial = 0; trial < 10; ++trial) {
-    const auto X_WS = RandomPose(rng, 1000.0);
-    const Eigen::Matrix3Xd p = testing::MakeSphereCapCloud(rng, 1000, 15.0, 0.15, X_WS);
-    const Sphere ls = FitSphereGaussNewton(p, Sphere{X_WS.translation(), 15.0}, false);
+    const auto X_WF = RandomPose(rng, 1000.0);
+    const Eigen::Matrix3Xd p = testing::MakeSphereCapCloud(rng, 1000, 15.0, 0.15, X_WF);
+    const Sphere ls = FitSphereGaussNewton(p, Sphere{X_WF.translation(), 15.0}, false);
     const SphereMinZone mz = ComputeSphereMinZone(p, ls.center_mm);
     ASSERT_TRUE(mz.converged);
     EXPECT_NEAR(ShellWidth(p, mz.center_mm), mz.pv_mm, 1e-10);

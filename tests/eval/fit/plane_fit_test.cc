@@ -63,10 +63,10 @@ Plane TiltedStart(const Eigen::Vector3d& n, double offset, std::mt19937_64& rng)
 TEST(PlaneFit, NoiseFreeIsExactAtAnyPoseAndOffset) {
   auto rng = atc::testing::MakeRng(11);
   for (int trial = 0; trial < 20; ++trial) {
-    const auto X_WP = RandomPose(rng, 1000.0);
-    const Eigen::Matrix3Xd p = MakePlaneCloud(rng, 500, 0.0, X_WP);
-    const Eigen::Vector3d n_true = X_WP.rotation().col(2);
-    const double d_true = n_true.dot(X_WP.translation());
+    const auto X_WF = RandomPose(rng, 1000.0);
+    const Eigen::Matrix3Xd p = MakePlaneCloud(rng, 500, 0.0, X_WF);
+    const Eigen::Vector3d n_true = X_WF.rotation().col(2);
+    const double d_true = n_true.dot(X_WF.translation());
     const LongDoublePlane ref = LongDoubleFit(p);
 
     PlaneFitOptions options;
@@ -96,11 +96,11 @@ TEST(PlaneFit, NoiseFreeIsExactAtAnyPoseAndOffset) {
 TEST(PlaneFit, CeresAgreesWithClosedFormOnNoisyDataFarFromTheOrigin) {
   auto rng = atc::testing::MakeRng(12);
   for (int trial = 0; trial < 10; ++trial) {
-    const auto X_WP = RandomPose(rng, 1000.0);
-    const Eigen::Matrix3Xd p = MakePlaneCloud(rng, 2000, kSigma, X_WP);
-    const Eigen::Vector3d n_true = X_WP.rotation().col(2);
+    const auto X_WF = RandomPose(rng, 1000.0);
+    const Eigen::Matrix3Xd p = MakePlaneCloud(rng, 2000, kSigma, X_WF);
+    const Eigen::Vector3d n_true = X_WF.rotation().col(2);
     PlaneFitOptions options;
-    options.initial_guess = TiltedStart(n_true, n_true.dot(X_WP.translation()), rng);
+    options.initial_guess = TiltedStart(n_true, n_true.dot(X_WF.translation()), rng);
     const PlaneFitResult fit = FitPlane(p, options);
     ASSERT_TRUE(fit.summary.IsUsable()) << fit.summary.message;
     const LongDoublePlane ref = LongDoubleFit(p);
@@ -116,8 +116,8 @@ TEST(PlaneFit, CeresAgreesWithClosedFormOnNoisyDataFarFromTheOrigin) {
 TEST(PlaneFit, NoiseGivesExpectedStatistics) {
   auto rng = atc::testing::MakeRng(13);
   for (int n : {1200, 2000, 3500}) {
-    const auto X_WP = RandomPose(rng, 1000.0);
-    const Eigen::Matrix3Xd p = MakePlaneCloud(rng, n, kSigma, X_WP);
+    const auto X_WF = RandomPose(rng, 1000.0);
+    const Eigen::Matrix3Xd p = MakePlaneCloud(rng, n, kSigma, X_WF);
     const PlaneFitResult fit = FitPlane(p);
     ASSERT_TRUE(fit.summary.IsUsable());
     const DeviationStats& s = fit.stats;
@@ -141,7 +141,7 @@ TEST(PlaneFit, NoiseGivesExpectedStatistics) {
       EXPECT_NEAR(fit.deviations_mm[i], fit.plane.SignedDistance(p.col(i)), 1e-9);
     }
     // Table columns: the paper's truth is within the noise.
-    const Eigen::Vector3d n_true = X_WP.rotation().col(2);
+    const Eigen::Vector3d n_true = X_WF.rotation().col(2);
     EXPECT_LT(std::acos(std::min(1.0, std::abs(fit.plane.normal.dot(n_true)))),
               5 * fit.tilt_sigma_rad);
   }
@@ -168,10 +168,10 @@ TEST(PlaneFit, MinZoneIsNotAboveLeastSquaresPeakToValley) {
 
 TEST(PlaneFit, CovarianceMatchesMonteCarloSpread) {
   auto rng = atc::testing::MakeRng(15);
-  const auto X_WP = RandomPose(rng, 300.0);
-  const Eigen::Vector3d n_true = X_WP.rotation().col(2);
-  const Eigen::Vector3d e1 = X_WP.rotation().col(0);
-  const Eigen::Vector3d e2 = X_WP.rotation().col(1);
+  const auto X_WF = RandomPose(rng, 300.0);
+  const Eigen::Vector3d n_true = X_WF.rotation().col(2);
+  const Eigen::Vector3d e1 = X_WF.rotation().col(0);
+  const Eigen::Vector3d e2 = X_WF.rotation().col(1);
   constexpr int kTrials = 300;
   std::vector<double> t1, t2, off, off_c;
   double pred_t1 = 0, pred_t2 = 0, pred_off = 0, pred_off_c = 0;
@@ -179,13 +179,13 @@ TEST(PlaneFit, CovarianceMatchesMonteCarloSpread) {
   options.outward_hint = n_true;
   options.solver.compute_min_zone = false;
   for (int k = 0; k < kTrials; ++k) {
-    const Eigen::Matrix3Xd p = MakePlaneCloud(rng, 400, kSigma, X_WP);
+    const Eigen::Matrix3Xd p = MakePlaneCloud(rng, 400, kSigma, X_WF);
     const PlaneFitResult fit = FitPlane(p, options);
     ASSERT_TRUE(fit.summary.IsUsable());
     t1.push_back(fit.plane.normal.dot(e1));
     t2.push_back(fit.plane.normal.dot(e2));
     off.push_back(fit.plane.offset_mm);
-    off_c.push_back(fit.plane.normal.dot(fit.centroid_mm - X_WP.translation()));
+    off_c.push_back(fit.plane.normal.dot(fit.centroid_mm - X_WF.translation()));
     const Eigen::Matrix3d cn = fit.covariance.topLeftCorner<3, 3>();
     pred_t1 += std::sqrt(e1.dot(cn * e1)) / kTrials;
     pred_t2 += std::sqrt(e2.dot(cn * e2)) / kTrials;
@@ -231,9 +231,9 @@ TEST(PlaneFit, CovarianceFromNormalMatrixEqualsFullJacobian) {
 
 TEST(PlaneFit, OrientationFollowsHintAndFlipsDeviations) {
   auto rng = atc::testing::MakeRng(16);
-  const auto X_WP = RandomPose(rng, 50.0);
-  const Eigen::Matrix3Xd p = MakePlaneCloud(rng, 300, kSigma, X_WP);
-  const Eigen::Vector3d n_true = X_WP.rotation().col(2);
+  const auto X_WF = RandomPose(rng, 50.0);
+  const Eigen::Matrix3Xd p = MakePlaneCloud(rng, 300, kSigma, X_WF);
+  const Eigen::Vector3d n_true = X_WF.rotation().col(2);
   PlaneFitOptions up, down;
   up.outward_hint = n_true;
   down.outward_hint = -n_true;

@@ -44,9 +44,9 @@ Eigen::Vector4d Gradient(const Eigen::Matrix3Xd& p, const Sphere& s, const Eigen
 TEST(SphereFit, NoiseFreeIsExactAtAnyPoseAndOffset) {
   auto rng = atc::testing::MakeRng(21);
   for (int trial = 0; trial < 20; ++trial) {
-    const auto X_WS = RandomPose(rng, 1000.0);
-    const Eigen::Matrix3Xd p = MakeSphereCapCloud(rng, 600, kRadius, 0.0, X_WS);
-    const Eigen::Vector3d c_true = X_WS.translation();
+    const auto X_WF = RandomPose(rng, 1000.0);
+    const Eigen::Matrix3Xd p = MakeSphereCapCloud(rng, 600, kRadius, 0.0, X_WF);
+    const Eigen::Vector3d c_true = X_WF.translation();
     SphereFitOptions options;
     options.initial_center_mm = c_true + Offset(rng, 1.0);  // Ceres must iterate.
     options.initial_radius_mm = kRadius + 0.5;
@@ -78,9 +78,9 @@ TEST(SphereFit, NoiseFreeIsExactAtAnyPoseAndOffset) {
 TEST(SphereFit, CeresAgreesWithGaussNewtonOnNoisyData) {
   auto rng = atc::testing::MakeRng(22);
   for (int trial = 0; trial < 10; ++trial) {
-    const auto X_WS = RandomPose(rng, 1000.0);
-    const Eigen::Matrix3Xd p = MakeSphereCapCloud(rng, 2000, kRadius, kSigma, X_WS);
-    const Eigen::Vector3d start = X_WS.translation() + Offset(rng, 0.5);
+    const auto X_WF = RandomPose(rng, 1000.0);
+    const Eigen::Matrix3Xd p = MakeSphereCapCloud(rng, 2000, kRadius, kSigma, X_WF);
+    const Eigen::Vector3d start = X_WF.translation() + Offset(rng, 0.5);
     SphereFitOptions options;
     options.initial_center_mm = start;
     const SphereFitResult fixed = FitSphereGivenRadius(p, kRadius, options);
@@ -89,7 +89,7 @@ TEST(SphereFit, CeresAgreesWithGaussNewtonOnNoisyData) {
     EXPECT_LT((fixed.sphere.center_mm - gn_fixed.center_mm).norm(), 1e-9) << trial;
     // The Hessian is about n / 3 per axis, so |gradient| < 1e-8 puts the
     // centre within about 1e-11 mm of the minimum.
-    const Eigen::Vector3d ref = X_WS.translation();
+    const Eigen::Vector3d ref = X_WF.translation();
     EXPECT_LT(Gradient(p, fixed.sphere, ref).head<3>().norm(), 1e-8) << trial;
     EXPECT_LT(Gradient(p, gn_fixed, ref).head<3>().norm(), 1e-8) << trial;
 
@@ -108,14 +108,14 @@ TEST(SphereFit, CeresAgreesWithGaussNewtonOnNoisyData) {
 TEST(SphereFit, NoisyHemisphereStatistics) {
   auto rng = atc::testing::MakeRng(23);
   for (int n : {1200, 2000, 3500}) {
-    const auto X_WS = RandomPose(rng, 1000.0);
-    const Eigen::Matrix3Xd p = MakeSphereCapCloud(rng, n, kRadius, kSigma, X_WS);
+    const auto X_WF = RandomPose(rng, 1000.0);
+    const Eigen::Matrix3Xd p = MakeSphereCapCloud(rng, n, kRadius, kSigma, X_WF);
     const SphereFitResult fit = FitSphereGivenRadius(p, kRadius);
     ASSERT_TRUE(fit.summary.IsUsable());
     const DeviationStats& s = fit.stats;
     EXPECT_EQ(s.n, static_cast<std::size_t>(n));
     // Centre error about 0.01 mm (anchors 7.3); within 5 predicted sigma.
-    const Eigen::Vector3d err = fit.sphere.center_mm - X_WS.translation();
+    const Eigen::Vector3d err = fit.sphere.center_mm - X_WF.translation();
     EXPECT_LT(err.norm(), 0.05);
     for (int k = 0; k < 3; ++k) EXPECT_LT(std::abs(err(k)), 5 * fit.center_sigma_mm(k));
     const double expected = kSigma * std::sqrt((n - 3.0) / n);
@@ -148,12 +148,12 @@ TEST(SphereFit, WrongGivenRadiusShiftsCentreAlongAxis) {
   double rms_sum = 0;
   constexpr int kTrials = 8;
   for (int trial = 0; trial < kTrials; ++trial) {
-    const auto X_WS = RandomPose(rng, 1000.0);
-    const Eigen::Matrix3Xd p = MakeSphereCapCloud(rng, 3500, kRadius, kSigma, X_WS);
+    const auto X_WF = RandomPose(rng, 1000.0);
+    const Eigen::Matrix3Xd p = MakeSphereCapCloud(rng, 3500, kRadius, kSigma, X_WF);
     const SphereFitResult fit = FitSphereGivenRadius(p, kRadius + kDr);
     ASSERT_TRUE(fit.summary.IsUsable());
-    const Eigen::Vector3d axis = X_WS.rotation().col(2);
-    const Eigen::Vector3d err = fit.sphere.center_mm - X_WS.translation();
+    const Eigen::Vector3d axis = X_WF.rotation().col(2);
+    const Eigen::Vector3d err = fit.sphere.center_mm - X_WF.translation();
     const double along = err.dot(axis);
     const double across = (err - along * axis).norm();
     EXPECT_NEAR(along, -1.5 * kDr, 0.03) << trial;
@@ -170,7 +170,7 @@ TEST(SphereFit, WrongGivenRadiusShiftsCentreAlongAxis) {
 
 TEST(SphereFit, CovarianceMatchesMonteCarloSpread) {
   auto rng = atc::testing::MakeRng(25);
-  const auto X_WS = RandomPose(rng, 500.0);
+  const auto X_WF = RandomPose(rng, 500.0);
   constexpr int kTrials = 250;
   Eigen::MatrixXd fixed_c(kTrials, 3), free_c(kTrials, 4);
   Eigen::Vector3d pred_fixed = Eigen::Vector3d::Zero();
@@ -178,7 +178,7 @@ TEST(SphereFit, CovarianceMatchesMonteCarloSpread) {
   SphereFitOptions options;
   options.solver.compute_min_zone = false;
   for (int k = 0; k < kTrials; ++k) {
-    const Eigen::Matrix3Xd p = MakeSphereCapCloud(rng, 500, kRadius, kSigma, X_WS);
+    const Eigen::Matrix3Xd p = MakeSphereCapCloud(rng, 500, kRadius, kSigma, X_WF);
     const SphereFitResult a = FitSphereGivenRadius(p, kRadius, options);
     const SphereFitResult b = FitSphereFreeRadius(p, options);
     ASSERT_TRUE(a.summary.IsUsable() && b.summary.IsUsable());
@@ -198,7 +198,7 @@ TEST(SphereFit, CovarianceMatchesMonteCarloSpread) {
   }
   EXPECT_NEAR(sd(free_c.col(3)) / pred_free(3), 1.0, 0.15);
   // A free radius makes the centre much less certain along the axis.
-  const Eigen::Vector3d axis = X_WS.rotation().col(2);
+  const Eigen::Vector3d axis = X_WF.rotation().col(2);
   const auto along_sd = [&](const Eigen::MatrixXd& m) { return sd(m.leftCols<3>() * axis); };
   EXPECT_GT(along_sd(free_c), 2 * along_sd(fixed_c));
 }
@@ -229,9 +229,9 @@ TEST(SphereFit, MinZoneIsNotAboveLeastSquaresPeakToValley) {
   auto rng = atc::testing::MakeRng(26);
   for (int trial = 0; trial < 15; ++trial) {
     const int n = 300 + 250 * trial;
-    const auto X_WS = RandomPose(rng, 1000.0);
+    const auto X_WF = RandomPose(rng, 1000.0);
     const Eigen::Matrix3Xd p =
-        MakeSphereCapCloud(rng, n, kRadius, kSigma, X_WS, 85.0 * std::numbers::pi / 180);
+        MakeSphereCapCloud(rng, n, kRadius, kSigma, X_WF, 85.0 * std::numbers::pi / 180);
     for (const bool free : {false, true}) {
       const SphereFitResult fit =
           free ? FitSphereFreeRadius(p) : FitSphereGivenRadius(p, kRadius + 0.05);

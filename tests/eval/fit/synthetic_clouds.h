@@ -26,27 +26,27 @@ inline geometry::RigidTransform RandomPose(std::mt19937_64& rng, double offset_m
 }
 
 /// n points uniform on the square [-half, half]^2 of the plane z = 0 of frame
-/// P, with N(0, sigma) noise on each axis, expressed in W via X_WP. The
-/// true plane in W: normal R_WP z, offset normal.p_WP.
+/// F (the fitted feature), with N(0, sigma) noise on each axis, expressed in W via X_WF. The
+/// true plane in W: normal R_WF z, offset normal.p_WF.
 inline Eigen::Matrix3Xd MakePlaneCloud(std::mt19937_64& rng, int n, double sigma,
-                                       const geometry::RigidTransform& X_WP,
+                                       const geometry::RigidTransform& X_WF,
                                        double half_mm = 12.0) {
   std::uniform_real_distribution<double> u(-half_mm, half_mm);
   std::normal_distribution<double> g(0, 1);
   Eigen::Matrix3Xd p(3, n);
   for (int i = 0; i < n; ++i) {
-    Eigen::Vector3d p_P(u(rng), u(rng), 0);
-    if (sigma > 0) p_P += sigma * Eigen::Vector3d(g(rng), g(rng), g(rng));
-    p.col(i) = X_WP * p_P;
+    Eigen::Vector3d p_F(u(rng), u(rng), 0);
+    if (sigma > 0) p_F += sigma * Eigen::Vector3d(g(rng), g(rng), g(rng));
+    p.col(i) = X_WF * p_F;
   }
   return p;
 }
 
 /// n points uniform in area on the cap of polar angle <= max_polar_rad of
-/// the sphere of radius R centred at the origin of frame S (axis +z of S,
+/// the sphere of radius R centred at the origin of frame F (axis +z of F,
 /// towards the pole), with N(0, sigma) noise on each axis, in W.
 inline Eigen::Matrix3Xd MakeSphereCapCloud(std::mt19937_64& rng, int n, double radius_mm,
-                                           double sigma, const geometry::RigidTransform& X_WS,
+                                           double sigma, const geometry::RigidTransform& X_WF,
                                            double max_polar_rad = std::numbers::pi / 2) {
   std::uniform_real_distribution<double> uz(std::cos(max_polar_rad), 1.0);
   std::uniform_real_distribution<double> uphi(0, 2 * std::numbers::pi);
@@ -56,9 +56,9 @@ inline Eigen::Matrix3Xd MakeSphereCapCloud(std::mt19937_64& rng, int n, double r
     const double z = uz(rng);
     const double rho = std::sqrt(std::max(0.0, 1 - z * z));
     const double phi = uphi(rng);
-    Eigen::Vector3d p_S = radius_mm * Eigen::Vector3d(rho * std::cos(phi), rho * std::sin(phi), z);
-    if (sigma > 0) p_S += sigma * Eigen::Vector3d(g(rng), g(rng), g(rng));
-    p.col(i) = X_WS * p_S;
+    Eigen::Vector3d p_F = radius_mm * Eigen::Vector3d(rho * std::cos(phi), rho * std::sin(phi), z);
+    if (sigma > 0) p_F += sigma * Eigen::Vector3d(g(rng), g(rng), g(rng));
+    p.col(i) = X_WF * p_F;
   }
   return p;
 }

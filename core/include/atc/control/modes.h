@@ -114,9 +114,10 @@ struct SmoothingOscillatorOptions {
   /// speed by default), otherwise the axes could not follow the offset.
   double max_speed_mm_per_s{877.5};
   /// In-plane x axis of the pattern: this direction projected onto the plane
-  /// normal to the shaft (D frame). If it is within ~8 deg of the shaft, the
+  /// normal to the shaft, both in the constraint frame K (the pipeline passes
+  /// the shaft in K). If it is within ~8 deg of the shaft, the
   /// coordinate axis least aligned with the shaft is used instead.
-  Eigen::Vector3d reference_direction_D{1.0, 0.0, 0.0};
+  Eigen::Vector3d reference_direction_K{1.0, 0.0, 0.0};
 
   /// @throws atc::Error naming the field, its value and the rule it breaks
   ///         (including a peak speed above max_speed_mm_per_s).
