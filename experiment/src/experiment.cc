@@ -45,38 +45,16 @@ namespace {
 using Eigen::Vector3d;
 using nlohmann::json;
 
-// Integers of the trial records of a run being resumed, checked against T's
-// range: nlohmann's get<int>() truncates 3.5 to 3
-// and converts 1e300 with an out-of-range (undefined) cast. An integral float
-// such as 3.0 is accepted.
-template <typename T>
-void GetInteger(const json& j, const char* key, T* out, const std::string& src) {
-  static_assert(std::is_integral_v<T>);
-  if (!j.contains(key)) return;
-  const json& v = j.at(key);
-  ATC_THROW_UNLESS(v.is_number(), src << ": field '" << key << "' has the wrong type");
-  using Limits = std::numeric_limits<T>;
-  bool ok = false;
-  if (v.is_number_unsigned()) {
-    const auto u = v.get<std::uint64_t>();
-    ok = u <= static_cast<std::uint64_t>(Limits::max());
-    if (ok) *out = static_cast<T>(u);
-  } else if (v.is_number_integer()) {
-    const auto i = v.get<std::int64_t>();
-    ok = (i >= 0 || Limits::is_signed) &&
-         (i < 0 || static_cast<std::uint64_t>(i) <= static_cast<std::uint64_t>(Limits::max())) &&
-         (i >= 0 || i >= static_cast<std::int64_t>(Limits::min()));
-    if (ok) *out = static_cast<T>(i);
-  } else {
-    // [min, 2^digits) holds exactly the integers of T; both bounds are exact doubles.
-    const double d = v.get<double>();
-    const double lo = static_cast<double>(Limits::min());
-    const double hi = std::ldexp(1.0, Limits::digits);
-    ok = std::isfinite(d) && d == std::floor(d) && d >= lo && d < hi;
-    if (ok) *out = static_cast<T>(d);
-  }
-  ATC_THROW_UNLESS(ok, src << ": field '" << key << "' = " << v.dump() << " is not an integer in ["
-                           << +Limits::min() << ", " << +Limits::max() << "]");
+// Integers of the trial records of a run being resumed, in their type's
+// range: a whole number stored as an integer or not (3 and 3.0 alike, as
+// results.json has always been read); absent, *out keeps its value.
+void ReadInteger(const JsonFields& f, std::string_view key, int* out) {
+  *out = static_cast<int>(
+      f.WholeNumber(key, *out, std::numeric_limits<int>::min(), std::numeric_limits<int>::max()));
+}
+void ReadInteger(const JsonFields& f, std::string_view key, std::int64_t* out) {
+  *out = f.WholeNumber(key, *out, std::numeric_limits<std::int64_t>::min(),
+                       std::numeric_limits<std::int64_t>::max());
 }
 
 // The number fields of a config and the interval each accepts: far outside
@@ -275,19 +253,20 @@ json LibraryVersionsJson() {
 
 // The "fit" and "digitizer" records of a trial of an earlier results.json;
 // false when there is no "fit" record. @throws json::exception on wrong types.
-bool ReadFitAndDigitizer(const json& t, const std::string& src, TrialResult* r) {
-  if (!t.contains("fit") || !t.at("fit").is_object()) return false;
-  const json& f = t.at("fit");
-  r->fit.converged = f.at("converged").get<bool>();
-  r->fit.termination = f.at("termination").get<std::string>();
-  GetInteger(f, "iterations", &r->fit.iterations, src);
-  r->fit.message = f.value("message", "");
-  if (const auto it = t.find("digitizer"); it != t.end() && it->is_object()) {
-    GetInteger(*it, "requested", &r->digitizer.requested, src);
-    GetInteger(*it, "attempts", &r->digitizer.attempts, src);
-    GetInteger(*it, "misses", &r->digitizer.misses, src);
-    GetInteger(*it, "started_inside", &r->digitizer.started_inside, src);
-    GetInteger(*it, "points", &r->digitizer.points, src);
+bool ReadFitAndDigitizer(const JsonFields& t, TrialResult* r) {
+  if (!t.HasValue("fit") || !t.Value("fit").is_object()) return false;
+  const JsonFields f = t.Object("fit");
+  r->fit.converged = f.Bool("converged");
+  r->fit.termination = f.String("termination");
+  ReadInteger(f, "iterations", &r->fit.iterations);
+  r->fit.message = f.String("message", "");
+  if (t.HasValue("digitizer") && t.Value("digitizer").is_object()) {
+    const JsonFields d = t.Object("digitizer");
+    ReadInteger(d, "requested", &r->digitizer.requested);
+    ReadInteger(d, "attempts", &r->digitizer.attempts);
+    ReadInteger(d, "misses", &r->digitizer.misses);
+    ReadInteger(d, "started_inside", &r->digitizer.started_inside);
+    ReadInteger(d, "points", &r->digitizer.points);
   }
   return true;
 }
@@ -348,66 +327,88 @@ void WriteResults(const ExperimentConfig& config, const std::vector<TrialResult>
   WriteFileAtomically(out_dir / "results.json", j.dump(2) + "\n");
 }
 
+namespace {
+
+// Trials of another configuration must not be mixed into this one.
+void CheckSameConfig(const JsonFields& root, const ExperimentConfig& config) {
+  if (!root.HasValue("config") || !root.Value("config").is_object()) return;
+  const json now = json::parse(ExperimentConfigToJson(config));
+  const json& then = root.Value("config");
+  for (const auto& [key, value] : now.items()) {
+    ATC_THROW_UNLESS(then.contains(key) && then.at(key) == value,
+                     root.file() << ": cannot resume, it was written with another config (field '"
+                                 << key << "' differs); use another --out or drop --resume");
+  }
+}
+
+// One record of "trials"; false for a trial this config would not run the
+// same way (another geometry or seed) or that predates the fit record.
+bool ReadFinishedTrial(const JsonFields& t, const ExperimentConfig& config, TrialResult* out) {
+  TrialResult r;
+  r.geometry = t.String("geometry");
+  r.mode = t.String("mode");
+  r.trial = static_cast<int>(
+      t.WholeNumber("trial", std::numeric_limits<int>::min(), std::numeric_limits<int>::max()));
+  r.seed = t.Unsigned("seed");
+  r.n = static_cast<std::size_t>(t.WholeNumber("n", 0, std::numeric_limits<std::int64_t>::max()));
+  const internal::TrialGeometry* geometry = internal::FindTrialGeometry(r.geometry);
+  if (geometry == nullptr || r.seed != internal::TrialSeed(config, *geometry, r.trial)) {
+    return false;  // Other config.
+  }
+  const FieldRange any = FieldRange::Any();
+  r.operator_name = t.String("operator", "");
+  r.rms_mm = t.Number("rms_mm", any);
+  r.var_mm2 = t.Number("var_mm2", any);
+  r.min_mm = t.Number("min_mm", any);
+  r.max_mm = t.Number("max_mm", any);
+  r.mean_mm = t.Number("mean_mm", 0.0, any);
+  r.pv_mm = t.Number("pv_mm", 0.0, any);
+  r.pv_minzone_mm = t.Number("pv_minzone_mm", 0.0, any);
+  r.model_json = t.Value("model").dump();
+  r.milling_time_s = t.Number("milling_time_s", 0.0, any);
+  r.wall_time_s = t.Number("wall_time_s", 0.0, any);
+  ReadInteger(t, "ticks", &r.ticks);
+  ReadInteger(t, "powered_ticks", &r.powered_ticks);
+  ReadInteger(t, "safe_ticks", &r.safe_ticks);
+  ReadInteger(t, "interval_overflows", &r.overflows);
+  // A trial without a fit record predates the half-sphere sign of the
+  // contract: it is run again rather than mixed into this run.
+  if (!ReadFitAndDigitizer(t, &r)) return false;
+  r.dir = "trials/" + r.geometry + "_" + r.mode + "_" + std::to_string(r.trial);
+  *out = std::move(r);
+  return true;
+}
+
+}  // namespace
+
 std::vector<TrialResult> ReadFinishedTrials(const ExperimentConfig& config,
                                             const std::filesystem::path& out_dir) {
   std::vector<TrialResult> done;
-  if (std::filesystem::exists(out_dir / "results.json")) {
-    const std::filesystem::path path = out_dir / "results.json";
-    const std::string src = path.string();
-    const json old = ParseExternalJson<json>(ReadFileToString(path), src, "cannot resume");
-    ATC_THROW_UNLESS(old.is_object() && old.contains("trials") && old.at("trials").is_array(),
-                     src << ": cannot resume, no 'trials' array");
-    // Trials of another configuration must not be mixed into this one.
-    if (old.contains("config") && old.at("config").is_object()) {
-      const json now = json::parse(ExperimentConfigToJson(config));
-      const json& then = old.at("config");
-      for (const auto& [key, value] : now.items()) {
-        ATC_THROW_UNLESS(then.contains(key) && then.at(key) == value,
-                         src << ": cannot resume, it was written with another config (field '"
-                             << key << "' differs); use another --out or drop --resume");
-      }
-    }
+  const std::filesystem::path path = out_dir / "results.json";
+  if (!std::filesystem::exists(path)) return done;
+  const std::string src = path.string();
+  const json old = ParseExternalJson<json>(ReadFileToString(path), src, "cannot resume");
+  // A results.json that is not what WriteResults writes (edited, or from
+  // another version) is refused in the wording of every reader, naming the
+  // record's field: "<file>: field 'trials[3].seed': expected ..., got ...".
+  const auto refused = [](const Error& e) {
+    return Error(std::string(e.what()) + " (cannot resume; use another --out or drop --resume)");
+  };
+  const JsonFields root = [&] {
     try {
-      for (const auto& t : old.at("trials")) {
-        TrialResult r;
-        r.geometry = t.at("geometry").get<std::string>();
-        r.mode = t.at("mode").get<std::string>();
-        // Checked integers: get<int>() of a float out of range is undefined.
-        ATC_THROW_UNLESS(t.contains("trial") && t.contains("seed") && t.contains("n"),
-                         src << ": cannot resume: a trial lacks 'trial', 'seed' or 'n'");
-        GetInteger(t, "trial", &r.trial, src);
-        GetInteger(t, "seed", &r.seed, src);
-        GetInteger(t, "n", &r.n, src);
-        const internal::TrialGeometry* geometry = internal::FindTrialGeometry(r.geometry);
-        if (geometry == nullptr || r.seed != internal::TrialSeed(config, *geometry, r.trial)) {
-          continue;  // Other config.
-        }
-        r.operator_name = t.value("operator", "");
-        r.rms_mm = t.at("rms_mm");
-        r.var_mm2 = t.at("var_mm2");
-        r.min_mm = t.at("min_mm");
-        r.max_mm = t.at("max_mm");
-        r.mean_mm = t.value("mean_mm", 0.0);
-        r.pv_mm = t.value("pv_mm", 0.0);
-        r.pv_minzone_mm = t.value("pv_minzone_mm", 0.0);
-        r.model_json = t.at("model").dump();
-        r.milling_time_s = t.value("milling_time_s", 0.0);
-        r.wall_time_s = t.value("wall_time_s", 0.0);
-        GetInteger(t, "ticks", &r.ticks, src);
-        GetInteger(t, "powered_ticks", &r.powered_ticks, src);
-        GetInteger(t, "safe_ticks", &r.safe_ticks, src);
-        GetInteger(t, "interval_overflows", &r.overflows, src);
-        // A trial without a fit record predates the half-sphere sign of the
-        // contract: it is run again rather than mixed into this run.
-        if (!ReadFitAndDigitizer(t, src, &r)) continue;
-        r.dir = "trials/" + r.geometry + "_" + r.mode + "_" + std::to_string(r.trial);
-        done.push_back(r);
-      }
-    } catch (const json::exception& e) {
-      // A results.json that is not what WriteResults writes (edited, or from
-      // another version): a missing field or a wrong type.
-      ATC_THROW_UNLESS(false, src << ": cannot resume: " << e.what());
+      return JsonFields(old, src);
+    } catch (const Error& e) {
+      throw refused(e);
     }
+  }();
+  CheckSameConfig(root, config);
+  try {
+    for (const JsonFields& t : root.Objects("trials")) {
+      TrialResult r;
+      if (ReadFinishedTrial(t, config, &r)) done.push_back(std::move(r));
+    }
+  } catch (const Error& e) {
+    throw refused(e);
   }
   return done;
 }

@@ -2,6 +2,7 @@
 #include <fstream>
 #include <string>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "atc/common/error.h"
@@ -112,6 +113,45 @@ TEST_F(ExperimentConfigTest, ResumeRejectsACorruptResultsFile) {
   } catch (const atc::Error& e) {
     EXPECT_NE(std::string(e.what()).find("results.json"), std::string::npos) << e.what();
   }
+}
+
+// A trial record that is not what WriteResults writes is refused in the
+// wording of every reader (JsonFields), naming the record's field.
+TEST_F(ExperimentConfigTest, ResumeNamesTheFieldOfABadTrialRecord) {
+  const ExperimentConfig config;
+  const fs::path out = dir_ / "records";
+  fs::create_directories(out);
+  const std::string src = (out / "results.json").string();
+  const std::string trial = R"("geometry": "cuboid", "mode": "EM", "seed": 7, "n": 3)";
+  const struct {
+    std::string trials;
+    std::string expected;
+  } cases[] = {
+      {"3", src + ": field 'trials': expected an array of objects, got 3"},
+      {"[1]", src + ": field 'trials[0]': expected an object, got 1"},
+      {"[{" + trial + ", \"trial\": 1.5}]",
+       src +
+           ": field 'trials[0].trial': expected an integer in [-2147483648, 2147483647], got 1.5"},
+      {"[{" + trial + ", \"trial\": 1e10}]",
+       src + ": field 'trials[0].trial': expected an integer in [-2147483648, 2147483647], got "
+             "10000000000"},
+      {R"([{"geometry": "cuboid", "mode": "EM", "trial": 0, "n": 3}])",
+       src + ": missing field 'trials[0].seed'"},
+      {R"([{"geometry": "cuboid", "mode": "EM", "trial": 0, "seed": -1, "n": 3}])",
+       src + ": field 'trials[0].seed': expected a non-negative integer, got -1"},
+      {R"([{"geometry": 1, "mode": "EM", "trial": 0, "seed": 1, "n": 3}])",
+       src + ": field 'trials[0].geometry': expected a string, got 1"},
+  };
+  for (const auto& c : cases) {
+    std::ofstream(out / "results.json") << R"({"trials": )" << c.trials << "}";
+    EXPECT_THAT([&] { ReadFinishedTrials(config, out); },
+                ::testing::ThrowsMessage<atc::Error>(::testing::HasSubstr(
+                    c.expected + " (cannot resume; use another --out or drop --resume)")))
+        << c.trials;
+  }
+  // A record of another seed is skipped, not refused: another config's trial.
+  std::ofstream(out / "results.json") << R"({"trials": [{)" << trial << R"(, "trial": 0}]})";
+  EXPECT_TRUE(ReadFinishedTrials(config, out).empty());
 }
 
 }  // namespace
