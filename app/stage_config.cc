@@ -1,6 +1,8 @@
 #include "stage_config.h"
 
 #include <cstdint>
+#include <map>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -47,6 +49,56 @@ void ParseAxes(const JsonFields& root, hw::TechnosoftStageOptions* o) {
     o->joint_min_mm[k] = a.Number("min_mm", o->joint_min_mm[k], any);
     o->joint_max_mm[k] = a.Number("max_mm", o->joint_max_mm[k], any);
   }
+}
+
+// The JSON key of an option that TechnosoftStageOptions::Validate (or the
+// AxisScaling and CanopenMasterOptions it calls) names: the file's units are
+// ms where the options' are s. Options the file does not set (feedback
+// timeouts, the drive-limit margin) have no key.
+std::string KeyOfOption(const std::string& option, const std::string& index) {
+  static const std::map<std::string, std::string> kKeys = {
+      {"sync_period_s", "sync_period_ms"},
+      {"heartbeat_period_s", "heartbeat_period_ms"},
+      {"heartbeat_timeout_s", "heartbeat_timeout_ms"},
+      {"state_timeout_s", "state_timeout_ms"},
+      {"boot_timeout_s", "boot_timeout_ms"},
+      {"sdo_timeout_s", "sdo_timeout_ms"},
+      {"master_heartbeat_period_s", "master_heartbeat_period_ms"},
+      {"drive_heartbeat_timeout_s", "drive_heartbeat_timeout_ms"},
+      {"node_ids", "node_ids"},
+      {"bus_load_limit", "bus_load_limit"},
+      {"max_speed_mm_per_s", "max_speed_mm_per_s"},
+      {"master_node_id", "master_node_id"},
+      {"abort_connection_option", "abort_connection_option"},
+      {"quick_stop_option", "quick_stop_option"},
+      {"shutdown_option", "shutdown_option"},
+      {"disable_operation_option", "disable_operation_option"},
+      {"fault_reaction_option", "fault_reaction_option"},
+      {"quick_stop_decel_mm_per_s2", "quick_stop_decel_mm_per_s2"},
+      {"spindle.node", "spindle.node"},
+      {"spindle.bit", "spindle.bit"},
+      {"spindle.refresh_cycles", "spindle.refresh_cycles"}};
+  if (option == "joint_min_mm" && !index.empty()) return "axes[" + index + "].min_mm";
+  const auto it = kKeys.find(option);
+  return it == kKeys.end() ? "" : it->second;
+}
+
+// Validate's message "TechnosoftStageOptions.<option>[<i>] = <value>: <rule>"
+// as "<file>: field '<key>': <option>[<i>] = <value>: <rule>". A message
+// naming no option of the file keeps the form "<file>: <message>".
+[[noreturn]] void FailValidate(const JsonFields& root, const std::string& message,
+                               const std::string& axis_key = "") {
+  const std::size_t dot = message.find('.');
+  const std::string tail = dot == std::string::npos ? message : message.substr(dot + 1);
+  const std::size_t end = tail.find_first_of(" [:");
+  const std::string option = tail.substr(0, end);
+  std::string index;
+  if (end != std::string::npos && tail[end] == '[') {
+    index = tail.substr(end + 1, tail.find(']', end) - end - 1);
+  }
+  const std::string key = !axis_key.empty() ? axis_key + "." + option : KeyOfOption(option, index);
+  if (key.empty()) throw Error(root.file() + ": " + message);
+  root.Fail(key, tail);
 }
 
 }  // namespace
@@ -114,10 +166,20 @@ StageConfig ParseStageConfig(const std::string& text, const std::string& source)
   o.bus_load_limit = root.Number("bus_load_limit", o.bus_load_limit, any);
   o.max_speed_mm_per_s = root.Number("max_speed_mm_per_s", o.max_speed_mm_per_s, any);
   if (root.Has("axes")) ParseAxes(root, &o);
+  // The options' own rules (TechnosoftStageOptions::Validate), reported at
+  // the JSON key they concern: each axis's scaling first, so that its error
+  // names the axis.
+  for (std::size_t i = 0; i < o.scaling.size(); ++i) {
+    try {
+      o.scaling[i].Validate();
+    } catch (const atc::Error& e) {
+      FailValidate(root, e.what(), "axes[" + std::to_string(i) + "]");
+    }
+  }
   try {
     o.Validate();
   } catch (const atc::Error& e) {
-    ATC_THROW_UNLESS(false, source << ": " << e.what());
+    FailValidate(root, e.what());
   }
   return c;
 }

@@ -44,8 +44,10 @@ struct StageConfig {
 };
 
 /// Parses JSON text. @throws atc::Error in the JsonFields wording ("<source>:
-/// field 'axes[1].reverse': expected true or false, got 1"), or "<source>: "
-/// and the message of TechnosoftStageOptions::Validate.
+/// field 'axes[1].reverse': expected true or false, got 1"); a rule of
+/// TechnosoftStageOptions::Validate is reported at the JSON key it concerns
+/// ("<source>: field 'sync_period_ms': sync_period_s = 0.2: must be in
+/// [0.25, 100] ms").
 StageConfig ParseStageConfig(const std::string& text, const std::string& source);
 /// Reads and parses a file. @throws atc::Error naming the file.
 StageConfig ReadStageConfig(const std::filesystem::path& path);

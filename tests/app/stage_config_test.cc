@@ -40,32 +40,34 @@ TEST(StageConfigSupervision, DefaultsHaveNoSpindleOutput) {
 }
 
 // The file's own fields are read by JsonFields (file, field path, expected
-// type or range); the options' cross-checks (Validate) name the option.
+// type or range); the options' cross-checks (Validate) are reported at the
+// JSON key they concern, with the option's rule.
 TEST(StageConfigSupervision, BadValuesNameTheKey) {
   EXPECT_EQ(ErrorOf(R"({"spindle": {"node": 1, "output": "relay"}})"),
             "stage.json: field 'spindle.output': expected one of: digital_output_0x60FE, got "
             "'relay'");
   EXPECT_EQ(ErrorOf(R"({"spindle": {"output": "digital_output_0x60FE"}})"),
             "stage.json: missing field 'spindle.node'");
-  EXPECT_NE(ErrorOf(R"({"spindle": {"node": 9, "output": "digital_output_0x60FE"}})")
-                .find("spindle.node = 9: must be one of the axes' node ids"),
-            std::string::npos);
+  EXPECT_EQ(
+      ErrorOf(R"({"spindle": {"node": 9, "output": "digital_output_0x60FE"}})"),
+      "stage.json: field 'spindle.node': spindle.node = 9: must be one of the axes' node ids");
   EXPECT_EQ(ErrorOf(R"({"spindle": {"node": 1, "output": "digital_output_0x60FE", "bit": 40}})"),
             "stage.json: field 'spindle.bit': expected an integer in [0, 31], got 40");
   EXPECT_EQ(ErrorOf(R"({"spindle": {"node": 1, "output": "digital_output_0x60FE", "pin": 4}})"),
             "stage.json: unknown field 'spindle.pin' (expected one of: node, output, bit, "
             "refresh_cycles)");
-  EXPECT_NE(ErrorOf(R"({"abort_connection_option": 0})").find("abort_connection_option = 0"),
-            std::string::npos);
+  EXPECT_THAT(ErrorOf(R"({"abort_connection_option": 0})"),
+              ::testing::StartsWith("stage.json: field 'abort_connection_option': "
+                                    "abort_connection_option = 0: must be 1 (fault)"));
   EXPECT_EQ(ErrorOf(R"({"abort_connection_option": 2.5})"),
             "stage.json: field 'abort_connection_option': expected an integer in [-32768, 32767], "
             "got 2.5");
-  EXPECT_NE(ErrorOf(R"({"master_node_id": 2})").find("master_node_id = 2: used by a drive"),
-            std::string::npos);
-  EXPECT_NE(
-      ErrorOf(R"({"drive_heartbeat_timeout_ms": 30})")
-          .find("drive_heartbeat_timeout_s = 0.03: must be in [2 x master_heartbeat_period_s"),
-      std::string::npos);
+  EXPECT_EQ(ErrorOf(R"({"master_node_id": 2})"),
+            "stage.json: field 'master_node_id': master_node_id = 2: used by a drive");
+  EXPECT_THAT(ErrorOf(R"({"drive_heartbeat_timeout_ms": 30})"),
+              ::testing::StartsWith("stage.json: field 'drive_heartbeat_timeout_ms': "
+                                    "drive_heartbeat_timeout_s = 0.03: must be in [2 x "
+                                    "master_heartbeat_period_s"));
 }
 
 TEST(StageConfigFields, TypesAndShapesNameTheField) {
@@ -84,6 +86,43 @@ TEST(StageConfigFields, TypesAndShapesNameTheField) {
   EXPECT_EQ(ErrorOf("[]"), "stage.json: expected a JSON object at the top level, found an array");
   EXPECT_THAT(ErrorOf(R"({"sync_period": 1})"),
               ::testing::EndsWith("; did you mean 'sync_period_ms'?)"));
+}
+
+// Every rule of TechnosoftStageOptions::Validate (and of the AxisScaling and
+// CanopenMasterOptions it checks) that a key of the file can break names
+// that key, in the file's units.
+TEST(StageConfigFields, OptionRulesNameTheJsonKey) {
+  const std::pair<const char*, const char*> cases[] = {
+      {R"({"sync_period_ms": 200})", "sync_period_ms"},
+      {R"({"sync_period_ms": 0.0005})", "sync_period_ms"},
+      {R"({"heartbeat_period_ms": 0.5})", "heartbeat_period_ms"},
+      {R"({"heartbeat_timeout_ms": 50})", "heartbeat_timeout_ms"},
+      {R"({"state_timeout_ms": 0})", "state_timeout_ms"},
+      {R"({"boot_timeout_ms": -1})", "boot_timeout_ms"},
+      {R"({"sdo_timeout_ms": 0})", "sdo_timeout_ms"},
+      {R"({"bus_load_limit": 1.5})", "bus_load_limit"},
+      {R"({"max_speed_mm_per_s": 0})", "max_speed_mm_per_s"},
+      {R"({"master_heartbeat_period_ms": 2000})", "master_heartbeat_period_ms"},
+      {R"({"quick_stop_option": 9})", "quick_stop_option"},
+      {R"({"shutdown_option": 2})", "shutdown_option"},
+      {R"({"disable_operation_option": 2})", "disable_operation_option"},
+      {R"({"fault_reaction_option": 3})", "fault_reaction_option"},
+      {R"({"quick_stop_decel_mm_per_s2": 0})", "quick_stop_decel_mm_per_s2"},
+      {R"({"node_ids": [1, 1, 3]})", "node_ids"},
+      {R"({"axes": [{}, {"pitch_mm_per_rev": 0}, {}]})", "axes[1].pitch_mm_per_rev"},
+      {R"({"axes": [{}, {}, {"counts_per_rev": 0.5}]})", "axes[2].counts_per_rev"},
+      {R"({"axes": [{"min_mm": 5, "max_mm": 1}, {}, {}]})", "axes[0].min_mm"},
+  };
+  for (const auto& [text, key] : cases) {
+    EXPECT_THAT(ErrorOf(text),
+                ::testing::StartsWith(std::string("stage.json: field '") + key + "': "))
+        << text;
+  }
+  // The value is shown in the option's units, with its rule.
+  EXPECT_EQ(ErrorOf(R"({"sync_period_ms": 200})"),
+            "stage.json: field 'sync_period_ms': sync_period_s = 0.2: must be in [0.25, 100] ms");
+  EXPECT_EQ(ErrorOf(R"({"axes": [{}, {"pitch_mm_per_rev": 0}, {}]})"),
+            "stage.json: field 'axes[1].pitch_mm_per_rev': pitch_mm_per_rev = 0: must be > 0");
 }
 
 // Whole numbers written as 2.0 have always been accepted where an integer is
