@@ -365,7 +365,7 @@ void Run(const RunArgs& args) {
 
   pipeline::PipelineOptions po;
   po.mode = cfg.mode;
-  po.radius_mm = cal.radius_mm;
+  po.controller.radius_mm = cal.radius_mm;
   ApplyChecks(cfg.checks, &po);
   pipeline::LoopOptions lo;
   lo.period_s = cfg.period_s;

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "atc/common/burr.h"
 #include "atc/common/error.h"
 #include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
@@ -184,7 +185,7 @@ RunConfig ParseRunConfig(std::string_view text, const std::string& source) {
   }
   // The ranges are those of the options the values end up in (PipelineOptions,
   // LoopOptions, SimulatedCameraOptions), so a parsed config never fails there.
-  c.radius_mm = f.Number("radius_mm", c.radius_mm, FieldRange::AboveUpTo(0, 50));
+  c.radius_mm = f.Number("radius_mm", c.radius_mm, BurrRadiusRange());
   c.radius_mm_given = f.Has("radius_mm");
   if (f.Has("calibration")) c.calibration = TextField(f, "calibration", "");
   ParseMotors(f, &c);

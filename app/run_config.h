@@ -10,7 +10,7 @@
 ///     "comment": "free text, ignored",
 ///     "constraints": ["pocket.obj"],        // mesh files, at least one
 ///     "mode": "EM",                          // PCM | EM | SM (any case)
-///     "radius_mm": 2.5,                      // (0, 50]; must agree with a calibration's
+///     "radius_mm": 2.5,                      // (0, 10]; must agree with a calibration's
 ///     "calibration": "cal.json",             // X_CA, r_A, burr radius (optional)
 ///     "motors": "sim",                       // sim | socketcan:IFACE
 ///     "stage_config": "stage.json",          // socketcan only (app/stage_config.h)

@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "atc/common/burr.h"
 #include "atc/common/error.h"
 #include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
@@ -67,7 +68,7 @@ struct NumberField {
   FieldRange range;
 };
 const NumberField kNumberFields[] = {
-    {"burr_radius_mm", &ExperimentConfig::burr_radius_mm, FieldRange::AboveUpTo(0, 10)},
+    {"burr_radius_mm", &ExperimentConfig::burr_radius_mm, BurrRadiusRange()},
     {"rate_hz", &ExperimentConfig::rate_hz, FieldRange::AboveUpTo(0, 1e5)},
     {"camera_rate_hz", &ExperimentConfig::camera_rate_hz, FieldRange::AboveUpTo(0, 1e4)},
     {"camera_latency_s", &ExperimentConfig::camera_latency_s, {0, 1, true, false}},

@@ -21,7 +21,8 @@ json PipelineJson(const pipeline::PipelineOptions& p) {
   const auto& sm = p.smoothing;
   const auto& pc = p.controller;
   return {
-      {"radius_mm", p.radius_mm},
+      {"radius_mm",
+       pc.radius_mm},  // The key of the results contract; controller.radius_mm is its home.
       {"tracker_timeout_s", p.tracker_timeout_s},
       {"rigid_tolerance", p.rigid_tolerance},
       {"following_error_limit_mm", p.following_error_limit_mm},
@@ -121,7 +122,7 @@ TrialSetup MakeTrialSetup(const ExperimentConfig& config, control::Mode mode) {
   s.camera.latency_s = config.camera_latency_s;
   s.camera.position_noise_mm = config.camera_noise_mm;
   s.pipeline.mode = mode;
-  s.pipeline.radius_mm = config.burr_radius_mm;
+  s.pipeline.controller.radius_mm = config.burr_radius_mm;
   s.pipeline.recover_hold_s = 0.02;
   s.pipeline.tracker_timeout_s = 0.25;
   s.pipeline.pcm.release_band_mm = config.pcm_release_band_mm;

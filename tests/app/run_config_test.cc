@@ -208,11 +208,13 @@ TEST(RunConfig, RangeBoundsAreAccepted) {
   EXPECT_EQ(lo.period_s, 1e-5);
   EXPECT_EQ(lo.camera.latency_s, 0.0);
   // A 1 s period needs a joint-feedback timeout above it (the default is 20 ms).
-  const RunConfig hi = ParseRunConfig(With(R"(, "radius_mm": 50, "period_s": 1,
+  // The radius's upper bound is the one of every burr radius (common/burr.h),
+  // 10 mm; the run config accepted 50 before the ranges were made one.
+  const RunConfig hi = ParseRunConfig(With(R"(, "radius_mm": 10, "period_s": 1,
                "camera": {"rate_hz": 10000, "latency_s": 9.999, "noise_mm": 100},
                "checks": {"joint_feedback_timeout_s": 1.001})"),
                                       "c");
-  EXPECT_EQ(hi.radius_mm, 50.0);
+  EXPECT_EQ(hi.radius_mm, 10.0);
   EXPECT_EQ(hi.camera.rate_hz, 10000.0);
   EXPECT_EQ(hi.camera.noise_mm, 100.0);
 }
@@ -258,12 +260,12 @@ TEST(RunConfig, EachErrorNamesTheFileAndTheField) {
       {R"(, "mode": "XM")", "field 'mode': expected PCM, EM or SM, got 'XM'"},
       {R"(, "mode": 1)", "field 'mode': expected PCM, EM or SM, got 1"},
       {R"(, "mode": "")", "field 'mode': expected PCM, EM or SM, got ''"},
-      // radius_mm.
-      {R"(, "radius_mm": "2.5")", "field 'radius_mm': expected a number in (0, 50], got '2.5'"},
-      {R"(, "radius_mm": true)", "field 'radius_mm': expected a number in (0, 50], got true"},
-      {R"(, "radius_mm": 0)", "field 'radius_mm': expected a number in (0, 50], got 0"},
-      {R"(, "radius_mm": -1)", "field 'radius_mm': expected a number in (0, 50], got -1"},
-      {R"(, "radius_mm": 50.5)", "field 'radius_mm': expected a number in (0, 50], got 50.5"},
+      // radius_mm: the burr radius range of common/burr.h, (0, 10] (was (0, 50]).
+      {R"(, "radius_mm": "2.5")", "field 'radius_mm': expected a number in (0, 10], got '2.5'"},
+      {R"(, "radius_mm": true)", "field 'radius_mm': expected a number in (0, 10], got true"},
+      {R"(, "radius_mm": 0)", "field 'radius_mm': expected a number in (0, 10], got 0"},
+      {R"(, "radius_mm": -1)", "field 'radius_mm': expected a number in (0, 10], got -1"},
+      {R"(, "radius_mm": 10.5)", "field 'radius_mm': expected a number in (0, 10], got 10.5"},
       // calibration, stage_config, hand, telemetry: non-empty strings.
       {R"(, "calibration": null)", "field 'calibration': expected a string, got null"},
       {R"(, "calibration": "")", "field 'calibration': expected a non-empty string, got ''"},
@@ -461,7 +463,7 @@ TEST(RunConfig, RandomConfigsRoundTrip) {
     c.constraints.assign(1 + static_cast<std::size_t>(u(rng) * 3), pick({"a.obj", "/m/b.stl"}));
     c.mode = static_cast<control::Mode>(static_cast<int>(u(rng) * 3) % 3);
     if (u(rng) < 0.7) {
-      c.radius_mm = 1e-3 + 49.9 * u(rng);
+      c.radius_mm = 1e-3 + 9.99 * u(rng);
       c.radius_mm_given = true;
     }
     if (u(rng) < 0.5) c.calibration = pick({"cal.json", "../c/cal.json"});

@@ -11,7 +11,7 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   try {
     const double r = atc::calibration::ParseBurrRadius(atc::fuzz::AsText(data, size));
-    FUZZ_CHECK(r > 0 && r <= atc::calibration::kMaxBurrRadiusMm);
+    FUZZ_CHECK(r > 0 && r <= atc::kMaxBurrRadiusMm);
   } catch (const atc::Error&) {
   }
   return 0;

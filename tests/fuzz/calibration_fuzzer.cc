@@ -17,7 +17,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } catch (const atc::Error&) {
     return 0;
   }
-  FUZZ_CHECK(d.burr_radius_mm > 0 && d.burr_radius_mm <= atc::calibration::kMaxBurrRadiusMm);
+  FUZZ_CHECK(d.burr_radius_mm > 0 && d.burr_radius_mm <= atc::kMaxBurrRadiusMm);
   // Load and save validate alike: a file that loads can be written again.
   std::string text;
   try {

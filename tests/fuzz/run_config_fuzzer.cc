@@ -28,7 +28,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // the mapping is the one of app/cmd_run.cc.
   atc::pipeline::PipelineOptions po;
   po.mode = config.mode;
-  po.radius_mm = config.radius_mm;
+  po.controller.radius_mm = config.radius_mm;
   atc::app::ApplyChecks(config.checks, &po);
   po.Validate();
   atc::pipeline::LoopOptions lo;

@@ -26,7 +26,6 @@ constexpr double kMaxCoordinateMm = 10000.0;
 constexpr double kRotationTolerance = 1e-6;
 constexpr double kExactRotationTolerance = 1e-12;
 const FieldRange kRmsRange = FieldRange::Closed(0.0, kMaxCalibrationRmsMm);
-const FieldRange kBurrRadiusRange = FieldRange::AboveUpTo(0.0, kMaxBurrRadiusMm);
 
 const std::initializer_list<std::string_view> kFields = {
     "format",       "version",        "created",          "X_CA", "registration_rms_mm", "r_A_mm",
@@ -81,7 +80,7 @@ class Checker {
     Range("registration_rms_mm", d.registration_rms_mm, kRmsRange);
     HomeDistance(d.p_DH_D);
     Range("pivot_rms_mm", d.pivot_rms_mm, kRmsRange);
-    Range("burr_radius_mm", d.burr_radius_mm, kBurrRadiusRange);
+    Range("burr_radius_mm", d.burr_radius_mm, BurrRadiusRange());
     Vector("homing_offsets_mm", d.homing_offsets_mm, kMaxCoordinateMm);
     if (d.created.empty()) Fail("created", "expected a non-empty time string");
   }
@@ -111,8 +110,8 @@ Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& M) {
 
 void CheckBurrRadius(double radius_mm, std::string_view what) {
   ATC_THROW_UNLESS(
-      kBurrRadiusRange.Contains(radius_mm),
-      what << " = " << radius_mm << " out of range " << kBurrRadiusRange.Interval() << " mm");
+      BurrRadiusRange().Contains(radius_mm),
+      what << " = " << radius_mm << " out of range " << BurrRadiusRange().Interval() << " mm");
 }
 
 double ParseBurrRadius(std::string_view text) {
@@ -187,7 +186,7 @@ CalibrationData CalibrationFromJson(std::string_view text, const std::string& so
   d.p_DH_D = Vector3(f, "r_A_mm", kMaxHomeDistanceMm);
   check.HomeDistance(d.p_DH_D);
   d.pivot_rms_mm = f.Number("pivot_rms_mm", kRmsRange);
-  d.burr_radius_mm = f.Number("burr_radius_mm", kBurrRadiusRange);
+  d.burr_radius_mm = f.Number("burr_radius_mm", BurrRadiusRange());
   d.homing_offsets_mm = Vector3(f, "homing_offsets_mm", kMaxCoordinateMm);
   check.All(d);
   return d;

@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 
+#include "atc/common/burr.h"
 #include "atc/common/error.h"
 #include "atc/geometry/tolerances.h"
 
@@ -155,9 +156,9 @@ const char* ToString(ControlStatus status) {
 }
 
 void PositionControllerOptions::Validate() const {
-  ATC_THROW_UNLESS(
-      std::isfinite(radius_mm) && radius_mm > 0.0 && radius_mm <= 100.0,
-      "PositionControllerOptions: field 'radius_mm' = " << radius_mm << " must be in (0, 100]");
+  ATC_THROW_UNLESS(BurrRadiusRange().Contains(radius_mm),
+                   "PositionControllerOptions: field 'radius_mm' = "
+                       << radius_mm << " must be " << BurrRadiusRange().Text() << " mm");
   ATC_THROW_UNLESS(
       max_sweeps >= 2 && max_sweeps <= 64,
       "PositionControllerOptions: field 'max_sweeps' = " << max_sweeps << " must be in [2, 64]");

@@ -65,8 +65,6 @@ bool IsLatching(SafeCause cause) {
 }
 
 void PipelineOptions::Validate() const {
-  ATC_THROW_UNLESS(std::isfinite(radius_mm) && radius_mm > 0 && radius_mm <= 50,
-                   "pipeline: field 'radius_mm' = " << radius_mm << " must be in (0, 50]");
   ATC_THROW_UNLESS(std::isfinite(tracker_timeout_s) && tracker_timeout_s > 0,
                    "pipeline: field 'tracker_timeout_s' = " << tracker_timeout_s << " must be > 0");
   ATC_THROW_UNLESS(std::isfinite(rigid_tolerance) && rigid_tolerance > 0,
@@ -96,14 +94,8 @@ void PipelineOptions::Validate() const {
   pcm.Validate();
   speed.Validate();
   smoothing.Validate();
+  controller.Validate();  // With the burr radius, whose home it is.
 }
-
-namespace {
-control::PositionControllerOptions WithRadius(control::PositionControllerOptions o, double r) {
-  o.radius_mm = r;
-  return o;
-}
-}  // namespace
 
 AtcPipeline::AtcPipeline(const geometry::CollisionWorld* world,
                          const kinematics::KinematicModel* model, MotorBus* motors,
@@ -115,7 +107,7 @@ AtcPipeline::AtcPipeline(const geometry::CollisionWorld* world,
       tracker_(tracker),
       calibration_(calibration),
       options_((options.Validate(), options)),
-      controller_(world, WithRadius(options.controller, options.radius_mm)),
+      controller_(world, options.controller),
       speed_(options.speed),
       oscillator_(options.smoothing),
       pcm_gate_(options.pcm) {
@@ -284,7 +276,7 @@ Eigen::Vector3d AtcPipeline::BehaviourTarget(const Eigen::Vector3d& p_KH,
   if (options_.mode == control::Mode::kPcm) {
     // No deflection: power off while the burr at home touches a constraint,
     // back on only beyond the hysteresis band (no chatter at the boundary).
-    const double r = options_.radius_mm;
+    const double r = options_.controller.radius_mm;
     const double reach = options_.pcm.contact_tolerance_mm + options_.pcm.release_band_mm + 1.0;
     s->pcm_touching = pcm_gate_.Update(world_->Distance(p_KH, r + reach) - r);
     rec.bc_status = static_cast<std::uint8_t>(s->pcm_touching ? control::ControlStatus::kContact

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "atc/common/burr.h"
 #include "atc/common/error.h"
 #include "atc/common/random.h"
 #include "atc/eval/milling/dexel_block.h"
@@ -99,8 +100,9 @@ BurrTrajectory Finish(const std::vector<Eigen::Vector3d>& waypoints, double spee
 
 void ValidateCommon(const char* what, double burr_radius, double speed, double dt,
                     double stroke_spacing, int layers, double approach_height) {
-  ATC_THROW_UNLESS(std::isfinite(burr_radius) && burr_radius > 0.0,
-                   what << ".burr_radius = " << burr_radius << ": must be > 0");
+  ATC_THROW_UNLESS(BurrRadiusRange().Contains(burr_radius),
+                   what << ".burr_radius = " << burr_radius << ": must be "
+                        << BurrRadiusRange().Text() << " mm");
   ATC_THROW_UNLESS(std::isfinite(speed) && speed > 0.0,
                    what << ".speed = " << speed << ": must be > 0");
   ATC_THROW_UNLESS(std::isfinite(dt) && dt > 0.0, what << ".dt = " << dt << ": must be > 0");

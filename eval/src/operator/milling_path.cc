@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "atc/common/burr.h"
 #include "atc/common/error.h"
 
 namespace atc::eval {
@@ -236,9 +237,9 @@ PathSample MillingPath::Sample(double s_mm, int* segment_hint) const noexcept {
 
 void MillingTaskOptions::Validate() const {
   auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
-  ATC_THROW_UNLESS(
-      positive(burr_radius_mm) && burr_radius_mm <= 20.0,
-      "MillingTaskOptions: field 'burr_radius_mm' = " << burr_radius_mm << " must be in (0, 20]");
+  ATC_THROW_UNLESS(BurrRadiusRange().Contains(burr_radius_mm),
+                   "MillingTaskOptions: field 'burr_radius_mm' = "
+                       << burr_radius_mm << " must be " << BurrRadiusRange().Text() << " mm");
   ATC_THROW_UNLESS(positive(pocket_half_width_mm) && pocket_half_width_mm > burr_radius_mm,
                    "MillingTaskOptions: field 'pocket_half_width_mm' = "
                        << pocket_half_width_mm

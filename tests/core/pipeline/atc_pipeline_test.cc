@@ -56,7 +56,7 @@ class Rig {
     model_ = std::make_unique<kinematics::XyzStage>(stage);
     motors_.set_position(model_->home_joints());
     options_.mode = mode;
-    options_.radius_mm = kR;
+    options_.controller.radius_mm = kR;
   }
   RigidTransform Pose(TrackedBody body, double t) const {
     if (body == TrackedBody::kBone) {

@@ -32,13 +32,11 @@
 
 #include <Eigen/Core>
 
+#include "atc/common/burr.h"
 #include "atc/geometry/rigid_transform.h"
 
 namespace atc::calibration {
 
-/// Accepted burr radius range (0, kMaxBurrRadiusMm] in mm. The paper's burr has
-/// a 5 mm diameter; 10 mm is a generous bound for orthopaedic burrs.
-inline constexpr double kMaxBurrRadiusMm = 10.0;
 /// Accepted range of both RMS fields [0, kMaxCalibrationRmsMm] in mm: larger
 /// values cannot come from a working calibration.
 inline constexpr double kMaxCalibrationRmsMm = 10.0;

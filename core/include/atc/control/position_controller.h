@@ -55,7 +55,9 @@ const char* ToString(ControlStatus status);
 
 /// Options of PositionController (mm).
 struct PositionControllerOptions {
-  double radius_mm{2.5};  ///< Burr radius.
+  /// Burr radius: its one home in the pipeline (PipelineOptions reads it
+  /// here), in BurrRadiusRange() (common/burr.h).
+  double radius_mm{2.5};
   /// Sweeps one iteration may run (>= 2: a move onto a plane and the slide).
   /// When they are used up the target is the last swept position.
   int max_sweeps{16};

@@ -74,7 +74,6 @@ bool IsLatching(SafeCause cause);
 /// Options of AtcPipeline (mm, s).
 struct PipelineOptions {
   control::Mode mode{control::Mode::kEm};
-  double radius_mm{2.5};
   double tracker_timeout_s{0.1};  ///< Poses older than this are stale.
   double rigid_tolerance{1e-3};   ///< |R^T R - I| allowed in a tracked pose.
   double following_error_limit_mm{3.0};
@@ -105,7 +104,9 @@ struct PipelineOptions {
   control::PcmPowerOptions pcm{};
   control::SpeedLawOptions speed{};
   control::SmoothingOscillatorOptions smoothing{};
-  control::PositionControllerOptions controller{};  ///< radius_mm is overridden.
+  /// The controller's options, with the burr radius (controller.radius_mm):
+  /// the pipeline reads it from there.
+  control::PositionControllerOptions controller{};
   /// @throws atc::Error naming the field.
   void Validate() const;
 };
