@@ -25,7 +25,8 @@ json PipelineJson(const pipeline::PipelineOptions& p) {
   const auto& sm = p.smoothing;
   const auto& pc = p.controller;
   return {
-      {"radius_mm", p.radius_mm},
+      {"radius_mm",
+       pc.radius_mm},  // The key of the results contract; controller.radius_mm is its home.
       {"tracker_timeout_s", p.tracker_timeout_s},
       {"rigid_tolerance", p.rigid_tolerance},
       {"following_error_limit_mm", p.following_error_limit_mm},
@@ -43,7 +44,8 @@ json PipelineJson(const pipeline::PipelineOptions& p) {
         {"lissajous_phase_rad", sm.lissajous_phase_rad},
         {"fade_in_s", sm.fade_in_s},
         {"max_speed_mm_per_s", sm.max_speed_mm_per_s},
-        {"reference_direction_D", Vec(sm.reference_direction_D)}}},
+        // A K direction under its first key: results.json is a contract (docs/frames.md).
+        {"reference_direction_D", Vec(sm.reference_direction_K)}}},
       {"controller",
        {{"radius_mm", pc.radius_mm},
         {"max_sweeps", pc.max_sweeps},
@@ -126,7 +128,7 @@ TrialSetup MakeTrialSetup(const ExperimentConfig& config, control::Mode mode) {
   s.camera.position_noise_mm = config.camera_noise_mm;
   s.camera.rotation_noise_rad = config.camera_rotation_noise_rad;
   s.pipeline.mode = mode;
-  s.pipeline.radius_mm = config.burr_radius_mm;
+  s.pipeline.controller.radius_mm = config.burr_radius_mm;
   s.pipeline.recover_hold_s = 0.02;
   s.pipeline.tracker_timeout_s = 0.25;
   s.pipeline.pcm.release_band_mm = config.pcm_release_band_mm;
