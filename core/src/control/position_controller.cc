@@ -17,6 +17,10 @@ using geometry::SweepStatus;
 namespace tol = geometry::tolerances;
 // Below this the sweep cache would be refilled in nearly every iteration.
 constexpr double kMinCacheMarginMm = 1e-3;
+// Sweeps of the straight path at most (the first, then lifted ones): each
+// lifted chord keeps out of every contact the earlier ones met, so more than
+// a few are only needed where several convex creases meet the chord.
+constexpr int kChordSweeps = 4;
 
 // Pushes d out of every plane n_k . d >= 0 that it enters as computed (by
 // rounding or by up to the feasibility slack), a little beyond the plane so
@@ -413,17 +417,52 @@ Eigen::Vector3d PositionController::ChordTarget(
     const Eigen::Vector3d& home, const geometry::SweepCache* cache, ControlOutput* out) noexcept {
   // The stage moves straight from the last target to the next, not along the
   // polyline the slide took: around a convex edge the chord cuts the corner.
-  // It is swept too; when it is not free, the target is the better (closer to
-  // home) of the chord's own first contact and the first stop (whose straight
-  // path from start was swept).
-  world_->SweepSphere(start, end, options_.radius_mm, cache, &sweep_, options_.sweep);
-  ++out->sweeps;
-  out->cached_sweeps += sweep_.from_cache ? 1 : 0;
-  out->triangles_tested += sweep_.triangles_tested;
-  if (sweep_.status == SweepStatus::kFree) return end;
-  if (sweep_.status != SweepStatus::kHit) return first_stop;
-  const Eigen::Vector3d cut = start + sweep_.s * (end - start);
-  return (cut - home).squaredNorm() < (first_stop - home).squaredNorm() ? cut : first_stop;
+  // It is swept too. When it is not free it usually grazes a crease that
+  // float32 rounding made slightly convex, entering the contact's plane at an
+  // angle of about ulp / cell: the chord is then projected onto the cone of
+  // the contacts it met (n . (p - start) >= 0 for each, which keeps the burr
+  // out of their planes since start is valid) and swept again, lifting the
+  // target off the end of the slide by that angle times the chord. The target
+  // is the closest to home of the free chord, each chord's first contact and
+  // the first stop (whose straight path from start was swept).
+  Eigen::Vector3d normals[ControlOutput::kMaxNormals];
+  int count = 0;
+  Eigen::Vector3d best = first_stop;
+  const auto closer = [&home](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return (a - home).squaredNorm() < (b - home).squaredNorm();
+  };
+  Eigen::Vector3d m = end - start;
+  for (int k = 0; k < kChordSweeps; ++k) {
+    const Eigen::Vector3d to = k == 0 ? end : Eigen::Vector3d(start + m);
+    world_->SweepSphere(start, to, options_.radius_mm, cache, &sweep_, options_.sweep);
+    ++out->sweeps;
+    out->cached_sweeps += sweep_.from_cache ? 1 : 0;
+    out->triangles_tested += sweep_.triangles_tested;
+    if (sweep_.status == SweepStatus::kFree) return k == 0 || closer(to, best) ? to : best;
+    if (sweep_.status != SweepStatus::kHit) break;
+    const Eigen::Vector3d cut = start + sweep_.s * (to - start);
+    if (closer(cut, best)) best = cut;
+    const double len = (to - start).norm();
+    const double tie_s = len > 0.0 ? options_.sweep.tie_tolerance_mm / len : 0.0;
+    bool full = false;
+    for (int i = 0; i < sweep_.num_contacts && !full; ++i) {
+      if (sweep_.contacts[i].s > sweep_.s + tie_s || ImpliedByAFace(sweep_, i)) continue;
+      const Eigen::Vector3d& eta = sweep_.contacts[i].eta;
+      bool known = false;
+      for (int j = 0; j < count && !known; ++j) {
+        known = (normals[j] - eta).squaredNorm() <= tol::kSameNormal * tol::kSameNormal;
+      }
+      if (known) continue;
+      if (count == ControlOutput::kMaxNormals)
+        full = true;
+      else
+        normals[count++] = eta;
+    }
+    if (full) break;
+    m = ProjectOntoCone(end - start, normals, count).d;
+    if (m.norm() <= options_.min_move_mm) break;
+  }
+  return best;
 }
 
 void PositionController::RefillCache(const Eigen::Vector3d& l, ControlOutput* out) noexcept {

@@ -72,7 +72,7 @@ class PredictionRig {
         }) {
     motors_.set_position(model_.home_joints());
     options_.mode = control::Mode::kEm;
-    options_.radius_mm = kR;
+    options_.controller.radius_mm = kR;
     options_.tracker_timeout_s = 0.2;
     options_.prediction.enabled = predict;
     options_.prediction.theta = 0.5;
