@@ -678,7 +678,6 @@ std::string ReportHtml(const LoadedRun& loaded, const std::vector<ComparisonTabl
        "are. &delta;<sub>var</sub> is the population variance (/n). Paper values have two "
        "decimals as printed. Also in tables.md, tables.csv and tables.tex.</p>\n";
   for (const auto& t : tables) h << ComparisonHtml(t) << ModeSummaryHtml(t);
-  h << internal::PlanVolumesHtml(tables);
   h << "<h2 id=\"boxplots\">Figs. 12 and 13: deviations per trial and mode</h2>\n";
   bool any_box = false;
   for (const auto& t : tables) {
@@ -694,6 +693,8 @@ std::string ReportHtml(const LoadedRun& loaded, const std::vector<ComparisonTabl
     const std::string f = FigureHtml(svgs, stem, caption(stem));
     h << (f.empty() ? "<p>No " + HtmlEscape(Pretty(t.geometry)) + " trials.</p>\n" : f);
   }
+  // The volumes against the plan after the paper's figures, which stay on the first screens.
+  h << internal::PlanVolumesHtml(tables);
   h << analysis_html;  // Statistics across users, then the 3D view of the surfaces.
   h << "<h2 id=\"trials\">Trials</h2>\n" << TrialsHtml(data);
   h << "<h2 id=\"config\">Configuration</h2>\n<pre>" << HtmlEscape(loaded.run.config_json)

@@ -413,9 +413,11 @@ TEST_F(SupervisionTest, StuckSpindleOutputLatchesASpindleFaultAndDisablesTheDriv
   ASSERT_EQ(stage_->latched_faults(), pipeline::kFaultNone) << stage_->fault_reason();
   EXPECT_EQ(Cycle(kStart, 0.0, &js), HwStatus::kError);
   EXPECT_NE(js.faults & pipeline::kFaultSpindle, 0u);
-  // Repaired: the refresh writes the off state, the read-back follows, the
-  // acknowledge brings the drives back.
+  // Repaired: the refresh (every refresh window, also while latched) writes the
+  // off state and the read-back follows; then the acknowledge brings the drives back.
   nodes_[0]->StickOutputs(false);
+  for (int i = 0; i < 40 && js.spindle_on; ++i) Cycle(stage_->commanded_mm(), 0.0, &js);
+  EXPECT_FALSE(js.spindle_on);
   bool cleared = false;
   for (int i = 0; i < 3000 && !cleared; ++i) {
     Cycle(stage_->commanded_mm(), 0.0, &js);
