@@ -13,6 +13,7 @@
 #include "atc/common/error.h"
 #include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
+#include "atc/common/json_fields.h"
 #include "atc/experiment/runner.h"
 
 #include "runner_internal.h"
@@ -153,13 +154,7 @@ Shard ReadShardFile(const fs::path& dir) {
   if (!fs::exists(path)) return Shard{};
   const std::string src = path.string();
   const json j = ParseExternalJson<json>(ReadFileToString(path), src);
-  ATC_THROW_UNLESS(j.is_object(), src << ": expected a JSON object");
-  Shard s;
-  s.index = static_cast<int>(internal::GetCheckedInt(j, "index", 1, Shard::kMaxShards, src));
-  s.count = static_cast<int>(internal::GetCheckedInt(j, "count", 1, Shard::kMaxShards, src));
-  ATC_THROW_UNLESS(s.index <= s.count,
-                   src << ": index " << s.index << " is larger than count " << s.count);
-  return s;
+  return internal::ReadShardFields(JsonFields(j, src));
 }
 
 namespace {

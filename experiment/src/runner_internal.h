@@ -1,9 +1,8 @@
 #pragma once
 // Shared by the runner (parallel_runner.cc), the merge (shards.cc) and the
 // study merge (study_shards.cc): the one order of the trials in results.json,
-// the checked reading of small JSON integers and the two halves of a merge.
+// the reading of a shard marker's split and the two halves of a merge.
 
-#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <tuple>
@@ -13,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "atc/common/error.h"
+#include "atc/common/json_fields.h"
 #include "atc/experiment/experiment.h"
 #include "atc/experiment/runner.h"
 
@@ -24,24 +24,14 @@ inline bool TrialBefore(const TrialResult& a, const TrialResult& b) {
   return std::tie(a.geometry, a.trial, a.mode) < std::tie(b.geometry, b.trial, b.mode);
 }
 
-/// An integer field of `j` in [lo, hi]. @throws atc::Error "<src>: field '<key>' ...".
-inline std::int64_t GetCheckedInt(const nlohmann::json& j, const char* key, std::int64_t lo,
-                                  std::int64_t hi, const std::string& src) {
-  ATC_THROW_UNLESS(j.is_object() && j.contains(key), src << ": missing field '" << key << "'");
-  const nlohmann::json& v = j.at(key);
-  ATC_THROW_UNLESS(v.is_number_integer() || v.is_number_unsigned(),
-                   src << ": field '" << key << "' = " << v.dump() << " is not an integer");
-  if (v.is_number_unsigned()) {
-    const auto u = v.get<std::uint64_t>();
-    ATC_THROW_UNLESS(u <= static_cast<std::uint64_t>(hi), src << ": field '" << key << "' = " << u
-                                                              << " out of [" << lo << ", " << hi
-                                                              << "]");
-    return static_cast<std::int64_t>(u);
-  }
-  const auto i = v.get<std::int64_t>();
-  ATC_THROW_UNLESS(i >= lo && i <= hi, src << ": field '" << key << "' = " << i << " out of [" << lo
-                                           << ", " << hi << "]");
-  return i;
+/// The "index" and "count" of a shard marker (the experiment's and the
+/// study's): 1 <= index <= count <= Shard::kMaxShards.
+/// @throws atc::Error in the wording of JsonFields, naming the field.
+inline Shard ReadShardFields(const JsonFields& f) {
+  Shard s;
+  s.count = static_cast<int>(f.Integer("count", 1, Shard::kMaxShards));
+  s.index = static_cast<int>(f.Integer("index", 1, s.count));
+  return s;
 }
 
 /// A checked merge of shard directories, not written yet: a study merges all

@@ -2,8 +2,11 @@
 // ShardTrials) combined into the results.json of one run. Every check runs
 // before anything is written, so a refused merge leaves the output untouched.
 #include <algorithm>
+#include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <tuple>
 
@@ -12,6 +15,7 @@
 #include "atc/common/error.h"
 #include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
+#include "atc/common/json_fields.h"
 #include "atc/experiment/runner.h"
 
 #include "runner_internal.h"
@@ -26,6 +30,10 @@ struct ShardDir {
   fs::path dir;
   Shard shard;
   json results;
+
+  std::string Source() const { return (dir / "results.json").string(); }
+  /// The checked fields of results.json (refers to `results`: not kept past a move).
+  JsonFields Fields() const { return JsonFields(results, Source()); }
 };
 
 ShardDir LoadShardDir(const fs::path& dir) {
@@ -35,13 +43,12 @@ ShardDir LoadShardDir(const fs::path& dir) {
   ATC_THROW_UNLESS(fs::exists(path), dir.string()
                                          << ": no results.json: shard " << ToString(s.shard)
                                          << " has not finished a trial; rerun it with --resume");
-  const std::string src = path.string();
-  s.results = ParseExternalJson<json>(ReadFileToString(path), src);
-  ATC_THROW_UNLESS(s.results.is_object() && s.results.contains("config") &&
-                       s.results.at("config").is_object() && s.results.contains("trials") &&
-                       s.results.at("trials").is_array() && s.results.contains("toolkit_version"),
-                   src << ": not an experiment's results (expected 'toolkit_version', 'config' "
-                          "and 'trials')");
+  s.results = ParseExternalJson<json>(ReadFileToString(path), s.Source());
+  // An experiment's results: the fields the merge compares and copies.
+  const JsonFields f = s.Fields();
+  f.Value("toolkit_version");
+  f.Object("config");
+  f.Objects("trials");
   return s;
 }
 
@@ -81,26 +88,29 @@ void CheckSplit(const std::vector<ShardDir>& shards) {
 
 // Same config and toolkit version as the first shard.
 void CheckSameRun(const ShardDir& s, const ShardDir& first) {
-  const std::string field = FirstDifference(s.results.at("config"), first.results.at("config"));
+  const JsonFields f = s.Fields(), first_f = first.Fields();
+  const std::string field = FirstDifference(f.Value("config"), first_f.Value("config"));
   ATC_THROW_UNLESS(field.empty(), s.dir.string()
                                       << ": written with another config than " << first.dir.string()
                                       << " (field '" << field << "' differs)");
-  ATC_THROW_UNLESS(
-      s.results.at("toolkit_version") == first.results.at("toolkit_version"),
-      s.dir.string() << ": written by toolkit " << s.results.at("toolkit_version").dump() << ", "
-                     << first.dir.string() << " by " << first.results.at("toolkit_version").dump());
+  const json& version = f.Value("toolkit_version");
+  const json& first_version = first_f.Value("toolkit_version");
+  ATC_THROW_UNLESS(version == first_version,
+                   s.dir.string() << ": written by toolkit " << version.dump() << ", "
+                                  << first.dir.string() << " by " << first_version.dump());
 }
 
-std::tuple<std::string, int, std::string> TrialKeyOf(const json& t, const std::string& src) {
-  try {
-    return {t.at("geometry").get<std::string>(), t.at("trial").get<int>(),
-            t.at("mode").get<std::string>()};
-  } catch (const json::exception& e) {
-    ATC_THROW_UNLESS(false, src << ": a trial without geometry, trial or mode: " << e.what());
-  }
+using TrialKeyTuple = std::tuple<std::string, int, std::string>;
+
+// geometry, trial, mode; the trial number as ReadFinishedTrials reads it.
+TrialKeyTuple TrialKeyOf(const JsonFields& t) {
+  return {t.String("geometry"),
+          static_cast<int>(t.WholeNumber("trial", std::numeric_limits<int>::min(),
+                                         std::numeric_limits<int>::max())),
+          t.String("mode")};
 }
 
-std::string KeyText(const std::tuple<std::string, int, std::string>& k) {
+std::string KeyText(const TrialKeyTuple& k) {
   return std::get<0>(k) + " " + std::get<2>(k) + " " + std::to_string(std::get<1>(k));
 }
 
@@ -108,17 +118,17 @@ std::string KeyText(const std::tuple<std::string, int, std::string>& k) {
 void CheckTrials(const std::vector<ShardDir>& shards, const ExperimentConfig& config) {
   std::map<std::string, const ShardDir*> owner;
   for (const auto& s : shards) {
-    const std::string src = (s.dir / "results.json").string();
     std::set<std::string> expected;
     for (const auto& k : ShardTrials(config, s.shard)) expected.insert(k.ToString());
     std::set<std::string> found;
-    for (const auto& t : s.results.at("trials")) {
-      const std::string key = KeyText(TrialKeyOf(t, src));
+    for (const JsonFields& t : s.Fields().Objects("trials")) {
+      const std::string key = KeyText(TrialKeyOf(t));
       const auto [it, fresh] = owner.emplace(key, &s);
       ATC_THROW_UNLESS(fresh, "merge: trial " << key << " is in both " << it->second->dir.string()
                                               << " and " << s.dir.string() << " (overlapping)");
-      ATC_THROW_UNLESS(expected.count(key) != 0,
-                       src << ": trial " << key << " is not one of shard " << ToString(s.shard));
+      ATC_THROW_UNLESS(expected.count(key) != 0, s.Source()
+                                                     << ": trial " << key << " is not one of shard "
+                                                     << ToString(s.shard));
       found.insert(key);
     }
     std::string missing;
@@ -134,18 +144,16 @@ void CheckTrials(const std::vector<ShardDir>& shards, const ExperimentConfig& co
 }
 
 // The directories of a trial's files, relative to the run directory.
-std::set<fs::path> TrialDirs(const json& t, const std::string& src) {
+std::set<fs::path> TrialDirs(const JsonFields& t) {
   std::set<fs::path> dirs;
-  if (!t.contains("files")) return dirs;
-  ATC_THROW_UNLESS(t.at("files").is_object(), src << ": field 'files' is not an object");
-  for (const auto& item : t.at("files").items()) {
-    ATC_THROW_UNLESS(item.value().is_string(), src << ": files." << item.key() << " is not a path");
-    const fs::path rel(item.value().get<std::string>());
+  const std::optional<JsonFields> files = t.OptionalObject("files");
+  if (!files) return dirs;
+  for (const auto& item : files->json().items()) {
+    const fs::path rel(files->String(item.key()));
     const bool inside =
         rel.is_relative() &&
         std::none_of(rel.begin(), rel.end(), [](const fs::path& part) { return part == ".."; });
-    ATC_THROW_UNLESS(inside, src << ": files." << item.key() << " = " << rel
-                                 << " is not inside the run directory");
+    if (!inside) files->Expected(item.key(), "a path inside the run directory", item.value());
     dirs.insert(rel.parent_path());
   }
   return dirs;
@@ -163,21 +171,16 @@ void CopyTrialDir(const fs::path& from_root, const fs::path& rel, const fs::path
   }
 }
 
-// The fields of the summary table.
-TrialResult SummaryOf(const json& t, const std::string& src) {
+// The fields of the summary table, read as ReadFinishedTrials reads them.
+TrialResult SummaryOf(const JsonFields& t) {
+  const FieldRange any = FieldRange::Any();
   TrialResult r;
-  try {
-    r.geometry = t.at("geometry").get<std::string>();
-    r.mode = t.at("mode").get<std::string>();
-    r.trial = t.at("trial").get<int>();
-    r.n = t.at("n").get<std::size_t>();
-    r.rms_mm = t.at("rms_mm").get<double>();
-    r.var_mm2 = t.at("var_mm2").get<double>();
-    r.min_mm = t.at("min_mm").get<double>();
-    r.max_mm = t.at("max_mm").get<double>();
-  } catch (const json::exception& e) {
-    ATC_THROW_UNLESS(false, src << ": trial " << KeyText(TrialKeyOf(t, src)) << ": " << e.what());
-  }
+  std::tie(r.geometry, r.trial, r.mode) = TrialKeyOf(t);
+  r.n = static_cast<std::size_t>(t.WholeNumber("n", 0, std::numeric_limits<std::int64_t>::max()));
+  r.rms_mm = t.Number("rms_mm", any);
+  r.var_mm2 = t.Number("var_mm2", any);
+  r.min_mm = t.Number("min_mm", any);
+  r.max_mm = t.Number("max_mm", any);
   return r;
 }
 
@@ -203,32 +206,32 @@ MergePlan PlanMerge(const std::vector<fs::path>& shard_dirs, const fs::path& out
   });
   CheckSplit(shards);
   for (const auto& s : shards) CheckSameRun(s, shards.front());
-  const std::string first_src = (shards.front().dir / "results.json").string();
-  const ExperimentConfig config =
-      ParseExperimentConfig(shards.front().results.at("config").dump(), first_src);
+  const ExperimentConfig config = ParseExperimentConfig(
+      shards.front().Fields().Value("config").dump(), shards.front().Source());
   CheckTrials(shards, config);
 
-  // Trials in the canonical order.
-  std::vector<std::pair<json, const ShardDir*>> trials;
+  // Trials in the canonical order: geometry, trial, mode, as internal::TrialBefore.
+  struct Entry {
+    TrialKeyTuple key;
+    JsonFields trial;
+    const ShardDir* shard;
+  };
+  std::vector<Entry> trials;
   for (const auto& s : shards) {
-    for (const auto& t : s.results.at("trials")) trials.emplace_back(t, &s);
+    for (const JsonFields& t : s.Fields().Objects("trials")) {
+      trials.push_back({TrialKeyOf(t), t, &s});
+    }
   }
-  std::sort(trials.begin(), trials.end(), [&](const auto& a, const auto& b) {
-    const auto ka = TrialKeyOf(a.first, first_src);
-    const auto kb = TrialKeyOf(b.first, first_src);
-    // geometry, trial, mode: as internal::TrialBefore.
-    return std::tie(std::get<0>(ka), std::get<1>(ka), std::get<2>(ka)) <
-           std::tie(std::get<0>(kb), std::get<1>(kb), std::get<2>(kb));
-  });
+  std::sort(trials.begin(), trials.end(),
+            [](const Entry& a, const Entry& b) { return a.key < b.key; });
   MergePlan plan;
   plan.merged = shards.front().results;
   plan.merged["trials"] = json::array();
   plan.result.split = shards.front().shard;
-  for (const auto& [t, s] : trials) {
-    const std::string src = (s->dir / "results.json").string();
-    for (const auto& rel : TrialDirs(t, src)) plan.copies.emplace_back(s->dir, rel);
-    plan.merged["trials"].push_back(t);
-    plan.result.trials.push_back(SummaryOf(t, src));
+  for (const Entry& e : trials) {
+    for (const auto& rel : TrialDirs(e.trial)) plan.copies.emplace_back(e.shard->dir, rel);
+    plan.merged["trials"].push_back(e.trial.json());
+    plan.result.trials.push_back(SummaryOf(e.trial));
   }
   return plan;
 }

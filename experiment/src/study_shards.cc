@@ -15,6 +15,7 @@
 #include "atc/common/error.h"
 #include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
+#include "atc/common/json_fields.h"
 #include "atc/common/version.h"
 #include "atc/experiment/study.h"
 
@@ -141,9 +142,7 @@ void CheckStudyShardComplete(const LoadedShard& s, const ExperimentConfig& confi
                            << ", expected " << ToString(part) << " for " << Describe(s.marker));
       const fs::path path = dir / "results.json";
       const json r = ParseExternalJson<json>(ReadFileToString(path), path.string());
-      ATC_THROW_UNLESS(r.is_object() && r.contains("trials") && r.at("trials").is_array(),
-                       path.string() << ": no 'trials' array");
-      found = r.at("trials").size();
+      found = JsonFields(r, path.string()).Objects("trials").size();
     }
     if (found < expected) {
       missing += (missing.empty() ? "" : ", ") + ReplicateDir("", k).string() + ": " +
@@ -213,22 +212,14 @@ std::optional<StudyShardMarker> ReadStudyShardFile(const fs::path& dir) {
   if (!fs::exists(path)) return std::nullopt;
   const std::string src = path.string();
   const json j = ParseExternalJson<json>(ReadFileToString(path), src);
-  ATC_THROW_UNLESS(j.is_object(), src << ": expected a JSON object");
+  const JsonFields f(j, src);
   StudyShardMarker m;
-  m.shard.index = static_cast<int>(internal::GetCheckedInt(j, "index", 1, Shard::kMaxShards, src));
-  m.shard.count = static_cast<int>(internal::GetCheckedInt(j, "count", 1, Shard::kMaxShards, src));
-  ATC_THROW_UNLESS(m.shard.index <= m.shard.count,
-                   src << ": index " << m.shard.index << " is larger than count " << m.shard.count);
-  m.replicates = static_cast<int>(
-      internal::GetCheckedInt(j, "replicates", 2, StudyOptions::kMaxReplicates, src));
-  m.trials = static_cast<std::size_t>(
-      internal::GetCheckedInt(j, "trials", 0, std::numeric_limits<std::int32_t>::max(), src));
-  ATC_THROW_UNLESS(j.contains("toolkit_version") && j.at("toolkit_version").is_string(),
-                   src << ": missing string field 'toolkit_version'");
-  ATC_THROW_UNLESS(j.contains("config") && j.at("config").is_object(),
-                   src << ": missing object field 'config'");
-  m.toolkit_version = j.at("toolkit_version").get<std::string>();
-  m.config_json = j.at("config").dump();
+  m.shard = internal::ReadShardFields(f);
+  m.replicates = static_cast<int>(f.Integer("replicates", 2, StudyOptions::kMaxReplicates));
+  m.trials =
+      static_cast<std::size_t>(f.Integer("trials", 0, std::numeric_limits<std::int32_t>::max()));
+  m.toolkit_version = f.String("toolkit_version");
+  m.config_json = f.Object("config").json().dump();
   return m;
 }
 

@@ -6,8 +6,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <optional>
 #include <sstream>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -15,6 +17,7 @@
 #include "atc/common/error.h"
 #include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
+#include "atc/common/json_fields.h"
 
 #include "encoding.h"
 
@@ -45,44 +48,29 @@ struct Cell {
   int replicates{0};
 };
 
-// A number field that may be null; anything else is an error naming it.
-std::optional<double> OptNumber(const json& j, const char* key, const std::string& where) {
-  ATC_THROW_UNLESS(j.contains(key), where << ": missing field '" << key << "'");
-  const json& v = j.at(key);
-  if (v.is_null()) return std::nullopt;
-  ATC_THROW_UNLESS(v.is_number(), where << ": field '" << key << "' is not a number");
-  return v.get<double>();
+// A number field that must be present and may be null (a statistic of too
+// few values): anything else is an error naming it.
+std::optional<double> OptNumber(const JsonFields& f, std::string_view key) {
+  if (f.Value(key).is_null()) return std::nullopt;
+  return f.Number(key, FieldRange::Any());
 }
 
-std::string Text(const json& j, const char* key, const std::string& where) {
-  ATC_THROW_UNLESS(j.contains(key) && j.at(key).is_string(),
-                   where << ": field '" << key << "' missing or not a string");
-  return j.at(key).get<std::string>();
-}
-
-const json& Array(const json& j, const char* key, const std::string& where) {
-  ATC_THROW_UNLESS(j.is_object() && j.contains(key) && j.at(key).is_array(),
-                   where << ": field '" << key << "' missing or not an array");
-  return j.at(key);
-}
-
-std::vector<Cell> ReadCells(const json& doc, const std::string& src) {
+std::vector<Cell> ReadCells(const JsonFields& doc) {
   std::vector<Cell> cells;
-  const json& arr = Array(doc, "cells", src);
-  for (std::size_t i = 0; i < arr.size(); ++i) {
-    const std::string where = src + ": cells[" + std::to_string(i) + "]";
-    const json& c = arr[i];
-    ATC_THROW_UNLESS(c.is_object(), where << ": not an object");
+  for (const JsonFields& c : doc.Objects("cells")) {
     Cell cell;
-    cell.geometry = Text(c, "geometry", where);
-    cell.mode = Text(c, "mode", where);
-    cell.ours = {OptNumber(c, "mean_rms_mm", where), OptNumber(c, "ci95_low_mm", where),
-                 OptNumber(c, "ci95_high_mm", where)};
-    cell.paper = {OptNumber(c, "paper_mean_mm", where), OptNumber(c, "paper_ci95_low_mm", where),
-                  OptNumber(c, "paper_ci95_high_mm", where)};
-    cell.sd_mm = OptNumber(c, "sd_rms_mm", where).value_or(NAN);
-    cell.within = OptNumber(c, "within_0_05_fraction", where);
-    cell.replicates = static_cast<int>(Array(c, "replicate_means_mm", where).size());
+    cell.geometry = c.String("geometry");
+    cell.mode = c.String("mode");
+    cell.ours = {OptNumber(c, "mean_rms_mm"), OptNumber(c, "ci95_low_mm"),
+                 OptNumber(c, "ci95_high_mm")};
+    cell.paper = {OptNumber(c, "paper_mean_mm"), OptNumber(c, "paper_ci95_low_mm"),
+                  OptNumber(c, "paper_ci95_high_mm")};
+    cell.sd_mm = OptNumber(c, "sd_rms_mm").value_or(NAN);
+    cell.within = OptNumber(c, "within_0_05_fraction");
+    // Only counted: a replicate whose mean is undefined is written as null.
+    const json& means = c.Value("replicate_means_mm");
+    if (!means.is_array()) c.Expected("replicate_means_mm", "an array", means);
+    cell.replicates = static_cast<int>(means.size());
     cells.push_back(cell);
   }
   return cells;
@@ -200,78 +188,66 @@ std::string CellTable(const std::vector<Cell>& cells) {
   return s.str() + "</table>\n";
 }
 
-std::string OrderingTable(const json& doc, const std::string& src) {
+std::string OrderingTable(const JsonFields& doc) {
   std::ostringstream s;
   s << "<table><tr><th>geometry</th><th>order</th><th>replicates in order</th><th>step</th>"
        "<th>step holds</th><th>mean difference (mm)</th><th>paired t</th><th>p (t)</th>"
        "<th>p (Wilcoxon)</th></tr>\n";
-  const json& arr = Array(doc, "orderings", src);
-  for (std::size_t i = 0; i < arr.size(); ++i) {
-    const std::string where = src + ": orderings[" + std::to_string(i) + "]";
-    const json& o = arr[i];
-    const json& steps = Array(o, "steps", where);
-    const std::string head = "<td>" + HtmlEscape(Text(o, "geometry", where)) + "</td><td>" +
-                             HtmlEscape(Text(o, "order", where)) + "</td><td>" +
-                             Fmt(OptNumber(o, "fraction", where).value_or(NAN) * 100.0, "%.0f %%") +
-                             "</td>";
+  for (const JsonFields& o : doc.Objects("orderings")) {
+    const std::vector<JsonFields> steps = o.Objects("steps");
+    const std::string head =
+        "<td>" + HtmlEscape(o.String("geometry")) + "</td><td>" + HtmlEscape(o.String("order")) +
+        "</td><td>" + Fmt(OptNumber(o, "fraction").value_or(NAN) * 100.0, "%.0f %%") + "</td>";
     if (steps.empty()) s << "<tr>" << head << "<td colspan=\"6\">one mode only</td></tr>\n";
     for (std::size_t k = 0; k < steps.size(); ++k) {
-      const std::string w = where + ": steps[" + std::to_string(k) + "]";
-      const json& st = steps[k];
+      const JsonFields& st = steps[k];
       s << "<tr>" << (k == 0 ? head : "<td></td><td></td><td></td>") << "<td>"
-        << HtmlEscape(Text(st, "higher", w)) << " &gt; " << HtmlEscape(Text(st, "lower", w))
-        << "</td><td>" << Fmt(OptNumber(st, "fraction", w).value_or(NAN) * 100.0, "%.0f %%")
-        << "</td><td>" << Fmt(OptNumber(st, "mean_difference_mm", w), "%+.3f") << "</td><td>"
-        << Fmt(OptNumber(st, "t", w), "%.2f") << "</td><td>"
-        << Fmt(OptNumber(st, "p_value", w), "%.3g") << "</td><td>"
-        << Fmt(OptNumber(st, "wilcoxon_p_value", w), "%.3g") << "</td></tr>\n";
+        << HtmlEscape(st.String("higher")) << " &gt; " << HtmlEscape(st.String("lower"))
+        << "</td><td>" << Fmt(OptNumber(st, "fraction").value_or(NAN) * 100.0, "%.0f %%")
+        << "</td><td>" << Fmt(OptNumber(st, "mean_difference_mm"), "%+.3f") << "</td><td>"
+        << Fmt(OptNumber(st, "t"), "%.2f") << "</td><td>" << Fmt(OptNumber(st, "p_value"), "%.3g")
+        << "</td><td>" << Fmt(OptNumber(st, "wilcoxon_p_value"), "%.3g") << "</td></tr>\n";
     }
   }
   return s.str() + "</table>\n";
 }
 
-std::string TrialTable(const json& doc, const std::string& src) {
+std::string TrialTable(const JsonFields& doc) {
   std::ostringstream s;
   s << "<table><tr><th>geometry</th><th>mode</th><th>trial</th><th>operator</th>"
        "<th>mean (mm)</th><th>SD (mm)</th><th>min (mm)</th><th>max (mm)</th>"
        "<th>paper (mm)</th></tr>\n";
-  const json& arr = Array(doc, "trials", src);
-  for (std::size_t i = 0; i < arr.size(); ++i) {
-    const std::string w = src + ": trials[" + std::to_string(i) + "]";
-    const json& t = arr[i];
-    ATC_THROW_UNLESS(t.is_object() && t.contains("trial") && t.at("trial").is_number_integer(),
-                     w << ": field 'trial' missing or not an integer");
-    s << "<tr><td>" << HtmlEscape(Text(t, "geometry", w)) << "</td><td>"
-      << HtmlEscape(Text(t, "mode", w)) << "</td><td>" << t.at("trial").get<int>() << "</td><td>"
-      << HtmlEscape(Text(t, "operator", w)) << "</td><td>" << Fmt(OptNumber(t, "mean_rms_mm", w))
-      << "</td><td>" << Fmt(OptNumber(t, "sd_rms_mm", w)) << "</td><td>"
-      << Fmt(OptNumber(t, "min_rms_mm", w)) << "</td><td>" << Fmt(OptNumber(t, "max_rms_mm", w))
-      << "</td><td>" << Fmt(OptNumber(t, "paper_rms_mm", w)) << "</td></tr>\n";
+  for (const JsonFields& t : doc.Objects("trials")) {
+    const auto trial =
+        t.Integer("trial", std::numeric_limits<int>::min(), std::numeric_limits<int>::max());
+    s << "<tr><td>" << HtmlEscape(t.String("geometry")) << "</td><td>"
+      << HtmlEscape(t.String("mode")) << "</td><td>" << trial << "</td><td>"
+      << HtmlEscape(t.String("operator")) << "</td><td>" << Fmt(OptNumber(t, "mean_rms_mm"))
+      << "</td><td>" << Fmt(OptNumber(t, "sd_rms_mm")) << "</td><td>"
+      << Fmt(OptNumber(t, "min_rms_mm")) << "</td><td>" << Fmt(OptNumber(t, "max_rms_mm"))
+      << "</td><td>" << Fmt(OptNumber(t, "paper_rms_mm")) << "</td></tr>\n";
   }
   return s.str() + "</table>\n";
-}
-
-json ParseStudy(const std::string& text, const std::string& src) {
-  json doc = ParseExternalJson<json>(text, src);
-  ATC_THROW_UNLESS(doc.is_object(), src << ": expected a JSON object");
-  return doc;
 }
 
 }  // namespace
 
 std::string StudyForestPlotSvg(const std::string& study_json, const std::string& source_name) {
-  return ForestSvg(ReadCells(ParseStudy(study_json, source_name), source_name));
+  const json doc = ParseExternalJson<json>(study_json, source_name);
+  return ForestSvg(ReadCells(JsonFields(doc, source_name)));
 }
 
 fs::path WriteStudyReport(const fs::path& dir) {
   const fs::path in = dir / "study.json";
   ATC_THROW_UNLESS(fs::exists(in), in.string() << ": not found (run atc study first)");
   const std::string src = in.string();
-  const json doc = ParseStudy(ReadFileToString(in), src);
-  const std::vector<Cell> cells = ReadCells(doc, src);
+  const json study = ParseExternalJson<json>(ReadFileToString(in), src);
+  const JsonFields doc(study, src);
+  const std::vector<Cell> cells = ReadCells(doc);
+  // The title: the config's name, "study" for a config without one.
   std::string name = "study";
-  if (doc.contains("config") && doc.at("config").is_object())
-    name = doc.at("config").value("name", name);
+  if (doc.HasValue("config") && doc.Value("config").is_object())
+    name = doc.Object("config").String("name", name);
   std::ostringstream html;
   html << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>Study "
        << HtmlEscape(name)
@@ -286,8 +262,8 @@ fs::path WriteStudyReport(const fs::path& dir) {
        << CellTable(cells) << ForestSvg(cells)
        << "<h2>Ordering PCM &gt; EM &gt; SM</h2>\n<p>Per step a paired comparison of the "
           "replicate means (the modes of a replicate see the same operators).</p>\n"
-       << OrderingTable(doc, src) << "<h2>Per trial (per user) across the replicates</h2>\n"
-       << TrialTable(doc, src) << "</body></html>\n";
+       << OrderingTable(doc) << "<h2>Per trial (per user) across the replicates</h2>\n"
+       << TrialTable(doc) << "</body></html>\n";
   const fs::path out = dir / "study.html";
   WriteFileAtomically(out, html.str());
   return out;

@@ -64,6 +64,31 @@ class RunnerTest : public ::testing::Test {
     fs::create_directories(dir_);
   }
   void TearDown() override { fs::remove_all(dir_); }
+  // A hand-written shard directory (no trial files): the first `keep` trials
+  // of the shard's slice of `config`.
+  fs::path MakeShardDir(const std::string& name, Shard shard, const ExperimentConfig& config,
+                        std::size_t keep) const {
+    json trials = json::array();
+    for (const auto& k : ShardTrials(config, shard)) {
+      if (trials.size() == keep) break;
+      trials.push_back({{"geometry", k.geometry},
+                        {"mode", std::string(control::ToString(k.mode))},
+                        {"trial", k.trial},
+                        {"n", 200},
+                        {"rms_mm", 0.1},
+                        {"var_mm2", 0.01},
+                        {"min_mm", -0.1},
+                        {"max_mm", 0.1}});
+    }
+    const json results = {{"toolkit_version", "x"},
+                          {"config", json::parse(ExperimentConfigToJson(config))},
+                          {"trials", trials}};
+    const fs::path d = dir_ / name;
+    WriteFileAtomically(d / "results.json", results.dump(2));
+    WriteFileAtomically(d / kShardFileName,
+                        json{{"index", shard.index}, {"count", shard.count}}.dump());
+    return d;
+  }
   fs::path dir_;
 };
 
@@ -193,29 +218,8 @@ TEST_F(RunnerTest, ShardsResumeAsThemselvesAndMergeIntoTheSingleRun) {
 // directory at fault and writes nothing.
 TEST_F(RunnerTest, MergeRefusesMissingOverlappingMismatchedAndIncompleteShards) {
   const ExperimentConfig c = TinyConfig();  // 4 trials; shard 1/2 and 2/2 hold 2 each.
-  auto make = [&](const std::string& name, Shard shard, const ExperimentConfig& config,
-                  std::size_t keep) {
-    json trials = json::array();
-    for (const auto& k : ShardTrials(config, shard)) {
-      if (trials.size() == keep) break;
-      trials.push_back({{"geometry", k.geometry},
-                        {"mode", std::string(control::ToString(k.mode))},
-                        {"trial", k.trial},
-                        {"n", 200},
-                        {"rms_mm", 0.1},
-                        {"var_mm2", 0.01},
-                        {"min_mm", -0.1},
-                        {"max_mm", 0.1}});
-    }
-    const json results = {{"toolkit_version", "x"},
-                          {"config", json::parse(ExperimentConfigToJson(config))},
-                          {"trials", trials}};
-    const fs::path d = dir_ / name;
-    WriteFileAtomically(d / "results.json", results.dump(2));
-    WriteFileAtomically(d / kShardFileName,
-                        json{{"index", shard.index}, {"count", shard.count}}.dump());
-    return d;
-  };
+  auto make = [this](const std::string& name, Shard shard, const ExperimentConfig& config,
+                     std::size_t keep) { return MakeShardDir(name, shard, config, keep); };
   const fs::path a = make("a", {1, 2}, c, 2), b = make("b", {2, 2}, c, 2);
   const fs::path out = dir_ / "out";
   auto merge_error = [&](std::vector<fs::path> dirs) {
@@ -249,6 +253,68 @@ TEST_F(RunnerTest, MergeRefusesMissingOverlappingMismatchedAndIncompleteShards) 
   EXPECT_NE(cross.find("is in both " + a.string() + " and " + b.string()), std::string::npos)
       << cross;
   EXPECT_FALSE(fs::exists(out / "results.json"));
+}
+
+// A malformed shard (marker or results.json) is refused in the wording of
+// every reader of ATC's JSON files, naming the file and the field, and the
+// merge writes nothing.
+TEST_F(RunnerTest, MergeNamesTheMalformedFieldOfAShard) {
+  const ExperimentConfig c = TinyConfig();
+  const fs::path out = dir_ / "out";
+  const fs::path a = MakeShardDir("a", {1, 2}, c, 2);
+  // Rewrites b's results.json (or marker) with `edit` applied and merges a and b.
+  auto merge_edited = [&](const std::function<void(json&)>& edit, const char* file) {
+    const fs::path b = MakeShardDir("b", {2, 2}, c, 2);
+    json j = json::parse(ReadFileToString(b / file));
+    edit(j);
+    WriteFileAtomically(b / file, j.dump());
+    return std::make_pair((b / file).string(), ErrorOf([&] { MergeShards({a, b}, out); }));
+  };
+  const struct {
+    std::function<void(json&)> edit;
+    const char* file;
+    std::string message;  // After "<file>: ".
+  } cases[] = {
+      {[](json& j) { j["trials"][1].erase("rms_mm"); }, "results.json",
+       "missing field 'trials[1].rms_mm'"},
+      {[](json& j) { j["trials"][0]["trial"] = "1"; }, "results.json",
+       "field 'trials[0].trial': expected an integer in [-2147483648, 2147483647], got '1'"},
+      {[](json& j) { j["trials"][0]["trial"] = 1.5; }, "results.json",
+       "field 'trials[0].trial': expected an integer in [-2147483648, 2147483647], got 1.5"},
+      {[](json& j) { j["trials"][1]["n"] = -3; }, "results.json",
+       "field 'trials[1].n': expected an integer >= 0, got -3"},
+      {[](json& j) { j["trials"][0]["geometry"] = 7; }, "results.json",
+       "field 'trials[0].geometry': expected a string, got 7"},
+      {[](json& j) {
+         j["trials"][0]["files"] = {{"deviations", "../x.csv"}};
+       },
+       "results.json",
+       "field 'trials[0].files.deviations': expected a path inside the run directory, got "
+       "'../x.csv'"},
+      {[](json& j) {
+         j["trials"][0]["files"] = {{"deviations", 3}};
+       },
+       "results.json", "field 'trials[0].files.deviations': expected a string, got 3"},
+      {[](json& j) { j["trials"][0] = 1; }, "results.json",
+       "field 'trials[0]': expected an object, got 1"},
+      {[](json& j) { j.erase("config"); }, "results.json", "missing field 'config'"},
+      {[](json& j) { j.erase("toolkit_version"); }, "results.json",
+       "missing field 'toolkit_version'"},
+      {[](json& j) { j = json::array(); }, "results.json",
+       "expected a JSON object at the top level, found an array"},
+      {[](json& j) { j["index"] = 3; }, kShardFileName,
+       "field 'index': expected an integer in [1, 2], got 3"},
+      {[](json& j) { j["count"] = "2"; }, kShardFileName,
+       "field 'count': expected an integer in [1, 100000], got '2'"},
+  };
+  for (const auto& k : cases) {
+    const auto [file, error] = merge_edited(k.edit, k.file);
+    EXPECT_EQ(error, file + ": " + k.message);
+    EXPECT_FALSE(fs::exists(out / "results.json")) << k.message;
+  }
+  // The untouched pair merges: the refusals above came from the edits alone.
+  const fs::path b = MakeShardDir("b", {2, 2}, c, 2);
+  EXPECT_EQ(MergeShards({a, b}, out).trials.size(), 4u);
 }
 
 }  // namespace

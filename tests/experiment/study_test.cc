@@ -10,14 +10,22 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <functional>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "atc/common/error.h"
+#include "atc/common/file_io.h"
+
+#include "utils/cli_runner.h"
+#include "utils/error_of.h"
 
 namespace atc::experiment {
 namespace {
@@ -178,6 +186,53 @@ TEST(StudyTest, ReplicateSeedsDifferPerReplicateAndConfigSeed) {
   EXPECT_EQ(c.seed, ReplicateSeed(1, 2));
   EXPECT_EQ(c.trials, 2);
   EXPECT_EQ(ReplicateDir("out", 7), std::filesystem::path("out") / "replicate-7");
+}
+
+// The marker of a study shard as PrepareStudyDirectory writes it reads back;
+// a malformed one is refused in the wording of every reader of ATC's JSON
+// files, naming the file and the field.
+TEST(StudyTest, StudyShardMarkerReadsBackAndNamesAMalformedField) {
+  namespace fs = std::filesystem;
+  using nlohmann::json;
+  const fs::path dir = ::atc::testing::MakeTestScratchDir("atc_study_marker");
+  const ExperimentConfig c = CuboidConfig();
+  StudyOptions options;
+  options.replicates = 3;
+  options.runner.shard = {2, 5};
+  PrepareStudyDirectory(c, dir, options);
+  const fs::path path = dir / kStudyShardFileName;
+  const std::string written = ReadFileToString(path);
+  const std::optional<StudyShardMarker> m = ReadStudyShardFile(dir);
+  ASSERT_TRUE(m.has_value());
+  EXPECT_EQ(m->shard.index, 2);
+  EXPECT_EQ(m->shard.count, 5);
+  EXPECT_EQ(m->replicates, 3);
+  EXPECT_EQ(m->trials, StudyShardTrials(c, 3, {2, 5}).size());
+  EXPECT_EQ(json::parse(m->config_json), json::parse(ExperimentConfigToJson(c)));
+  const struct {
+    std::function<void(json&)> edit;
+    std::string message;  // After "<file>: ".
+  } cases[] = {
+      {[](json& j) { j["index"] = 6; }, "field 'index': expected an integer in [1, 5], got 6"},
+      {[](json& j) { j.erase("count"); }, "missing field 'count'"},
+      {[](json& j) { j["replicates"] = 1; }, "field 'replicates': expected an integer in [2, " +
+                                                 std::to_string(StudyOptions::kMaxReplicates) +
+                                                 "], got 1"},
+      {[](json& j) { j["trials"] = 2.5; },
+       "field 'trials': expected an integer in [0, 2147483647], got 2.5"},
+      {[](json& j) { j["toolkit_version"] = 1; },
+       "field 'toolkit_version': expected a string, got 1"},
+      {[](json& j) { j["config"] = "x"; }, "field 'config': expected an object, got 'x'"},
+      {[](json& j) { j = 3; }, "expected a JSON object at the top level, found an integer"},
+  };
+  for (const auto& k : cases) {
+    json j = json::parse(written);
+    k.edit(j);
+    WriteFileAtomically(path, j.dump());
+    EXPECT_EQ(::atc::testing::ErrorOf([&] { ReadStudyShardFile(dir); }),
+              path.string() + ": " + k.message);
+  }
+  fs::remove_all(dir);
 }
 
 // A study shard is the K-th round-robin slice of the flat list of every

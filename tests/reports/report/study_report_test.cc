@@ -118,17 +118,69 @@ TEST(StudyReportTest, WritesThePageWithTablesAndPlot) {
   fs::remove_all(dir);
 }
 
+// In the wording of every reader of ATC's JSON files: the file, the field's
+// place in the document, what it expects and what it found.
 TEST(StudyReportTest, MalformedFieldsAreNamed) {
   json bad = Study();
   bad["cells"][1]["ci95_low_mm"] = "low";
   EXPECT_THAT([&] { StudyForestPlotSvg(bad.dump(), "s.json"); },
-              ::testing::ThrowsMessage<Error>(HasSubstr("s.json: cells[1]: field 'ci95_low_mm'")));
+              ::testing::ThrowsMessage<Error>(::testing::StrEq(
+                  "s.json: field 'cells[1].ci95_low_mm': expected a finite number, got 'low'")));
   bad = Study();
   bad.erase("cells");
   EXPECT_THAT([&] { StudyForestPlotSvg(bad.dump(), "s.json"); },
-              ::testing::ThrowsMessage<Error>(HasSubstr("field 'cells'")));
+              ::testing::ThrowsMessage<Error>(::testing::StrEq("s.json: missing field 'cells'")));
+  EXPECT_THAT([&] { StudyForestPlotSvg("[1]", "s.json"); },
+              ::testing::ThrowsMessage<Error>(::testing::StrEq(
+                  "s.json: expected a JSON object at the top level, found an array")));
   EXPECT_THAT([&] { WriteStudyReport(fs::temp_directory_path() / "atc_no_such_study_dir"); },
               ::testing::ThrowsMessage<Error>(HasSubstr("study.json: not found")));
+}
+
+// Every table's fields, read from study.json on disk: one edit at a time,
+// each refused naming study.json and the field.
+TEST(StudyReportTest, MalformedTableFieldsOfTheFileAreNamed) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("atc_study_report_bad_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string file = (dir / "study.json").string();
+  const struct {
+    const char* path;  // JSON pointer of the edited field.
+    json value;        // null with erase: the field removed.
+    bool erase;
+    std::string message;  // After "<file>: ".
+  } cases[] = {
+      {"/orderings/0/steps/0/higher", nullptr, true,
+       "missing field 'orderings[0].steps[0].higher'"},
+      {"/orderings/0/steps/0/t", "2", false,
+       "field 'orderings[0].steps[0].t': expected a finite number, got '2'"},
+      {"/orderings/0/steps", 1, false,
+       "field 'orderings[0].steps': expected an array of objects, got 1"},
+      {"/orderings/0/fraction", nullptr, true, "missing field 'orderings[0].fraction'"},
+      {"/trials/0/trial", 1.5, false,
+       "field 'trials[0].trial': expected an integer in [-2147483648, 2147483647], got 1.5"},
+      {"/trials/0/operator", json::array(), false,
+       "field 'trials[0].operator': expected a string, got an array"},
+      {"/trials/0/paper_rms_mm", true, false,
+       "field 'trials[0].paper_rms_mm': expected a finite number, got true"},
+      {"/cells/0/replicate_means_mm", 2, false,
+       "field 'cells[0].replicate_means_mm': expected an array, got 2"},
+      {"/config/name", 3, false, "field 'config.name': expected a string, got 3"},
+  };
+  for (const auto& k : cases) {
+    json j = Study();
+    const json::json_pointer p(k.path);
+    if (k.erase) {
+      j.at(p.parent_pointer()).erase(p.back());
+    } else {
+      j.at(p) = k.value;
+    }
+    WriteFileAtomically(dir / "study.json", j.dump());
+    EXPECT_THAT([&] { WriteStudyReport(dir); },
+                ::testing::ThrowsMessage<Error>(::testing::StrEq(file + ": " + k.message)));
+    EXPECT_FALSE(fs::exists(dir / "study.html")) << k.path;
+  }
+  fs::remove_all(dir);
 }
 
 }  // namespace
