@@ -1,9 +1,11 @@
 #pragma once
 // Shared by the runner (parallel_runner.cc), the merge (shards.cc) and the
 // study merge (study_shards.cc): the one order of the trials in results.json,
-// the reading of a shard marker's split and the two halves of a merge.
+// the config field two runs differ in, the reading of a shard marker's split
+// and the two halves of a merge.
 
 #include <filesystem>
+#include <set>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -22,6 +24,19 @@ namespace atc::experiment::internal {
 /// strings, so EM < PCM < SM), whatever order they finished in.
 inline bool TrialBefore(const TrialResult& a, const TrialResult& b) {
   return std::tie(a.geometry, a.trial, a.mode) < std::tie(b.geometry, b.trial, b.mode);
+}
+
+/// The first top-level field of two JSON objects that differs, in key order
+/// ("" if none): what a refused merge or resume names as the config field
+/// that differs.
+inline std::string FirstDifference(const nlohmann::json& a, const nlohmann::json& b) {
+  std::set<std::string> keys;
+  for (const auto& item : a.items()) keys.insert(item.key());
+  for (const auto& item : b.items()) keys.insert(item.key());
+  for (const auto& k : keys) {
+    if (!a.contains(k) || !b.contains(k) || a.at(k) != b.at(k)) return k;
+  }
+  return "";
 }
 
 /// The "index" and "count" of a shard marker (the experiment's and the

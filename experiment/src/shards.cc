@@ -52,17 +52,6 @@ ShardDir LoadShardDir(const fs::path& dir) {
   return s;
 }
 
-// The first top-level field of two JSON objects that differs ("" if none).
-std::string FirstDifference(const json& a, const json& b) {
-  std::set<std::string> keys;
-  for (const auto& item : a.items()) keys.insert(item.key());
-  for (const auto& item : b.items()) keys.insert(item.key());
-  for (const auto& k : keys) {
-    if (!a.contains(k) || !b.contains(k) || a.at(k) != b.at(k)) return k;
-  }
-  return "";
-}
-
 // The split: one count, every index once.
 void CheckSplit(const std::vector<ShardDir>& shards) {
   const ShardDir& first = shards.front();
@@ -89,7 +78,7 @@ void CheckSplit(const std::vector<ShardDir>& shards) {
 // Same config and toolkit version as the first shard.
 void CheckSameRun(const ShardDir& s, const ShardDir& first) {
   const JsonFields f = s.Fields(), first_f = first.Fields();
-  const std::string field = FirstDifference(f.Value("config"), first_f.Value("config"));
+  const std::string field = internal::FirstDifference(f.Value("config"), first_f.Value("config"));
   ATC_THROW_UNLESS(field.empty(), s.dir.string()
                                       << ": written with another config than " << first.dir.string()
                                       << " (field '" << field << "' differs)");

@@ -8,7 +8,6 @@
 #include <limits>
 #include <map>
 #include <optional>
-#include <set>
 
 #include <nlohmann/json.hpp>
 
@@ -29,17 +28,6 @@ using nlohmann::json;
 
 std::string Describe(const StudyShardMarker& m) {
   return "study shard " + ToString(m.shard) + " of " + std::to_string(m.replicates) + " replicates";
-}
-
-// The first top-level field of two JSON objects that differs ("" if none).
-std::string FirstDifference(const json& a, const json& b) {
-  std::set<std::string> keys;
-  for (const auto& item : a.items()) keys.insert(item.key());
-  for (const auto& item : b.items()) keys.insert(item.key());
-  for (const auto& k : keys) {
-    if (!a.contains(k) || !b.contains(k) || a.at(k) != b.at(k)) return k;
-  }
-  return "";
 }
 
 bool SameDirectory(const fs::path& a, const fs::path& b) {
@@ -74,8 +62,8 @@ void CheckResumedStudy(const ExperimentConfig& config, const fs::path& out_dir,
                                           << options.replicates
                                           << " replicates; use the same --shard and "
                                              "--replicates or another --out");
-  const std::string field =
-      FirstDifference(json::parse(found->config_json), json::parse(ExperimentConfigToJson(config)));
+  const std::string field = internal::FirstDifference(json::parse(found->config_json),
+                                                      json::parse(ExperimentConfigToJson(config)));
   ATC_THROW_UNLESS(field.empty(), src << ": cannot resume, it was written with another config "
                                          "(field '"
                                       << field << "' differs); use another --out");
@@ -102,7 +90,7 @@ void CheckStudySplit(const std::vector<LoadedShard>& shards) {
                      s.dir.string() << ": " << m.replicates << " replicates, " << first.dir.string()
                                     << " " << first.marker.replicates
                                     << " (run every shard with the same --replicates)");
-    const std::string field = FirstDifference(json::parse(m.config_json), first_config);
+    const std::string field = internal::FirstDifference(json::parse(m.config_json), first_config);
     ATC_THROW_UNLESS(field.empty(), s.dir.string() << ": written with another config than "
                                                    << first.dir.string() << " (field '" << field
                                                    << "' differs)");
