@@ -10,10 +10,10 @@
 #include <string>
 #include <vector>
 
-#include "atc/common/error.h"
 #include "atc/experiment/experiment.h"
 #include "atc/experiment/runner.h"
 
+#include "cli_checks.h"
 #include "command.h"
 #include "experiment_summary.h"
 #include "mpi_experiment.h"
@@ -138,16 +138,7 @@ void Setup(CLI::App& root) {
   cmd->add_option("--shard", args->shard,
                   "Run only the K-th of N slices of the trials (1 <= K <= N), e.g. one Slurm "
                   "array task; combine the shard directories with atc merge")
-      ->check(CLI::Validator(
-          [](std::string& text) -> std::string {
-            try {
-              experiment::ParseShard(text);
-            } catch (const Error& e) {
-              return e.what();
-            }
-            return "";
-          },
-          "K/N"));
+      ->check(ShardValidator());
   cmd->add_option("--reference", args->reference_dir,
                   "Folder with reference tables (table1_cuboid.csv, table2_half_sphere.csv); "
                   "default: the paper's, compiled in");

@@ -13,11 +13,11 @@
 #include <string>
 #include <vector>
 
-#include "atc/common/error.h"
 #include "atc/experiment/experiment.h"
 #include "atc/experiment/runner.h"
 #include "atc/experiment/study.h"
 
+#include "cli_checks.h"
 #include "command.h"
 #include "mpi_experiment.h"
 #include "study_summary.h"
@@ -134,16 +134,7 @@ void Setup(CLI::App& root) {
   cmd->add_option("--shard", args->shard,
                   "Run only the K-th of N slices of all replicates' trials (1 <= K <= N), e.g. "
                   "one Slurm array task; combine the shard directories with atc merge")
-      ->check(CLI::Validator(
-          [](std::string& text) -> std::string {
-            try {
-              experiment::ParseShard(text);
-            } catch (const Error& e) {
-              return e.what();
-            }
-            return "";
-          },
-          "K/N"));
+      ->check(ShardValidator());
   cmd->add_flag("--resume", args->resume, "Keep the finished trials found in --out");
   cmd->add_flag("--no-report", args->no_report, "Do not write study.html");
   cmd->add_option("--reference", args->reference_dir,
