@@ -20,7 +20,7 @@
 #include "atc/common/file_io.h"
 
 #include "utils/cli_runner.h"
-#include <fcntl.h>
+#include "utils/tiny_experiment.h"
 #include <unistd.h>
 
 namespace atc {
@@ -30,40 +30,33 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using ::testing::HasSubstr;
 
-// Four short trials: coarse block, few points, a 250 Hz loop.
-constexpr const char* kTinyConfig =
-    R"({"name": "tiny", "geometries": ["cuboid", "half_sphere"], "modes": ["PCM", "EM"],
-        "trials": 1, "min_points": 200, "max_points": 200, "resolution_mm": 0.2,
-        "rate_hz": 250})";
+// Four short trials.
+std::string TinyConfig() {
+  return ::atc::testing::TinyExperimentConfig("tiny", {"cuboid", "half_sphere"}, {"PCM", "EM"});
+}
 // Twelve cuboid trials for the fault tests, six in each of two shards.
-constexpr const char* kSixConfig =
-    R"({"name": "twelve", "geometries": ["cuboid"], "modes": ["PCM", "EM", "SM"], "trials": 4,
-        "min_points": 200, "max_points": 200, "resolution_mm": 0.2, "rate_hz": 250})";
+std::string SixConfig() {
+  return ::atc::testing::TinyExperimentConfig("twelve", {"cuboid"}, {"PCM", "EM", "SM"}, 4);
+}
 
 using RunResult = ::atc::testing::CliResult;
 
-json Results(const fs::path& dir) { return json::parse(ReadFileToString(dir / "results.json")); }
+json Results(const fs::path& dir) { return ::atc::testing::ReadJsonFile(dir / "results.json"); }
 // The trials of DIR/results.json (a value: a range-for over Results(dir)["trials"]
 // would outlive the temporary document).
 json Trials(const fs::path& dir) { return Results(dir).at("trials"); }
 
-// results.json without the wall-clock field, as text.
+// DIR/results.json without the wall-clock field, as text.
 std::string WithoutWallClock(const fs::path& dir) {
-  json j = Results(dir);
-  for (auto& t : j.at("trials")) t.erase("wall_time_s");
-  return j.dump(1);
+  return ::atc::testing::ResultsWithoutWallClock(dir / "results.json");
 }
 
 class ExperimentJobsCliTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("atc_jobs_cli_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    WriteFileAtomically(dir_ / "tiny.json", kTinyConfig);
-    WriteFileAtomically(dir_ / "six.json", kSixConfig);
+    dir_ = ::atc::testing::MakeTestScratchDir("atc_jobs_cli");
+    WriteFileAtomically(dir_ / "tiny.json", TinyConfig());
+    WriteFileAtomically(dir_ / "six.json", SixConfig());
   }
   void TearDown() override { fs::remove_all(dir_); }
   // Runs `atc <args>` (a command-line fragment, single-quoted paths).
@@ -74,20 +67,7 @@ class ExperimentJobsCliTest : public ::testing::Test {
   std::string Six() const { return (dir_ / "six.json").string(); }
   // Starts atc in the background (output to dir_/bg.txt).
   pid_t Spawn(const std::vector<std::string>& args) {
-    const std::string log = (dir_ / "bg.txt").string();
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-      std::vector<char*> argv;
-      argv.push_back(const_cast<char*>(ATC_BINARY));
-      for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-      argv.push_back(nullptr);
-      ::execv(ATC_BINARY, argv.data());
-      ::_exit(127);
-    }
-    return pid;
+    return ::atc::testing::SpawnInBackground(ATC_BINARY, args, dir_ / "bg.txt");
   }
   // Waits until DIR/results.json lists at least one trial or the process ends.
   static void WaitForFirstTrial(pid_t pid, const fs::path& dir) {
@@ -176,7 +156,7 @@ TEST_F(ExperimentJobsCliTest, ShardsMergeIntoTheSingleRun) {
                            " --out " + (dir_ / "m2").string());
   EXPECT_EQ(overlap.code, 1);
   EXPECT_THAT(overlap.err, HasSubstr(s1.string() + " overlap"));
-  json seed2 = json::parse(kTinyConfig);
+  json seed2 = json::parse(TinyConfig());
   seed2["seed"] = 2;
   WriteFileAtomically(dir_ / "seed2.json", seed2.dump());
   const fs::path other = dir_ / "other";

@@ -26,7 +26,7 @@
 #include "atc/common/file_io.h"
 
 #include "utils/cli_runner.h"
-#include <fcntl.h>
+#include "utils/tiny_experiment.h"
 #include <unistd.h>
 
 namespace atc {
@@ -36,27 +36,21 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using ::testing::HasSubstr;
 
-// Three short cuboid trials per replicate: coarse block, few points, 250 Hz.
 constexpr double kPi = 3.14159265358979323846;
 
-constexpr const char* kSmallConfig =
-    R"({"name": "small", "geometries": ["cuboid"], "modes": ["PCM", "EM", "SM"],
-        "trials": 1, "min_points": 200, "max_points": 200, "resolution_mm": 0.2,
-        "rate_hz": 250})";
-
-json ReadJson(const fs::path& path) { return json::parse(ReadFileToString(path)); }
-
-std::string WithoutWallClock(const fs::path& results_json) {
-  json j = ReadJson(results_json);
-  for (auto& t : j.at("trials")) t.erase("wall_time_s");
-  return j.dump(1);
+// Three short cuboid trials per replicate.
+std::string SmallConfig() {
+  return ::atc::testing::TinyExperimentConfig("small", {"cuboid"}, {"PCM", "EM", "SM"});
 }
+
+using ::atc::testing::ReadJsonFile;
+using ::atc::testing::ResultsWithoutWallClock;
 
 class StudyCliTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = ::atc::testing::MakeTestScratchDir("atc_study_cli");
-    WriteFileAtomically(dir_ / "small.json", kSmallConfig);
+    WriteFileAtomically(dir_ / "small.json", SmallConfig());
   }
   void TearDown() override { fs::remove_all(dir_); }
   ::atc::testing::CliResult Run(const std::string& args) {
@@ -65,20 +59,7 @@ class StudyCliTest : public ::testing::Test {
   std::string Config() const { return (dir_ / "small.json").string(); }
   // Starts atc in the background (output to dir_/bg.txt).
   pid_t Spawn(const std::vector<std::string>& args) {
-    const std::string log = (dir_ / "bg.txt").string();
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-      std::vector<char*> argv;
-      argv.push_back(const_cast<char*>(ATC_BINARY));
-      for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-      argv.push_back(nullptr);
-      ::execv(ATC_BINARY, argv.data());
-      ::_exit(127);
-    }
-    return pid;
+    return ::atc::testing::SpawnInBackground(ATC_BINARY, args, dir_ / "bg.txt");
   }
   fs::path dir_;
 };
@@ -90,7 +71,7 @@ std::map<std::string, double> StudyTrials(const fs::path& dir, int replicates) {
   for (int k = 1; k <= replicates; ++k) {
     const fs::path rep = dir / ("replicate-" + std::to_string(k));
     if (!fs::exists(rep / "results.json")) continue;
-    const json results = ReadJson(rep / "results.json");  // Outlives the loop.
+    const json results = ReadJsonFile(rep / "results.json");  // Outlives the loop.
     for (const auto& t : results.at("trials")) {
       const std::string key = std::to_string(k) + ":" + t.at("geometry").get<std::string>() + " " +
                               t.at("mode").get<std::string>() + " " +
@@ -114,15 +95,15 @@ TEST_F(StudyCliTest, WritesReplicatesAndStudyJsonTheSameForOneAndTwoJobs) {
   EXPECT_THAT(rb.out, HasSubstr("PCM > EM > SM"));
   EXPECT_EQ(ReadFileToString(a / "study.json"), ReadFileToString(b / "study.json"));
   for (const char* rep : {"replicate-1", "replicate-2"}) {
-    EXPECT_EQ(WithoutWallClock(a / rep / "results.json"),
-              WithoutWallClock(b / rep / "results.json"))
+    EXPECT_EQ(ResultsWithoutWallClock(a / rep / "results.json"),
+              ResultsWithoutWallClock(b / rep / "results.json"))
         << rep;
   }
   EXPECT_TRUE(fs::exists(a / "study.html"));
   EXPECT_FALSE(fs::exists(b / "study.html"));
   EXPECT_THAT(ReadFileToString(a / "study.html"), HasSubstr("<svg"));
 
-  const json s = ReadJson(a / "study.json");
+  const json s = ReadJsonFile(a / "study.json");
   ASSERT_EQ(s.at("replicates"), 2);
   const auto seeds = s.at("replicate_seeds").get<std::vector<std::uint64_t>>();
   ASSERT_EQ(seeds.size(), 2u);
@@ -131,7 +112,7 @@ TEST_F(StudyCliTest, WritesReplicatesAndStudyJsonTheSameForOneAndTwoJobs) {
   // Every replicate ran with its seed, and its trials with seeds of their own.
   std::set<std::uint64_t> trial_seeds;
   for (int k = 1; k <= 2; ++k) {
-    const json r = ReadJson(a / ("replicate-" + std::to_string(k)) / "results.json");
+    const json r = ReadJsonFile(a / ("replicate-" + std::to_string(k)) / "results.json");
     EXPECT_EQ(r.at("config").at("seed").get<std::uint64_t>(), seeds[k - 1]);
     ASSERT_EQ(r.at("trials").size(), 3u);
     for (const auto& t : r.at("trials")) trial_seeds.insert(t.at("seed").get<std::uint64_t>());
@@ -145,7 +126,7 @@ TEST_F(StudyCliTest, WritesReplicatesAndStudyJsonTheSameForOneAndTwoJobs) {
     ASSERT_EQ(means.size(), 2u);
     // trials = 1: a replicate's mean is its one trial's rms.
     for (int k = 1; k <= 2; ++k) {
-      const json r = ReadJson(a / ("replicate-" + std::to_string(k)) / "results.json");
+      const json r = ReadJsonFile(a / ("replicate-" + std::to_string(k)) / "results.json");
       for (const auto& t : r.at("trials")) {
         if (t.at("mode") == c.at("mode")) {
           EXPECT_EQ(t.at("rms_mm").get<double>(), means[k - 1]);
@@ -184,16 +165,17 @@ TEST_F(StudyCliTest, AReplicateIsTheExperimentWithTheReplicateSeed) {
   const auto r = Run("study " + Config() + " --replicates 2 --out " + study.string() +
                      " --jobs 2 --no-report");
   ASSERT_EQ(r.code, 0) << r.err;
-  const auto seed = ReadJson(study / "study.json").at("replicate_seeds")[1].get<std::uint64_t>();
-  json config = json::parse(kSmallConfig);
+  const auto seed =
+      ReadJsonFile(study / "study.json").at("replicate_seeds")[1].get<std::uint64_t>();
+  json config = json::parse(SmallConfig());
   config["seed"] = seed;
   WriteFileAtomically(dir_ / "replicate2.json", config.dump());
   const fs::path run = dir_ / "run";
   const auto e = Run("experiment " + (dir_ / "replicate2.json").string() + " --out " +
                      run.string() + " --jobs 2 --no-report");
   ASSERT_EQ(e.code, 0) << e.err;
-  EXPECT_EQ(WithoutWallClock(run / "results.json"),
-            WithoutWallClock(study / "replicate-2" / "results.json"));
+  EXPECT_EQ(ResultsWithoutWallClock(run / "results.json"),
+            ResultsWithoutWallClock(study / "replicate-2" / "results.json"));
   // atc report of a study directory writes its page.
   const auto rep = Run("report " + study.string());
   ASSERT_EQ(rep.code, 0) << rep.err;
@@ -238,11 +220,11 @@ TEST_F(StudyCliTest, ShardsMergeIntoTheSingleStudy) {
   EXPECT_TRUE(fs::exists(merged / "study.html"));
   EXPECT_FALSE(fs::exists(merged / "study-shard.json"));
   for (const char* rep : {"replicate-1", "replicate-2"}) {
-    EXPECT_EQ(WithoutWallClock(merged / rep / "results.json"),
-              WithoutWallClock(whole / rep / "results.json"))
+    EXPECT_EQ(ResultsWithoutWallClock(merged / rep / "results.json"),
+              ResultsWithoutWallClock(whole / rep / "results.json"))
         << rep;
     EXPECT_FALSE(fs::exists(merged / rep / "shard.json")) << rep;
-    const json trials = ReadJson(whole / rep / "results.json").at("trials");
+    const json trials = ReadJsonFile(whole / rep / "results.json").at("trials");
     for (const auto& t : trials) {
       for (const auto& f : t.at("files")) {
         EXPECT_EQ(ReadFileToString(merged / rep / f.get<std::string>()),
@@ -276,7 +258,7 @@ TEST_F(StudyCliTest, MergeAndResumeRefuseShardsOfAnotherStudy) {
   refused(s[1] + " " + s[0] + "/replicate-1",
           s[0] + "/replicate-1 is an experiment shard (shard.json)");
   // Another config (seed) and another replicate count, each a real shard 2/2.
-  json seed2 = json::parse(kSmallConfig);
+  json seed2 = json::parse(SmallConfig());
   seed2["seed"] = 2;
   WriteFileAtomically(dir_ / "seed2.json", seed2.dump());
   const std::string other = (dir_ / "other").string(), three = (dir_ / "three").string();
@@ -292,7 +274,7 @@ TEST_F(StudyCliTest, MergeAndResumeRefuseShardsOfAnotherStudy) {
   // A shard that lost a trial (killed before writing it) is incomplete.
   const fs::path cut = dir_ / "cut";
   fs::copy(s[1], cut, fs::copy_options::recursive);
-  json r2 = ReadJson(cut / "replicate-2" / "results.json");
+  json r2 = ReadJsonFile(cut / "replicate-2" / "results.json");
   r2["trials"].erase(r2["trials"].begin());
   WriteFileAtomically(cut / "replicate-2" / "results.json", r2.dump(1));
   refused(s[0] + " " + cut.string(), cut.string() +
@@ -317,7 +299,7 @@ TEST_F(StudyCliTest, MergeAndResumeRefuseShardsOfAnotherStudy) {
 // A study shard killed part way keeps its finished trials (each with its
 // files) and no half trial; --resume runs exactly the others, none twice.
 TEST_F(StudyCliTest, KilledStudyShardResumesOnlyItsUnfinishedTrials) {
-  json two = json::parse(kSmallConfig);
+  json two = json::parse(SmallConfig());
   two["trials"] = 2;  // 6 trials a replicate, 12 in all, 6 in shard 1/2.
   WriteFileAtomically(dir_ / "two.json", two.dump());
   const std::string config = (dir_ / "two.json").string();

@@ -1,52 +1,29 @@
 // `mpirun -n 2 atc study` against one process: study.json bit for bit, each
 // replicate's results.json (but wall-clock fields) and trial files, then
 // --resume on the ranks' directories runs nothing again. CTest label mpi.
-#include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-#include <sys/wait.h>
 
 #include "atc/common/file_io.h"
 
+#include "utils/cli_runner.h"
+#include "utils/tiny_experiment.h"
 #include <unistd.h>
-
-#if defined(__SANITIZE_ADDRESS__)
-#define ATC_TEST_SANITIZED 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define ATC_TEST_SANITIZED 1
-#endif
-#endif
 
 namespace atc {
 namespace {
 
 namespace fs = std::filesystem;
+using ::atc::testing::ReadJsonFile;
+using ::atc::testing::ResultsWithoutWallClock;
+using ::atc::testing::RunUnderMpirun;
 using nlohmann::json;
 using ::testing::HasSubstr;
-
-// Two replicates of two cuboid trials: four trials, two per rank.
-constexpr const char* kTinyConfig =
-    R"({"name": "tiny", "geometries": ["cuboid"], "modes": ["PCM", "SM"],
-        "trials": 1, "min_points": 200, "max_points": 200, "resolution_mm": 0.2,
-        "rate_hz": 250})";
-
-json ReadJson(const fs::path& path) { return json::parse(ReadFileToString(path)); }
-
-std::string WithoutWallClock(const fs::path& results_json) {
-  json j = ReadJson(results_json);
-  for (auto& t : j.at("trials")) t.erase("wall_time_s");
-  return j.dump(1);
-}
-
-int Shell(const std::string& cmd, const fs::path& log) {
-  const int status = std::system((cmd + " >'" + log.string() + "' 2>&1").c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 TEST(StudyMpiCliTest, TwoRanksWriteTheSingleProcessStudy) {
 #ifdef ATC_TEST_SANITIZED
@@ -55,28 +32,30 @@ TEST(StudyMpiCliTest, TwoRanksWriteTheSingleProcessStudy) {
   const fs::path dir =
       fs::temp_directory_path() / ("atc_study_mpi_cli_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  WriteFileAtomically(dir / "tiny.json", kTinyConfig);
-  const std::string atc = std::string("'") + ATC_BINARY + "' ";
-  const std::string study = "study " + (dir / "tiny.json").string() + " --replicates 2";
+  // Two replicates of two cuboid trials: four trials, two per rank.
+  WriteFileAtomically(dir / "tiny.json",
+                      ::atc::testing::TinyExperimentConfig("tiny", {"cuboid"}, {"PCM", "SM"}));
+  const std::vector<std::string> study{"study", (dir / "tiny.json").string(), "--replicates", "2"};
   const fs::path single = dir / "single", ranks = dir / "ranks";
-  ASSERT_EQ(Shell(atc + study + " --out " + single.string() + " --no-report --jobs 1",
-                  dir / "single.log"),
-            0)
-      << ReadFileToString(dir / "single.log");
-  const std::string mpirun = "mpirun --allow-run-as-root --oversubscribe -n 2 " + atc + study +
-                             " --out " + ranks.string() + " --no-report";
-  ASSERT_EQ(Shell(mpirun, dir / "mpi.log"), 0) << ReadFileToString(dir / "mpi.log");
-  const std::string log = ReadFileToString(dir / "mpi.log");
+  std::vector<std::string> one_process = study;
+  one_process.insert(one_process.end(), {"--out", single.string(), "--no-report", "--jobs", "1"});
+  const auto one = ::atc::testing::RunProgram(ATC_BINARY, one_process);
+  ASSERT_EQ(one.code, 0) << one.err;
+  std::vector<std::string> on_ranks = study;
+  on_ranks.insert(on_ranks.end(), {"--out", ranks.string(), "--no-report"});
+  const auto mpi = RunUnderMpirun(2, ATC_BINARY, on_ranks);
+  ASSERT_EQ(mpi.code, 0) << mpi.out << mpi.err;
+  const std::string log = mpi.out + mpi.err;
   EXPECT_THAT(log, HasSubstr("2 replicates, 4 trials on 2 ranks"));
   EXPECT_THAT(log, HasSubstr("2 ranks: 4/4 trials"));
   EXPECT_THAT(log, HasSubstr("PCM > SM"));
   const std::string study_json = ReadFileToString(ranks / "study.json");
   EXPECT_EQ(study_json, ReadFileToString(single / "study.json"));
   for (const char* rep : {"replicate-1", "replicate-2"}) {
-    EXPECT_EQ(WithoutWallClock(ranks / rep / "results.json"),
-              WithoutWallClock(single / rep / "results.json"))
+    EXPECT_EQ(ResultsWithoutWallClock(ranks / rep / "results.json"),
+              ResultsWithoutWallClock(single / rep / "results.json"))
         << rep;
-    const json merged = ReadJson(ranks / rep / "results.json");
+    const json merged = ReadJsonFile(ranks / rep / "results.json");
     ASSERT_EQ(merged.at("trials").size(), 2u) << rep;
     for (const auto& t : merged.at("trials")) {
       for (const auto& f : t.at("files")) {
@@ -89,8 +68,9 @@ TEST(StudyMpiCliTest, TwoRanksWriteTheSingleProcessStudy) {
   // Each rank kept its two trials: --resume runs none again (same wall times).
   const std::string before = ReadFileToString(ranks / "replicate-1" / "results.json") +
                              ReadFileToString(ranks / "replicate-2" / "results.json");
-  ASSERT_EQ(Shell(mpirun + " --resume", dir / "resume.log"), 0)
-      << ReadFileToString(dir / "resume.log");
+  on_ranks.push_back("--resume");
+  const auto again = RunUnderMpirun(2, ATC_BINARY, on_ranks);
+  ASSERT_EQ(again.code, 0) << again.out << again.err;
   EXPECT_EQ(ReadFileToString(ranks / "replicate-1" / "results.json") +
                 ReadFileToString(ranks / "replicate-2" / "results.json"),
             before);

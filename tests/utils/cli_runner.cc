@@ -1,6 +1,7 @@
 #include "utils/cli_runner.h"
 
 #include <atomic>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -97,6 +98,42 @@ std::vector<std::string> SplitArguments(const std::string& fragment) {
 
 CliResult RunCommandLine(const std::string& program, const std::string& fragment) {
   return RunProgram(program, SplitArguments(fragment));
+}
+
+CliResult RunUnderMpirun(int ranks, const std::string& program,
+                         const std::vector<std::string>& args) {
+  std::string mpirun;
+  const char* path = std::getenv("PATH");
+  std::istringstream dirs(path != nullptr ? path : "");
+  for (std::string dir; mpirun.empty() && std::getline(dirs, dir, ':');) {
+    const fs::path candidate = fs::path(dir.empty() ? "." : dir) / "mpirun";
+    if (::access(candidate.c_str(), X_OK) == 0) mpirun = candidate.string();
+  }
+  if (mpirun.empty()) {
+    ADD_FAILURE() << "mpirun not found on PATH";
+    return {};
+  }
+  std::vector<std::string> all{"--allow-run-as-root", "--oversubscribe", "-n",
+                               std::to_string(ranks), program};
+  all.insert(all.end(), args.begin(), args.end());
+  return RunProgram(mpirun, all);
+}
+
+pid_t SpawnInBackground(const std::string& program, const std::vector<std::string>& args,
+                        const std::filesystem::path& log) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(fd, 1);
+    ::dup2(fd, 2);
+    std::vector<char*> argv;
+    argv.push_back(const_cast<char*>(program.c_str()));
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(program.c_str(), argv.data());
+    ::_exit(127);
+  }
+  return pid;
 }
 
 std::filesystem::path MakeTestScratchDir(const std::string& prefix) {

@@ -1,11 +1,24 @@
 #pragma once
 // Running the built `atc` binary from the command-line tests: one runner for
 // every test directory, stdin from /dev/null (so `atc run`'s operator input
-// never waits on the test's terminal), stdout and stderr captured whole.
+// never waits on the test's terminal), stdout and stderr captured whole;
+// the same under mpirun, and in the background for the tests that signal it.
 
 #include <filesystem>
 #include <string>
 #include <vector>
+
+#include <sys/types.h>
+
+// OpenMPI's runtime leaks at exit, which LeakSanitizer reports: the mpirun
+// tests skip themselves when ATC_TEST_SANITIZED is defined.
+#if defined(__SANITIZE_ADDRESS__)
+#define ATC_TEST_SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define ATC_TEST_SANITIZED 1
+#endif
+#endif
 
 namespace atc::testing {
 
@@ -28,6 +41,16 @@ std::vector<std::string> SplitArguments(const std::string& fragment);
 
 /// RunProgram(program, SplitArguments(fragment)).
 CliResult RunCommandLine(const std::string& program, const std::string& fragment);
+
+/// RunProgram of `mpirun -n <ranks> <program> <args>` (mpirun from PATH, as
+/// root and oversubscribed: a CI container may have fewer cores than ranks).
+CliResult RunUnderMpirun(int ranks, const std::string& program,
+                         const std::vector<std::string>& args);
+
+/// Starts `program` with `args` in the background, stdout and stderr to
+/// `log`; the caller waits for (or signals) the returned process.
+pid_t SpawnInBackground(const std::string& program, const std::vector<std::string>& args,
+                        const std::filesystem::path& log);
 
 /// A fresh scratch directory for one test: <tmp>/<prefix>_<test name>_<pid>.
 std::filesystem::path MakeTestScratchDir(const std::string& prefix);
