@@ -35,6 +35,7 @@
 #endif
 #include "cmd_eval_mesh.h"
 #include "cmd_eval_study.h"
+#include "cmd_eval_volume.h"
 #include "command.h"
 #include "eval_support.h"
 #include <glog/logging.h>
@@ -589,6 +590,7 @@ void Setup(CLI::App& root) {
   eval->require_subcommand(1);
   AddEvalMeshCommand(*eval);
   AddEvalStudyCommand(*eval);
+  AddEvalVolumeCommand(*eval);
 
   auto plane_args = std::make_shared<EvalArgs>();
   CLI::App* plane = eval->add_subcommand("plane", "Orthogonal least-squares regression plane");

@@ -1,0 +1,201 @@
+// `atc eval volume`: overcut and undercut volume between a scanned surface
+// mesh of a milled block and the planned surface (eval/scan_volume.h).
+//
+//   atc eval volume NOMINAL SCAN_MESH [--fiducials NOMINAL.csv:SCAN.csv]
+//       [--max-distance-mm D] [--max-subdivision N] [--json] [--out DIR]
+//       [--unit mm|m]
+//
+// The result is one JSON object (stdout with --json, else one line of text;
+// DIR/volume.json with --out, written atomically so that a killed run leaves
+// no half file). Failed work (unreadable or empty mesh, a non-manifold scan,
+// degenerate fiducials or a bad fiducial row, units off by 1000, every
+// triangle an outlier) throws atc::Error naming the file (and line): main
+// prints one line and exits 1.
+#include "cmd_eval_volume.h"
+
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <utility>
+
+#include <nlohmann/json.hpp>
+
+#include "atc/common/error.h"
+#include "atc/common/file_io.h"
+#include "atc/eval/registration/fiducial_registration.h"
+#include "atc/eval/scan_volume.h"
+#include "atc/eval/surface_deviation.h"
+#include "atc/geometry/triangle_mesh.h"
+
+namespace atc::app {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::ordered_json;
+
+struct VolumeArgs {
+  std::string nominal;
+  std::string scan;
+  std::string fiducials;
+  double max_distance_mm{2.0};
+  int max_subdivision{3};
+  bool json{false};
+  std::string out_dir;
+  std::string unit{"mm"};
+};
+
+constexpr const char* kConventions =
+    "overcut = material removed inside the planned remaining material (d < 0, beyond the plan), "
+    "undercut = planned removal left standing (d > 0), d the signed distance to NOMINAL "
+    "(positive on the side its normals point to); volumes = integral over the scan of "
+    "max(0, -d) and max(0, d) times |n_scan . n_nominal| (the area projected on the plan), "
+    "exact over planar plan faces; scan triangles with a corner farther than max_distance_mm "
+    "are excluded; X_KS maps the scan frame S to the plan frame K, 4x4 row-major";
+
+double Diagonal(const geometry::TriangleMesh& m) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for (const auto& v : m.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  return m.vertices.empty() ? 0.0 : (hi - lo).norm();
+}
+
+// A scan whose extent differs from the plan's by a factor of 100 or more is in
+// the wrong unit (m read as mm or the reverse), not a milled block.
+void CheckUnits(const geometry::TriangleMesh& scan, const VolumeArgs& args,
+                const geometry::TriangleMesh& nominal) {
+  const double e = Diagonal(scan), n = Diagonal(nominal);
+  const double ratio = e / n;
+  ATC_THROW_UNLESS(ratio > 0.01 && ratio < 100,
+                   args.scan << ": the scan mesh spans " << e << " mm but " << args.nominal
+                             << " spans " << n << " mm (ratio " << ratio
+                             << "): units off by 1000? (--unit says the scan's unit)");
+}
+
+json MatrixJson(const geometry::RigidTransform& X) {
+  const Eigen::Matrix4d m = X.matrix();
+  json a = json::array();
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) a.push_back(m(i, j));
+  }
+  return a;
+}
+
+// One line of text; an ostream, not a fixed buffer, so no path is cut.
+void PrintText(const VolumeArgs& args, const eval::ScanVolumeResult& v, const json& reg) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(4) << args.scan << ": overcut " << v.overcut_volume_mm3
+    << " mm^3, undercut " << v.undercut_volume_mm3 << " mm^3 over " << std::setprecision(3)
+    << v.area_mm2 << " mm^2 of scan (" << v.projected_area_mm2 << " mm^2 projected on the plan, "
+    << v.approximated_area_mm2 << " mm^2 approximated); excluded " << v.excluded_triangles
+    << " triangles (" << v.excluded_area_mm2 << " mm^2) farther than " << std::defaultfloat
+    << args.max_distance_mm << " mm; registration " << reg["method"].get<std::string>();
+  if (!reg["fre_mm"].is_null()) o << ", FRE " << reg["fre_mm"].get<double>() << " mm";
+  std::cout << "# volume: " << kConventions << "\n" << o.str() << "\n";
+}
+
+// "NOMINAL.csv:SCAN.csv" split at its colon.
+std::pair<std::string, std::string> FiducialFiles(const std::string& pair) {
+  const auto colon = pair.find(':');
+  ATC_THROW_UNLESS(colon != std::string::npos && colon > 0 && colon + 1 < pair.size(),
+                   "--fiducials " << pair << ": expected NOMINAL.csv:SCAN.csv");
+  return {pair.substr(0, colon), pair.substr(colon + 1)};
+}
+
+// Maps the scan from its frame S into the plan frame K by the paired
+// fiducials (identity without them); returns the "registration" object.
+json RegisterScan(const VolumeArgs& args, geometry::TriangleMesh* scan) {
+  json reg{{"method", "none"}, {"fre_mm", nullptr}};
+  geometry::RigidTransform X_KS;
+  if (!args.fiducials.empty()) {
+    const auto [nominal_csv, scan_csv] = FiducialFiles(args.fiducials);
+    const auto p_K = eval::registration::ReadFiducials(nominal_csv);
+    const auto p_S = eval::registration::ReadFiducials(scan_csv);
+    const auto fid = eval::registration::RegisterFiducials(p_K, p_S, nominal_csv, scan_csv);
+    X_KS = fid.X_KS;
+    reg = json{{"method", "fiducials"},
+               {"fre_mm", fid.fre_mm},
+               {"fiducials",
+                {{"nominal", nominal_csv},
+                 {"scan", scan_csv},
+                 {"n", p_K.size()},
+                 {"max_residual_mm", fid.max_residual_mm}}}};
+    scan->Transform(X_KS);
+  }
+  reg["X_KS"] = MatrixJson(X_KS);
+  return reg;
+}
+
+void Run(const VolumeArgs& args) {
+  eval::ScanVolumeOptions options;
+  options.max_distance_mm = args.max_distance_mm;
+  options.max_subdivision = args.max_subdivision;
+  options.Validate();
+  if (!args.fiducials.empty()) FiducialFiles(args.fiducials);  // Malformed: fail before loading.
+  geometry::LoadedMesh nominal = geometry::LoadMesh(args.nominal);
+  geometry::MeshLoadOptions scan_options;
+  scan_options.scale_to_mm = args.unit == "m" ? 1000.0 : 1.0;
+  geometry::TriangleMesh scan = geometry::LoadMesh(args.scan, scan_options).mesh;
+  eval::ValidateScanMesh(scan, args.scan);
+  CheckUnits(scan, args, nominal.mesh);
+  const json reg = RegisterScan(args, &scan);
+  const eval::SignedSurfaceDistance surface(std::move(nominal.mesh), args.nominal);
+  const eval::ScanVolumeResult v = eval::ComputeScanVolumes(surface, scan, options, args.scan);
+  const json out{{"scan", args.scan},
+                 {"nominal", args.nominal},
+                 {"overcut_volume_mm3", v.overcut_volume_mm3},
+                 {"undercut_volume_mm3", v.undercut_volume_mm3},
+                 {"area_mm2", v.area_mm2},
+                 {"projected_area_mm2", v.projected_area_mm2},
+                 {"approximated_area_mm2", v.approximated_area_mm2},
+                 {"triangles", v.triangles},
+                 {"excluded",
+                  {{"triangles", v.excluded_triangles},
+                   {"area_mm2", v.excluded_area_mm2},
+                   {"max_distance_mm", args.max_distance_mm}}},
+                 {"registration", reg},
+                 {"conventions", kConventions}};
+  if (!args.out_dir.empty()) {
+    WriteFileAtomically(fs::path(args.out_dir) / "volume.json", out.dump(2) + "\n");
+  }
+  if (args.json) {
+    std::cout << out.dump(2) << "\n";
+  } else {
+    PrintText(args, v, reg);
+  }
+}
+
+}  // namespace
+
+void AddEvalVolumeCommand(CLI::App& eval) {
+  auto a = std::make_shared<VolumeArgs>();
+  CLI::App* cmd = eval.add_subcommand(
+      "volume", "Overcut and undercut volume (mm^3) of a scanned surface mesh against the plan");
+  cmd->add_option("nominal", a->nominal, "Planned surface mesh (.stl, .ply, .obj, .off), mm")
+      ->required();
+  cmd->add_option("scan_mesh", a->scan, "Scanned surface mesh of the milled block")->required();
+  cmd->add_option("--fiducials", a->fiducials,
+                  "NOMINAL.csv:SCAN.csv paired fiducials (x_mm,y_mm,z_mm) registering the scan");
+  cmd->add_option("--max-distance-mm", a->max_distance_mm,
+                  "Scan triangles with a corner farther from the plan are outliers (excluded)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--max-subdivision", a->max_subdivision,
+                  "Subdivision levels for triangles over creases of the plan")
+      ->check(CLI::Range(0, 8))
+      ->capture_default_str();
+  cmd->add_flag("--json", a->json, "Print JSON");
+  cmd->add_option("--out", a->out_dir, "Also write DIR/volume.json (atomically)");
+  cmd->add_option("--unit", a->unit, "Unit of the scan mesh coordinates")
+      ->check(CLI::IsMember({"mm", "m"}))
+      ->capture_default_str();
+  cmd->callback([a] { Run(*a); });
+}
+
+}  // namespace atc::app
