@@ -33,6 +33,10 @@ bool SentByMaster(const CanFrame& f) {
          (f.id >= 0x600 && f.id < 0x680) || f.id == 0x77F;
 }
 
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
 class SupervisionTest : public ::testing::Test {
  protected:
   void SetUp() override { Build(Options()); }
@@ -123,6 +127,17 @@ class SupervisionTest : public ::testing::Test {
       if (js.spindle_on == on) return true;
     }
     return false;
+  }
+
+  /// Cycles at kStart with the spindle command `rpm` until Read reports the
+  /// latched fault (at most 3000 cycles); `js` is the last state read and
+  /// `ms`, when given, the time from the call to the latch.
+  HwStatus CycleUntilLatched(double rpm, JointState* js, double* ms = nullptr) {
+    HwStatus r = HwStatus::kOk;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < 3000 && r != HwStatus::kError; ++i) r = Cycle(kStart, rpm, js);
+    if (ms != nullptr) *ms = MsSince(t0);
+    return r;
   }
 
   /// Frames the master sent since the monitor was cleared (after they arrived).
@@ -374,9 +389,6 @@ TEST_F(SupervisionTest, ErrorPassiveFlushesTheQueueAndLatchesTheSafeState) {
 // Spindle read-back. The latency printed is from the first cycle with the
 // mismatch to the Read that latched; it cannot be shorter than the timeout
 // (the stage measures the mismatch on the clock), which is asserted.
-double MsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 TEST_F(SupervisionTest, StuckSpindleOutputLatchesASpindleFaultAndDisablesTheDrives) {
   TechnosoftStageOptions o = Options();
@@ -388,11 +400,8 @@ TEST_F(SupervisionTest, StuckSpindleOutputLatchesASpindleFaultAndDisablesTheDriv
   SpindleOn();
   nodes_[0]->StickOutputs(true);  // A welded relay: the output stays on.
   JointState js;
-  HwStatus r = HwStatus::kOk;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < 3000 && r != HwStatus::kError; ++i) r = Cycle(kStart, 0.0, &js);
-  const double ms = MsSince(t0);
-  ASSERT_EQ(r, HwStatus::kError);
+  double ms = 0.0;
+  ASSERT_EQ(CycleUntilLatched(0.0, &js, &ms), HwStatus::kError);
   std::printf("stuck-on spindle output: latched %.1f ms after the command went off\n", ms);
   EXPECT_GE(ms, 1e3 * Options().spindle.mismatch_timeout_s);
   EXPECT_NE(js.faults & pipeline::kFaultSpindle, 0u);
@@ -431,13 +440,10 @@ TEST_F(SupervisionTest, SpindleOutputThatDoesNotSwitchOnLatchesASpindleFault) {
   ConfigureAndActivate();
   nodes_[0]->StickOutputs(true);  // Stuck off: a drive that does not act on RPDO2.
   JointState js;
-  HwStatus r = HwStatus::kOk;
-  for (int i = 0; i < 50 && !stage_->spindle_output(); ++i) r = Cycle(kStart, 20000.0, &js);
+  for (int i = 0; i < 50 && !stage_->spindle_output(); ++i) Cycle(kStart, 20000.0, &js);
   ASSERT_TRUE(stage_->spindle_output());
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < 3000 && r != HwStatus::kError; ++i) r = Cycle(kStart, 20000.0, &js);
-  const double ms = MsSince(t0);
-  ASSERT_EQ(r, HwStatus::kError);
+  double ms = 0.0;
+  ASSERT_EQ(CycleUntilLatched(20000.0, &js, &ms), HwStatus::kError);
   std::printf("spindle output not switching on: latched %.1f ms after it was sent\n", ms);
   EXPECT_GE(ms, 1e3 * Options().spindle.mismatch_timeout_s);
   EXPECT_NE(js.faults & pipeline::kFaultSpindle, 0u);
@@ -468,9 +474,7 @@ TEST_F(SupervisionTest, SpindleReadBackFromAWiredInputAnswersEveryRefreshWindow)
   // An output that does not switch on is seen at the wired input too.
   nodes_[0]->StickOutputs(true);
   JointState js;
-  HwStatus r = HwStatus::kOk;
-  for (int i = 0; i < 3000 && r != HwStatus::kError; ++i) r = Cycle(kStart, 20000.0, &js);
-  ASSERT_EQ(r, HwStatus::kError);
+  ASSERT_EQ(CycleUntilLatched(20000.0, &js), HwStatus::kError);
   EXPECT_NE(js.faults & pipeline::kFaultSpindle, 0u);
 }
 
@@ -479,9 +483,7 @@ TEST_F(SupervisionTest, MissingSpindleReadBackLatchesASpindleFault) {
   SpindleOn();
   bus_->DropNext(1 << 30, CanFilter{0x281, 0x7FF});  // TPDO2 of node 1 never arrives.
   JointState js;
-  HwStatus r = HwStatus::kOk;
-  for (int i = 0; i < 3000 && r != HwStatus::kError; ++i) r = Cycle(kStart, 20000.0, &js);
-  ASSERT_EQ(r, HwStatus::kError);
+  ASSERT_EQ(CycleUntilLatched(20000.0, &js), HwStatus::kError);
   EXPECT_NE(js.faults & pipeline::kFaultSpindle, 0u);
   EXPECT_STREQ(stage_->fault_reason(), "no read-back of the spindle output");
   EXPECT_FALSE(stage_->spindle_output());
