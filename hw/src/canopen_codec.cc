@@ -60,6 +60,17 @@ bool DecodeNmt(const CanFrame& frame, NmtCommand* command, std::uint8_t* node) n
 
 CanFrame EncodeSync() noexcept { return Frame(kSyncCobId, 0); }
 
+CanFrame EncodeSync(std::uint8_t counter) noexcept {
+  if (counter == 0) return EncodeSync();
+  CanFrame f = Frame(kSyncCobId, 1);
+  f.data[0] = counter;
+  return f;
+}
+
+std::uint8_t SyncCounter(const CanFrame& frame) noexcept {
+  return frame.dlc >= 1 ? frame.data[0] : std::uint8_t{0};
+}
+
 bool IsSync(const CanFrame& frame) noexcept {
   // A SYNC may carry the optional 1-byte counter (CiA 301 object 0x1019).
   return IsPlainStandard(frame) && frame.id == kSyncCobId && frame.dlc <= 1;

@@ -125,6 +125,10 @@ CanIoStatus CanopenMaster::SendNmt(canopen::NmtCommand command, std::uint8_t nod
 
 CanIoStatus CanopenMaster::SendSync() noexcept { return SendFrame(canopen::EncodeSync()); }
 
+CanIoStatus CanopenMaster::SendSync(std::uint8_t counter) noexcept {
+  return SendFrame(canopen::EncodeSync(counter));
+}
+
 CanIoStatus CanopenMaster::SendPdo(std::uint32_t cob_id, const std::uint8_t* data,
                                    std::uint8_t size) noexcept {
   CanFrame f;
@@ -182,6 +186,7 @@ void CanopenMaster::Dispatch(const CanFrame& f, double now) noexcept {
     t.dlc = f.dlc;
     ++t.count;
     t.stamp_s = now;
+    t.tpdo1_count = nodes_[node].tpdo[0].count;
     return;
   }
   if (fn == 0xB) {  // 0x580: SDO server -> client.

@@ -164,9 +164,10 @@ double SimulatedDs402Node::Impl::InterpolationPeriod() const {
   return p > 0.0 ? p : 1e-3;
 }
 
-void SimulatedDs402Node::Impl::OnSync(double now) {
+void SimulatedDs402Node::Impl::OnSync(double now, std::uint8_t counter) {
   ++snap_.syncs;
   last_sync_s_ = now;
+  Set(o_.sync_echo_index, 0, counter);  // The sample taken below belongs to this SYNC.
   for (int n = 1; n <= canopen::kMaxPdos; ++n) {
     if (rpdo_[static_cast<std::size_t>(n - 1)].pending) ApplyRpdo(n);
   }
@@ -203,6 +204,11 @@ void SimulatedDs402Node::Impl::OnSync(double now) {
     motor_.Stop();
   }
   UpdateFeedbackObjects();
+  SendSyncTpdos();
+}
+
+void SimulatedDs402Node::Impl::SendSyncTpdos() {
+  ++sync_number_;
   for (int n = 1; n <= canopen::kMaxPdos; ++n) {
     if (!PdoEnabled(false, n)) continue;
     const auto type = Get(canopen::PdoCommIndex(false, n), 2);
@@ -210,8 +216,15 @@ void SimulatedDs402Node::Impl::OnSync(double now) {
     TpdoRuntime& rt = tpdo_[static_cast<std::size_t>(n - 1)];
     if (++rt.sync_counter >= std::max<std::int64_t>(1, type)) {
       rt.sync_counter = 0;
-      SendTpdo(n);
+      // Built now (the sample of this SYNC), sent now or feedback_lag_ SYNCs later.
+      lagged_.emplace_back(sync_number_, BuildTpdo(n));
     }
+  }
+  while (!lagged_.empty() &&
+         lagged_.front().first + static_cast<std::uint64_t>(feedback_lag_) <= sync_number_) {
+    Send(lagged_.front().second);
+    ++snap_.tpdos;
+    lagged_.pop_front();
   }
 }
 

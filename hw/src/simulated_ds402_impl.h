@@ -10,6 +10,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -75,6 +76,11 @@ class SimulatedDs402Node::Impl {
     std::lock_guard<std::mutex> lock(mu_);
     outputs_stuck_ = stuck;
   }
+  void SetFeedbackLag(int syncs) {
+    std::lock_guard<std::mutex> lock(mu_);
+    feedback_lag_ = syncs;
+    if (syncs == 0) lagged_.clear();
+  }
   void PowerCycle() {
     std::lock_guard<std::mutex> lock(mu_);
     pending_power_cycle_ = true;
@@ -133,6 +139,9 @@ class SimulatedDs402Node::Impl {
   void HandleRpdo(int n, const CanFrame& f);
   void ApplyRpdo(int n);
   void SendTpdo(int n);
+  CanFrame BuildTpdo(int n) const;
+  /// Sends the synchronous TPDOs of this SYNC, through the lag queue.
+  void SendSyncTpdos();
 
   // ---------------- SDO server ----------------
   void HandleSdo(const canopen::SdoRequest& r);
@@ -154,7 +163,7 @@ class SimulatedDs402Node::Impl {
   void ApplyControlword(std::uint16_t cwv);
   void RaiseFault(std::uint16_t code, bool persistent);
   double InterpolationPeriod() const;
-  void OnSync(double now);
+  void OnSync(double now, std::uint8_t counter);
   double QuickStopDeceleration() const { return static_cast<double>(Get(0x6085, 0)); }
 
   /// Consumer heartbeat and the quick stop that runs without SYNC.
@@ -204,6 +213,9 @@ class SimulatedDs402Node::Impl {
   std::uint32_t tmlcan_counter_{0};
   bool muted_{false};
   bool outputs_stuck_{false};
+  int feedback_lag_{0};
+  std::uint64_t sync_number_{0};  ///< SYNCs handled (the lag queue's clock).
+  std::deque<std::pair<std::uint64_t, CanFrame>> lagged_;
   bool pending_fault_{false};
   std::uint16_t pending_fault_code_{0};
   bool pending_fault_persistent_{false};

@@ -57,6 +57,9 @@ void SimulatedDs402NodeOptions::Validate() const {
                    "SimulatedDs402NodeOptions.loopback_output_bit = "
                        << loopback_output_bit << ", loopback_input_bit = " << loopback_input_bit
                        << ": both -1 (no wire) or both in 0..31");
+  ATC_THROW_UNLESS(sync_echo_index >= 0x2000 && sync_echo_index <= 0x5FFF,
+                   "SimulatedDs402NodeOptions.sync_echo_index = "
+                       << sync_echo_index << ": must be manufacturer-specific (0x2000..0x5FFF)");
   ATC_THROW_UNLESS(tmlcan_frame_period_s > 0.0, "SimulatedDs402NodeOptions.tmlcan_frame_period_s = "
                                                     << tmlcan_frame_period_s << ": must be > 0");
 }
@@ -161,6 +164,7 @@ void SimulatedDs402Node::Impl::ResetCommunicationObjects() {
   Set(0x1A01, 2, canopen::PdoMapWord(0x6064, 0, 32));
   for (auto& t : tpdo_) t = TpdoRuntime{};
   for (auto& r : rpdo_) r = RpdoRuntime{};
+  lagged_.clear();
 }
 
 void SimulatedDs402Node::Impl::ResetApplication() {
@@ -187,6 +191,7 @@ void SimulatedDs402Node::Impl::ResetApplication() {
   Add(0x607D, 0, OdType::kU8, false, 2);
   Add(0x607D, 1, OdType::kI32, true, 0);
   Add(0x607D, 2, OdType::kI32, true, 0);
+  Add(o_.sync_echo_index, 0, OdType::kU8, false, 0, true);
   Add(0x60C2, 0, OdType::kU8, false, 2);
   Add(0x60C2, 1, OdType::kU8, true, 1);
   Add(0x60C2, 2, OdType::kI8, true, -3);
@@ -318,7 +323,7 @@ void SimulatedDs402Node::Impl::Handle(const CanFrame& f, double now) {
   }
   if (f.extended || f.rtr) return;
   if (canopen::IsSync(f)) {
-    if (nmt_ == NmtState::kOperational) OnSync(now);
+    if (nmt_ == NmtState::kOperational) OnSync(now, canopen::SyncCounter(f));
     return;
   }
   canopen::SdoRequest req;
@@ -409,6 +414,11 @@ void SimulatedDs402Node::Impl::ApplyRpdo(int n) {
 }
 
 void SimulatedDs402Node::Impl::SendTpdo(int n) {
+  Send(BuildTpdo(n));
+  ++snap_.tpdos;
+}
+
+CanFrame SimulatedDs402Node::Impl::BuildTpdo(int n) const {
   const std::uint16_t tc = canopen::PdoCommIndex(false, n);
   const std::uint16_t tm = canopen::PdoMapIndex(false, n);
   CanFrame f;
@@ -424,8 +434,7 @@ void SimulatedDs402Node::Impl::SendTpdo(int n) {
     offset += bytes;
   }
   f.dlc = static_cast<std::uint8_t>(offset);
-  Send(f);
-  ++snap_.tpdos;
+  return f;
 }
 
 SimulatedDs402Node::SimulatedDs402Node(std::unique_ptr<CanTransport> transport,
@@ -446,6 +455,11 @@ void SimulatedDs402Node::InjectFault(std::uint16_t code, bool persistent) {
 void SimulatedDs402Node::ClearFaultCondition() { impl_->ClearFaultCondition(); }
 void SimulatedDs402Node::SetMuted(bool muted) { impl_->SetMuted(muted); }
 void SimulatedDs402Node::StickOutputs(bool stuck) { impl_->StickOutputs(stuck); }
+void SimulatedDs402Node::SetFeedbackLag(int syncs) {
+  ATC_THROW_UNLESS(syncs >= 0 && syncs <= 1000,
+                   "SimulatedDs402Node::SetFeedbackLag: " << syncs << " SYNCs: must be in 0..1000");
+  impl_->SetFeedbackLag(syncs);
+}
 void SimulatedDs402Node::PowerCycle() { impl_->PowerCycle(); }
 SimulatedNodeSnapshot SimulatedDs402Node::snapshot() const { return impl_->Snapshot(); }
 

@@ -48,7 +48,8 @@ BusTraffic StageBusTraffic(const TechnosoftStageOptions& o) {
   BusTraffic t;
   t.bitrate_bps = o.bitrate_bps;
   t.cycle_period_s = o.sync_period_s;
-  t.cycle_frames.push_back({"SYNC", 0, 1, false});
+  // With the CiA 301 counter the SYNC carries one byte.
+  t.cycle_frames.push_back({"SYNC", o.sync_counter_overflow > 0 ? 1 : 0, 1, false});
   t.cycle_frames.push_back({"RPDO1 controlword+target", kRpdo1.data_bytes(), kNumAxes, false});
   t.cycle_frames.push_back({"TPDO1 statusword+position", kTpdo1.data_bytes(), kNumAxes, false});
   t.background_frames_per_s.push_back(
@@ -56,6 +57,12 @@ BusTraffic StageBusTraffic(const TechnosoftStageOptions& o) {
   t.background_frames_per_s.push_back(
       {"master heartbeat", 1, static_cast<int>(std::ceil(1.0 / o.master_heartbeat_period_s)),
        false});
+  if (o.sync_echo_cycles > 0) {
+    // One 1-byte TPDO3 per axis every sync_echo_cycles SYNCs.
+    t.background_frames_per_s.push_back(
+        {"TPDO3 SYNC counter echo", 1,
+         static_cast<int>(std::ceil(kNumAxes / (o.sync_echo_cycles * o.sync_period_s))), false});
+  }
   if (o.spindle.enabled) {
     // At most a refresh and an immediate switch-off per refresh window.
     t.background_frames_per_s.push_back(
@@ -94,6 +101,21 @@ std::string TechnosoftStage::Describe() const {
                 options_.node_ids[2], 1e3 * options_.sync_period_s,
                 100.0 * bus_load_.total_load_worst);
   return buf;
+}
+
+std::int64_t TechnosoftStage::answered_sync(int axis) const noexcept {
+  if (axis < 0 || axis >= kNumAxes) return 0;
+  return axes_[static_cast<std::size_t>(axis)].answered_sync;
+}
+
+int TechnosoftStage::feedback_lag(int axis) const noexcept {
+  if (axis < 0 || axis >= kNumAxes) return -1;
+  return axes_[static_cast<std::size_t>(axis)].feedback_lag;
+}
+
+std::uint64_t TechnosoftStage::sync_echoes(int axis) const noexcept {
+  if (axis < 0 || axis >= kNumAxes) return 0;
+  return axes_[static_cast<std::size_t>(axis)].echoes;
 }
 
 Ds402State TechnosoftStage::axis_state(int axis) const noexcept {
@@ -180,6 +202,20 @@ void TechnosoftStage::Configure() {
     }
     master_.ConfigurePdo(n, kRpdo1);
     master_.ConfigurePdo(n, kTpdo1);
+    if (options_.sync_echo_cycles > 0) {
+      // TPDO3: the counter of the SYNC the drive sampled at, every
+      // sync_echo_cycles-th SYNC (after TPDO1 of the same SYNC: lower priority).
+      const PdoConfig echo{false,
+                           3,
+                           true,
+                           0,
+                           static_cast<std::uint8_t>(options_.sync_echo_cycles),
+                           0,
+                           0,
+                           0,
+                           {{options_.sync_echo_index, 0, 8}}};
+      master_.ConfigurePdo(n, echo);
+    }
     if (options_.spindle.enabled && n == options_.spindle.node) ConfigureSpindleOutput(n);
     ConfigureSupervision(i);
     a.boot_ups_at_configure = master_.node(n).boot_ups;
@@ -194,6 +230,7 @@ void TechnosoftStage::Configure() {
                      "node " << int{a.node} << ": no heartbeat reporting operational within "
                              << 1e3 * wait_s << " ms after NMT start");
     a.have_feedback = false;
+    a.offset_known = false;
     a.missed = 0;
     a.last_emcy = 0;
     a.was_enabled = false;
@@ -295,19 +332,17 @@ bool TechnosoftStage::ProcessFeedback(double now) noexcept {
       a.last_emcy = e.code;
       Latch(MotorFaultBitsFromEmcy(e.code), "drive EMCY");
     }
+    if (options_.sync_echo_cycles > 0) TakeSyncEcho(a, m.tpdo[2]);
     const NodeMonitor::Tpdo& t = m.tpdo[0];
-    // Fresh: an answer to the previous SYNC (or to the one just sent). The
-    // current SYNC's answers are on their way while the tick computes.
-    const bool fresh = t.count > a.tpdo_count_at_prev_sync;
     if (t.count != a.tpdo_count_seen && t.dlc >= 6) {
       a.tpdo_count_seen = t.count;
       a.statusword = canopen::GetU16(&t.data[0]);
       a.actual_counts = static_cast<std::int32_t>(canopen::GetU32(&t.data[2]));
       const AxisScaling& sc = options_.scaling[static_cast<std::size_t>(&a - axes_.data())];
       const double mm = sc.CountsToMm(a.actual_counts);
-      // A TPDO answers the SYNC that preceded its arrival: the drive sampled
-      // the position at that SYNC.
-      const double stamp = t.count > a.tpdo_count_at_sync ? last_sync_t_s_ : prev_sync_t_s_;
+      // The drive sampled the position at the SYNC this TPDO answers, which
+      // is not always the one before its arrival (a late answer).
+      const double stamp = SyncTime(AttributeFeedback(a, t));
       // Velocity over a window of samples: one count per period would
       // quantise a one-step difference to 0 or 37.5 mm/s at 2000 counts/rev.
       if (!a.have_feedback) {
@@ -330,10 +365,73 @@ bool TechnosoftStage::ProcessFeedback(double now) noexcept {
       // state before the stop that was in flight (e.g. Operation Enabled).
       if (sync_count_ >= reset_sync_ && t.count > a.reset_count) UpdateDriveState(a, now);
     }
+    // Fresh: an answer to the previous SYNC (or to the one just sent). The
+    // current SYNC's answers are on their way while the tick computes.
+    const bool fresh = a.answered_sync + 1 >= static_cast<std::int64_t>(sync_count_);
     all_fresh = all_fresh && fresh && a.have_feedback;
   }
   CheckSpindleReadback(now);
   return all_fresh;
+}
+
+double TechnosoftStage::SyncTime(std::int64_t sync) const noexcept {
+  if (sync < 1) return 0.0;
+  return sync_times_[static_cast<std::size_t>(sync % kSyncTimes)];
+}
+
+std::int64_t TechnosoftStage::SyncBeforeArrival(const Axis& a, std::uint64_t tpdo1) const noexcept {
+  // TPDO1 number `tpdo1` arrived after SYNC s when fewer had arrived when s
+  // went out (the count is taken by the Poll just before each SYNC).
+  const auto syncs = static_cast<std::int64_t>(sync_count_);
+  for (std::int64_t s = syncs; s >= 1 && s > syncs - kSyncTimes; --s) {
+    if (a.tpdo1_at_sync[static_cast<std::size_t>(s % kSyncTimes)] < tpdo1) return s;
+  }
+  return 0;  // Before the first SYNC, or older than the ring.
+}
+
+std::int64_t TechnosoftStage::AttributeFeedback(Axis& a, const NodeMonitor::Tpdo& t) noexcept {
+  const std::int64_t before = SyncBeforeArrival(a, t.count);
+  if (before < 1) return 0;
+  // One TPDO1 per SYNC: count from the last anchor. A frame cannot answer a
+  // SYNC sent after it arrived; a lost frame would make the count lag, so the
+  // answer is taken as at most max_feedback_lag_syncs old (the echo checks it).
+  std::int64_t answers =
+      a.offset_known ? static_cast<std::int64_t>(t.count) + a.sync_offset : before;
+  answers = std::clamp(answers, before - options_.max_feedback_lag_syncs, before);
+  answers = std::max<std::int64_t>(answers, 1);
+  a.sync_offset = answers - static_cast<std::int64_t>(t.count);
+  a.offset_known = true;
+  a.answered_sync = answers;
+  return answers;
+}
+
+void TechnosoftStage::TakeSyncEcho(Axis& a, const NodeMonitor::Tpdo& echo) noexcept {
+  if (echo.count == a.echo_count_seen || echo.dlc < 1) return;
+  a.echo_count_seen = echo.count;
+  // The drive sends TPDO1 and TPDO3 of one SYNC back to back: the TPDO1
+  // received just before this echo carries the sample the echo names, and
+  // its arrival (not the echo's, which may straddle a SYNC) is the lag's.
+  const std::int64_t before = SyncBeforeArrival(a, echo.tpdo1_count);
+  const int n = options_.sync_counter_overflow;
+  const int c = echo.data[0];
+  if (before < 1 || c < 1 || c > n) return;  // Not a counter: does not count as an echo.
+  const int counter_before = static_cast<int>((before - 1) % n) + 1;
+  const int lag = (counter_before - c + n) % n;
+  a.feedback_lag = lag;
+  ++a.echoes;
+  a.echo_missed = 0;
+  // That TPDO1 answers SYNC `before - lag`: the count's anchor.
+  a.sync_offset = before - lag - static_cast<std::int64_t>(echo.tpdo1_count);
+  a.offset_known = true;
+  // Judged while following setpoints (in the safe state the joints hold and a
+  // fault is latched already), and only for samples taken since: answers that
+  // queued up in a drive while the master kept sending SYNCs to a faulted
+  // stage are no evidence against the drive.
+  const bool judged = active_ && faults_ == pipeline::kFaultNone && !stopping_ &&
+                      before - lag >= lag_check_from_sync_;
+  if (judged && lag > options_.max_feedback_lag_syncs) {
+    Latch(pipeline::kFaultCommunication, "joint feedback several SYNCs old (SYNC counter echo)");
+  }
 }
 
 void TechnosoftStage::UpdateDriveState(Axis& a, double now) noexcept {
@@ -385,21 +483,29 @@ void TechnosoftStage::SendSetpoints(const Eigen::Vector3d* goal_mm) noexcept {
 void TechnosoftStage::SendSync(double t_s) noexcept {
   sync_due_ = false;
   if (master_.bus_off() || transport_->sending_closed()) return;  // Never queue after a bus-off.
-  if (master_.SendSync() == CanIoStatus::kBusOff) {
+  // SYNC number n carries the counter ((n - 1) mod overflow) + 1.
+  const int n = options_.sync_counter_overflow;
+  const auto counter = static_cast<std::uint8_t>(
+      n > 0 ? static_cast<int>(sync_count_ % static_cast<unsigned>(n)) + 1 : 0);
+  if (master_.SendSync(counter) == CanIoStatus::kBusOff) {
     Latch(pipeline::kFaultBusOff, "CAN bus-off");
     return;
   }
   ++sync_count_;
-  prev_sync_t_s_ = last_sync_t_s_;
-  last_sync_t_s_ = t_s;
+  sync_times_[static_cast<std::size_t>(sync_count_ % kSyncTimes)] = t_s;
   for (Axis& a : axes_) {
+    a.tpdo1_at_sync[static_cast<std::size_t>(sync_count_ % kSyncTimes)] =
+        master_.node(a.node).tpdo[0].count;
+    if (active_ && options_.sync_echo_cycles > 0 &&
+        ++a.echo_missed > 2 * options_.sync_echo_cycles) {
+      Latch(pipeline::kFaultCommunication, "no SYNC counter echo from a drive");
+    }
     const std::uint64_t count = master_.node(a.node).tpdo[0].count;
     if (count > a.tpdo_count_at_sync || sync_count_ == 1) {
       a.missed = 0;
     } else if (active_ && ++a.missed >= options_.max_missed_feedback) {
       Latch(pipeline::kFaultCommunication, "no TPDO from a drive for several SYNC periods");
     }
-    a.tpdo_count_at_prev_sync = a.tpdo_count_at_sync;
     a.tpdo_count_at_sync = count;
     if (sync_count_ == reset_sync_) a.reset_count = count;
   }
@@ -488,6 +594,7 @@ bool TechnosoftStage::ResetFaults() noexcept {
     // The next Write's controlwords apply at the SYNC after the one that is
     // due (which applies the stop still in flight).
     reset_sync_ = sync_count_ + (sync_due_ ? 2 : 1);
+    lag_check_from_sync_ = static_cast<std::int64_t>(sync_count_) + 1;
   }
   // Cleared means healthy again: every drive back in Operation Enabled.
   for (const Axis& a : axes_) {
@@ -543,6 +650,7 @@ void TechnosoftStage::Activate() {
     a.drive.RequestState(Ds402State::kOperationEnabled, now);
     a.was_enabled = false;
     a.missed = 0;
+    a.echo_missed = 0;
   }
   // The state each axis reports must come from TPDOs sent after this request.
   std::array<std::uint64_t, kNumAxes> seen_at_request{};
@@ -593,10 +701,12 @@ void TechnosoftStage::Activate() {
     a.history_head = 0;
     // Every drive answered with TPDOs (operational): heartbeats from now on must say so.
     a.heartbeats_at_active = master_.node(a.node).heartbeats;
+    a.echo_missed = 0;  // The echo deadline starts now, as the read-back's.
   }
   // The read-back answers the enabling cycles' SYNCs too; its deadline starts now.
   readback_at_s_ = CanopenMaster::Now();
   mismatch_since_s_ = -1.0;
+  lag_check_from_sync_ = static_cast<std::int64_t>(sync_count_) + 1;
   active_ = true;
 }
 

@@ -74,6 +74,28 @@ void TechnosoftStageOptions::Validate() const {
   ATC_THROW_UNLESS(max_missed_feedback >= 1, "TechnosoftStageOptions.max_missed_feedback = "
                                                  << max_missed_feedback << ": must be >= 1");
   ATC_THROW_UNLESS(
+      sync_counter_overflow == 0 || (sync_counter_overflow >= 2 && sync_counter_overflow <= 240),
+      "TechnosoftStageOptions.sync_counter_overflow = "
+          << sync_counter_overflow << ": must be 0 (no counter) or 2..240 (0x1019)");
+  ATC_THROW_UNLESS(sync_echo_cycles == 0 || (sync_echo_cycles >= 1 && sync_echo_cycles <= 240),
+                   "TechnosoftStageOptions.sync_echo_cycles = "
+                       << sync_echo_cycles << ": must be 0 (no echo) or 1..240");
+  ATC_THROW_UNLESS(sync_echo_cycles == 0 || sync_counter_overflow > 0,
+                   "TechnosoftStageOptions.sync_echo_cycles = "
+                       << sync_echo_cycles
+                       << ": the echo needs the SYNC counter (sync_counter_overflow > 0)");
+  ATC_THROW_UNLESS(
+      sync_echo_cycles == 0 || (sync_echo_index >= 0x2000 && sync_echo_index <= 0x5FFF),
+      "TechnosoftStageOptions.sync_echo_index = 0x"
+          << std::hex << sync_echo_index << std::dec
+          << ": must be a manufacturer-specific object (0x2000..0x5FFF)");
+  // A lag is measured modulo the counter's period: it must stay well inside it.
+  ATC_THROW_UNLESS(
+      max_feedback_lag_syncs >= 1 &&
+          (sync_counter_overflow == 0 || 2 * max_feedback_lag_syncs < sync_counter_overflow),
+      "TechnosoftStageOptions.max_feedback_lag_syncs = "
+          << max_feedback_lag_syncs << ": must be >= 1 and below half of sync_counter_overflow");
+  ATC_THROW_UNLESS(
       bus_load_limit > 0.0 && bus_load_limit <= 1.0,
       "TechnosoftStageOptions.bus_load_limit = " << bus_load_limit << ": must be in (0, 1]");
   ValidateSupervision();

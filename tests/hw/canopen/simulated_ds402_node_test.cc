@@ -37,6 +37,11 @@ class SimulatedNodeTest : public ::testing::Test {
     const SdoResult r = master_.Upload(kNode, index, sub, d, sizeof(d));
     return r.status == SdoStatus::kAbort ? r.abort_code : 0;
   }
+  /// Waits (bounded) until the node has handled `n` SYNCs.
+  bool WaitForSyncs(std::uint64_t n) {
+    for (int i = 0; i < 1000 && node_->snapshot().syncs < n; ++i) endpoint_->WaitReadable(0.002);
+    return node_->snapshot().syncs >= n;
+  }
   S StateViaSdo() { return DecodeStatusword(master_.ReadU16(kNode, 0x6041, 0)); }
   void Controlword(std::uint16_t c) { master_.WriteU16(kNode, 0x6040, 0, c); }
 
@@ -94,6 +99,52 @@ TEST_F(SimulatedNodeTest, ObjectDictionaryAborts) {
   master_.WriteI8(kNode, 0x60C2, 2, -3);
   EXPECT_EQ(node_->snapshot().interpolation_period_value, 1);
   EXPECT_EQ(node_->snapshot().interpolation_period_index, -3);
+}
+
+TEST_F(SimulatedNodeTest, SyncCounterIsEchoedAndAFeedbackLagDelaysTheSyncTpdos) {
+  Start();
+  // TPDO3: the echo object, every 4th SYNC.
+  master_.ConfigurePdo(kNode, PdoConfig{false, 3, true, 0, 4, 0, 0, 0, {{0x2F00, 0, 8}}});
+  SetUpCsp();
+  /// Sends SYNC `counter`, waits for its TPDO1 (and TPDO3 when one is due).
+  auto sync = [&](std::uint8_t counter, bool echo_due) {
+    const std::uint64_t t1 = master_.node(kNode).tpdo[0].count;
+    const std::uint64_t t3 = master_.node(kNode).tpdo[2].count;
+    master_.SendSync(counter);
+    for (int i = 0; i < 1000; ++i) {
+      const auto& m = master_.node(kNode);
+      if (m.tpdo[0].count > t1 && (!echo_due || m.tpdo[2].count > t3)) break;
+      endpoint_->WaitReadable(0.002);
+      master_.Poll();
+    }
+    return master_.node(kNode).tpdo[2].count - t3;
+  };
+  std::vector<int> echoes;
+  for (std::uint8_t c = 1; c <= 12; ++c) {
+    if (sync(c, c % 4 == 0) > 0) echoes.push_back(master_.node(kNode).tpdo[2].data[0]);
+  }
+  // The echo of a SYNC is that SYNC's counter; TPDO3 follows its TPDO1.
+  EXPECT_EQ(echoes, (std::vector<int>{4, 8, 12}));
+  EXPECT_EQ(master_.node(kNode).tpdo[2].dlc, 1);
+  EXPECT_EQ(master_.node(kNode).tpdo[2].tpdo1_count, master_.node(kNode).tpdo[0].count);
+  // Lag 2: after the next SYNC (no answer yet, the queue fills), each SYNC is
+  // answered by the TPDOs built two SYNCs before.
+  node_->SetFeedbackLag(2);
+  const std::uint64_t syncs = node_->snapshot().syncs;
+  const std::uint64_t t1 = master_.node(kNode).tpdo[0].count;
+  master_.SendSync(13);
+  master_.SendSync(14);
+  ASSERT_TRUE(WaitForSyncs(syncs + 2));
+  master_.Listen(0.01);
+  EXPECT_EQ(master_.node(kNode).tpdo[0].count, t1);  // Two SYNCs without answer ...
+  std::vector<int> late;
+  for (std::uint8_t c = 15; c <= 24; ++c) {
+    if (sync(c, c % 4 == 2) > 0) late.push_back(master_.node(kNode).tpdo[2].data[0]);
+  }
+  // ... then one answer per SYNC, the echo 2 behind the SYNC it came after.
+  EXPECT_EQ(master_.node(kNode).tpdo[0].count, t1 + 10);
+  EXPECT_EQ(late, (std::vector<int>{16, 20}));
+  EXPECT_THROW(node_->SetFeedbackLag(-1), atc::Error);
 }
 
 TEST_F(SimulatedNodeTest, StateMachineThroughTheControlword) {

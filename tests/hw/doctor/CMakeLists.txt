@@ -12,9 +12,9 @@ function(atc_doctor_test name rc regex)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/run_expect.cmake)
 endfunction()
 set(_data ${CMAKE_CURRENT_SOURCE_DIR}/data)
-atc_doctor_test(default_budget 0 "cycle: 7 frames, 617\\.\\.745 bits.*cycle 61\\.7\\.\\.74\\.5 %.*budget: OK.*CAN probe: not requested")
-atc_doctor_test(slow_sync_config 0 "nodes 4,5,6 .*cycle 15\\.4\\.\\.18\\.6 %.*budget: OK" --stage ${_data}/sync_4ms.json)
-atc_doctor_test(refuses_overload 1 "budget: REFUSED: bus load 149\\.[0-9] %.*exceeds the limit of 80\\.0 %" --stage ${_data}/sync_500us.json)
+atc_doctor_test(default_budget 0 "cycle: 7 frames, 625\\.\\.755 bits.*cycle 62\\.5\\.\\.75\\.5 %.*budget: OK.*CAN probe: not requested")
+atc_doctor_test(slow_sync_config 0 "nodes 4,5,6 .*cycle 15\\.6\\.\\.18\\.9 %.*budget: OK" --stage ${_data}/sync_4ms.json)
+atc_doctor_test(refuses_overload 1 "budget: REFUSED: bus load 153\\.[0-9] %.*exceeds the limit of 80\\.0 %" --stage ${_data}/sync_500us.json)
 atc_doctor_test(names_unknown_key 1 "bad_key\\.json: unknown field 'axes\\[1\\]\\.pitch'" --stage ${_data}/bad_key.json)
 # What the stage-config fuzzer found: nlohmann's out_of_range escaped, and
 # dump() of a deeply nested value in the error overflowed the stack.

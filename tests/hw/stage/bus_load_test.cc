@@ -25,8 +25,16 @@ TEST(BusLoad, FrameBits) {
   EXPECT_EQ(CanFrameBits(8, true).worst, 160);
 }
 
+/// The stage without SYNC counter and echo: the figures of hardware-anchors §0.
+TechnosoftStageOptions PlainCycle() {
+  TechnosoftStageOptions o;
+  o.sync_counter_overflow = 0;
+  o.sync_echo_cycles = 0;
+  return o;
+}
+
 TEST(BusLoad, StageCycleAt1kHzIs62To75Percent) {
-  const TechnosoftStageOptions options;
+  const TechnosoftStageOptions options = PlainCycle();
   const BusLoadReport r = ComputeBusLoad(StageBusTraffic(options));
   EXPECT_EQ(r.cycle_frames, 7);  // 1 SYNC + 3 RPDO + 3 TPDO.
   EXPECT_EQ(r.cycle_bits_nominal, 617);
@@ -47,21 +55,51 @@ TEST(BusLoad, StageCycleAt1kHzIs62To75Percent) {
 }
 
 TEST(BusLoad, SpindleOutputFitsTheBudgetAt1kHz) {
+  // The defaults: SYNC counter and its echo on, with the spindle output.
   TechnosoftStageOptions options;
   options.spindle.enabled = true;
   options.spindle.node = 1;
   const BusLoadReport r = ComputeBusLoad(StageBusTraffic(options));
   EXPECT_EQ(r.cycle_frames, 7);  // The spindle frame is not sent every cycle ...
   // ... but at most twice per 10-cycle refresh window: 200 frames/s of 4 bytes;
-  // its read-back (TPDO2) answers every 10th SYNC: 100 frames/s of 4 bytes.
-  EXPECT_NEAR(r.background_load_worst, ((30 + 50) * 65 + (200 + 100) * CanFrameBits(4).worst) / 1e6,
-              1e-12);
+  // its read-back (TPDO2) answers every 10th SYNC: 100 frames/s of 4 bytes;
+  // the SYNC counter echo: 3 axes every 20th SYNC, 150 frames/s of 1 byte.
+  EXPECT_NEAR(r.background_load_worst,
+              ((30 + 50 + 150) * 65 + (200 + 100) * CanFrameBits(4).worst) / 1e6, 1e-12);
   EXPECT_LT(r.total_load_worst, 0.8);
   EXPECT_NO_THROW(CheckBusLoad(r, 0.8));
 }
 
-TEST(BusLoad, RefusesAConfigurationAboveTheLimit) {
+TEST(BusLoad, SyncCounterAndItsEchoFitTheBudgetWithTheSpindleAt1kHz) {
   TechnosoftStageOptions options;
+  options.spindle.enabled = true;
+  options.spindle.node = 1;
+  const BusLoadReport r = ComputeBusLoad(StageBusTraffic(options));
+  // The SYNC carries its counter: 1 byte, 55..65 bits.
+  EXPECT_EQ(r.cycle_bits_nominal, 617 + 8);
+  EXPECT_EQ(r.cycle_bits_worst, 745 + 10);
+  const double spindle = (200 + 100) * 95 / 1e6;
+  const double heartbeats = (30 + 50) * 65 / 1e6;
+  const double echo = 150 * 65 / 1e6;
+  EXPECT_NEAR(r.total_load_worst, 0.755 + heartbeats + spindle + echo, 1e-12);  // 79.8 %
+  EXPECT_LT(r.total_load_worst, 0.8);
+  // The echo in every TPDO1 (7-byte TPDO1s, no TPDO3) would not fit: 81.9 %.
+  BusTraffic every;
+  every.cycle_frames = {{"SYNC", 1, 1}, {"RPDO1", 6, 3}, {"TPDO1 + echo", 7, 3}};
+  every.background_frames_per_s = {{"heartbeats", 1, 80}, {"spindle", 4, 300}};
+  EXPECT_GT(ComputeBusLoad(every).total_load_worst, 0.8);
+  EXPECT_THROW(CheckBusLoad(ComputeBusLoad(every), 0.8), atc::Error);
+  // Nor an echo every 10th SYNC (80.8 %); 18 is the shortest period in budget (17: 80.02 %).
+  options.sync_echo_cycles = 10;
+  EXPECT_GT(ComputeBusLoad(StageBusTraffic(options)).total_load_worst, 0.8);
+  options.sync_echo_cycles = 17;
+  EXPECT_GT(ComputeBusLoad(StageBusTraffic(options)).total_load_worst, 0.8);
+  options.sync_echo_cycles = 18;
+  EXPECT_LT(ComputeBusLoad(StageBusTraffic(options)).total_load_worst, 0.8);
+}
+
+TEST(BusLoad, RefusesAConfigurationAboveTheLimit) {
+  TechnosoftStageOptions options = PlainCycle();
   options.sync_period_s = 0.0005;  // 2 kHz: 149 % worst case.
   const BusLoadReport r = ComputeBusLoad(StageBusTraffic(options));
   EXPECT_NEAR(r.cycle_load_worst, 1.49, 1e-9);

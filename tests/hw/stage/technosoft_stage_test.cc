@@ -94,6 +94,21 @@ class TechnosoftStageTest : public ::testing::Test {
     }));
   }
 
+  /// Waits until the monitor has seen the RPDOs of the last Write (they
+  /// follow its SYNC, so SyncMonitor alone may not wait for them).
+  void SyncMonitorAfterWrite() {
+    SyncMonitor();
+    ASSERT_TRUE(monitor_->WaitFor([](const std::vector<CanFrame>& fs) {
+      bool rpdo_after_sync = false;
+      for (const CanFrame& f : fs) {
+        if (f.error) continue;
+        if (f.id == 0x080) rpdo_after_sync = false;
+        if (f.id == 0x203) rpdo_after_sync = true;
+      }
+      return rpdo_after_sync;
+    }));
+  }
+
   /// Forgets the frames seen so far (after they all arrived).
   void ClearMonitor() {
     SyncMonitor();
@@ -179,8 +194,9 @@ TEST_F(TechnosoftStageTest, ConfiguresEnablesAndTheFirstSetpointIsTheActualPosit
   EXPECT_EQ(js.faults, 0u);
   for (int i = 0; i < 3; ++i)
     EXPECT_NEAR(js.position[i], kStart[i], 0.5 / AxisScaling{}.counts_per_mm());
-  // 74.5 % cycle + 1.0 % heartbeats (3 nodes every 20 ms in this test).
-  EXPECT_NE(stage_->Describe().find("nodes 1,2,3, SYNC 1.000 ms, bus load 75.8 %"),
+  // 75.5 % cycle (SYNC with its counter) + 1.0 % heartbeats (3 nodes every 20
+  // ms in this test) + 1.0 % SYNC counter echo.
+  EXPECT_NE(stage_->Describe().find("nodes 1,2,3, SYNC 1.000 ms, bus load 77.8 %"),
             std::string::npos)
       << stage_->Describe();
   // Unused PDOs were disabled: no TPDO2 (the drive's 10 ms default) any more.
@@ -233,7 +249,7 @@ TEST_F(TechnosoftStageTest, SetpointStepsAreClippedToTheStageSpeed) {
     ++cycles;
   }
   EXPECT_EQ(cycles, static_cast<int>(std::ceil(8.0 / max_step)));
-  SyncMonitor();
+  SyncMonitorAfterWrite();
   // On the wire too: RPDO targets of node 1 never jump more than one step (+1 count rounding).
   std::int32_t prev = AxisScaling{}.MmToCounts(kStart[0]);
   const double max_counts = max_step * AxisScaling{}.counts_per_mm() + 1.0;
@@ -370,7 +386,9 @@ TEST_F(TechnosoftStageTest, BusOffStopsSetpointsFlushesTxAndRequiresExplicitReEn
   ConfigureAndActivate();
   for (int i = 0; i < 20; ++i) Cycle(kStart + Eigen::Vector3d(0.02 * i, 0, 0));
   // The controller goes bus-off; the next Write still queues (nobody has read
-  // the error frame yet): those frames must never reach the bus.
+  // the error frame yet): those frames must never reach the bus. The last
+  // Write's RPDOs are forgotten only once they arrived.
+  SyncMonitorAfterWrite();
   ClearMonitor();
   bus_->InjectBusOff("master");
   HwStatus w;

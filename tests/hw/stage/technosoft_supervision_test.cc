@@ -75,6 +75,11 @@ class SupervisionTest : public ::testing::Test {
     o.spindle.enabled = true;
     o.spindle.node = 1;
     o.spindle.bit = 16;
+    // 20 ms drive heartbeats and the spindle output leave no room for the SYNC
+    // counter and its echo in the 80 % budget (80.6 %); they are tested with
+    // the default heartbeat in technosoft_sync_phase_test.
+    o.sync_counter_overflow = 0;
+    o.sync_echo_cycles = 0;
     return o;
   }
 

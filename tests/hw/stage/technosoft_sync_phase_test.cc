@@ -69,7 +69,8 @@ class SyncPhaseTest : public ::testing::Test {
  protected:
   void SetUp() override {
     TechnosoftStageOptions o;
-    o.heartbeat_period_s = 0.02;
+    // The default drive heartbeat (100 ms): with the spindle output and the
+    // SYNC counter echo the bus is at 79.8 %, no room for faster heartbeats.
     o.heartbeat_timeout_s = 0.5;  // Generous against scheduling stalls of a loaded CI machine.
     o.drive_heartbeat_timeout_s = 0.5;
     o.boot_timeout_s = 1.0;
@@ -211,6 +212,105 @@ TEST_F(SyncPhaseTest, TargetsOfAWriteApplyAtTheNextTicksSyncAndFeedbackIsStamped
   const AxisScaling sc;
   EXPECT_NEAR(sc.CountsToMm(nodes_[0]->snapshot().position_counts), last[0],
               1.0 / sc.counts_per_mm());
+}
+
+TEST_F(SyncPhaseTest, LateAnswersAreStampedWithTheSyncTheyAnswer) {
+  // Every drive answers each SYNC only after the next SYNC went out (the
+  // case of a TPDO that arrives after the master's next SYNC). Counting
+  // "the SYNC before the arrival" would stamp it one period too fresh.
+  for (auto& n : nodes_) n->SetFeedbackLag(1);
+  int checked = 0;
+  for (int k = 0; k < 120; ++k) {
+    const double start = kPeriod * k;
+    clock_ = {k, 0.0};
+    JointState js;
+    HwStatus r = HwStatus::kNoData;
+    for (int i = 0; i < 500 && r == HwStatus::kNoData; ++i) {
+      r = stage_->Read(start, &js);
+      if (r == HwStatus::kNoData) stage_->master().transport().WaitReadable(0.0001);
+    }
+    ASSERT_EQ(r, HwStatus::kOk) << k << ": " << stage_->fault_reason();
+    if (k > 3) {
+      // This tick's SYNC is number sync_count(); each axis answers the one before.
+      for (int a = 0; a < 3; ++a) {
+        EXPECT_EQ(stage_->answered_sync(a), static_cast<std::int64_t>(stage_->sync_count()) - 1)
+            << k << " axis " << a;
+      }
+      EXPECT_NEAR(js.stamp_s, start - kPeriod, 1e-12) << k;
+      ++checked;
+    }
+    stage_->Write(start, kStart + Eigen::Vector3d(0.01 * k, 0.0, 0.0), 0.0);
+  }
+  EXPECT_EQ(checked, 116);
+  // A lag of one SYNC is within max_feedback_lag_syncs: measured, not a fault.
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_GE(stage_->sync_echoes(a), 5u) << a;
+    EXPECT_EQ(stage_->feedback_lag(a), 1) << a;
+  }
+  EXPECT_EQ(stage_->latched_faults(), 0u) << stage_->fault_reason();
+}
+
+TEST_F(SyncPhaseTest, FeedbackSeveralSyncsOldIsDetectedByTheSyncCounterEcho) {
+  // Healthy first: the echo shows no lag.
+  for (int k = 0; k < 60; ++k) {
+    ASSERT_EQ(Tick(k, 0.2 * kPeriod, kStart, 0.0), HwStatus::kOk) << k << stage_->fault_reason();
+  }
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_GE(stage_->sync_echoes(a), 2u) << a;
+    EXPECT_LE(stage_->feedback_lag(a), 1) << a;
+  }
+  // Node 2 now answers every SYNC, but with the sample of 3 SYNCs before:
+  // fewer SYNCs without answer than max_missed_feedback sees, and a steady
+  // lag that counting frames cannot see at all.
+  constexpr int kLag = 3;
+  const TechnosoftStageOptions defaults;
+  ASSERT_LT(kLag, defaults.max_missed_feedback);
+  const std::uint64_t syncs_at_injection = stage_->sync_count();
+  nodes_[1]->SetFeedbackLag(kLag);
+  std::uint64_t syncs_at_latch = 0;
+  for (int k = 60; k < 200 && syncs_at_latch == 0; ++k) {
+    const double start = kPeriod * k;
+    clock_ = {k, 0.0};
+    JointState js;
+    HwStatus r = HwStatus::kNoData;
+    // Not fresh while it lags: at most ~1 ms of polls per tick, as a 1 kHz
+    // loop would wait (longer ticks would let the spindle read-back time out).
+    for (int i = 0; i < 10 && r == HwStatus::kNoData; ++i) {
+      r = stage_->Read(start, &js);
+      if (r == HwStatus::kNoData) stage_->master().transport().WaitReadable(0.0001);
+    }
+    if (r == HwStatus::kError) syncs_at_latch = stage_->sync_count();
+    stage_->Write(start, kStart, 0.0);
+  }
+  ASSERT_NE(syncs_at_latch, 0u) << "the lag was not detected";
+  EXPECT_NE(stage_->latched_faults() & pipeline::kFaultCommunication, 0u);
+  EXPECT_STREQ(stage_->fault_reason(), "joint feedback several SYNCs old (SYNC counter echo)");
+  EXPECT_EQ(stage_->feedback_lag(1), kLag);
+  // Within one echo period plus the lag (SYNCs, i.e. ms at 1 kHz), plus the
+  // SYNC of the tick that read it.
+  EXPECT_LE(syncs_at_latch - syncs_at_injection,
+            static_cast<std::uint64_t>(defaults.sync_echo_cycles + kLag + 1));
+}
+
+TEST_F(SyncPhaseTest, MissingSyncCounterEchoLatchesACommunicationFault) {
+  for (int k = 0; k < 30; ++k) {
+    ASSERT_EQ(Tick(k, 0.2 * kPeriod, kStart, 0.0), HwStatus::kOk) << k << stage_->fault_reason();
+  }
+  // Node 3 stops its echo (TPDO3 disabled), everything else goes on.
+  const std::uint8_t node = TechnosoftStageOptions{}.node_ids[2];
+  stage_->master().WriteU32(node, 0x1802, 1,
+                            canopen::TpdoCobId(3, node) | canopen::kPdoCobIdInvalid);
+  const std::uint64_t syncs_at_stop = stage_->sync_count();
+  std::uint64_t syncs_at_latch = 0;
+  for (int k = 30; k < 200 && syncs_at_latch == 0; ++k) {
+    if (Tick(k, 0.2 * kPeriod, kStart, 0.0) == HwStatus::kError)
+      syncs_at_latch = stage_->sync_count();
+  }
+  ASSERT_NE(syncs_at_latch, 0u);
+  EXPECT_STREQ(stage_->fault_reason(), "no SYNC counter echo from a drive");
+  const int k_echo = TechnosoftStageOptions{}.sync_echo_cycles;
+  EXPECT_LE(syncs_at_latch - syncs_at_stop, static_cast<std::uint64_t>(2 * k_echo + 1));
+  EXPECT_GT(syncs_at_latch - syncs_at_stop, static_cast<std::uint64_t>(k_echo));
 }
 
 }  // namespace

@@ -429,6 +429,10 @@ int RunMasterProcess(int fd) {
   o.spindle.enabled = true;
   o.spindle.node = o.node_ids[0];
   o.spindle.bit = 16;
+  // The 5 ms master heartbeat and the spindle output leave no room for the
+  // SYNC counter and its echo in the 80 % budget (81.0 %).
+  o.sync_counter_overflow = 0;
+  o.sync_echo_cycles = 0;
   // TCG stalls the loop now and then: a generous read-back timeout, so that only
   // the kill (not a late read-back sample) ends the master's cycle.
   o.spindle.mismatch_timeout_s = 0.5;

@@ -84,6 +84,10 @@ bool DecodeNmt(const CanFrame& frame, NmtCommand* command, std::uint8_t* node) n
 
 /// SYNC (0x080, no data).
 CanFrame EncodeSync() noexcept;
+/// A SYNC with the CiA 301 counter byte (0x1019 > 0 at the producer): 1..overflow.
+CanFrame EncodeSync(std::uint8_t counter) noexcept;
+/// The counter byte of a SYNC; 0 for a SYNC without one.
+std::uint8_t SyncCounter(const CanFrame& frame) noexcept;
 bool IsSync(const CanFrame& frame) noexcept;
 
 /// Heartbeat / boot-up (0x700+node, [state]).

@@ -116,6 +116,9 @@ struct NodeMonitor {
     std::uint8_t dlc{0};
     std::uint64_t count{0};  ///< Increases with every received frame.
     double stamp_s{0.0};     ///< Master clock when it was taken from the transport.
+    /// TPDO1 frames of the node received up to this frame (inclusive for
+    /// TPDO1): links a PDO sent at the same SYNC to the TPDO1 before it.
+    std::uint64_t tpdo1_count{0};
   };
   bool watched{false};
   double heartbeat_timeout_s{0.0};
@@ -200,6 +203,9 @@ class CanopenMaster {
 
   // --- cyclic (real-time) ---
   CanIoStatus SendSync() noexcept;
+  /// A SYNC carrying the CiA 301 counter byte (1..0x1019 overflow value; 0:
+  /// without counter).
+  CanIoStatus SendSync(std::uint8_t counter) noexcept;
   /// Sends `size` (<= 8) bytes on `cob_id`.
   CanIoStatus SendPdo(std::uint32_t cob_id, const std::uint8_t* data, std::uint8_t size) noexcept;
   /// Drains the transport, dispatches every frame and checks heartbeat

@@ -32,7 +32,12 @@
 ///    RPDO or a TPDO); they drop to 0 on heartbeat loss, on a fault and on a
 ///    quick stop; digital inputs 0x60FD (mappable in a TPDO), with an optional
 ///    wire from one output pin back to one input (the spindle read-back), and
-///    stuck outputs as an injected fault.
+///    stuck outputs as an injected fault;
+///  - the SYNC counter echo: a SYNC's CiA 301 counter byte is kept in the
+///    mappable UNSIGNED8 object `sync_echo_index` when the node samples its
+///    feedback at that SYNC, so a TPDO mapping it tells which SYNC its data
+///    belongs to; and, as an injected fault, synchronous TPDOs that leave k
+///    SYNCs late (a drive answering every SYNC with an old sample).
 /// Optionally it plays a drive with TMLCAN firmware instead: it ignores every
 /// CANopen frame and sends 29-bit frames now and then (synthetic payload).
 
@@ -80,6 +85,8 @@ struct SimulatedDs402NodeOptions {
   /// `loopback_input_bit` (0x60FD); -1 for both: no wire.
   int loopback_output_bit{-1};
   int loopback_input_bit{-1};
+  /// The object holding the counter of the SYNC of the last feedback sample.
+  std::uint16_t sync_echo_index{0x2F00};
   /// The node's clock in seconds; empty: the steady clock. Tests pass a manual
   /// clock to assert on simulated time (the thread still polls every 2 ms).
   std::function<double()> clock{};
@@ -156,6 +163,11 @@ class SimulatedDs402Node {
   /// written or dropped (a welded relay, a shorted output stage, a firmware
   /// that does not act on 0x60FE:01); false repairs them.
   void StickOutputs(bool stuck);
+  /// Feedback lag: from the next SYNC on, the synchronous TPDOs built at SYNC
+  /// c leave at SYNC c + syncs (each SYNC is still answered by one set of
+  /// TPDOs, so no SYNC goes without answer once the lag is filled); 0 sends
+  /// them at their own SYNC again (the late ones are dropped).
+  void SetFeedbackLag(int syncs);
   /// Power cycle: object dictionary back to defaults (the axis keeps its
   /// mechanical position), boot-up message after boot_time_s.
   void PowerCycle();

@@ -16,6 +16,16 @@
 ///          stepped from the previous target by at most max_speed * period,
 ///          applied at the next SYNC (one period later); the spindle output
 ///          (RPDO2) acts on receipt, in this tick.
+/// Feedback attribution: each TPDO1 is stamped with the SYNC it answers, not
+/// the one before its arrival. TPDO1 number n of an axis answers SYNC n +
+/// offset (one TPDO1 per SYNC), bounded by its arrival: a frame received
+/// after SYNC s went out answers s - max_feedback_lag_syncs .. s. Every
+/// sync_echo_cycles SYNCs the drive's TPDO3 echoes the SYNC counter of its
+/// sample: it re-anchors the offset (lost frames) and measures the lag; a lag
+/// above max_feedback_lag_syncs (a drive answering every SYNC but k SYNCs
+/// late, which counting cannot see) or no echo for 2 x sync_echo_cycles
+/// SYNCs latches kFaultCommunication. Read is fresh (kOk) only when the
+/// feedback answers the previous SYNC or the current one.
 /// While an axis is not in Operation Enabled (enabling, stopping, faulted)
 /// its target is its actual position, so the first setpoint a drive follows
 /// equals its actual position and no request can make it jump.
@@ -35,7 +45,8 @@
 ///    controller, and the first frames after the restart are the stop commands;
 ///  - communication faults (EMCY 0x7500/0x81xx, TPDOs missing for
 ///    max_missed_feedback SYNCs, a heartbeat reporting a drive out of NMT
-///    operational, the controller entering error passive): Activate();
+///    operational, the controller entering error passive, a SYNC counter echo
+///    showing old feedback or none): Activate();
 ///  - heartbeat loss or a rebooted node: Deactivate(), Configure(), Activate().
 ///
 /// Supervision of the master by the drives: the master produces a heartbeat
@@ -126,7 +137,21 @@ struct TechnosoftStageOptions {
   double quick_stop_decel_mm_per_s2{2.0e4};  ///< 0x6085, converted to counts/s^2 per axis.
   SpindleOutputOptions spindle{};
   int max_missed_feedback{10};  ///< Consecutive SYNCs without TPDO before a fault.
-  bool reset_nodes{true};       ///< NMT reset node during Configure().
+  /// Feedback freshness against the SYNC (see "Feedback attribution" above).
+  /// The SYNC carries the CiA 301 counter 1..sync_counter_overflow (0x1019 of
+  /// the master, the SYNC producer; 0: SYNC without counter, no echo possible).
+  int sync_counter_overflow{240};
+  /// Every this many SYNCs each drive's TPDO3 echoes the counter of the SYNC
+  /// its feedback sample belongs to (sync_echo_index, 1 byte); 0: no echo.
+  int sync_echo_cycles{20};
+  /// The drive object holding the counter of the SYNC of its last feedback
+  /// sample (manufacturer-specific, UNSIGNED8; see hw/README.md).
+  std::uint16_t sync_echo_index{0x2F00};
+  /// Feedback received up to this many SYNCs after the one it answers is on
+  /// time (1: the answer to a SYNC may arrive after the next SYNC went out);
+  /// an echo showing more latches kFaultCommunication.
+  int max_feedback_lag_syncs{1};
+  bool reset_nodes{true};  ///< NMT reset node during Configure().
   double bitrate_bps{1.0e6};
   double bus_load_limit{0.8};  ///< Worst-case load refused above this.
   CanopenMasterOptions master{};
@@ -181,6 +206,13 @@ class TechnosoftStage final : public pipeline::MotorBus {
   /// A short static reason for the latest latched fault ("" when none).
   const char* fault_reason() const noexcept { return fault_reason_; }
   std::uint64_t sync_count() const noexcept { return sync_count_; }
+  /// Number of the SYNC (1 = the first since construction) the last feedback
+  /// of `axis` answers; 0 before any.
+  std::int64_t answered_sync(int axis) const noexcept;
+  /// The lag in SYNCs of `axis`'s last SYNC counter echo; -1 before any.
+  int feedback_lag(int axis) const noexcept;
+  /// SYNC counter echoes taken from `axis` since construction.
+  std::uint64_t sync_echoes(int axis) const noexcept;
   bool configured() const noexcept { return configured_; }
   bool active() const noexcept { return active_; }
   /// Transitions into error passive that flushed the TX queue.
@@ -188,6 +220,7 @@ class TechnosoftStage final : public pipeline::MotorBus {
   CanopenMaster& master() noexcept { return master_; }
 
  private:
+  static constexpr int kSyncTimes = 256;  ///< SYNCs remembered (stamps, arrival counts).
   struct Axis {
     std::uint8_t node{0};
     Ds402Axis drive;
@@ -198,9 +231,18 @@ class TechnosoftStage final : public pipeline::MotorBus {
     double velocity_mm_per_s{0.0};
     double sample_stamp_s{0.0};
     bool have_feedback{false};
-    std::uint64_t tpdo_count_at_sync{0};       ///< TPDOs received before the last SYNC.
-    std::uint64_t tpdo_count_at_prev_sync{0};  ///< ... before the SYNC before it.
+    std::uint64_t tpdo_count_at_sync{0};  ///< TPDOs received before the last SYNC.
     std::uint64_t tpdo_count_seen{0};
+    /// TPDO1 number n answers SYNC number n + sync_offset (when offset_known).
+    bool offset_known{false};
+    std::int64_t sync_offset{0};
+    std::int64_t answered_sync{0};  ///< The SYNC the last feedback answers.
+    /// TPDO1s received before SYNC n went out, at n % kSyncTimes.
+    std::array<std::uint64_t, kSyncTimes> tpdo1_at_sync{};
+    std::uint64_t echo_count_seen{0};
+    std::uint64_t echoes{0};       ///< Valid echoes taken.
+    int echo_missed{0};            ///< SYNCs since the last valid echo.
+    int feedback_lag{-1};          ///< Lag of the last echo, SYNCs.
     std::uint64_t reset_count{0};  ///< TPDOs received before SYNC number reset_sync_.
     int missed{0};
     bool was_enabled{false};
@@ -224,6 +266,14 @@ class TechnosoftStage final : public pipeline::MotorBus {
   void UpdateDriveState(Axis& a, double now) noexcept;
   /// Sends the SYNC stamped `t_s` and counts, per axis, the SYNCs without a TPDO.
   void SendSync(double t_s) noexcept;
+  /// Takes a SYNC counter echo of `a`: measures its lag, re-anchors the
+  /// attribution of its TPDO1s and latches a lag above max_feedback_lag_syncs.
+  void TakeSyncEcho(Axis& a, const NodeMonitor::Tpdo& echo) noexcept;
+  /// The SYNC the newest TPDO1 of `a` answers (see "Feedback attribution").
+  std::int64_t AttributeFeedback(Axis& a, const NodeMonitor::Tpdo& t) noexcept;
+  double SyncTime(std::int64_t sync) const noexcept;
+  /// The last SYNC sent before TPDO1 number `tpdo1` of `a` arrived (0: unknown).
+  std::int64_t SyncBeforeArrival(const Axis& a, std::uint64_t tpdo1) const noexcept;
   /// A blocking cycle of Activate/Deactivate at the SYNC period.
   void HoldCycle(double* next_tick) noexcept;
   void StopAllAxes(double now) noexcept;
@@ -269,9 +319,11 @@ class TechnosoftStage final : public pipeline::MotorBus {
   std::uint64_t sync_count_{0};
   std::uint64_t reset_sync_{0};  ///< First SYNC applying the last fault reset's controlwords.
   bool sync_due_{false};         ///< Targets were sent: the next Read starts with the SYNC.
-  double last_sync_t_s_{0.0};
-  double prev_sync_t_s_{0.0};
-  double internal_t_s_{0.0};  ///< Loop time used by Activate/Deactivate cycles.
+  std::array<double, kSyncTimes> sync_times_{};
+  /// Echoes of samples from SYNCs before this one are not judged (set when
+  /// the stage becomes healthy: end of Activate, a fault reset).
+  std::int64_t lag_check_from_sync_{0};  ///< Stamp of SYNC n at n % kSyncTimes.
+  double internal_t_s_{0.0};             ///< Loop time used by Activate/Deactivate cycles.
 };
 
 }  // namespace atc::hw
