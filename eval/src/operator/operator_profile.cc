@@ -112,6 +112,14 @@ void OperatorProfile::Validate() const {
   ATC_THROW_UNLESS(error.empty(), "OperatorProfile '" << name << "': " << error);
 }
 
+std::vector<OperatorProfileNumericField> OperatorProfileNumericFields() {
+  std::vector<OperatorProfileNumericField> out;
+  for (const NumericField& f : kNumericFields) {
+    out.push_back({f.key, f.member, f.range.lo, f.range.hi, f.range.lo_closed, f.range.hi_closed});
+  }
+  return out;
+}
+
 std::vector<std::string> OperatorProfileNames() {
   return {"nominal", "experienced", "novice_a", "novice_b"};
 }

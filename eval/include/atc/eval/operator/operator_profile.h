@@ -115,6 +115,20 @@ struct OperatorProfile {
   bool operator==(const OperatorProfile&) const = default;
 };
 
+/// A numeric field of OperatorProfile by its JSON key, with the interval
+/// Validate() admits for it alone (Validate() also relates tremor_high_hz to
+/// tremor_low_hz and drift_cutoff_hz to tremor_low_hz): for tools that change
+/// fields by name, such as `atc fit-operators`.
+struct OperatorProfileNumericField {
+  std::string_view key;
+  double OperatorProfile::*member;
+  double lo, hi;
+  bool lo_closed, hi_closed;
+};
+
+/// Every numeric field, in the order of OperatorProfileToJson.
+std::vector<OperatorProfileNumericField> OperatorProfileNumericFields();
+
 /// "nominal", "experienced", "novice_a", "novice_b" (see the file comment).
 std::vector<std::string> OperatorProfileNames();
 
