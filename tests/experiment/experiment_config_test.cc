@@ -8,6 +8,8 @@
 #include "atc/common/error.h"
 #include "atc/experiment/experiment.h"
 
+#include "utils/error_of.h"
+
 namespace atc::experiment {
 namespace {
 
@@ -29,12 +31,7 @@ class ExperimentConfigTest : public ::testing::Test {
     return p;
   }
   std::string ErrorOf(const fs::path& config) {
-    try {
-      LoadExperimentConfig(config);
-    } catch (const atc::Error& e) {
-      return e.what();
-    }
-    return "";
+    return ::atc::testing::ErrorOf([&] { LoadExperimentConfig(config); });
   }
   fs::path dir_;
 };

@@ -14,9 +14,10 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "atc/common/error.h"
 #include "atc/common/file_io.h"
 #include "atc/experiment/experiment.h"
+
+#include "utils/error_of.h"
 
 namespace atc::experiment {
 namespace {
@@ -45,14 +46,7 @@ std::string WithoutWallClock(const fs::path& dir) {
   return j.dump(1);
 }
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using ::atc::testing::ErrorOf;
 
 class RunnerTest : public ::testing::Test {
  protected:

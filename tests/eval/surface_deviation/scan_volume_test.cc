@@ -13,9 +13,10 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "atc/common/error.h"
 #include "atc/geometry/primitives.h"
 #include "atc/geometry/triangle_mesh.h"
+
+#include "utils/error_of.h"
 
 namespace atc::eval {
 namespace {
@@ -39,14 +40,7 @@ void Flip(geometry::TriangleMesh* m) {
   for (auto& f : m->faces) std::swap(f[1], f[2]);
 }
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "no error";
-}
+using ::atc::testing::ErrorOf;
 
 TEST(ScanVolumeTest, FloorMilledTooDeepGivesAreaTimesDepth) {
   const SignedSurfaceDistance plan = Load(kCuboid);
