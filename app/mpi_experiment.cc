@@ -13,7 +13,9 @@
 #include <nlohmann/json.hpp>
 
 #include "atc/common/error.h"
+#include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
+#include "atc/common/json_fields.h"
 
 #include "command.h"
 
@@ -52,15 +54,20 @@ class MpiSession {
 
 // Finished trials of every rank, read from their results.json files (the
 // ranks share DIR): the progress line of rank 0 sums all ranks without messages.
-int TrialsDone(const std::vector<fs::path>& files) {
+// A file that cannot be read counts 0 and its error (naming the file and the
+// field) goes to `problem`, so that the count is never silently short.
+int TrialsDone(const std::vector<fs::path>& files, std::string* problem) {
   int done = 0;
   for (const auto& path : files) {
     try {
       if (fs::exists(path)) {
-        done += static_cast<int>(nlohmann::json::parse(ReadFileToString(path)).at("trials").size());
+        const auto results =
+            ParseExternalJson<nlohmann::json>(ReadFileToString(path), path.string());
+        done += static_cast<int>(JsonFields(results, path.string()).Objects("trials").size());
       }
-    } catch (const std::exception&) {
+    } catch (const std::exception& e) {
       // Rewritten atomically, so never half; a vanished file counts 0 this time.
+      if (problem->empty()) *problem = e.what();
     }
   }
   return done;
@@ -90,7 +97,12 @@ class RanksProgress {
     while (!cv_.wait_for(lock, std::chrono::seconds(1), [this] { return done_; })) Print();
   }
   void Print() {
-    const int done = TrialsDone(files_);
+    std::string problem;
+    const int done = TrialsDone(files_, &problem);
+    if (!problem.empty() && problem != last_problem_) {
+      std::fprintf(stderr, "\nprogress: %s\n", problem.c_str());
+      last_problem_ = problem;
+    }
     if (first_ < 0) first_ = done;
     const double elapsed =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -104,6 +116,7 @@ class RanksProgress {
   std::vector<fs::path> files_;
   int size_, total_;
   int first_{-1};
+  std::string last_problem_;  // Printed once, not every second.
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   std::mutex mu_;
   std::condition_variable cv_;
