@@ -11,6 +11,8 @@ option(ATC_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(ATC_BUILD_BENCHMARKS "Build atc_bench (Google Benchmark)" ON)
 option(ATC_BUILD_FUZZERS "Build the libFuzzer targets of tests/fuzz (needs clang; `fuzz` preset)" OFF)
 set(ATC_SANITIZE "" CACHE STRING "Semicolon list of sanitizers, e.g. address;undefined")
+set(ATC_TEST_OPTIMIZE "" CACHE STRING
+    "Optimization flag for the test executables' own sources (e.g. -O1); empty: the build type's")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(AtcHelpers)

@@ -114,8 +114,8 @@ Scene& GetSphereScene(int n) {
     azimuth += 30.0e-3 / std::max(1.0, reach * std::sin(polar));  // 30 mm/s along the wall.
     const Vector3d u(std::sin(polar) * std::cos(azimuth), std::sin(polar) * std::sin(azimuth),
                      -std::cos(polar));
-    const Vector3d tremor(0.2 * std::sin(2 * M_PI * 10 * t) + 0.05 * g(rng), 0.05 * g(rng),
-                          0.05 * g(rng));
+    const Vector3d tremor{0.2 * std::sin(2 * M_PI * 10 * t) + 0.05 * g(rng), 0.05 * g(rng),
+                          0.05 * g(rng)};
     s.homes.push_back(reach * u + tremor);
   }
   atc::control::PositionController ctrl(s.world.get(), {});

@@ -44,7 +44,9 @@ Eigen::Matrix3Xd PlaneCloud(int n) {
   const Eigen::Vector3d t(700, -500, 500);
   Eigen::Matrix3Xd p(3, n);
   for (int i = 0; i < n; ++i) {
-    p.col(i) = R * Eigen::Vector3d(u(rng) + g(rng), u(rng) + g(rng), g(rng)) + t;
+    const Eigen::Vector3d on_plane{u(rng), u(rng), 0.0};
+    const Eigen::Vector3d noise{g(rng), g(rng), g(rng)};
+    p.col(i) = R * (on_plane + noise) + t;
   }
   return p;
 }
@@ -61,7 +63,7 @@ Eigen::Matrix3Xd SphereCloud(int n) {
     const double z = uz(rng), phi = uphi(rng), rho = std::sqrt(1 - z * z);
     const Eigen::Vector3d s =
         kRadius * Eigen::Vector3d(rho * std::cos(phi), rho * std::sin(phi), z) +
-        Eigen::Vector3d(g(rng), g(rng), g(rng));
+        Eigen::Vector3d{g(rng), g(rng), g(rng)};
     p.col(i) = R * s + t;
   }
   return p;

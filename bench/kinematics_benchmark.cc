@@ -19,7 +19,7 @@ std::vector<Eigen::Vector3d> Targets(const Eigen::Vector3d& centre, double half)
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-half, half);
   std::vector<Eigen::Vector3d> out;
-  for (int i = 0; i < 1024; ++i) out.push_back(centre + Eigen::Vector3d(u(rng), u(rng), u(rng)));
+  for (int i = 0; i < 1024; ++i) out.push_back(centre + Eigen::Vector3d{u(rng), u(rng), u(rng)});
   return out;
 }
 
@@ -76,7 +76,7 @@ void BM_RegisterPointPairs(benchmark::State& state) {
       Eigen::AngleAxisd(1.0, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   std::vector<Eigen::Vector3d> a, c;
   for (int i = 0; i < state.range(0); ++i) {
-    a.emplace_back(u(rng), u(rng), u(rng));
+    a.push_back(Eigen::Vector3d{u(rng), u(rng), u(rng)});
     c.push_back(R * a.back() + Eigen::Vector3d(100, 200, 300));
   }
   for (auto _ : state) benchmark::DoNotOptimize(atc::calibration::RegisterPointPairs(a, c));
@@ -89,8 +89,10 @@ void BM_PivotCalibration(benchmark::State& state) {
   std::vector<atc::geometry::RigidTransform> poses;
   const Eigen::Vector3d tip(3, -5, 150), pivot(100, 200, 1500);
   for (int i = 0; i < state.range(0); ++i) {
-    const Eigen::Matrix3d R = (Eigen::AngleAxisd(u(rng), Eigen::Vector3d::UnitX()) *
-                               Eigen::AngleAxisd(u(rng), Eigen::Vector3d::UnitY()))
+    const double about_x = u(rng);
+    const double about_y = u(rng);
+    const Eigen::Matrix3d R = (Eigen::AngleAxisd(about_x, Eigen::Vector3d::UnitX()) *
+                               Eigen::AngleAxisd(about_y, Eigen::Vector3d::UnitY()))
                                   .toRotationMatrix();
     poses.emplace_back(R, pivot - R * tip);
   }

@@ -52,6 +52,12 @@ function(atc_add_tests_in_dir)
     add_executable(${_exe} ${_file})
     target_link_libraries(${_exe} PRIVATE ${ARG_DEPS} atc_test_utils GTest::gmock GTest::gtest_main)
     atc_target_warnings(${_exe})
+    # The test's own code (assertions, fixtures) needs no -O3 to check -O3 libraries: the
+    # release preset compiles it at -O1, about a quarter less compile time. The libraries and
+    # the shared oracles of tests/utils keep the build type's flags. The last -O flag wins.
+    if(ATC_TEST_OPTIMIZE)
+      target_compile_options(${_exe} PRIVATE ${ATC_TEST_OPTIMIZE})
+    endif()
     gtest_discover_tests(${_exe}
       TEST_PREFIX "${_rel}/${_name}."
       DISCOVERY_MODE PRE_TEST

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets of tests/fuzz (CMake preset `fuzz`: clang,
-# ASan + UBSan, installing missing packages through scripts/setup.sh) and runs
+# Builds the libFuzzer targets of tests/fuzz (CMake preset `fuzz`: the `asan`
+# build, clang with ASan + UBSan, where the suite is built too; missing packages
+# are installed through scripts/setup.sh) and runs
 # every target for a bounded time on a copy of its seed corpus. Exits nonzero
 # if any target reports a crash, hang, leak, out-of-memory or sanitizer error,
 # naming the target, its log and the reproducer libFuzzer saved.
@@ -12,7 +13,7 @@
 #                                        repeated here (same mutations, as far as time allows)
 # Per target, tests/fuzz/<target>.dict and tests/fuzz/<target>.options (one
 # libFuzzer flag per line, e.g. -max_len=2048; later flags win) are used when present.
-# Work files (corpus copies, logs, crash artifacts) go to build/fuzz/run/;
+# Work files (corpus copies, logs, crash artifacts) go to build/asan/fuzz-run/;
 # nothing is written into the source tree. A reproducer that found a real bug
 # belongs in tests/fuzz/regressions/<target>/ once the bug is fixed.
 set -euo pipefail
@@ -25,8 +26,8 @@ start=$SECONDS
 bash scripts/setup.sh fuzz
 build_s=$((SECONDS - start))
 
-bin=build/fuzz/tests/fuzz
-run=build/fuzz/run
+bin=build/asan/tests/fuzz
+run=build/asan/fuzz-run
 read -r -a targets <<<"${ATC_FUZZ_TARGETS:-$(tr '\n' ' ' <"$bin/fuzz_targets.txt")}"
 rm -rf "$run"
 mkdir -p "$run/tmp"

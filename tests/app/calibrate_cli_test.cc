@@ -69,7 +69,7 @@ std::string PivotRecord(int n, double max_tilt_deg, double noise_mm, bool one_ax
             Eigen::AngleAxisd(tilt, Eigen::Vector3d(std::cos(heading), std::sin(heading), 0.0))) *
         base;
     const Eigen::Vector3d p = kPivot_W - q.toRotationMatrix() * kTip_D +
-                              (noise_mm > 0 ? Eigen::Vector3d(noise(rng), noise(rng), noise(rng))
+                              (noise_mm > 0 ? Eigen::Vector3d{noise(rng), noise(rng), noise(rng)}
                                             : Eigen::Vector3d::Zero().eval());
     char row[256];
     std::snprintf(row, sizeof(row), "%.3f,%.12f,%.12f,%.12f,%.12f,%.6f,%.6f,%.6f\n", 0.02 * i,
@@ -92,7 +92,7 @@ std::string RegisterRecord(const std::vector<Eigen::Vector3d>& p_C, double noise
   const geometry::RigidTransform X_DC = TrueX_CD().inverse();
   std::string csv = "x_A_mm,y_A_mm,z_A_mm,x_C_mm,y_C_mm,z_C_mm\n";
   for (const Eigen::Vector3d& c : p_C) {
-    const Eigen::Vector3d a = X_DC * c + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    const Eigen::Vector3d a = X_DC * c + Eigen::Vector3d{noise(rng), noise(rng), noise(rng)};
     char row[256];
     std::snprintf(row, sizeof(row), "%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n", a.x(), a.y(), a.z(), c.x(),
                   c.y(), c.z());

@@ -66,7 +66,9 @@ Eigen::Matrix3Xd PlanePoints(int n, double sigma, std::uint64_t seed) {
   const geometry::RigidTransform X_WF(R, Eigen::Vector3d(800, -600, 250));
   Eigen::Matrix3Xd p(3, n);
   for (int i = 0; i < n; ++i) {
-    p.col(i) = X_WF * Eigen::Vector3d(u(rng) + g(rng), u(rng) + g(rng), g(rng));
+    const Eigen::Vector3d on_plane{u(rng), u(rng), 0.0};
+    const Eigen::Vector3d noise{g(rng), g(rng), g(rng)};
+    p.col(i) = X_WF * (on_plane + noise);
   }
   return p;
 }
@@ -80,7 +82,7 @@ Eigen::Matrix3Xd HemispherePoints(int n, double radius, double sigma, std::uint6
   for (int i = 0; i < n; ++i) {
     const double z = uz(rng), phi = uphi(rng), rho = std::sqrt(1 - z * z);
     p.col(i) = center + radius * Eigen::Vector3d(rho * std::cos(phi), rho * std::sin(phi), z) +
-               Eigen::Vector3d(g(rng), g(rng), g(rng));
+               Eigen::Vector3d{g(rng), g(rng), g(rng)};
   }
   return p;
 }
@@ -468,8 +470,8 @@ Eigen::Matrix3Xd FloorWithWall(int floor, int wall, std::uint64_t seed) {
   std::uniform_real_distribution<double> u(-30, 29), uz(2, 15);
   std::normal_distribution<double> g(0, 0.05);
   Eigen::Matrix3Xd p(3, floor + wall);
-  for (int i = 0; i < floor; ++i) p.col(i) = Eigen::Vector3d(u(rng), u(rng), g(rng));
-  for (int i = 0; i < wall; ++i) p.col(floor + i) = Eigen::Vector3d(30 + g(rng), u(rng), uz(rng));
+  for (int i = 0; i < floor; ++i) p.col(i) = Eigen::Vector3d{u(rng), u(rng), g(rng)};
+  for (int i = 0; i < wall; ++i) p.col(floor + i) = Eigen::Vector3d{30 + g(rng), u(rng), uz(rng)};
   return p;
 }
 

@@ -78,14 +78,14 @@ class EvalMeshCliTest : public ::testing::Test {
       Eigen::Vector3d q;
       const double s = (i % 2 == 0) ? 1 : -1;
       if (i % 3 == 0) {
-        q = Eigen::Vector3d(u(rng), u(rng), -15);
+        q = Eigen::Vector3d{u(rng), u(rng), -15};
         if (q.x() < -5) q.z() -= 0.25;
       } else if (i % 3 == 1) {
-        q = (i % 4 < 2) ? Eigen::Vector3d(15 * s, u(rng), uz(rng))
-                        : Eigen::Vector3d(u(rng), 15 * s, uz(rng));
+        q = (i % 4 < 2) ? Eigen::Vector3d{15 * s, u(rng), uz(rng)}
+                        : Eigen::Vector3d{u(rng), 15 * s, uz(rng)};
       } else {
-        q = (i % 4 < 2) ? Eigen::Vector3d(s * ut(rng), u(rng), 0)
-                        : Eigen::Vector3d(u(rng), s * ut(rng), 0);
+        q = (i % 4 < 2) ? Eigen::Vector3d{s * ut(rng), u(rng), 0}
+                        : Eigen::Vector3d{u(rng), s * ut(rng), 0};
       }
       p.col(i) = scale * (X_SK * q);
     }

@@ -1,6 +1,7 @@
 #include "atc/datasets/planning_primitives.h"
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <gmock/gmock.h>
@@ -38,7 +39,8 @@ double Uniform(std::mt19937_64& rng, double lo, double hi) {
 TEST(PlanningPrimitivesTest, AnyPerpendicularIsUnitAndOrthogonal) {
   auto rng = testing::MakeRng(1);
   for (int i = 0; i < 200; ++i) {
-    const Eigen::Vector3d d = testing::RandomUnitVector(rng) * Uniform(rng, 0.01, 100);
+    const Eigen::Vector3d direction = testing::RandomUnitVector(rng);
+    const Eigen::Vector3d d = direction * Uniform(rng, 0.01, 100);
     const Eigen::Vector3d u = AnyPerpendicular(d);
     EXPECT_NEAR(u.norm(), 1.0, 1e-12);
     EXPECT_NEAR(u.dot(d.normalized()), 0.0, 1e-12);
@@ -51,9 +53,9 @@ TEST(PlanningPrimitivesTest, AnyPerpendicularIsUnitAndOrthogonal) {
 TEST(PlanningPrimitivesTest, BoxSurfacesAreClosedOrientedAndOpenWhereAsked) {
   auto rng = testing::MakeRng(2);
   for (int round = 0; round < 40; ++round) {
-    const Eigen::Vector3d lo(Uniform(rng, -20, 0), Uniform(rng, -20, 0), Uniform(rng, -20, 0));
+    const Eigen::Vector3d lo{Uniform(rng, -20, 0), Uniform(rng, -20, 0), Uniform(rng, -20, 0)};
     const Eigen::Vector3d hi =
-        lo + Eigen::Vector3d(Uniform(rng, 0.5, 30), Uniform(rng, 0.5, 30), Uniform(rng, 0.5, 30));
+        lo + Eigen::Vector3d{Uniform(rng, 0.5, 30), Uniform(rng, 0.5, 30), Uniform(rng, 0.5, 30)};
     const int cells = std::uniform_int_distribution<int>(1, 7)(rng);
     const Eigen::Vector3d size = hi - lo;
     const double area = 2 * (size.x() * size.y() + size.y() * size.z() + size.x() * size.z());
@@ -101,8 +103,9 @@ TEST(PlanningPrimitivesTest, PlanarRegionsMatchTheirAnalyticShape) {
   for (int round = 0; round < 60; ++round) {
     PlanarRegion region;
     region.point_mm =
-        Eigen::Vector3d(Uniform(rng, -50, 50), Uniform(rng, -50, 50), Uniform(rng, -50, 50));
-    region.normal = testing::RandomUnitVector(rng) * Uniform(rng, 0.5, 3);
+        Eigen::Vector3d{Uniform(rng, -50, 50), Uniform(rng, -50, 50), Uniform(rng, -50, 50)};
+    region.normal = testing::RandomUnitVector(rng);
+    region.normal *= Uniform(rng, 0.5, 3);
     const int kind = round % 4;  // rect, rect + rect hole, rect + circle hole, disk + circle hole
     double outer_area, hole_area = 0;
     std::size_t outer_samples = 0, hole_samples = 0;
@@ -114,7 +117,7 @@ TEST(PlanningPrimitivesTest, PlanarRegionsMatchTheirAnalyticShape) {
       outer_area = PolygonCircleArea(region.outline.radius_mm, region.outline.segments);
       outer_samples = region.outline.segments;
     } else {
-      region.outline.size_mm = Eigen::Vector2d(Uniform(rng, 20, 60), Uniform(rng, 20, 60));
+      region.outline.size_mm = Eigen::Vector2d{Uniform(rng, 20, 60), Uniform(rng, 20, 60)};
       outer_area = region.outline.size_mm.prod();
       outer_samples = 2 * (static_cast<std::size_t>(
                                std::ceil(region.outline.size_mm.x() / region.max_edge_mm - 1e-9)) +
@@ -123,8 +126,8 @@ TEST(PlanningPrimitivesTest, PlanarRegionsMatchTheirAnalyticShape) {
     }
     if (kind == 1) {
       PlanarShape hole;
-      hole.size_mm = Eigen::Vector2d(Uniform(rng, 2, 8), Uniform(rng, 2, 8));
-      hole.centre_mm = Eigen::Vector2d(Uniform(rng, -5, 5), Uniform(rng, -5, 5));
+      hole.size_mm = Eigen::Vector2d{Uniform(rng, 2, 8), Uniform(rng, 2, 8)};
+      hole.centre_mm = Eigen::Vector2d{Uniform(rng, -5, 5), Uniform(rng, -5, 5)};
       region.hole = hole;
       hole_area = hole.size_mm.prod();
       hole_samples =
@@ -135,7 +138,7 @@ TEST(PlanningPrimitivesTest, PlanarRegionsMatchTheirAnalyticShape) {
       hole.kind = PlanarShape::Kind::kCircle;
       hole.radius_mm = Uniform(rng, 2, 6);
       hole.segments = std::uniform_int_distribution<int>(8, 64)(rng);
-      hole.centre_mm = Eigen::Vector2d(Uniform(rng, -3, 3), Uniform(rng, -3, 3));
+      hole.centre_mm = Eigen::Vector2d{Uniform(rng, -3, 3), Uniform(rng, -3, 3)};
       region.hole = hole;
       hole_area = PolygonCircleArea(hole.radius_mm, hole.segments);
       hole_samples = hole.segments;
@@ -182,7 +185,7 @@ TEST(PlanningPrimitivesTest, PlanarRegionRejectsBadInput) {
 TEST(PlanningPrimitivesTest, SphereCapsLieOnTheSphereAndFaceTheRightWay) {
   auto rng = testing::MakeRng(4);
   for (int round = 0; round < 40; ++round) {
-    const Eigen::Vector3d c(Uniform(rng, -10, 10), Uniform(rng, -10, 10), Uniform(rng, -10, 10));
+    const Eigen::Vector3d c{Uniform(rng, -10, 10), Uniform(rng, -10, 10), Uniform(rng, -10, 10)};
     const double r = Uniform(rng, 1, 30);
     const Eigen::Vector3d axis = testing::RandomUnitVector(rng);
     const bool closed = round % 5 == 0;
@@ -221,7 +224,7 @@ TEST(PlanningPrimitivesTest, SphereCapsLieOnTheSphereAndFaceTheRightWay) {
 TEST(PlanningPrimitivesTest, FrustaHaveTheirRadiiAndFaceOutward) {
   auto rng = testing::MakeRng(5);
   for (int round = 0; round < 40; ++round) {
-    const Eigen::Vector3d base(Uniform(rng, -10, 10), Uniform(rng, -10, 10), Uniform(rng, -10, 10));
+    const Eigen::Vector3d base{Uniform(rng, -10, 10), Uniform(rng, -10, 10), Uniform(rng, -10, 10)};
     const Eigen::Vector3d axis = testing::RandomUnitVector(rng);
     const double r0 = round % 7 == 0 ? 0.0 : Uniform(rng, 0.5, 20);
     const double r1 = (round % 3 == 0 && r0 > 0) ? r0 : Uniform(rng, 0.5, 20);
@@ -286,7 +289,7 @@ TEST(PlanningPrimitivesTest, RevolutionVerticesLieOnTheProfileOutsideExclusions)
                                   6.0);
   for (int round = 0; round < 10; ++round) {
     Revolution rev;
-    rev.base_mm = Eigen::Vector3d(Uniform(rng, -10, 10), Uniform(rng, -10, 10), 0);
+    rev.base_mm = Eigen::Vector3d{Uniform(rng, -10, 10), Uniform(rng, -10, 10), 0};
     rev.axis = testing::RandomUnitVector(rng);
     rev.s_from_mm = -35;
     rev.s_to_mm = 52;
@@ -301,7 +304,17 @@ TEST(PlanningPrimitivesTest, RevolutionVerticesLieOnTheProfileOutsideExclusions)
       const double s = (v - rev.base_mm).dot(axis);
       EXPECT_FALSE(s > a + 1e-9 && s < b - 1e-9) << "vertex inside the excluded interval";
       const double radial = (v - rev.base_mm - s * axis).norm();
-      EXPECT_NEAR(radial, profile.RadiusAt(std::clamp(s, -35.0, 52.0)), 1e-7);
+      // The radius is sqrt-steep at the sphere's pole: a roundoff of 1e-14 mm in s moves it
+      // by about 1e-6 mm there. So the vertex is on the profile if its radius is, within
+      // 1e-7 mm, that of some s' within 1e-9 mm of its s (r is monotone on so short a span).
+      double r_lo = std::numeric_limits<double>::infinity(), r_hi = -r_lo;
+      for (const double ds : {-1e-9, 0.0, 1e-9}) {
+        const double r = profile.RadiusAt(std::clamp(s + ds, -35.0, 52.0));
+        r_lo = std::min(r_lo, r);
+        r_hi = std::max(r_hi, r);
+      }
+      EXPECT_TRUE(radial > r_lo - 1e-7 && radial < r_hi + 1e-7)
+          << "radius " << radial << " at s = " << s << ", profile [" << r_lo << ", " << r_hi << "]";
       on_a += std::abs(s - a) < 1e-9;
       on_b += std::abs(s - b) < 1e-9;
     }
@@ -345,9 +358,9 @@ TEST(PlanningPrimitivesTest, WeldMergesOnlyWithinTolerance) {
     const auto t = base.triangle(i);
     const auto k = static_cast<std::int32_t>(soup.vertices.size());
     for (const auto* p : {&t.a, &t.b, &t.c}) {
-      soup.vertices.push_back(*p + Eigen::Vector3d(Uniform(rng, -4e-7, 4e-7),
+      soup.vertices.push_back(*p + Eigen::Vector3d{Uniform(rng, -4e-7, 4e-7),
                                                    Uniform(rng, -4e-7, 4e-7),
-                                                   Uniform(rng, -4e-7, 4e-7)));
+                                                   Uniform(rng, -4e-7, 4e-7)});
     }
     soup.faces.push_back({k, k + 1, k + 2});
   }

@@ -233,7 +233,7 @@ TEST(TrialEvaluation, HalfSphereDeviationIsRadiusMinusDistance) {
   std::mt19937_64 rng(9);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int i = 0; i < 1000; ++i) {
-    const Vector3d dir = Vector3d(u(rng), u(rng), -std::abs(u(rng)) - 0.2).normalized();
+    const Vector3d dir = Vector3d{u(rng), u(rng), -std::abs(u(rng)) - 0.2}.normalized();
     const double e = 0.01 * (1 + i % 7);
     p.push_back(c + (kHalfSphereRadiusMm + e) * dir);
     expected.push_back(-e);

@@ -22,7 +22,7 @@ Eigen::Vector3d RandomUnitVector(std::mt19937_64& rng) {
   std::normal_distribution<double> n(0.0, 1.0);
   Eigen::Vector3d v;
   do {
-    v = Eigen::Vector3d(n(rng), n(rng), n(rng));
+    v = Eigen::Vector3d{n(rng), n(rng), n(rng)};
   } while (v.norm() < 1e-6);
   return v.normalized();
 }

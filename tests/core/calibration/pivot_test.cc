@@ -45,9 +45,10 @@ std::vector<geometry::RigidTransform> PivotPoses(int n, double tilt_rad, std::mt
   for (int i = 0; i < n; ++i) {
     const double azimuth = 2.0 * std::numbers::pi * u(rng);
     const Eigen::Vector3d axis(std::cos(azimuth), std::sin(azimuth), 0.0);
+    const double tilt = tilt_rad * std::sqrt(u(rng));
+    const double spin = spin_rad * (u(rng) - 0.5);
     const Eigen::Matrix3d R =
-        R_base * Eigen::AngleAxisd(tilt_rad * std::sqrt(u(rng)), axis) *
-        Eigen::AngleAxisd(spin_rad * (u(rng) - 0.5), Eigen::Vector3d::UnitZ());
+        R_base * Eigen::AngleAxisd(tilt, axis) * Eigen::AngleAxisd(spin, Eigen::Vector3d::UnitZ());
     poses.push_back(PoseAt(R));
   }
   return poses;
@@ -88,10 +89,10 @@ TEST(Pivot, NoisyPosesGiveTheExpectedAccuracy) {
     std::vector<geometry::RigidTransform> poses;
     for (const auto& X : PivotPoses(300, 30.0 * kDeg, rng)) {
       const Eigen::Matrix3d dR =
-          Eigen::AngleAxisd(angle_noise(rng), atc::testing::RandomUnitVector(rng))
+          Eigen::AngleAxisd{angle_noise(rng), atc::testing::RandomUnitVector(rng)}
               .toRotationMatrix();
       poses.emplace_back(X.rotation() * dR,
-                         X.translation() + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+                         X.translation() + Eigen::Vector3d{noise(rng), noise(rng), noise(rng)});
     }
     const PivotResult r = PivotCalibration(poses);
     ASSERT_LT((r.p_DH_D - kTip_D).norm(), 0.5);

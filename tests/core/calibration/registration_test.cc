@@ -23,8 +23,8 @@ geometry::RigidTransform RandomPose(std::mt19937_64& rng) {
   std::uniform_real_distribution<double> angle(-3.1, 3.1);
   std::uniform_real_distribution<double> t(-1500.0, 1500.0);
   const Eigen::Matrix3d R =
-      Eigen::AngleAxisd(angle(rng), atc::testing::RandomUnitVector(rng)).toRotationMatrix();
-  return geometry::RigidTransform(R, Eigen::Vector3d(t(rng), t(rng), t(rng)));
+      Eigen::AngleAxisd{angle(rng), atc::testing::RandomUnitVector(rng)}.toRotationMatrix();
+  return geometry::RigidTransform(R, Eigen::Vector3d{t(rng), t(rng), t(rng)});
 }
 
 // Points spread over the 25 mm working cube of the stage, in the device-marker frame D (the paper's
@@ -32,7 +32,8 @@ geometry::RigidTransform RandomPose(std::mt19937_64& rng) {
 std::vector<Eigen::Vector3d> RandomPoints(int n, std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(-12.5, 12.5);
   std::vector<Eigen::Vector3d> out;
-  for (int i = 0; i < n; ++i) out.emplace_back(u(rng) + 400.0, u(rng) - 100.0, u(rng) + 2000.0);
+  for (int i = 0; i < n; ++i)
+    out.push_back(Eigen::Vector3d{u(rng) + 400.0, u(rng) - 100.0, u(rng) + 2000.0});
   return out;
 }
 
@@ -85,7 +86,7 @@ TEST(Registration, NoisyPairsGiveTheExpectedAccuracy) {
     std::vector<Eigen::Vector3d> p_C;
     for (const auto& p : p_D) {
       p_C.push_back(X_CD * p);
-      p_A_noisy.push_back(p + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+      p_A_noisy.push_back(p + Eigen::Vector3d{noise(rng), noise(rng), noise(rng)});
     }
     const RegistrationResult r = RegisterPointPairs(p_A_noisy, p_C);
     // Rotation error ~ sigma / (sqrt(n) * spread ~ 7 mm) ~ 0.003 rad.

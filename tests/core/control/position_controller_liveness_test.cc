@@ -204,7 +204,7 @@ std::string Worst(const LivenessStats& st) {
 
 Eigen::Matrix3d RandomRotation(std::mt19937_64& rng) {
   std::uniform_real_distribution<double> angle(0.2, 3.0);
-  return Eigen::AngleAxisd(angle(rng), atc::testing::RandomUnitVector(rng)).toRotationMatrix();
+  return Eigen::AngleAxisd{angle(rng), atc::testing::RandomUnitVector(rng)}.toRotationMatrix();
 }
 
 // A plane through `offset` with normal rot * z, tessellated in square cells,

@@ -57,10 +57,13 @@ void RunRandomHand(const TriangleMesh& mesh, double radius, const Vector3d& star
   for (int i = 0; i < iterations; ++i) {
     // Hand model: Ornstein-Uhlenbeck velocity (mm per step) plus pull toward
     // the attractor, jumps of 1-6 mm with probability 2 %, kept in the box.
-    velocity = 0.9 * velocity + 0.05 * Vector3d(gauss(rng), gauss(rng), gauss(rng)) +
+    velocity = 0.9 * velocity + 0.05 * Vector3d{gauss(rng), gauss(rng), gauss(rng)} +
                0.02 * (attractor - home).normalized();
     home += velocity;
-    if (uni(rng) < 0.02) home += (1.0 + 5.0 * uni(rng)) * atc::testing::RandomUnitVector(rng);
+    if (uni(rng) < 0.02) {
+      const double jump = 1.0 + 5.0 * uni(rng);
+      home += jump * atc::testing::RandomUnitVector(rng);
+    }
     home = home.cwiseMax(Vector3d::Constant(-box)).cwiseMin(Vector3d::Constant(box));
 
     const Vector3d l = ctrl.last_valid();
@@ -106,11 +109,11 @@ TEST(PositionControllerProperty, RandomTriangleSoups) {
     std::uniform_real_distribution<double> u(-12, 12), small(-4, 4);
     TriangleMesh mesh;
     for (int i = 0; i < 120; ++i) {
-      const Vector3d c(u(rng), u(rng), u(rng));
+      const Vector3d c{u(rng), u(rng), u(rng)};
       if (c.norm() < 5) continue;  // Leave room to start at the origin.
       const auto base = static_cast<std::int32_t>(mesh.vertices.size());
       for (int k = 0; k < 3; ++k)
-        mesh.vertices.push_back(c + Vector3d(small(rng), small(rng), small(rng)));
+        mesh.vertices.push_back(c + Vector3d{small(rng), small(rng), small(rng)});
       mesh.faces.push_back({base, base + 1, base + 2});
     }
     RunRandomHand(mesh, 1.5, Vector3d::Zero(), Vector3d(6, 3, -2), 14, 7000 / kScale, 200 + scene,
@@ -167,7 +170,10 @@ TEST(PositionControllerProperty, SweepCacheDoesNotChangeTheIteration) {
     const double y = 6.0 * std::sin(0.0007 * i) + 0.1 * gauss(rng);
     const double z = 2.0 * std::sin(0.4 * x) * std::cos(0.3 * y) + 2.5 - 1.5 * uni(rng);
     home = Vector3d(x, y, z);
-    if (uni(rng) < 0.02) home += 6.0 * uni(rng) * atc::testing::RandomUnitVector(rng);
+    if (uni(rng) < 0.02) {
+      const double jump = 6.0 * uni(rng);
+      home += jump * atc::testing::RandomUnitVector(rng);
+    }
     uncached.Reset();
     ASSERT_TRUE(uncached.ResetAt(cached.last_valid())) << i;
     const ControlOutput a = cached.Step(home);

@@ -170,10 +170,10 @@ TEST(SweepSphereProperty, MatchesBruteForceOnRandomSoups) {
   for (int scene = 0; scene < 6; ++scene) {
     std::vector<Triangle> tris;
     for (int i = 0; i < 300; ++i) {
-      const Vector3d c(u(rng), u(rng), u(rng));
-      tris.push_back({c + Vector3d(small(rng), small(rng), small(rng)),
-                      c + Vector3d(small(rng), small(rng), small(rng)),
-                      c + Vector3d(small(rng), small(rng), small(rng))});
+      const Vector3d c{u(rng), u(rng), u(rng)};
+      tris.push_back({c + Vector3d{small(rng), small(rng), small(rng)},
+                      c + Vector3d{small(rng), small(rng), small(rng)},
+                      c + Vector3d{small(rng), small(rng), small(rng)}});
     }
     const CollisionWorld world(tris);
     const atc::testing::BruteForce brute(tris);
@@ -181,9 +181,9 @@ TEST(SweepSphereProperty, MatchesBruteForceOnRandomSoups) {
     int hits = 0;
     for (int q = 0; q < 150; ++q) {
       const double radius = 0.2 + 2.0 * std::abs(small(rng)) / 3.0;
-      const Vector3d l(1.5 * u(rng), 1.5 * u(rng), 1.5 * u(rng));
+      const Vector3d l{1.5 * u(rng), 1.5 * u(rng), 1.5 * u(rng)};
       if (brute.Distance(l) <= radius + 1e-6) continue;  // Start-in-contact is tested elsewhere.
-      const Vector3d p = l + Vector3d(small(rng), small(rng), small(rng)) * (q % 3 == 0 ? 4 : 1);
+      const Vector3d p = l + Vector3d{small(rng), small(rng), small(rng)} * (q % 3 == 0 ? 4 : 1);
       world.SweepSphere(l, p, radius, &r);
       SweepResult all;
       world.SweepSphereBruteForce(l, p, radius, &all);
@@ -235,7 +235,7 @@ TEST(SweepSphereProperty, CapsuleCullsKeepEveryContactWhenSliding) {
     if (r.status != SweepStatus::kHit) continue;
     l = l + r.s * Vector3d(0, 0, -10) + Vector3d(0, 0, q % 3 == 0 ? 0.0 : 2e-3 * unit(rng));
     const double length = std::pow(10.0, -3.0 + 3.9 * unit(rng));  // 1 um .. 8 mm.
-    const Vector3d dir = Vector3d(u(rng), u(rng), 0.5 * u(rng)).normalized();
+    const Vector3d dir = Vector3d{u(rng), u(rng), 0.5 * u(rng)}.normalized();
     const Vector3d p = l + length * dir;
     world.SweepSphere(l, p, radius, &r);
     world.SweepSphereBruteForce(l, p, radius, &all);
@@ -289,7 +289,7 @@ TEST(SweepSphereProperty, VectorCastsChangeNothing) {
     const double lift = q % 3 == 0 ? 0.0 : (q % 3 == 1 ? 2e-3 * unit(rng) : 0.5);
     l = l + drop.s * Vector3d(0, 0, -10) + Vector3d(0, 0, lift);
     const double length = std::pow(10.0, -3.0 + 3.9 * unit(rng));  // 1 um .. 8 mm.
-    const Vector3d p = l + length * Vector3d(u(rng), u(rng), 0.7 * u(rng)).normalized();
+    const Vector3d p = l + length * Vector3d{u(rng), u(rng), 0.7 * u(rng)}.normalized();
     const bool cached = q % 2 == 0 && world.Gather(l, radius + 0.25, &cache);
     world.SweepSphere(l, p, radius, cached ? &cache : nullptr, &vec);
     world.SweepSphere(l, p, radius, cached ? &cache : nullptr, &one, scalar);
@@ -323,7 +323,7 @@ TEST(Distance, MatchesBruteForce) {
   const CollisionWorld world(mesh);
   const atc::testing::BruteForce brute(Tris(mesh));
   for (int i = 0; i < 300; ++i) {
-    const Vector3d q(u(rng), u(rng), u(rng));
+    const Vector3d q{u(rng), u(rng), u(rng)};
     EXPECT_NEAR(world.Distance(q, 1e9), brute.Distance(q), 1e-12);
   }
 }
@@ -362,7 +362,7 @@ TEST(SweepCache, GatherHoldsEveryTriangleWithinItsRadius) {
   std::uniform_real_distribution<double> radius(0.05, 4.0);
   SweepCache cache(4096);
   for (int q = 0; q < 200; ++q) {
-    const Vector3d c(u(rng), u(rng), u(rng));
+    const Vector3d c{u(rng), u(rng), u(rng)};
     const double rad = radius(rng);
     ASSERT_TRUE(world.Gather(c, rad, &cache)) << q;
     ASSERT_TRUE(cache.valid());
@@ -403,10 +403,11 @@ TEST(SweepCacheProperty, CachedSweepEqualsTheHierarchysSweep) {
     const double lift = kind < 3 ? 0.0 : (kind < 6 ? 2e-3 * unit(rng) : -1e-3);
     l = l + plain.s * Vector3d(0, 0, -10) + Vector3d(0, 0, lift);
     const double margin = std::pow(10.0, -2.0 + 2.2 * unit(rng));  // 0.01 .. 1.6 mm.
-    const Vector3d centre = l + 0.6 * margin * atc::testing::RandomUnitVector(rng) * unit(rng);
+    const Vector3d direction = atc::testing::RandomUnitVector(rng);
+    const Vector3d centre = l + 0.6 * margin * direction * unit(rng);
     if (!world.Gather(centre, radius + margin, &cache)) continue;
     const double length = std::pow(10.0, -3.0 + 3.9 * unit(rng));  // 1 um .. 8 mm.
-    const Vector3d dir = Vector3d(u(rng), u(rng), 0.7 * u(rng)).normalized();
+    const Vector3d dir = Vector3d{u(rng), u(rng), 0.7 * u(rng)}.normalized();
     const Vector3d p = l + length * dir;
     world.SweepSphere(l, p, radius, &cache, &cached);
     world.SweepSphere(l, p, radius, &plain);
@@ -456,7 +457,7 @@ TEST(SweepCacheProperty, FirstContactJustOutsideTheBallIsNotMissed) {
     // Above the terrain by 1 um .. 1 mm, moving down and sideways into it.
     const Vector3d l(x, y, Terrain(x, y) + radius + std::pow(10.0, -3.0 + 3.0 * unit(rng)));
     if (world.Distance(l, 10.0) <= radius + 1e-6) continue;
-    const Vector3d p = l + Vector3d(2.0 * u(rng) / 6.0, 2.0 * u(rng) / 6.0, -1.5);
+    const Vector3d p = l + Vector3d{2.0 * u(rng) / 6.0, 2.0 * u(rng) / 6.0, -1.5};
     world.SweepSphere(l, p, radius, &plain);
     if (plain.status != SweepStatus::kHit || plain.s == 0.0) continue;
     const double d_first =

@@ -32,7 +32,7 @@ double PointSegment(const Vector3d& q, const Vector3d& a, const Vector3d& b) {
 // A unit vector perpendicular to e.
 Vector3d Perpendicular(const Vector3d& e, std::mt19937_64& rng) {
   std::normal_distribution<double> g;
-  Vector3d v(g(rng), g(rng), g(rng));
+  Vector3d v{g(rng), g(rng), g(rng)};
   v -= v.dot(e) / e.squaredNorm() * e;
   return v.normalized();
 }
@@ -51,8 +51,8 @@ Fan MakeFan(double aspect, std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   Fan fan;
   // Away from the origin, as a constraint in a patient frame is.
-  fan.a = Vector3d(40 + 20 * u(rng), -30 + 20 * u(rng), 10 + 20 * u(rng));
-  const Vector3d dir = Perpendicular(Vector3d(u(rng), u(rng), 1.0), rng);
+  fan.a = Vector3d{40 + 20 * u(rng), -30 + 20 * u(rng), 10 + 20 * u(rng)};
+  const Vector3d dir = Perpendicular(Vector3d{u(rng), u(rng), 1.0}, rng);
   const double length = 5.0 + 15.0 * u(rng);
   fan.b = fan.a + length * dir;
   const int k = 2 + static_cast<int>(6 * u(rng));
@@ -62,7 +62,8 @@ Fan MakeFan(double aspect, std::mt19937_64& rng) {
   std::sort(t.begin(), t.end());
   t.back() = 1.0;
   for (int i = 0; i < k; ++i) {
-    const Vector3d off = aspect * length * (2 * u(rng) - 1) * Perpendicular(dir, rng);
+    const double along = 2 * u(rng) - 1;
+    const Vector3d off = aspect * length * along * Perpendicular(dir, rng);
     fan.mesh.vertices.push_back(fan.a + t[i] * (fan.b - fan.a) + off);
   }
   for (int i = 1; i < k; ++i) fan.mesh.faces.push_back({0, i, i + 1});
@@ -125,7 +126,10 @@ void SweepInto(const Fan& fan, const CollisionWorld& world, int moves, std::mt19
       continue;
     }
     Vector3d into = -d;
-    if (u(rng) < 0.5) into = (into + 0.3 * u(rng) * Perpendicular(d, rng)).normalized();
+    if (u(rng) < 0.5) {
+      const double tilt = 0.3 * u(rng);
+      into = (into + tilt * Perpendicular(d, rng)).normalized();
+    }
     const Vector3d p = l + (0.2 + 1.8 * u(rng)) * into;
     SweepResult res;
     world.SweepSphere(l, p, r, &res);
@@ -180,10 +184,10 @@ TEST(CleanMesh, WeldAgreesWithAllPairs) {
   TriangleMesh mesh;
   // Clusters: points 1e-5 apart per axis around well separated centres.
   for (int c = 0; c < 300; ++c) {
-    const Vector3d centre(u(rng), u(rng), u(rng));
+    const Vector3d centre{u(rng), u(rng), u(rng)};
     const int n = 1 + c % 3;
     for (int k = 0; k < n; ++k) {
-      mesh.vertices.push_back(centre + Vector3d(jitter(rng), jitter(rng), jitter(rng)));
+      mesh.vertices.push_back(centre + Vector3d{jitter(rng), jitter(rng), jitter(rng)});
     }
   }
   const std::int32_t nv = static_cast<std::int32_t>(mesh.vertices.size());

@@ -114,7 +114,7 @@ TEST(Handheld2R1P, ExactSolutionAlsoOutsideTheLimits) {
   int reachable = 0;
   int unreachable = 0;
   for (int i = 0; i < 20000; ++i) {
-    const Eigen::Vector3d p = pivot + Eigen::Vector3d(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d p = pivot + Eigen::Vector3d{u(rng), u(rng), u(rng)};
     const IkResult ik = model.Inverse(p);
     ASSERT_TRUE(ik.q.allFinite());
     ASSERT_TRUE(std::isfinite(ik.margin_mm));
@@ -186,7 +186,7 @@ TEST(Handheld2R1P, MarginIsTheEuclideanDistanceToTheBoundary) {
   for (int i = 0; i < 300; ++i) {
     // Around a random reachable point, so that the queries straddle the boundary.
     const Eigen::Vector3d p = model.Forward(RandomJoints(model.joint_limits(), rng)) +
-                              Eigen::Vector3d(jitter(rng), jitter(rng), jitter(rng));
+                              Eigen::Vector3d{jitter(rng), jitter(rng), jitter(rng)};
     double nearest = std::numeric_limits<double>::infinity();
     for (const auto& b : boundary) nearest = std::min(nearest, (b - p).norm());
     const double margin = model.ReachabilityMargin(p);
@@ -205,8 +205,8 @@ TEST(Handheld2R1P, MarginIsOneLipschitz) {
   std::uniform_real_distribution<double> u(-100.0, 100.0);
   std::normal_distribution<double> n(0.0, 2.0);
   for (int i = 0; i < 20000; ++i) {
-    const Eigen::Vector3d a(u(rng), u(rng), u(rng));
-    const Eigen::Vector3d b = a + Eigen::Vector3d(n(rng), n(rng), n(rng));
+    const Eigen::Vector3d a{u(rng), u(rng), u(rng)};
+    const Eigen::Vector3d b = a + Eigen::Vector3d{n(rng), n(rng), n(rng)};
     ASSERT_LE(std::abs(model.ReachabilityMargin(a) - model.ReachabilityMargin(b)),
               (a - b).norm() + 1e-9);
   }
@@ -317,7 +317,7 @@ TEST(Handheld2R1P, QueriesNoAlloc) {
   auto rng = atc::testing::MakeRng(27);
   std::uniform_real_distribution<double> u(-100.0, 100.0);
   std::vector<Eigen::Vector3d> targets;
-  for (int i = 0; i < 1000; ++i) targets.emplace_back(u(rng), u(rng), u(rng));
+  for (int i = 0; i < 1000; ++i) targets.push_back(Eigen::Vector3d{u(rng), u(rng), u(rng)});
   targets.push_back(handheld.options().X_CJ.translation());  // singular
   double sink = 0.0;
   atc::testing::AllocationCounter counter;

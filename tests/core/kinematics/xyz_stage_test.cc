@@ -53,7 +53,7 @@ TEST(XyzStage, ForwardOfInverseIsIdentityOverRandomSamples) {
   std::uniform_real_distribution<double> u(-20.0, 20.0);  // inside and outside the cube
   int reachable = 0;
   for (int i = 0; i < 5000; ++i) {
-    const Eigen::Vector3d p = stage.HomePosition() + Eigen::Vector3d(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d p = stage.HomePosition() + Eigen::Vector3d{u(rng), u(rng), u(rng)};
     const IkResult ik = stage.Inverse(p);
     ASSERT_NE(ik.status, IkStatus::kInvalidInput);
     ASSERT_TRUE(CompareMatrices(stage.Forward(ik.q), p, 1e-9));
@@ -78,7 +78,7 @@ TEST(XyzStage, MarginIsTheSignedDistanceToTheCube) {
   auto rng = atc::testing::MakeRng(12);
   std::uniform_real_distribution<double> u(-30.0, 30.0);
   for (int i = 0; i < 2000; ++i) {
-    const Eigen::Vector3d p = c + Eigen::Vector3d(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d p = c + Eigen::Vector3d{u(rng), u(rng), u(rng)};
     ASSERT_NEAR(stage.ReachabilityMargin(p), ReferenceMargin(p, c, 12.5), 1e-12);
   }
 }

@@ -48,7 +48,7 @@ Eigen::Matrix3Xd TestPoints(int n) {
   auto rng = atc::testing::MakeRng(61);
   std::uniform_real_distribution<double> u(-20, 20);
   Eigen::Matrix3Xd p(3, n);
-  for (int i = 0; i < n; ++i) p.col(i) = Eigen::Vector3d(1000 + u(rng), -500 + u(rng), u(rng));
+  for (int i = 0; i < n; ++i) p.col(i) = Eigen::Vector3d{1000 + u(rng), -500 + u(rng), u(rng)};
   return p;
 }
 

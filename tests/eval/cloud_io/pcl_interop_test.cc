@@ -23,7 +23,7 @@ TEST(PclInterop, ReadsPcdWrittenByPclInEveryEncoding) {
   pcl::PointCloud<pcl::PointXYZ> cloud;
   auto rng = atc::testing::MakeRng(71);
   std::uniform_real_distribution<float> u(-30, 30);
-  for (int i = 0; i < 500; ++i) cloud.push_back(pcl::PointXYZ(u(rng), u(rng), 100 + u(rng)));
+  for (int i = 0; i < 500; ++i) cloud.push_back(pcl::PointXYZ{u(rng), u(rng), 100 + u(rng)});
   ASSERT_EQ(pcl::io::savePCDFileASCII((dir / "a.pcd").string(), cloud), 0);
   ASSERT_EQ(pcl::io::savePCDFileBinary((dir / "b.pcd").string(), cloud), 0);
   ASSERT_EQ(pcl::io::savePCDFileBinaryCompressed((dir / "c.pcd").string(), cloud), 0);

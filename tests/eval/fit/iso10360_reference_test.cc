@@ -52,7 +52,7 @@ std::vector<Case> Cases() {
 
 Eigen::Vector3d RandomUnit(std::mt19937_64& rng) {
   std::normal_distribution<double> g(0, 1);
-  return Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+  return Eigen::Vector3d{g(rng), g(rng), g(rng)}.normalized();
 }
 
 TEST(Iso10360Reference, PlaneFitReproducesTheKnownSolution) {

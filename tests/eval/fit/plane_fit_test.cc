@@ -327,8 +327,8 @@ TEST(PlaneFit, LargeResidualsAtTheOptimumStillConverge) {
     std::uniform_real_distribution<double> u(-15.0, 15.0), h(0.0, 15.0);
     std::normal_distribution<double> g(0.0, 0.02);
     Eigen::Matrix3Xd p(3, 1800);
-    for (int i = 0; i < 1500; ++i) p.col(i) = Eigen::Vector3d(u(rng), u(rng), g(rng));
-    for (int i = 1500; i < 1800; ++i) p.col(i) = Eigen::Vector3d(15.0 + g(rng), u(rng), h(rng));
+    for (int i = 0; i < 1500; ++i) p.col(i) = Eigen::Vector3d{u(rng), u(rng), g(rng)};
+    for (int i = 1500; i < 1800; ++i) p.col(i) = Eigen::Vector3d{15.0 + g(rng), u(rng), h(rng)};
     const PlaneFitResult fit = FitPlane(p);
     ASSERT_TRUE(fit.summary.IsUsable()) << "seed " << seed << ": " << fit.summary.message;
     const Plane closed = FitPlaneClosedForm(p);

@@ -20,7 +20,7 @@ namespace atc::eval::testing {
 /// translation of `offset_mm` along a random direction.
 inline geometry::RigidTransform RandomPose(std::mt19937_64& rng, double offset_mm) {
   std::normal_distribution<double> g(0, 1);
-  const Eigen::Quaterniond quat = Eigen::Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized();
+  const Eigen::Quaterniond quat = Eigen::Quaterniond{g(rng), g(rng), g(rng), g(rng)}.normalized();
   return geometry::RigidTransform(quat.toRotationMatrix(),
                                   offset_mm * atc::testing::RandomUnitVector(rng));
 }
@@ -35,8 +35,8 @@ inline Eigen::Matrix3Xd MakePlaneCloud(std::mt19937_64& rng, int n, double sigma
   std::normal_distribution<double> g(0, 1);
   Eigen::Matrix3Xd p(3, n);
   for (int i = 0; i < n; ++i) {
-    Eigen::Vector3d p_F(u(rng), u(rng), 0);
-    if (sigma > 0) p_F += sigma * Eigen::Vector3d(g(rng), g(rng), g(rng));
+    Eigen::Vector3d p_F{u(rng), u(rng), 0};
+    if (sigma > 0) p_F += sigma * Eigen::Vector3d{g(rng), g(rng), g(rng)};
     p.col(i) = X_WF * p_F;
   }
   return p;
@@ -57,7 +57,7 @@ inline Eigen::Matrix3Xd MakeSphereCapCloud(std::mt19937_64& rng, int n, double r
     const double rho = std::sqrt(std::max(0.0, 1 - z * z));
     const double phi = uphi(rng);
     Eigen::Vector3d p_F = radius_mm * Eigen::Vector3d(rho * std::cos(phi), rho * std::sin(phi), z);
-    if (sigma > 0) p_F += sigma * Eigen::Vector3d(g(rng), g(rng), g(rng));
+    if (sigma > 0) p_F += sigma * Eigen::Vector3d{g(rng), g(rng), g(rng)};
     p.col(i) = X_WF * p_F;
   }
   return p;

@@ -43,7 +43,7 @@ TEST(CapsuleTest, RandomLinesMatchNumericOracle) {
     Capsule c{{u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}, r(rng)};
     // Every fourth capsule is short, as the 1 kHz steps are.
     if (trial % 4 == 0) c.p_end = c.p_start + 0.02 * testing::RandomUnitVector(rng);
-    const Eigen::Vector3d o(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d o{u(rng), u(rng), u(rng)};
     const Eigen::Vector3d d = testing::RandomUnitVector(rng);
     ExpectMatchesOracle(o, d, c);
   }
@@ -54,8 +54,8 @@ TEST(CapsuleTest, DegenerateCasesMatchNumericOracle) {
   std::uniform_real_distribution<double> u(-2.0, 2.0);
   const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
   for (int trial = 0; trial < 500; ++trial) {
-    const Eigen::Vector3d a(u(rng), u(rng), u(rng));
-    const Eigen::Vector3d o(u(rng), u(rng), 10.0);
+    const Eigen::Vector3d a{u(rng), u(rng), u(rng)};
+    const Eigen::Vector3d o{u(rng), u(rng), 10.0};
     // Pure plunge seen by a vertical line (a = 0 branch).
     ExpectMatchesOracle(o, -z, Capsule{a, a + Eigen::Vector3d(0, 0, -1.5), 2.5});
     // Horizontal step (the discriminant that cancels in the naive form).
@@ -85,7 +85,7 @@ TEST(CapsuleTest, ContainsAgreesWithInterval) {
   std::uniform_real_distribution<double> u(-2.0, 2.0);
   for (int trial = 0; trial < 1000; ++trial) {
     const Capsule c{{u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}, 1.5};
-    const Eigen::Vector3d o(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d o{u(rng), u(rng), u(rng)};
     const Eigen::Vector3d d = testing::RandomUnitVector(rng);
     const LineInterval iv = IntersectLineCapsule(o, d, c);
     if (iv.empty() || iv.s_max - iv.s_min < 1e-3) continue;

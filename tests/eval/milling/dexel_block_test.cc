@@ -234,7 +234,7 @@ TEST(DexelBlockTest, OrderIndependentSoChainedCullingIsExact) {
   std::vector<Eigen::Vector3d> path = {{-6.0, -6.0, 1.0}};
   Eigen::Vector3d v(0.015, 0.004, -0.002);
   for (int k = 0; k < 4000; ++k) {
-    v += Eigen::Vector3d(n(rng), n(rng), n(rng)) * 0.002;
+    v += Eigen::Vector3d{n(rng), n(rng), n(rng)} * 0.002;
     v = v.normalized() * 0.015;
     Eigen::Vector3d p = path.back() + v;
     p = p.cwiseMax(Eigen::Vector3d(-8, -8, -6)).cwiseMin(Eigen::Vector3d(8, 8, 1));
@@ -313,8 +313,8 @@ TEST(DexelBlockTest, RotatedBlockPoseIsHonoured) {
   auto rng = testing::MakeRng(5);
   std::uniform_real_distribution<double> u(-6.0, 6.0);
   for (int k = 0; k < 200; ++k) {
-    const Eigen::Vector3d p_K(u(rng), u(rng), 8.0);
-    const Eigen::Vector3d d_K = (Eigen::Vector3d(0.2 * u(rng), 0.2 * u(rng), -6.0)).normalized();
+    const Eigen::Vector3d p_K{u(rng), u(rng), 8.0};
+    const Eigen::Vector3d d_K = (Eigen::Vector3d{0.2 * u(rng), 0.2 * u(rng), -6.0}).normalized();
     const ProbeHit hit = block.FirstHit(p_K, d_K, 30.0);
     const auto ref = testing::OracleFirstHit(X_BK * p_K, X_BK.rotation() * d_K, 30.0, o.size, caps);
     ASSERT_EQ(hit.hit, ref.has_value());

@@ -71,7 +71,7 @@ TEST(DexelKernel, Avx2RowIsBitIdenticalToScalarRow) {
   int touched = 0;
   int general = 0;
   for (int capsule = 0; capsule < 400; ++capsule) {
-    const Eigen::Vector3d a(25.0 + u(rng), 25.0 + u(rng), 20.0 + u(rng));
+    const Eigen::Vector3d a{25.0 + u(rng), 25.0 + u(rng), 20.0 + u(rng)};
     const Eigen::Vector3d b = a + RandomStep(capsule, rng);
     const double r = capsule % 5 == 0 ? 1.0 : 2.5;
     const ColumnKernel k = MakeColumnKernel(a, b, r);

@@ -106,8 +106,8 @@ TEST(PlanVolumeTest, MatchesBruteForceVoxelCountForBoxAndSphereCap) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> xy(-7.0, 7.0), zz(-6.0, 0.5), rr(0.8, 2.5);
   for (int k = 0; k < 40; ++k) {
-    const Eigen::Vector3d a(xy(rng), xy(rng), zz(rng));
-    const Eigen::Vector3d b = a + Eigen::Vector3d(xy(rng), xy(rng), zz(rng) + 3.0) * 0.3;
+    const Eigen::Vector3d a{xy(rng), xy(rng), zz(rng)};
+    const Eigen::Vector3d b = a + Eigen::Vector3d{xy(rng), xy(rng), zz(rng) + 3.0} * 0.3;
     block.Cut(a, b, rr(rng), true);
   }
   const BoxCavity box({-5, -4, -4.5}, {5, 6, kInf});

@@ -68,8 +68,8 @@ TEST(SurfaceMeshTest, MilledBlocksStayClosedAndKeepTheirVolume) {
   for (int trial = 0; trial < 2; ++trial) {
     DexelBlock block(SmallBlock());
     for (int k = 0; k < 12; ++k) {
-      const Eigen::Vector3d a(u(rng), 0.8 * u(rng), uz(rng));
-      const Eigen::Vector3d b = a + Eigen::Vector3d(u(rng), u(rng), u(rng)) * 0.3;
+      const Eigen::Vector3d a{u(rng), 0.8 * u(rng), uz(rng)};
+      const Eigen::Vector3d b = a + Eigen::Vector3d{u(rng), u(rng), u(rng)} * 0.3;
       block.Cut(a, b, 1.0 + 0.1 * k, true);
     }
     for (const int stride : {1, 2}) {

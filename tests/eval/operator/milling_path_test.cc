@@ -160,7 +160,7 @@ TEST(PocketRaster, FinalLayerCoversTheFloorWithStrokeSpacing) {
     // Coverage: every floor point of the nominal pocket is within s/2 of a stroke.
     auto rng = testing::MakeRng(11);
     for (int k = 0; k < 2000; ++k) {
-      const Vector3d q(Uniform(rng, -e, e), Uniform(rng, -e, e), fin[0].z);
+      const Vector3d q{Uniform(rng, -e, e), Uniform(rng, -e, e), fin[0].z};
       double best = 1e9;
       for (const Stroke& st : fin) {
         best = std::min(

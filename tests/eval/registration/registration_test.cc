@@ -55,7 +55,7 @@ Scan MakeScan(int n, double sigma, std::uint64_t seed) {
     double off = 0;
     const int f = face(rng);
     if (f == 0) {
-      p = Eigen::Vector3d(u(rng), u(rng), -15);
+      p = Eigen::Vector3d{u(rng), u(rng), -15};
       off = FloorOffset(p.x(), p.y());
       p.z() += off;
     } else {
@@ -63,7 +63,7 @@ Scan MakeScan(int n, double sigma, std::uint64_t seed) {
       const double a = u(rng), z = uz(rng);
       p = f < 3 ? Eigen::Vector3d(sgn * 15, a, z) : Eigen::Vector3d(a, sgn * 15, z);
     }
-    if (sigma > 0) p += sigma * Eigen::Vector3d(g(rng), g(rng), g(rng));
+    if (sigma > 0) p += sigma * Eigen::Vector3d{g(rng), g(rng), g(rng)};
     s.p_S.col(i) = X_SK * p;
     s.offset.push_back(off);
   }
@@ -80,7 +80,7 @@ std::vector<Eigen::Vector3d> ToS(const std::vector<Eigen::Vector3d>& p_K, double
   std::normal_distribution<double> g(0, 1);
   std::vector<Eigen::Vector3d> p_S;
   for (const auto& p : p_K) {
-    p_S.push_back(kX_KS.inverse() * p + sigma * Eigen::Vector3d(g(rng), g(rng), g(rng)));
+    p_S.push_back(kX_KS.inverse() * p + sigma * Eigen::Vector3d{g(rng), g(rng), g(rng)});
   }
   return p_S;
 }

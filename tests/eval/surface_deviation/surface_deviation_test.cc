@@ -47,7 +47,7 @@ TEST(SurfaceDeviation, CuboidMatchesTheAnalyticSignedDistanceEverywhere) {
   std::uniform_real_distribution<double> uxy(-22, 22), uz(-22, 0);
   int inside = 0, edge_or_corner = 0;
   for (int i = 0; i < 4000; ++i) {
-    const Eigen::Vector3d p(uxy(rng), uxy(rng), uz(rng));
+    const Eigen::Vector3d p{uxy(rng), uxy(rng), uz(rng)};
     const double want = CuboidOracle(p);
     const SurfaceQuery q = s.Query(p);
     ASSERT_NEAR(q.signed_distance_mm, want, 1e-9) << p.transpose();
@@ -98,7 +98,7 @@ TEST(SurfaceDeviation, HalfSphereMatchesRMinusRadiusUpToTheChordSag) {
   std::normal_distribution<double> g(0, 1);
   std::uniform_real_distribution<double> ur(13, 17);
   for (int i = 0; i < 2000; ++i) {
-    Eigen::Vector3d u(g(rng), g(rng), -std::abs(g(rng)));
+    Eigen::Vector3d u{g(rng), g(rng), -std::abs(g(rng))};
     u.normalize();
     if (u.z() > -0.2) continue;  // Away from the rim.
     const double r = ur(rng);

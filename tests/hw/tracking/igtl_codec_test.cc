@@ -51,8 +51,8 @@ struct RandomPose {
 RandomPose MakeRandomPose(std::mt19937_64& rng) {
   RandomPose out;
   std::uniform_real_distribution<double> angle(-3.0, 3.0), pos(-500.0, 500.0);
-  out.R = Eigen::AngleAxisd(angle(rng), testing::RandomUnitVector(rng)).toRotationMatrix();
-  out.p = Eigen::Vector3d(pos(rng), pos(rng), pos(rng));
+  out.R = Eigen::AngleAxisd{angle(rng), testing::RandomUnitVector(rng)}.toRotationMatrix();
+  out.p = Eigen::Vector3d{pos(rng), pos(rng), pos(rng)};
   for (int i = 0; i < 4; ++i) {
     for (int j = 0; j < 4; ++j) {
       out.m[i][j] = i < 3 ? (j < 3 ? static_cast<float>(out.R(i, j)) : static_cast<float>(out.p(i)))

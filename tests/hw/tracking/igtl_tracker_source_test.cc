@@ -200,8 +200,8 @@ struct Pose {
 
 Pose RandomPose(std::mt19937_64& rng) {
   std::uniform_real_distribution<double> angle(-3.0, 3.0), pos(-400.0, 400.0);
-  return {Eigen::AngleAxisd(angle(rng), testing::RandomUnitVector(rng)).toRotationMatrix(),
-          Eigen::Vector3d(pos(rng), pos(rng), pos(rng) + 1000.0)};
+  return {Eigen::AngleAxisd{angle(rng), testing::RandomUnitVector(rng)}.toRotationMatrix(),
+          Eigen::Vector3d{pos(rng), pos(rng), pos(rng) + 1000.0}};
 }
 
 // (seconds, fraction) of the 32.32 stamp for t seconds since 1970.

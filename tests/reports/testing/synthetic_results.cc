@@ -58,8 +58,9 @@ std::vector<SyntheticTrial> WriteSyntheticRun(const std::filesystem::path& dir,
             y = -13 + 26 * unit(rng);
             z = -15;
           }
-          d[i] = surface(x, y) + pointer(rng) +
-                 (unit(rng) < 0.005 ? 4 * sigma * (unit(rng) < 0.5 ? -1 : 1) : 0.0);
+          const double pointer_error = pointer(rng);
+          const double outlier = unit(rng) < 0.005 ? 4 * sigma * (unit(rng) < 0.5 ? -1 : 1) : 0.0;
+          d[i] = surface(x, y) + pointer_error + outlier;
           csv += FormatDouble(x) + "," + FormatDouble(y) + "," + FormatDouble(z) + "," +
                  FormatDouble(d[i]) + "\n";
         }
