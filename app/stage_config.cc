@@ -40,6 +40,21 @@ void ParseSpindle(const JsonFields& sp, hw::TechnosoftStageOptions* o) {
   }
 }
 
+// The SYNC counter and its echo (feedback freshness; hw/README.md): a drive
+// without the echo object needs "echo_cycles": 0, which leaves only the count
+// of TPDOs per SYNC to judge freshness.
+void ParseSyncCounter(const JsonFields& sc, hw::TechnosoftStageOptions* o) {
+  sc.RejectUnknown({"overflow", "echo_cycles", "echo_index", "max_feedback_lag_syncs"});
+  o->sync_counter_overflow =
+      static_cast<int>(sc.WholeNumber("overflow", o->sync_counter_overflow, 0, 240));
+  o->sync_echo_cycles =
+      static_cast<int>(sc.WholeNumber("echo_cycles", o->sync_echo_cycles, 0, 240));
+  o->sync_echo_index =
+      static_cast<std::uint16_t>(sc.WholeNumber("echo_index", o->sync_echo_index, 0, 0xFFFF));
+  o->max_feedback_lag_syncs =
+      static_cast<int>(sc.WholeNumber("max_feedback_lag_syncs", o->max_feedback_lag_syncs, 1, 120));
+}
+
 void ParseAxes(const JsonFields& root, hw::TechnosoftStageOptions* o) {
   const std::vector<JsonFields> axes = root.Objects("axes");
   if (axes.size() != 3) {
@@ -88,7 +103,11 @@ std::string KeyOfOption(const std::string& option, const std::string& index) {
       {"quick_stop_decel_mm_per_s2", "quick_stop_decel_mm_per_s2"},
       {"spindle.node", "spindle.node"},
       {"spindle.bit", "spindle.bit"},
-      {"spindle.refresh_cycles", "spindle.refresh_cycles"}};
+      {"spindle.refresh_cycles", "spindle.refresh_cycles"},
+      {"sync_counter_overflow", "sync_counter.overflow"},
+      {"sync_echo_cycles", "sync_counter.echo_cycles"},
+      {"sync_echo_index", "sync_counter.echo_index"},
+      {"max_feedback_lag_syncs", "sync_counter.max_feedback_lag_syncs"}};
   if (option == "joint_min_mm" && !index.empty()) return "axes[" + index + "].min_mm";
   const auto it = kKeys.find(option);
   return it == kKeys.end() ? "" : it->second;
@@ -138,7 +157,8 @@ StageConfig ParseStageConfig(const std::string& text, const std::string& source)
                       "disable_operation_option",
                       "fault_reaction_option",
                       "quick_stop_decel_mm_per_s2",
-                      "spindle"});
+                      "spindle",
+                      "sync_counter"});
   StageConfig c;
   c.source = source;
   hw::TechnosoftStageOptions& o = c.options;
@@ -173,6 +193,7 @@ StageConfig ParseStageConfig(const std::string& text, const std::string& source)
   o.quick_stop_decel_mm_per_s2 =
       root.Number("quick_stop_decel_mm_per_s2", o.quick_stop_decel_mm_per_s2, any);
   if (const auto spindle = root.OptionalObject("spindle")) ParseSpindle(*spindle, &o);
+  if (const auto sc = root.OptionalObject("sync_counter")) ParseSyncCounter(*sc, &o);
   if (root.Has("bitrate_kbps")) o.bitrate_bps = 1e3 * root.Number("bitrate_kbps", any);
   o.bus_load_limit = root.Number("bus_load_limit", o.bus_load_limit, any);
   o.max_speed_mm_per_s = root.Number("max_speed_mm_per_s", o.max_speed_mm_per_s, any);

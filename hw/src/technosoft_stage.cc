@@ -136,6 +136,21 @@ std::string TechnosoftStage::AxisReport(const Axis& a) const {
   return s;
 }
 
+// TPDO3: the counter of the SYNC the drive sampled at, every
+// sync_echo_cycles-th SYNC (after TPDO1 of the same SYNC: lower priority).
+void TechnosoftStage::ConfigureSyncEcho(std::uint8_t node) {
+  const PdoConfig echo{false,
+                       3,
+                       true,
+                       0,
+                       static_cast<std::uint8_t>(options_.sync_echo_cycles),
+                       0,
+                       0,
+                       0,
+                       {{options_.sync_echo_index, 0, 8}}};
+  master_.ConfigurePdo(node, echo);
+}
+
 void TechnosoftStage::Configure() {
   CheckBusLoad(bus_load_, options_.bus_load_limit);
   configured_ = false;
@@ -202,20 +217,7 @@ void TechnosoftStage::Configure() {
     }
     master_.ConfigurePdo(n, kRpdo1);
     master_.ConfigurePdo(n, kTpdo1);
-    if (options_.sync_echo_cycles > 0) {
-      // TPDO3: the counter of the SYNC the drive sampled at, every
-      // sync_echo_cycles-th SYNC (after TPDO1 of the same SYNC: lower priority).
-      const PdoConfig echo{false,
-                           3,
-                           true,
-                           0,
-                           static_cast<std::uint8_t>(options_.sync_echo_cycles),
-                           0,
-                           0,
-                           0,
-                           {{options_.sync_echo_index, 0, 8}}};
-      master_.ConfigurePdo(n, echo);
-    }
+    if (options_.sync_echo_cycles > 0) ConfigureSyncEcho(n);
     if (options_.spindle.enabled && n == options_.spindle.node) ConfigureSpindleOutput(n);
     ConfigureSupervision(i);
     a.boot_ups_at_configure = master_.node(n).boot_ups;

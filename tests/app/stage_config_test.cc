@@ -47,6 +47,28 @@ TEST(StageConfigSupervision, SpindleReadBackFromAWiredInput) {
   EXPECT_DOUBLE_EQ(c.options.spindle.mismatch_timeout_s, 0.08);
 }
 
+// A drive without the SYNC counter echo object runs with the echo off; the
+// options' cross-check (the echo needs the counter) is reported at its key.
+TEST(StageConfigSupervision, SyncCounterAndItsEcho) {
+  const StageConfig c = ParseStageConfig(
+      R"({"sync_counter": {"overflow": 100, "echo_cycles": 0, "echo_index": 12032,
+                           "max_feedback_lag_syncs": 2}})",
+      "stage.json");
+  EXPECT_EQ(c.options.sync_counter_overflow, 100);
+  EXPECT_EQ(c.options.sync_echo_cycles, 0);
+  EXPECT_EQ(c.options.sync_echo_index, 0x2F00);
+  EXPECT_EQ(c.options.max_feedback_lag_syncs, 2);
+  const StageConfig d = ParseStageConfig("{}", "stage.json");
+  EXPECT_EQ(d.options.sync_echo_cycles, hw::TechnosoftStageOptions{}.sync_echo_cycles);
+  EXPECT_EQ(ErrorOf(R"({"sync_counter": {"overflow": 0}})"),
+            "stage.json: field 'sync_counter.echo_cycles': sync_echo_cycles = 20: the echo needs "
+            "the SYNC counter (sync_counter_overflow > 0)");
+  EXPECT_EQ(ErrorOf(R"({"sync_counter": {"echo_cycles": 300}})"),
+            "stage.json: field 'sync_counter.echo_cycles': expected an integer in [0, 240], got "
+            "300");
+  EXPECT_EQ(ErrorOf(R"({"sync_counter": {"echo": 1}})").rfind("stage.json: ", 0), 0u);
+}
+
 TEST(StageConfigSupervision, DefaultsHaveNoSpindleOutput) {
   const StageConfig c = ParseStageConfig("{}", "stage.json");
   EXPECT_FALSE(c.options.spindle.enabled);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include <Eigen/Eigenvalues>
@@ -66,15 +67,18 @@ ceres::Solver::Options MakeSolverOptions(const FitSolverOptions& options) {
   return o;
 }
 
-ceres::Solver::Options MakeSolverOptionsFor(const FitSolverOptions& options,
-                                            ceres::Problem* problem) {
-  ceres::Solver::Options o = MakeSolverOptions(options);
+namespace {
+
+// The rounding level of the gradient at the problem's current parameters,
+// max_j sum_i |J_ij r_i|, and the gradient's largest entry (both in the
+// tangent space). False if the problem cannot be evaluated there.
+bool GradientAndRounding(ceres::Problem* problem, double* gradient_max, double* rounding) {
   double cost = 0;
-  std::vector<double> residuals;
+  std::vector<double> residuals, gradient;
   ceres::CRSMatrix jacobian;
-  if (!problem->Evaluate(ceres::Problem::EvaluateOptions(), &cost, &residuals, nullptr,
+  if (!problem->Evaluate(ceres::Problem::EvaluateOptions(), &cost, &residuals, &gradient,
                          &jacobian)) {
-    return o;  // The solve reports the failing evaluation itself.
+    return false;
   }
   std::vector<double> column_sum(static_cast<std::size_t>(jacobian.num_cols), 0.0);
   for (int row = 0; row < jacobian.num_rows; ++row) {
@@ -83,12 +87,47 @@ ceres::Solver::Options MakeSolverOptionsFor(const FitSolverOptions& options,
       column_sum[static_cast<std::size_t>(jacobian.cols[k])] += std::abs(jacobian.values[k]) * r;
     }
   }
-  double rounding = 0;
-  for (const double s : column_sum) rounding = std::max(rounding, s);
+  *rounding = 0;
+  for (const double s : column_sum) *rounding = std::max(*rounding, s);
+  *gradient_max = 0;
+  for (const double g : gradient) *gradient_max = std::max(*gradient_max, std::abs(g));
+  return true;
+}
+
+}  // namespace
+
+ceres::Solver::Options MakeSolverOptionsFor(const FitSolverOptions& options,
+                                            ceres::Problem* problem) {
+  ceres::Solver::Options o = MakeSolverOptions(options);
+  double gradient_max = 0, rounding = 0;
+  if (!GradientAndRounding(problem, &gradient_max, &rounding)) {
+    return o;  // The solve reports the failing evaluation itself.
+  }
   constexpr double kUlps = 64.0;
   o.gradient_tolerance =
       std::max(o.gradient_tolerance, kUlps * std::numeric_limits<double>::epsilon() * rounding);
   return o;
+}
+
+FitSummary ToFitSummary(const ceres::Solver::Summary& summary, ceres::Problem* problem) {
+  FitSummary out = ToFitSummary(summary);
+  // Ceres gives up after consecutive invalid steps, "typically the case when
+  // the problem is at the solution with numerical issues" (its documentation):
+  // the predicted decrease of every step is rounding. Seen with plane fits
+  // started at the closed-form optimum whose computed gradient was 168 ulps of
+  // the rounding level, above the 64 of the gradient tolerance. Such a fit is
+  // converged when no step was lost (final cost <= initial) and the gradient
+  // is within 1024 ulps of the rounding level; anything else stays a failure.
+  constexpr double kStationaryUlps = 1024.0;
+  double gradient_max = 0, rounding = 0;
+  if (out.termination == FitTermination::kFailure && summary.final_cost <= summary.initial_cost &&
+      summary.message.find("invalid steps") != std::string::npos &&
+      GradientAndRounding(problem, &gradient_max, &rounding) &&
+      gradient_max <= kStationaryUlps * std::numeric_limits<double>::epsilon() * rounding) {
+    out.termination = FitTermination::kConverged;
+    out.message += " (at the solution to rounding: converged)";
+  }
+  return out;
 }
 
 ceres::LossFunction* MakeLoss(const FitSolverOptions& options) {

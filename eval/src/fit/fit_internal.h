@@ -59,6 +59,10 @@ ceres::Solver::Options MakeSolverOptionsFor(const FitSolverOptions& options,
 ceres::LossFunction* MakeLoss(const FitSolverOptions& options);
 
 FitSummary ToFitSummary(const ceres::Solver::Summary& summary);
+/// As above, and a FAILURE after consecutive invalid steps at a point where
+/// the gradient of `problem` (at its final parameters) is rounding counts as
+/// converged (see fit_internal.cc).
+FitSummary ToFitSummary(const ceres::Solver::Summary& summary, ceres::Problem* problem);
 
 /// Covariance options used by every fit: DENSE_SVD (the problems have 3-4
 /// parameters), failing rather than guessing on rank deficiency.

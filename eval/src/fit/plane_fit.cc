@@ -120,7 +120,7 @@ PlaneFitResult FitPlane(const Eigen::Ref<const Eigen::Matrix3Xd>& points_mm,
   ceres::Solve(internal::MakeSolverOptionsFor(options.solver, &problem), &problem, &ceres_summary);
 
   PlaneFitResult out;
-  out.summary = internal::ToFitSummary(ceres_summary);
+  out.summary = internal::ToFitSummary(ceres_summary, &problem);
   n.normalize();  // Already unit to rounding; exact for the statistics.
   const Eigen::Vector3d* hint = options.outward_hint ? &*options.outward_hint : nullptr;
   // Flipping (n, d) together leaves the covariance unchanged.

@@ -201,7 +201,7 @@ SphereFitResult FitSphereImpl(const Eigen::Ref<const Eigen::Matrix3Xd>& points_m
   ceres::Solve(internal::MakeSolverOptionsFor(options.solver, &problem), &problem, &ceres_summary);
 
   SphereFitResult out;
-  out.summary = internal::ToFitSummary(ceres_summary);
+  out.summary = internal::ToFitSummary(ceres_summary, &problem);
   if (out.summary.IsUsable() && options.solver.loss == RobustLoss::kNone) {
     PolishGaussNewton(q, fixed_radius.has_value(), &c, &radius);
   }

@@ -128,12 +128,23 @@ TEST(SphereFit, NoisyHemisphereStatistics) {
     for (int i = 0; i < n; i += 101) {
       EXPECT_NEAR(fit.deviations_mm[i], fit.sphere.SignedDistance(p.col(i)), 1e-9);
     }
-    // Sign convention: a point pushed outwards has a positive deviation.
+    // Sign convention: a point pushed outwards has a positive deviation. The
+    // refit centre follows the point by its leverage h = u0' (sum u u')^-1 u0
+    // (u: unit directions from the centre, the Jacobian rows of a fixed-radius
+    // fit), so the push of 2 mm shows as 2 (1 - h) beside the old deviation.
     Eigen::Matrix3Xd q = p;
     const Eigen::Vector3d out = (q.col(0) - fit.sphere.center_mm).normalized();
+    Eigen::Matrix3d normal_matrix = Eigen::Matrix3d::Zero();
+    for (Eigen::Index i = 0; i < p.cols(); ++i) {
+      const Eigen::Vector3d u = (p.col(i) - fit.sphere.center_mm).normalized();
+      normal_matrix += u * u.transpose();
+    }
+    const double leverage = out.dot(normal_matrix.ldlt().solve(out));
     q.col(0) += 2.0 * out;
     const SphereFitResult fit2 = FitSphereGivenRadius(q, kRadius);
-    EXPECT_GT(fit2.deviations_mm[0], 1.9);
+    EXPECT_GT(fit2.deviations_mm[0], 0.0);
+    EXPECT_NEAR(fit2.deviations_mm[0], fit.deviations_mm[0] + 2.0 * (1.0 - leverage), 0.01)
+        << "leverage " << leverage;
     EXPECT_NEAR(fit2.stats.max, fit2.deviations_mm[0], 1e-12);
   }
 }

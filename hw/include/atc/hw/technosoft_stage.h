@@ -282,6 +282,7 @@ class TechnosoftStage final : public pipeline::MotorBus {
   /// Writes and reads back the supervision and stop objects of one axis.
   void ConfigureSupervision(int axis);
   void ConfigureSpindleOutput(std::uint8_t node);
+  void ConfigureSyncEcho(std::uint8_t node);
   /// Takes the read-back TPDO2 and latches kFaultSpindle when it does not
   /// follow the output as sent for longer than mismatch_timeout_s.
   void CheckSpindleReadback(double now) noexcept;
