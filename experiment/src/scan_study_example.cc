@@ -110,8 +110,17 @@ std::vector<Vector3d> MilledBlock(const std::string& geometry, const SurfaceErro
 
 // A scanner pose X_SK: a rotation of up to 30 deg about a random axis and a
 // translation of a few hundred mm.
+// Draws z, then y, then x: the order the shipped example files were made with
+// (an explicit order, so that every compiler makes the same files).
+Vector3d NormalVector(Deviates& dev) {
+  const double z = dev.Normal();
+  const double y = dev.Normal();
+  const double x = dev.Normal();
+  return {x, y, z};
+}
+
 geometry::RigidTransform RandomPose(Deviates& dev) {
-  const Vector3d axis = Vector3d(dev.Normal(), dev.Normal(), dev.Normal()).normalized();
+  const Vector3d axis = NormalVector(dev).normalized();
   const double angle = dev.Uniform(0, 30.0 * M_PI / 180.0);
   const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
   return geometry::RigidTransform(
@@ -161,8 +170,7 @@ void WriteExampleStudy(const fs::path& dir, const ExampleStudyOptions& options) 
           for (Vector3d& p : cloud) p = X_SK * p;
           std::vector<Vector3d> fiducials;
           for (const Vector3d& f : nominal) {
-            fiducials.push_back(X_SK * f +
-                                0.02 * Vector3d(dev.Normal(), dev.Normal(), dev.Normal()));
+            fiducials.push_back(X_SK * f + 0.02 * NormalVector(dev));
           }
           WriteFileAtomically(dir / (stem + ".csv"), PointsCsv(cloud));
           WriteFileAtomically(dir / (stem + "_fiducials.csv"), PointsCsv(fiducials));
