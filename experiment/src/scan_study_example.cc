@@ -99,11 +99,11 @@ std::vector<Vector3d> MilledBlock(const std::string& geometry, const SurfaceErro
     p.emplace_back(x, y, kNoiseMm * dev.Normal());
   }
   for (int i = 0; i < 3; ++i) {  // Dust or a finger: 5 mm off the patch.
-    if (geometry == "cuboid") {
-      p.emplace_back(dev.Uniform(-8, 8), dev.Uniform(-8, 8), -10.0);
-    } else {
-      p.emplace_back(dev.Uniform(-4, 4), dev.Uniform(-4, 4), -5.0);
-    }
+    const bool cuboid = geometry == "cuboid";
+    const double half = cuboid ? 8.0 : 4.0;
+    const double y = dev.Uniform(-half, half);  // y before x, as the shipped files were made.
+    const double x = dev.Uniform(-half, half);
+    p.emplace_back(x, y, cuboid ? -10.0 : -5.0);
   }
   return p;
 }
@@ -123,8 +123,10 @@ geometry::RigidTransform RandomPose(Deviates& dev) {
   const Vector3d axis = NormalVector(dev).normalized();
   const double angle = dev.Uniform(0, 30.0 * M_PI / 180.0);
   const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
-  return geometry::RigidTransform(
-      R, Vector3d(dev.Uniform(-200, 200), dev.Uniform(-200, 200), dev.Uniform(300, 500)));
+  const double z = dev.Uniform(300, 500);  // z, y, x: see NormalVector.
+  const double y = dev.Uniform(-200, 200);
+  const double x = dev.Uniform(-200, 200);
+  return geometry::RigidTransform(R, Vector3d(x, y, z));
 }
 
 // Fiducial divots on the block top, not collinear.
