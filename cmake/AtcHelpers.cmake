@@ -7,6 +7,12 @@ if(ATC_SANITIZE)
   string(REPLACE ";" "," _atc_san "${ATC_SANITIZE}")
   add_compile_options(-fsanitize=${_atc_san} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${_atc_san})
+  # libFuzzer's coverage callbacks only where the fuzz targets learn from them
+  # (tests/fuzz/coverage_allowlist.txt says why).
+  if("fuzzer-no-link" IN_LIST ATC_SANITIZE)
+    add_compile_options(
+      -fsanitize-coverage-allowlist=${PROJECT_SOURCE_DIR}/tests/fuzz/coverage_allowlist.txt)
+  endif()
 endif()
 
 # Project warnings, PRIVATE to each target (never global flags).

@@ -24,11 +24,13 @@ if ((${#missing[@]})); then
 fi
 
 cd "$root"
+dir=build/$preset
+[[ $preset == fuzz ]] && dir=build/asan  # The fuzz preset is the asan build's fuzz targets.
 cmake --preset "$preset" >/dev/null
 if ((${#targets[@]})); then
   cmake --build --preset "$preset" --target "${targets[@]}" -- -j"$(nproc)"
-  echo "setup: build/$preset has ${targets[*]}"
+  echo "setup: $dir has ${targets[*]}"
 else
   cmake --build --preset "$preset" -- -j"$(nproc)"
-  echo "setup: build/$preset is ready"
+  echo "setup: $dir is ready ($preset)"
 fi
