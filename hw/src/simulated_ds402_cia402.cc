@@ -1,38 +1,13 @@
 // The simulated DS402 drive: the CiA 402 state machine, the SYNC step of
 // the motor and its feedback objects, and the supervision of the master.
 #include <algorithm>
-#include <atomic>
-#include <chrono>
 #include <cmath>
-#include <cstring>
-#include <map>
-#include <mutex>
-#include <thread>
-#include <vector>
-
-#include "atc/common/error.h"
-#include "atc/hw/axis_units.h"
+#include <cstdint>
 
 #include "simulated_ds402_impl.h"
-#include "simulated_ds402_od.h"
 #include "simulated_ds402_supervision.h"
 
 namespace atc::hw {
-
-using canopen::NmtCommand;
-using canopen::NmtState;
-using S = Ds402State;
-
-namespace {
-
-using sim::DecodeValue;
-using sim::EncodeValue;
-using sim::Key;
-using sim::OdEntry;
-using sim::OdType;
-using sim::TypeSize;
-
-}  // namespace
 
 std::uint16_t SimulatedDs402Node::Impl::Statusword() const {
   std::uint16_t sw = EncodeStatusword(state_, o_.statusword_quick_stop_bit);

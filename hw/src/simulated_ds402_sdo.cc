@@ -1,35 +1,19 @@
 // The simulated DS402 drive: its SDO server (expedited and segmented
 // transfers, the PDO mapping rules, the side effects of writes).
 #include <algorithm>
-#include <atomic>
-#include <chrono>
-#include <cmath>
-#include <cstring>
-#include <map>
-#include <mutex>
-#include <thread>
-#include <vector>
-
-#include "atc/common/error.h"
-#include "atc/hw/axis_units.h"
+#include <cstdint>
+#include <string>
 
 #include "simulated_ds402_impl.h"
 #include "simulated_ds402_od.h"
-#include "simulated_ds402_supervision.h"
 
 namespace atc::hw {
-
-using canopen::NmtCommand;
-using canopen::NmtState;
-using S = Ds402State;
 
 namespace {
 
 using sim::DecodeValue;
 using sim::EncodeValue;
 using sim::Key;
-using sim::OdEntry;
-using sim::OdType;
 using sim::TypeSize;
 
 }  // namespace
