@@ -332,6 +332,34 @@ bool CanopenMaster::AwaitSdoReply(std::uint8_t node, double deadline, SdoReply* 
   }
 }
 
+bool CanopenMaster::AwaitMatchingSdoReply(std::uint8_t node, std::uint16_t index, std::uint8_t sub,
+                                          double deadline, SdoReply* reply, SdoResult* r) {
+  while (true) {
+    if (!AwaitSdoReply(node, deadline, reply)) {
+      r->status = r->ignored_replies > 0 ? SdoStatus::kMismatchedReply : SdoStatus::kTimeout;
+      return false;
+    }
+    if (reply->kind == SdoReplyKind::kUploadSegment) continue;  // Stale segment of an old transfer.
+    if (MuxMatches(*reply, index, sub)) return true;
+    ++r->ignored_replies;
+    r->ignored_index = reply->index;
+    r->ignored_sub = reply->sub;
+  }
+}
+
+template <typename Attempt>
+SdoResult CanopenMaster::RetryOnTimeout(std::uint8_t node, std::uint16_t index, std::uint8_t sub,
+                                        Attempt attempt) {
+  SdoResult r;
+  for (int i = 0; i < options_.sdo_attempts; ++i) {
+    r = attempt();
+    if (r.status != SdoStatus::kTimeout) return r;
+  }
+  // CiA 301: the client aborts a transfer it gives up on.
+  SendFrame(canopen::EncodeSdoAbort(node, index, sub, canopen::kSdoAbortTimeout, false));
+  return r;
+}
+
 SdoResult CanopenMaster::UploadOnce(std::uint8_t node, std::uint16_t index, std::uint8_t sub,
                                     std::uint8_t* out, std::size_t capacity) {
   SdoResult r;
@@ -341,20 +369,7 @@ SdoResult CanopenMaster::UploadOnce(std::uint8_t node, std::uint16_t index, std:
   }
   double deadline = Now() + options_.sdo_timeout_s;
   SdoReply reply;
-  while (true) {
-    if (!AwaitSdoReply(node, deadline, &reply)) {
-      r.status = r.ignored_replies > 0 ? SdoStatus::kMismatchedReply : SdoStatus::kTimeout;
-      return r;
-    }
-    if (reply.kind == SdoReplyKind::kUploadSegment) continue;  // Stale segment of an old transfer.
-    if (!MuxMatches(reply, index, sub)) {
-      ++r.ignored_replies;
-      r.ignored_index = reply.index;
-      r.ignored_sub = reply.sub;
-      continue;
-    }
-    break;
-  }
+  if (!AwaitMatchingSdoReply(node, index, sub, deadline, &reply, &r)) return r;
   switch (reply.kind) {
     case SdoReplyKind::kAbort:
       r.status = SdoStatus::kAbort;
@@ -430,14 +445,8 @@ SdoResult CanopenMaster::UploadOnce(std::uint8_t node, std::uint16_t index, std:
 
 SdoResult CanopenMaster::Upload(std::uint8_t node, std::uint16_t index, std::uint8_t sub,
                                 std::uint8_t* out, std::size_t capacity) {
-  SdoResult r;
-  for (int attempt = 0; attempt < options_.sdo_attempts; ++attempt) {
-    r = UploadOnce(node, index, sub, out, capacity);
-    if (r.status != SdoStatus::kTimeout) return r;
-  }
-  // CiA 301: the client aborts a transfer it gives up on.
-  SendFrame(canopen::EncodeSdoAbort(node, index, sub, canopen::kSdoAbortTimeout, false));
-  return r;
+  return RetryOnTimeout(node, index, sub,
+                        [&] { return UploadOnce(node, index, sub, out, capacity); });
 }
 
 SdoResult CanopenMaster::DownloadOnce(std::uint8_t node, std::uint16_t index, std::uint8_t sub,
@@ -451,20 +460,7 @@ SdoResult CanopenMaster::DownloadOnce(std::uint8_t node, std::uint16_t index, st
   }
   const double deadline = Now() + options_.sdo_timeout_s;
   SdoReply reply;
-  while (true) {
-    if (!AwaitSdoReply(node, deadline, &reply)) {
-      r.status = r.ignored_replies > 0 ? SdoStatus::kMismatchedReply : SdoStatus::kTimeout;
-      return r;
-    }
-    if (reply.kind == SdoReplyKind::kUploadSegment) continue;
-    if (!MuxMatches(reply, index, sub)) {
-      ++r.ignored_replies;
-      r.ignored_index = reply.index;
-      r.ignored_sub = reply.sub;
-      continue;
-    }
-    break;
-  }
+  if (!AwaitMatchingSdoReply(node, index, sub, deadline, &reply, &r)) return r;
   if (reply.kind == SdoReplyKind::kAbort) {
     r.status = SdoStatus::kAbort;
     r.abort_code = reply.abort_code;
@@ -482,12 +478,8 @@ SdoResult CanopenMaster::Download(std::uint8_t node, std::uint16_t index, std::u
     r.size = size;
     return r;
   }
-  for (int attempt = 0; attempt < options_.sdo_attempts; ++attempt) {
-    r = DownloadOnce(node, index, sub, data, size);
-    if (r.status != SdoStatus::kTimeout) return r;
-  }
-  SendFrame(canopen::EncodeSdoAbort(node, index, sub, canopen::kSdoAbortTimeout, false));
-  return r;
+  return RetryOnTimeout(node, index, sub,
+                        [&] { return DownloadOnce(node, index, sub, data, size); });
 }
 
 void CanopenMaster::ReadExact(std::uint8_t node, std::uint16_t index, std::uint8_t sub,

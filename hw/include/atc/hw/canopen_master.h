@@ -230,6 +230,16 @@ class CanopenMaster {
   CanIoStatus SendFrame(const CanFrame& frame) noexcept;
   /// The next SDO reply of `node` before `deadline` (dispatching everything else).
   bool AwaitSdoReply(std::uint8_t node, double deadline, canopen::SdoReply* reply);
+  /// The next SDO reply of `node` for object (index, sub) before `deadline`. Stale upload
+  /// segments are skipped; replies for other objects are counted in `r`. False on timeout,
+  /// with `r->status` set.
+  bool AwaitMatchingSdoReply(std::uint8_t node, std::uint16_t index, std::uint8_t sub,
+                             double deadline, canopen::SdoReply* reply, SdoResult* r);
+  /// Runs `attempt` (one SDO transfer) until it ends other than by timeout, at most
+  /// options.sdo_attempts times; after the last timeout aborts the transfer.
+  template <typename Attempt>
+  SdoResult RetryOnTimeout(std::uint8_t node, std::uint16_t index, std::uint8_t sub,
+                           Attempt attempt);
   SdoResult UploadOnce(std::uint8_t node, std::uint16_t index, std::uint8_t sub, std::uint8_t* out,
                        std::size_t capacity);
   SdoResult DownloadOnce(std::uint8_t node, std::uint16_t index, std::uint8_t sub,
