@@ -96,20 +96,26 @@ class SyncPhaseTest : public ::testing::Test {
 
   void TearDown() override { stage_.reset(); }
 
-  /// One pipeline tick at the test clock: Read at the tick's start (repeated,
-  /// at the same instant, until the drives' answers are in, as a loop that
-  /// waits for the bus would), the compute, then Write.
-  HwStatus Tick(int k, double compute_s, const Eigen::Vector3d& setpoint, double rpm) {
-    const double start = kPeriod * k;
+  /// Read at the start of tick `k` (test clock {k, 0}): repeated at the same
+  /// instant, at most `max_polls` times, until the drives' answers are in, as
+  /// a loop that waits for the bus would.
+  HwStatus ReadAtTickStart(int k, JointState* js, int max_polls = 500) {
     clock_ = {k, 0.0};
-    JointState js;
     HwStatus r = HwStatus::kNoData;
-    for (int i = 0; i < 500 && r == HwStatus::kNoData; ++i) {
-      r = stage_->Read(start, &js);
+    for (int i = 0; i < max_polls && r == HwStatus::kNoData; ++i) {
+      r = stage_->Read(kPeriod * k, js);
       if (r == HwStatus::kNoData) stage_->master().transport().WaitReadable(0.0001);
     }
+    return r;
+  }
+
+  /// One pipeline tick at the test clock: Read at the tick's start (see
+  /// ReadAtTickStart), the compute, then Write.
+  HwStatus Tick(int k, double compute_s, const Eigen::Vector3d& setpoint, double rpm) {
+    JointState js;
+    const HwStatus r = ReadAtTickStart(k, &js);
     clock_.offset_s = compute_s;
-    stage_->Write(start, setpoint, rpm);
+    stage_->Write(kPeriod * k, setpoint, rpm);
     return r;
   }
 
@@ -189,13 +195,8 @@ TEST_F(SyncPhaseTest, TargetsOfAWriteApplyAtTheNextTicksSyncAndFeedbackIsStamped
   double stamp_max_age = 0.0;
   for (int k = 0; k < 100; ++k) {
     const double start = kPeriod * k;
-    clock_ = {k, 0.0};
     JointState js;
-    HwStatus r = HwStatus::kNoData;
-    for (int i = 0; i < 500 && r == HwStatus::kNoData; ++i) {
-      r = stage_->Read(start, &js);
-      if (r == HwStatus::kNoData) stage_->master().transport().WaitReadable(0.0001);
-    }
+    const HwStatus r = ReadAtTickStart(k, &js);
     ASSERT_EQ(r, HwStatus::kOk) << k;
     if (k > 2) {
       // The answer to this tick's SYNC (stamp = start) or to the previous one.
@@ -222,13 +223,8 @@ TEST_F(SyncPhaseTest, LateAnswersAreStampedWithTheSyncTheyAnswer) {
   int checked = 0;
   for (int k = 0; k < 120; ++k) {
     const double start = kPeriod * k;
-    clock_ = {k, 0.0};
     JointState js;
-    HwStatus r = HwStatus::kNoData;
-    for (int i = 0; i < 500 && r == HwStatus::kNoData; ++i) {
-      r = stage_->Read(start, &js);
-      if (r == HwStatus::kNoData) stage_->master().transport().WaitReadable(0.0001);
-    }
+    const HwStatus r = ReadAtTickStart(k, &js);
     ASSERT_EQ(r, HwStatus::kOk) << k << ": " << stage_->fault_reason();
     if (k > 3) {
       // This tick's SYNC is number sync_count(); each axis answers the one before.
@@ -270,15 +266,10 @@ TEST_F(SyncPhaseTest, FeedbackSeveralSyncsOldIsDetectedByTheSyncCounterEcho) {
   std::uint64_t syncs_at_latch = 0;
   for (int k = 60; k < 200 && syncs_at_latch == 0; ++k) {
     const double start = kPeriod * k;
-    clock_ = {k, 0.0};
     JointState js;
-    HwStatus r = HwStatus::kNoData;
     // Not fresh while it lags: at most ~1 ms of polls per tick, as a 1 kHz
     // loop would wait (longer ticks would let the spindle read-back time out).
-    for (int i = 0; i < 10 && r == HwStatus::kNoData; ++i) {
-      r = stage_->Read(start, &js);
-      if (r == HwStatus::kNoData) stage_->master().transport().WaitReadable(0.0001);
-    }
+    const HwStatus r = ReadAtTickStart(k, &js, /*max_polls=*/10);
     if (r == HwStatus::kError) syncs_at_latch = stage_->sync_count();
     stage_->Write(start, kStart, 0.0);
   }
