@@ -12,6 +12,7 @@
 #include "atc/hw/simulated_ds402_node.h"
 
 #include "hw/fake_responder.h"
+#include "hw/technosoft_stage_rig.h"
 #include "utils/alloc_counter.h"
 
 namespace atc::hw {
@@ -21,67 +22,18 @@ using pipeline::HwStatus;
 using pipeline::JointState;
 using S = Ds402State;
 
-const Eigen::Vector3d kStart(1.0, -2.0, 3.5);
+const Eigen::Vector3d& kStart = testing::kRigStart;
 
-class TechnosoftStageTest : public ::testing::Test {
+class TechnosoftStageTest : public testing::TechnosoftStageRig {
  protected:
   void SetUp() override { Build(); }
 
   void Build(SimulatedDs402NodeOptions extra = {}, TechnosoftStageOptions options = Options()) {
-    stage_.reset();
-    nodes_.clear();
-    monitor_.reset();
-    bus_ = std::make_unique<InProcessCanBus>();
-    for (int i = 0; i < 3; ++i) {
-      SimulatedDs402NodeOptions o = SimulatedDs402NodeOptions::ForAxis(
-          options.node_ids[static_cast<std::size_t>(i)],
-          options.scaling[static_cast<std::size_t>(i)], {0.002, 877.5, 2.0e4}, kStart[i]);
-      o.quick_stop_option = extra.quick_stop_option;
-      o.statusword_quick_stop_bit = extra.statusword_quick_stop_bit;
-      o.protocol = (i == 1) ? extra.protocol : SimulatedDs402NodeOptions::Protocol::kCanopen;
-      nodes_.push_back(std::make_unique<SimulatedDs402Node>(
-          bus_->CreateEndpoint("node" + std::to_string(i)), o));
-      nodes_.back()->Start();
-    }
-    monitor_ = std::make_unique<testing::FakeResponder>(bus_->CreateEndpoint("monitor"), nullptr);
-    stage_ = std::make_unique<TechnosoftStage>(bus_->CreateEndpoint("master"), options);
-  }
-
-  static TechnosoftStageOptions Options() {
-    TechnosoftStageOptions o;
-    o.heartbeat_period_s = 0.02;
-    // Generous against scheduling stalls of a loaded CI machine.
-    o.heartbeat_timeout_s = 0.5;
-    o.drive_heartbeat_timeout_s = 0.5;  // The drives' supervision of the master, as generous.
-    o.boot_timeout_s = 1.0;
-    o.master.sdo_timeout_s = 0.1;
-    return o;
-  }
-
-  void ConfigureAndActivate() {
-    ASSERT_NO_THROW(stage_->Configure());
-    ASSERT_NO_THROW(stage_->Activate());
-  }
-
-  /// One pipeline cycle: Read (its SYNC applies the previous Write; waiting up
-  /// to 50 ms for the answers to the previous SYNC), then Write.
-  HwStatus Cycle(const Eigen::Vector3d& setpoint, double rpm = 0.0, JointState* out = nullptr,
-                 HwStatus* write_status = nullptr) {
-    JointState s;
-    HwStatus r = HwStatus::kNoData;
-    for (int i = 0; i < 500; ++i) {
-      r = stage_->Read(t_, &s);
-      if (r != HwStatus::kNoData) break;
-      stage_->master().transport().WaitReadable(0.0001);
-    }
-    // A faulted stage answers at once; keep the pace of a 1 kHz loop so the
-    // drives see the frames at a realistic rate.
-    if (r == HwStatus::kError) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    t_ += 0.001;
-    const HwStatus w = stage_->Write(t_, setpoint, rpm);
-    if (write_status != nullptr) *write_status = w;
-    if (out != nullptr) *out = s;
-    return r;
+    BuildRig(options, [&extra](int i, SimulatedDs402NodeOptions* o) {
+      o->quick_stop_option = extra.quick_stop_option;
+      o->statusword_quick_stop_bit = extra.statusword_quick_stop_bit;
+      o->protocol = (i == 1) ? extra.protocol : SimulatedDs402NodeOptions::Protocol::kCanopen;
+    });
   }
 
   /// Waits until the monitor has seen every SYNC the stage sent.
@@ -114,15 +66,6 @@ class TechnosoftStageTest : public ::testing::Test {
     SyncMonitor();
     monitor_->Clear();
     monitor_sync_base_ = stage_->sync_count();
-  }
-
-  /// Waits (bounded) until node `i` satisfies `pred`.
-  bool WaitForNode(std::size_t i, const std::function<bool(const SimulatedNodeSnapshot&)>& pred) {
-    for (int k = 0; k < 1000; ++k) {
-      if (pred(nodes_[i]->snapshot())) return true;
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
-    return pred(nodes_[i]->snapshot());
   }
 
   JointState ReadNow() {
@@ -163,11 +106,6 @@ class TechnosoftStageTest : public ::testing::Test {
     return {s.CountsToMm(c[0]), s.CountsToMm(c[1]), s.CountsToMm(c[2])};
   }
 
-  std::unique_ptr<InProcessCanBus> bus_;
-  std::vector<std::unique_ptr<SimulatedDs402Node>> nodes_;
-  std::unique_ptr<testing::FakeResponder> monitor_;
-  std::unique_ptr<TechnosoftStage> stage_;
-  double t_{0.0};
   std::uint64_t monitor_sync_base_{0};
 };
 

@@ -16,6 +16,7 @@
 #include "atc/hw/technosoft_stage.h"
 
 #include "hw/fake_responder.h"
+#include "hw/technosoft_stage_rig.h"
 
 namespace atc::hw {
 namespace {
@@ -24,7 +25,7 @@ using pipeline::HwStatus;
 using pipeline::JointState;
 using S = Ds402State;
 
-const Eigen::Vector3d kStart(1.0, -2.0, 3.5);
+const Eigen::Vector3d& kStart = testing::kRigStart;
 constexpr std::uint32_t kSpindleBit = 1u << 16;
 
 bool SentByMaster(const CanFrame& f) {
@@ -37,40 +38,23 @@ double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-class SupervisionTest : public ::testing::Test {
+class SupervisionTest : public testing::TechnosoftStageRig {
  protected:
   void SetUp() override { Build(Options()); }
 
   void Build(const TechnosoftStageOptions& options, std::uint16_t node2_ignores = 0,
              int node1_loopback_input = -1) {
-    stage_.reset();
-    nodes_.clear();
-    monitor_.reset();
-    bus_ = std::make_unique<InProcessCanBus>();
-    for (int i = 0; i < 3; ++i) {
-      const auto k = static_cast<std::size_t>(i);
-      SimulatedDs402NodeOptions n = SimulatedDs402NodeOptions::ForAxis(
-          options.node_ids[k], options.scaling[k], {0.002, 877.5, 2.0e4}, kStart[i]);
-      if (i == 1) n.ack_without_storing = node2_ignores;
+    BuildRig(options, [&](int i, SimulatedDs402NodeOptions* n) {
+      if (i == 1) n->ack_without_storing = node2_ignores;
       if (i == 0 && node1_loopback_input >= 0) {
-        n.loopback_output_bit = 16;  // The spindle enable wired back to an input.
-        n.loopback_input_bit = node1_loopback_input;
+        n->loopback_output_bit = 16;  // The spindle enable wired back to an input.
+        n->loopback_input_bit = node1_loopback_input;
       }
-      nodes_.push_back(std::make_unique<SimulatedDs402Node>(
-          bus_->CreateEndpoint("node" + std::to_string(i)), n));
-      nodes_.back()->Start();
-    }
-    monitor_ = std::make_unique<testing::FakeResponder>(bus_->CreateEndpoint("monitor"), nullptr);
-    stage_ = std::make_unique<TechnosoftStage>(bus_->CreateEndpoint("master"), options);
+    });
   }
 
   static TechnosoftStageOptions Options() {
-    TechnosoftStageOptions o;
-    o.heartbeat_period_s = 0.02;
-    o.heartbeat_timeout_s = 0.5;  // Generous against scheduling stalls of a loaded CI machine.
-    o.drive_heartbeat_timeout_s = 0.5;
-    o.boot_timeout_s = 1.0;
-    o.master.sdo_timeout_s = 0.1;
+    TechnosoftStageOptions o = TechnosoftStageRig::Options();
     o.state_timeout_s = 0.5;
     o.spindle.enabled = true;
     o.spindle.node = 1;
@@ -83,34 +67,9 @@ class SupervisionTest : public ::testing::Test {
     return o;
   }
 
-  void ConfigureAndActivate() {
-    ASSERT_NO_THROW(stage_->Configure());
-    ASSERT_NO_THROW(stage_->Activate());
-  }
-
-  HwStatus Cycle(const Eigen::Vector3d& setpoint, double rpm = 0.0, JointState* out = nullptr,
-                 HwStatus* write_status = nullptr) {
-    JointState s;
-    HwStatus r = HwStatus::kNoData;
-    for (int i = 0; i < 500; ++i) {
-      r = stage_->Read(t_, &s);
-      if (r != HwStatus::kNoData) break;
-      stage_->master().transport().WaitReadable(0.0001);
-    }
-    if (r == HwStatus::kError) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    t_ += 0.001;
-    const HwStatus w = stage_->Write(t_, setpoint, rpm);
-    if (write_status != nullptr) *write_status = w;
-    if (out != nullptr) *out = s;
-    return r;
-  }
-
-  bool WaitForNode(std::size_t i, const std::function<bool(const SimulatedNodeSnapshot&)>& pred) {
-    for (int k = 0; k < 3000; ++k) {
-      if (pred(nodes_[i]->snapshot())) return true;
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
-    return pred(nodes_[i]->snapshot());
+  /// The rig's wait with a longer bound (3 s) for the supervision scenarios.
+  bool WaitForNode(std::size_t i, const NodePredicate& pred) {
+    return TechnosoftStageRig::WaitForNode(i, pred, 3000);
   }
 
   /// Cycles with the spindle on until node 1 drives the output and the
@@ -157,12 +116,6 @@ class SupervisionTest : public ::testing::Test {
       if (SentByMaster(f)) out.push_back(f);
     return out;
   }
-
-  std::unique_ptr<InProcessCanBus> bus_;
-  std::vector<std::unique_ptr<SimulatedDs402Node>> nodes_;
-  std::unique_ptr<testing::FakeResponder> monitor_;
-  std::unique_ptr<TechnosoftStage> stage_;
-  double t_{0.0};
 };
 
 TEST_F(SupervisionTest, ConfigureWritesAndReadsBackTheSupervisionObjects) {
