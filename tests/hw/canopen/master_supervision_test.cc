@@ -12,6 +12,7 @@
 #include "atc/hw/inprocess_can_bus.h"
 #include "atc/hw/simulated_ds402_node.h"
 
+#include "hw/csp_pdo_helpers.h"
 #include "hw/fake_responder.h"
 
 namespace atc::hw {
@@ -71,15 +72,7 @@ class ConsumerHeartbeatTest : public ::testing::Test {
     node_ = std::make_unique<SimulatedDs402Node>(bus_.CreateEndpoint("node"), o);
     node_->Start();
     ASSERT_TRUE(master_.WaitForBootUp(kNode, 0, 1.0));
-    master_.ConfigurePdo(
-        kNode, PdoConfig{true, 1, true, 0, 1, 0, 0, 0, {{0x6040, 0, 16}, {0x607A, 0, 32}}});
-    master_.ConfigurePdo(
-        kNode, PdoConfig{false, 1, true, 0, 1, 0, 0, 0, {{0x6041, 0, 16}, {0x6064, 0, 32}}});
-    PdoConfig off;
-    off.number = 2;
-    off.enabled = false;
-    master_.ConfigurePdo(kNode, off);
-    master_.WriteI8(kNode, 0x6060, 0, 8);
+    testing::MapCspPdos(master_, kNode);
     master_.WriteI16(kNode, 0x6007, 0, abort_option);
     master_.WriteI16(kNode, 0x605A, 0, 2);
     master_.WriteU32(kNode, 0x6085, 0, kDecel);
@@ -99,17 +92,7 @@ class ConsumerHeartbeatTest : public ::testing::Test {
     }
   }
   void Cycle(std::uint16_t cw, std::int32_t target) {
-    std::uint8_t d[6];
-    canopen::PutU16(d, cw);
-    canopen::PutU32(&d[2], static_cast<std::uint32_t>(target));
-    const std::uint64_t before = master_.node(kNode).tpdo[0].count;
-    master_.SendPdo(canopen::RpdoCobId(1, kNode), d, 6);
-    master_.SendSync();
-    for (int i = 0; i < 1000 && master_.node(kNode).tpdo[0].count == before; ++i) {
-      endpoint_->WaitReadable(0.002);
-      master_.Poll();
-    }
-    ASSERT_GT(master_.node(kNode).tpdo[0].count, before);
+    ASSERT_TRUE(testing::CspCycle(master_, *endpoint_, kNode, cw, target));
   }
   /// Sets the drive's clock and waits until its timers ran at that time.
   SimulatedNodeSnapshot AdvanceTo(double t) {

@@ -8,6 +8,8 @@
 #include "atc/hw/canopen_master.h"
 #include "atc/hw/inprocess_can_bus.h"
 
+#include "hw/csp_pdo_helpers.h"
+
 namespace atc::hw {
 namespace {
 
@@ -47,30 +49,12 @@ class SimulatedNodeTest : public ::testing::Test {
 
   /// Makes the node operational with RPDO1 = cw + target, TPDO1 = sw + position (SYNC).
   void SetUpCsp() {
-    master_.ConfigurePdo(
-        kNode, PdoConfig{true, 1, true, 0, 1, 0, 0, 0, {{0x6040, 0, 16}, {0x607A, 0, 32}}});
-    master_.ConfigurePdo(
-        kNode, PdoConfig{false, 1, true, 0, 1, 0, 0, 0, {{0x6041, 0, 16}, {0x6064, 0, 32}}});
-    PdoConfig off;
-    off.number = 2;
-    off.enabled = false;
-    master_.ConfigurePdo(kNode, off);
-    master_.WriteI8(kNode, 0x6060, 0, 8);
+    testing::MapCspPdos(master_, kNode);
     master_.SendNmt(NmtCommand::kStart, kNode);
   }
   /// One cycle: RPDO, SYNC, wait for the TPDO; returns (statusword, position).
   std::pair<std::uint16_t, std::int32_t> Cycle(std::uint16_t cw, std::int32_t target) {
-    std::uint8_t d[6];
-    canopen::PutU16(d, cw);
-    canopen::PutU32(&d[2], static_cast<std::uint32_t>(target));
-    const std::uint64_t before = master_.node(kNode).tpdo[0].count;
-    master_.SendPdo(canopen::RpdoCobId(1, kNode), d, 6);
-    master_.SendSync();
-    for (int i = 0; i < 1000 && master_.node(kNode).tpdo[0].count == before; ++i) {
-      endpoint_->WaitReadable(0.002);
-      master_.Poll();
-    }
-    EXPECT_GT(master_.node(kNode).tpdo[0].count, before);
+    EXPECT_TRUE(testing::CspCycle(master_, *endpoint_, kNode, cw, target));
     const auto& t = master_.node(kNode).tpdo[0];
     return {canopen::GetU16(&t.data[0]), static_cast<std::int32_t>(canopen::GetU32(&t.data[2]))};
   }
