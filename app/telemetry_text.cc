@@ -43,24 +43,11 @@ void WriteNamedTelemetryCsv(const std::vector<pipeline::TelemetryRecord>& record
   std::string out = pipeline::TelemetryFieldList();
   out += ",t_run_s,mode_name,bc_status_name,safe_cause_name\n";
   const double t0 = records.empty() ? 0 : records.front().t_s;
-  const auto num = [&](double v) {
-    out += FormatDouble(v, 12);
-    out += ',';
-  };
   for (const auto& r : records) {
-    num(r.t_s);
-    for (const double* v : {r.home_K, r.target_K, r.actual_K, r.q_cmd, r.q_meas}) {
-      for (int k = 0; k < 3; ++k) num(v[k]);
-    }
-    num(r.spindle_rpm);
-    num(r.margin_mm);
-    num(r.following_error_mm);
-    num(r.tracker_age_s);
-    num(r.exec_us);
-    out += std::to_string(r.faults) + ',' + std::to_string(r.mode) + ',' +
-           std::to_string(r.bc_status) + ',' + std::to_string(r.safe_cause) + ',' +
-           std::to_string(r.phases) + ',' + std::to_string(r.contacts) + ',' +
-           std::to_string(r.powered) + ',' + pipeline::SpindleStateText(r.spindle_on) + ',';
+    // The columns of the telemetry format as core writes them; only the
+    // named ones after them are this file's.
+    pipeline::AppendTelemetryRow(r, &out);
+    out += ',';
     // Differences of the clock's seconds: 12 digits keep microseconds.
     out += FormatDouble(r.t_s - t0, 12) + ',' + ModeName(r.mode) + ',' +
            ControlStatusName(r.bc_status) + ',' + SafeCauseName(r.safe_cause) + '\n';

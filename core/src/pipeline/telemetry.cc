@@ -3,6 +3,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+#include <initializer_list>
 #include <string>
 
 #include <sys/stat.h>
@@ -171,30 +172,33 @@ std::vector<TelemetryRecord> ReadTelemetry(const std::filesystem::path& path) {
   return records;
 }
 
+void AppendTelemetryRow(const TelemetryRecord& r, std::string* out) {
+  const auto num = [out](double v) {
+    *out += FormatDouble(v, 12);
+    *out += ',';
+  };
+  num(r.t_s);
+  for (const double* v : {r.home_K, r.target_K, r.actual_K, r.q_cmd, r.q_meas}) {
+    for (int k = 0; k < 3; ++k) num(v[k]);
+  }
+  num(r.spindle_rpm);
+  num(r.margin_mm);
+  num(r.following_error_mm);
+  num(r.tracker_age_s);
+  num(r.exec_us);
+  *out += std::to_string(r.faults) + ',' + std::to_string(r.mode) + ',' +
+          std::to_string(r.bc_status) + ',' + std::to_string(r.safe_cause) + ',' +
+          std::to_string(r.phases) + ',' + std::to_string(r.contacts) + ',' +
+          std::to_string(r.powered) + ',' + SpindleStateText(r.spindle_on);
+}
+
 void WriteTelemetryCsv(const std::vector<TelemetryRecord>& records,
                        const std::filesystem::path& path) {
   std::string out = TelemetryFieldList();
   out += '\n';
-  auto num = [&](double v) {
-    out += FormatDouble(v, 12);
-    out += ',';
-  };
   for (const auto& r : records) {
-    num(r.t_s);
-    for (double v : r.home_K) num(v);
-    for (double v : r.target_K) num(v);
-    for (double v : r.actual_K) num(v);
-    for (double v : r.q_cmd) num(v);
-    for (double v : r.q_meas) num(v);
-    num(r.spindle_rpm);
-    num(r.margin_mm);
-    num(r.following_error_mm);
-    num(r.tracker_age_s);
-    num(r.exec_us);
-    out += std::to_string(r.faults) + ',' + std::to_string(r.mode) + ',' +
-           std::to_string(r.bc_status) + ',' + std::to_string(r.safe_cause) + ',' +
-           std::to_string(r.phases) + ',' + std::to_string(r.contacts) + ',' +
-           std::to_string(r.powered) + ',' + SpindleStateText(r.spindle_on) + '\n';
+    AppendTelemetryRow(r, &out);
+    out += '\n';
   }
   WriteFileAtomically(path, out);
 }

@@ -4,7 +4,9 @@
 #include <cstddef>
 #include <filesystem>
 #include <memory>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -186,6 +188,78 @@ TEST(Telemetry, RefusesSymlinksAndCreatesAPrivateFile) {
   EXPECT_EQ(p & (fs::perms::others_read | fs::perms::others_write | fs::perms::group_write),
             fs::perms::none);
   fs::remove_all(dir);
+}
+
+// Each cell of a row sits under the header field naming it: a record whose
+// fields all differ, read back by name (the oracle is the field list itself).
+TEST(Telemetry, RowCellsMatchTheFieldList) {
+  TelemetryRecord r;
+  r.t_s = 0.5;
+  for (int k = 0; k < 3; ++k) {
+    r.home_K[k] = 1 + k;
+    r.target_K[k] = 11 + k;
+    r.actual_K[k] = 21 + k;
+    r.q_cmd[k] = 31 + k;
+    r.q_meas[k] = 41 + k;
+  }
+  r.spindle_rpm = 60000;
+  r.margin_mm = 0.125;
+  r.following_error_mm = 1e-7;
+  r.tracker_age_s = 0.003;
+  r.exec_us = 12.75;
+  r.faults = 70000;
+  r.mode = 2;
+  r.bc_status = 3;
+  r.safe_cause = 4;
+  r.phases = 5;
+  r.contacts = 6;
+  r.powered = 1;
+  r.spindle_on = 0;
+  const auto split = [](const std::string& line) {
+    std::vector<std::string> cells(1);
+    for (char c : line) {
+      if (c == ',') {
+        cells.emplace_back();
+      } else {
+        cells.back() += c;
+      }
+    }
+    return cells;
+  };
+  std::string row;
+  AppendTelemetryRow(r, &row);
+  const std::vector<std::string> names = split(TelemetryFieldList());
+  const std::vector<std::string> cells = split(row);
+  ASSERT_EQ(cells.size(), names.size()) << row;
+  const auto cell = [&](const std::string& name) {
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      if (names[i] == name) return cells[i];
+    }
+    return "(no field " + name + ")";
+  };
+  EXPECT_EQ(cell("t_s"), "0.5");
+  EXPECT_EQ(cell("home_x_mm"), "1");
+  EXPECT_EQ(cell("target_y_mm"), "12");
+  EXPECT_EQ(cell("actual_z_mm"), "23");
+  EXPECT_EQ(cell("q_cmd_0"), "31");
+  EXPECT_EQ(cell("q_meas_2"), "43");
+  EXPECT_EQ(cell("spindle_rpm"), "60000");
+  EXPECT_EQ(cell("margin_mm"), "0.125");
+  EXPECT_EQ(cell("following_error_mm"), "1e-07");
+  EXPECT_EQ(cell("tracker_age_s"), "0.003");
+  EXPECT_EQ(cell("exec_us"), "12.75");
+  EXPECT_EQ(cell("faults"), "70000");
+  EXPECT_EQ(cell("mode"), "2");
+  EXPECT_EQ(cell("bc_status"), "3");
+  EXPECT_EQ(cell("safe_cause"), "4");
+  EXPECT_EQ(cell("phases"), "5");
+  EXPECT_EQ(cell("contacts"), "6");
+  EXPECT_EQ(cell("powered"), "1");
+  EXPECT_EQ(cell("spindle_on"), "0");
+  r.spindle_on = kSpindleStateNotRecorded;
+  row.clear();
+  AppendTelemetryRow(r, &row);
+  EXPECT_EQ(row.substr(row.size() - 3), ",1,");  // powered 1, spindle_on empty.
 }
 
 TEST(LoopRunner, RunsAtThePeriodAndCountsStatistics) {

@@ -60,6 +60,13 @@ const char* TelemetryFieldList();
 /// The field list of version 1 files (without spindle_on).
 const char* TelemetryFieldListV1();
 
+/// Appends the CSV cells of one record in the order of TelemetryFieldList(),
+/// comma-separated, with no leading or trailing comma and no newline. Every
+/// CSV writer of these columns uses it, so a file's columns always match the
+/// header: doubles with 12 significant digits, integers in decimal, and
+/// spindle_on as SpindleStateText() (empty when not recorded).
+void AppendTelemetryRow(const TelemetryRecord& record, std::string* out);
+
 /// Lock-free ring, one producer thread and one consumer thread.
 template <typename T, std::size_t kCapacity>
 class SpscRing {
