@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstring>
 #include <initializer_list>
+#include <memory>
 #include <string>
 
 #include <sys/stat.h>
@@ -53,7 +54,9 @@ const char* TelemetryFieldList() {
 }
 
 TelemetryWriter::TelemetryWriter(const std::filesystem::path& path)
-    : path_(path), partial_(path.string() + ".partial") {
+    : path_(path),
+      partial_(path.string() + ".partial"),
+      ring_(std::make_unique<SpscRing<TelemetryRecord, kRingCapacity>>()) {
   std::error_code ec;
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
   OpenPartial();
@@ -113,7 +116,7 @@ void TelemetryWriter::Drain() {
   TelemetryRecord batch[kBatch];
   for (;;) {
     std::size_t n = 0;
-    while (n < kBatch && ring_.TryPop(&batch[n])) ++n;
+    while (n < kBatch && ring_->TryPop(&batch[n])) ++n;
     if (n > 0) {
       if (!WriteAll(fd_, batch, n * sizeof(TelemetryRecord))) io_error_ = true;
       written_ += n;
@@ -121,7 +124,7 @@ void TelemetryWriter::Drain() {
     }
     if (stop_.load(std::memory_order_acquire)) {
       // One more pass after the stop flag so nothing pushed before Stop() is lost.
-      while (ring_.TryPop(&batch[0])) {
+      while (ring_->TryPop(&batch[0])) {
         if (!WriteAll(fd_, batch, sizeof(TelemetryRecord))) io_error_ = true;
         ++written_;
       }

@@ -17,6 +17,7 @@
 #include "atc/pipeline/telemetry.h"
 
 #include "utils/alloc_counter.h"
+#include <pthread.h>
 
 namespace atc::pipeline {
 namespace {
@@ -155,8 +156,6 @@ TEST(Telemetry, RefusesSymlinksAndCreatesAPrivateFile) {
   const fs::path victim = dir / "victim.txt";
   WriteFileAtomically(victim, "precious");
   const fs::path path = dir / "run.atctlm";
-  // Writers on the heap: each holds its 3 MB ring, two of them in one frame
-  // overflow the stack under ASan's redzones.
   auto error_of = [](const fs::path& p) -> std::string {
     try {
       const auto writer = std::make_unique<TelemetryWriter>(p);
@@ -260,6 +259,61 @@ TEST(Telemetry, RowCellsMatchTheFieldList) {
   row.clear();
   AppendTelemetryRow(r, &row);
   EXPECT_EQ(row.substr(row.size() - 3), ",1,");  // powered 1, spindle_on empty.
+}
+
+struct SmallStackRun {
+  fs::path path;
+  int records{0};
+  std::string error;
+};
+
+void* WriteOnThisStack(void* arg) {
+  auto* run = static_cast<SmallStackRun*>(arg);
+  try {
+    TelemetryWriter writer(run->path);
+    TelemetryRecord r;
+    for (int i = 0; i < run->records; ++i) {
+      r.t_s = i * 1e-3;
+      r.q_cmd[1] = 0.25 * i;
+      while (!writer.Push(r)) std::this_thread::yield();
+    }
+    writer.Stop();
+  } catch (const std::exception& e) {
+    run->error = e.what();
+  }
+  return nullptr;
+}
+
+// A thread with a small stack (a real-time loop's may be) constructs its
+// writer on that stack: the ring of kRingCapacity records must not live
+// there. The guard below the stack is larger than the ring, so a writer that
+// held its ring by value would fault here rather than write over whatever
+// mapping lies below the stack.
+TEST(Telemetry, WriterOnASmallThreadStack) {
+  constexpr std::size_t kStackBytes = 256 * 1024;
+  constexpr std::size_t kRingBytes = TelemetryWriter::kRingCapacity * sizeof(TelemetryRecord);
+  constexpr std::size_t kGuardBytes = 16 * 1024 * 1024;
+  static_assert(kRingBytes > 4 * kStackBytes && kRingBytes < kGuardBytes);
+  const fs::path dir = fs::temp_directory_path() / "atc_telemetry_small_stack_test";
+  fs::remove_all(dir);
+  // More records than the ring holds: the drain thread empties it meanwhile.
+  SmallStackRun run{
+      dir / "run.atctlm", static_cast<int>(TelemetryWriter::kRingCapacity) + 5000, {}};
+  pthread_attr_t attr;
+  ASSERT_EQ(pthread_attr_init(&attr), 0);
+  ASSERT_EQ(pthread_attr_setstacksize(&attr, kStackBytes), 0);
+  ASSERT_EQ(pthread_attr_setguardsize(&attr, kGuardBytes), 0);
+  pthread_t thread;
+  ASSERT_EQ(pthread_create(&thread, &attr, &WriteOnThisStack, &run), 0);
+  ASSERT_EQ(pthread_join(thread, nullptr), 0);
+  pthread_attr_destroy(&attr);
+  EXPECT_EQ(run.error, "");
+  const auto records = ReadTelemetry(run.path);
+  ASSERT_EQ(records.size(), static_cast<std::size_t>(run.records));
+  for (std::size_t i = 0; i < records.size(); ++i) {
+    ASSERT_EQ(records[i].q_cmd[1], 0.25 * static_cast<double>(i)) << i;
+  }
+  fs::remove_all(dir);
 }
 
 TEST(LoopRunner, RunsAtThePeriodAndCountsStatistics) {

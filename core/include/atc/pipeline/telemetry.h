@@ -19,6 +19,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
@@ -119,12 +120,12 @@ class TelemetryWriter {
   TelemetryWriter& operator=(const TelemetryWriter&) = delete;
 
   /// Real-time side: noexcept, allocation-free. False when the ring is full.
-  bool Push(const TelemetryRecord& record) noexcept { return ring_.TryPush(record); }
+  bool Push(const TelemetryRecord& record) noexcept { return ring_->TryPush(record); }
   /// Drains what is left, fsyncs and renames <path>.partial to <path>.
   /// @throws atc::Error on an IO failure.
   void Stop();
   std::size_t written() const { return written_.load(); }
-  std::size_t dropped() const { return ring_.dropped(); }
+  std::size_t dropped() const { return ring_->dropped(); }
   const std::filesystem::path& path() const { return path_; }
 
  private:
@@ -133,7 +134,11 @@ class TelemetryWriter {
   std::filesystem::path path_;
   std::filesystem::path partial_;
   int fd_{-1};
-  SpscRing<TelemetryRecord, kRingCapacity> ring_;
+  /// On the heap, allocated once by the constructor before the loop runs: the
+  /// ring is kRingCapacity records (megabytes), more than the stack of a
+  /// thread that constructs its writer (a real-time thread may have a small
+  /// stack). Never null while the writer exists.
+  std::unique_ptr<SpscRing<TelemetryRecord, kRingCapacity>> ring_;
   std::atomic<bool> stop_{false};
   std::atomic<std::size_t> written_{0};
   std::atomic<bool> io_error_{false};
