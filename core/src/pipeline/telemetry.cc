@@ -3,6 +3,8 @@
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+#include <initializer_list>
+#include <memory>
 #include <string>
 
 #include <sys/stat.h>
@@ -52,7 +54,9 @@ const char* TelemetryFieldList() {
 }
 
 TelemetryWriter::TelemetryWriter(const std::filesystem::path& path)
-    : path_(path), partial_(path.string() + ".partial") {
+    : path_(path),
+      partial_(path.string() + ".partial"),
+      ring_(std::make_unique<SpscRing<TelemetryRecord, kRingCapacity>>()) {
   std::error_code ec;
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
   OpenPartial();
@@ -112,7 +116,7 @@ void TelemetryWriter::Drain() {
   TelemetryRecord batch[kBatch];
   for (;;) {
     std::size_t n = 0;
-    while (n < kBatch && ring_.TryPop(&batch[n])) ++n;
+    while (n < kBatch && ring_->TryPop(&batch[n])) ++n;
     if (n > 0) {
       if (!WriteAll(fd_, batch, n * sizeof(TelemetryRecord))) io_error_ = true;
       written_ += n;
@@ -120,7 +124,7 @@ void TelemetryWriter::Drain() {
     }
     if (stop_.load(std::memory_order_acquire)) {
       // One more pass after the stop flag so nothing pushed before Stop() is lost.
-      while (ring_.TryPop(&batch[0])) {
+      while (ring_->TryPop(&batch[0])) {
         if (!WriteAll(fd_, batch, sizeof(TelemetryRecord))) io_error_ = true;
         ++written_;
       }
@@ -171,30 +175,33 @@ std::vector<TelemetryRecord> ReadTelemetry(const std::filesystem::path& path) {
   return records;
 }
 
+void AppendTelemetryRow(const TelemetryRecord& r, std::string* out) {
+  const auto num = [out](double v) {
+    *out += FormatDouble(v, 12);
+    *out += ',';
+  };
+  num(r.t_s);
+  for (const double* v : {r.home_K, r.target_K, r.actual_K, r.q_cmd, r.q_meas}) {
+    for (int k = 0; k < 3; ++k) num(v[k]);
+  }
+  num(r.spindle_rpm);
+  num(r.margin_mm);
+  num(r.following_error_mm);
+  num(r.tracker_age_s);
+  num(r.exec_us);
+  *out += std::to_string(r.faults) + ',' + std::to_string(r.mode) + ',' +
+          std::to_string(r.bc_status) + ',' + std::to_string(r.safe_cause) + ',' +
+          std::to_string(r.phases) + ',' + std::to_string(r.contacts) + ',' +
+          std::to_string(r.powered) + ',' + SpindleStateText(r.spindle_on);
+}
+
 void WriteTelemetryCsv(const std::vector<TelemetryRecord>& records,
                        const std::filesystem::path& path) {
   std::string out = TelemetryFieldList();
   out += '\n';
-  auto num = [&](double v) {
-    out += FormatDouble(v, 12);
-    out += ',';
-  };
   for (const auto& r : records) {
-    num(r.t_s);
-    for (double v : r.home_K) num(v);
-    for (double v : r.target_K) num(v);
-    for (double v : r.actual_K) num(v);
-    for (double v : r.q_cmd) num(v);
-    for (double v : r.q_meas) num(v);
-    num(r.spindle_rpm);
-    num(r.margin_mm);
-    num(r.following_error_mm);
-    num(r.tracker_age_s);
-    num(r.exec_us);
-    out += std::to_string(r.faults) + ',' + std::to_string(r.mode) + ',' +
-           std::to_string(r.bc_status) + ',' + std::to_string(r.safe_cause) + ',' +
-           std::to_string(r.phases) + ',' + std::to_string(r.contacts) + ',' +
-           std::to_string(r.powered) + ',' + SpindleStateText(r.spindle_on) + '\n';
+    AppendTelemetryRow(r, &out);
+    out += '\n';
   }
   WriteFileAtomically(path, out);
 }
