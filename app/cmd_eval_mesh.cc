@@ -20,6 +20,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -31,6 +32,8 @@
 #include "atc/eval/registration/icp_registration.h"
 #include "atc/eval/surface_deviation.h"
 #include "atc/geometry/triangle_mesh.h"
+
+#include "eval_support.h"
 
 namespace atc::app {
 namespace {
@@ -71,15 +74,6 @@ json SummaryJson(const eval::DeviationSummary& s) {
               {"overcut_max_mm", s.overcut_max_mm},
               {"undercut_max_mm", s.undercut_max_mm},
               {"overcut_fraction", s.overcut_fraction}};
-}
-
-json MatrixJson(const geometry::RigidTransform& X) {
-  const Eigen::Matrix4d m = X.matrix();
-  json a = json::array();
-  for (int i = 0; i < 4; ++i) {
-    for (int j = 0; j < 4; ++j) a.push_back(m(i, j));
-  }
-  return a;
 }
 
 // "NAME:X0,Y0,Z0,X1,Y1,Z1" in the plan frame, mm.
@@ -157,19 +151,11 @@ CloudOutcome EvaluateCloud(const MeshArgs& args, const std::string& file,
   geometry::RigidTransform X_KS;
   std::string method;
   if (fiducial_pair != nullptr) {
-    const auto colon = fiducial_pair->find(':');
-    const std::string nominal_csv = fiducial_pair->substr(0, colon);
-    const std::string cloud_csv = fiducial_pair->substr(colon + 1);
-    const auto p_K = eval::registration::ReadFiducials(nominal_csv);
-    const auto p_S = eval::registration::ReadFiducials(cloud_csv);
-    const auto fid = eval::registration::RegisterFiducials(p_K, p_S, nominal_csv, cloud_csv);
-    X_KS = fid.X_KS;
+    FiducialStep fid = RegisterFiducialPair(*fiducial_pair, "cloud");
+    X_KS = fid.registration.X_KS;
     method = "fiducials";
-    reg["fre_mm"] = fid.fre_mm;
-    reg["fiducials"] = json{{"nominal", nominal_csv},
-                            {"cloud", cloud_csv},
-                            {"n", p_K.size()},
-                            {"max_residual_mm", fid.max_residual_mm}};
+    reg["fre_mm"] = fid.registration.fre_mm;
+    reg["fiducials"] = std::move(fid.fiducials);
   }
   if (args.icp) {
     std::vector<bool> face_used;
@@ -194,7 +180,7 @@ CloudOutcome EvaluateCloud(const MeshArgs& args, const std::string& file,
     reg["icp_points"] = icp.points_used;
   }
   reg["method"] = method.empty() ? "none" : method;
-  reg["X_KS"] = MatrixJson(X_KS);
+  reg["X_KS"] = eval::registration::TransformJson(X_KS);
 
   Eigen::Matrix3Xd p_K(3, cloud.points_mm.cols());
   for (Eigen::Index i = 0; i < p_K.cols(); ++i)
@@ -262,11 +248,7 @@ void Run(const MeshArgs& args) {
                      "--fiducials given " << args.fiducials.size() << " times for "
                                           << args.clouds.size()
                                           << " clouds; give one NOMINAL.csv:CLOUD.csv per cloud");
-    for (const std::string& f : args.fiducials) {
-      const auto colon = f.find(':');
-      ATC_THROW_UNLESS(colon != std::string::npos && colon > 0 && colon + 1 < f.size(),
-                       "--fiducials " << f << ": expected NOMINAL.csv:CLOUD.csv");
-    }
+    for (const std::string& f : args.fiducials) SplitFiducialPair(f, "cloud");
   }
   const Eigen::Vector3d up(args.up[0], args.up[1], args.up[2]);
   eval::RegionRuleOptions rule;

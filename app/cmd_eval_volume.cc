@@ -31,6 +31,8 @@
 #include "atc/eval/surface_deviation.h"
 #include "atc/geometry/triangle_mesh.h"
 
+#include "eval_support.h"
+
 namespace atc::app {
 namespace {
 
@@ -78,15 +80,6 @@ void CheckUnits(const geometry::TriangleMesh& scan, const VolumeArgs& args,
                              << "): units off by 1000? (--unit says the scan's unit)");
 }
 
-json MatrixJson(const geometry::RigidTransform& X) {
-  const Eigen::Matrix4d m = X.matrix();
-  json a = json::array();
-  for (int i = 0; i < 4; ++i) {
-    for (int j = 0; j < 4; ++j) a.push_back(m(i, j));
-  }
-  return a;
-}
-
 // One line of text; an ostream, not a fixed buffer, so no path is cut.
 void PrintText(const VolumeArgs& args, const eval::ScanVolumeResult& v, const json& reg) {
   std::ostringstream o;
@@ -100,35 +93,20 @@ void PrintText(const VolumeArgs& args, const eval::ScanVolumeResult& v, const js
   std::cout << "# volume: " << kConventions << "\n" << o.str() << "\n";
 }
 
-// "NOMINAL.csv:SCAN.csv" split at its colon.
-std::pair<std::string, std::string> FiducialFiles(const std::string& pair) {
-  const auto colon = pair.find(':');
-  ATC_THROW_UNLESS(colon != std::string::npos && colon > 0 && colon + 1 < pair.size(),
-                   "--fiducials " << pair << ": expected NOMINAL.csv:SCAN.csv");
-  return {pair.substr(0, colon), pair.substr(colon + 1)};
-}
-
 // Maps the scan from its frame S into the plan frame K by the paired
 // fiducials (identity without them); returns the "registration" object.
 json RegisterScan(const VolumeArgs& args, geometry::TriangleMesh* scan) {
   json reg{{"method", "none"}, {"fre_mm", nullptr}};
   geometry::RigidTransform X_KS;
   if (!args.fiducials.empty()) {
-    const auto [nominal_csv, scan_csv] = FiducialFiles(args.fiducials);
-    const auto p_K = eval::registration::ReadFiducials(nominal_csv);
-    const auto p_S = eval::registration::ReadFiducials(scan_csv);
-    const auto fid = eval::registration::RegisterFiducials(p_K, p_S, nominal_csv, scan_csv);
-    X_KS = fid.X_KS;
+    FiducialStep fid = RegisterFiducialPair(args.fiducials, "scan");
+    X_KS = fid.registration.X_KS;
     reg = json{{"method", "fiducials"},
-               {"fre_mm", fid.fre_mm},
-               {"fiducials",
-                {{"nominal", nominal_csv},
-                 {"scan", scan_csv},
-                 {"n", p_K.size()},
-                 {"max_residual_mm", fid.max_residual_mm}}}};
+               {"fre_mm", fid.registration.fre_mm},
+               {"fiducials", std::move(fid.fiducials)}};
     scan->Transform(X_KS);
   }
-  reg["X_KS"] = MatrixJson(X_KS);
+  reg["X_KS"] = eval::registration::TransformJson(X_KS);
   return reg;
 }
 
@@ -137,7 +115,8 @@ void Run(const VolumeArgs& args) {
   options.max_distance_mm = args.max_distance_mm;
   options.max_subdivision = args.max_subdivision;
   options.Validate();
-  if (!args.fiducials.empty()) FiducialFiles(args.fiducials);  // Malformed: fail before loading.
+  // Malformed: fail before loading.
+  if (!args.fiducials.empty()) SplitFiducialPair(args.fiducials, "scan");
   geometry::LoadedMesh nominal = geometry::LoadMesh(args.nominal);
   geometry::MeshLoadOptions scan_options;
   scan_options.scale_to_mm = args.unit == "m" ? 1000.0 : 1.0;

@@ -1,6 +1,7 @@
 #include "eval_support.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -200,6 +201,27 @@ std::string CsvField(const std::string& s) {
     out += c;
   }
   return out + "\"";
+}
+
+std::pair<std::string, std::string> SplitFiducialPair(const std::string& pair,
+                                                      const std::string& cloud_key) {
+  std::string word = cloud_key;
+  for (char& c : word) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  const auto colon = pair.find(':');
+  ATC_THROW_UNLESS(colon != std::string::npos && colon > 0 && colon + 1 < pair.size(),
+                   "--fiducials " << pair << ": expected NOMINAL.csv:" << word << ".csv");
+  return {pair.substr(0, colon), pair.substr(colon + 1)};
+}
+
+FiducialStep RegisterFiducialPair(const std::string& pair, const std::string& cloud_key) {
+  const auto [nominal_csv, cloud_csv] = SplitFiducialPair(pair, cloud_key);
+  FiducialStep out;
+  out.registration = eval::registration::RegisterFiducialFiles(nominal_csv, cloud_csv);
+  out.fiducials = nlohmann::ordered_json{{"nominal", nominal_csv},
+                                         {cloud_key, cloud_csv},
+                                         {"n", out.registration.residuals_mm.size()},
+                                         {"max_residual_mm", out.registration.max_residual_mm}};
+  return out;
 }
 
 }  // namespace atc::app

@@ -1,16 +1,19 @@
 #pragma once
 // Checks and naming rules of `atc eval` that do not depend on the fit: the
 // residual file names of a batch, cropping to a box, the scale plausibility
-// of a cloud, the second-surface check of the residuals, and the inlier
-// report of a robust fit.
+// of a cloud, the second-surface check of the residuals, the inlier report
+// of a robust fit, and the paired-fiducial registration of a cloud or scan.
 
 #include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
+
+#include "atc/eval/registration/fiducial_registration.h"
 
 namespace atc::app {
 
@@ -52,6 +55,23 @@ std::optional<std::string> SecondSurfaceWarning(std::span<const double> dominant
 /// Inliers of a robust fit: |d - median| <= 3 sigma (RobustSpread); the
 /// JSON holds inliers, outliers, inlier_threshold_mm and inlier_rms_mm.
 nlohmann::ordered_json InlierReport(std::span<const double> d);
+
+/// The two files of a --fiducials value "NOMINAL.csv:<CLOUD>.csv", split at
+/// its colon; `cloud_key` ("cloud", "scan") names the second file, upper case
+/// in the error. @throws atc::Error "--fiducials <value>: expected
+/// NOMINAL.csv:CLOUD.csv" when either part is empty or there is no colon.
+std::pair<std::string, std::string> SplitFiducialPair(const std::string& pair,
+                                                      const std::string& cloud_key);
+
+/// X_KS from the paired fiducials of a --fiducials value, and the
+/// "fiducials" object of the registration JSON: {"nominal", <cloud_key>,
+/// "n", "max_residual_mm"}.
+struct FiducialStep {
+  eval::registration::FiducialRegistration registration;
+  nlohmann::ordered_json fiducials;
+};
+/// @throws atc::Error from SplitFiducialPair and RegisterFiducialFiles.
+FiducialStep RegisterFiducialPair(const std::string& pair, const std::string& cloud_key);
 
 /// A CSV field: quoted (RFC 4180) when it holds a comma, quote or newline.
 std::string CsvField(const std::string& s);

@@ -116,15 +116,6 @@ bool OnPatch(const std::string& geometry, const eval::NominalSurface& patch,
   return r > 0 && std::acos(std::clamp(-v.z() / r, -1.0, 1.0)) <= h.max_polar_angle;
 }
 
-json MatrixJson(const geometry::RigidTransform& X) {
-  const Eigen::Matrix4d m = X.matrix();
-  json a = json::array();
-  for (int i = 0; i < 4; ++i) {
-    for (int j = 0; j < 4; ++j) a.push_back(m(i, j));
-  }
-  return a;
-}
-
 struct EvaluatedRow {
   json trial;
   std::string dir;
@@ -144,9 +135,8 @@ EvaluatedRow EvaluateRow(const ScanStudyRow& row, int k, const ScanStudyOptions&
   if (row.fiducials) {
     const std::string nominal = row.fiducials->first.string();
     const std::string scanned = row.fiducials->second.string();
-    const auto fid = eval::registration::RegisterFiducials(
-        eval::registration::ReadFiducials(row.fiducials->first),
-        eval::registration::ReadFiducials(row.fiducials->second), nominal, scanned);
+    const auto fid =
+        eval::registration::RegisterFiducialFiles(row.fiducials->first, row.fiducials->second);
     X_KS = fid.X_KS;
     reg = json{{"method", "fiducials"},
                {"fre_mm", fid.fre_mm},
@@ -154,7 +144,7 @@ EvaluatedRow EvaluateRow(const ScanStudyRow& row, int k, const ScanStudyOptions&
                {"nominal", nominal},
                {"cloud", scanned}};
   }
-  reg["X_KS"] = MatrixJson(X_KS);
+  reg["X_KS"] = eval::registration::TransformJson(X_KS);
   const auto patch = MakePatch(row.geometry, o);
   std::vector<Eigen::Vector3d> kept;
   for (Eigen::Index i = 0; i < cloud.points_mm.cols(); ++i) {

@@ -71,4 +71,21 @@ FiducialRegistration RegisterFiducials(const std::vector<Eigen::Vector3d>& p_K,
   return out;
 }
 
+FiducialRegistration RegisterFiducialFiles(const std::filesystem::path& nominal_csv,
+                                           const std::filesystem::path& cloud_csv,
+                                           const calibration::RegistrationOptions& options) {
+  const std::vector<Eigen::Vector3d> p_K = ReadFiducials(nominal_csv);
+  const std::vector<Eigen::Vector3d> p_S = ReadFiducials(cloud_csv);
+  return RegisterFiducials(p_K, p_S, nominal_csv.string(), cloud_csv.string(), options);
+}
+
+nlohmann::ordered_json TransformJson(const geometry::RigidTransform& X) {
+  const Eigen::Matrix4d m = X.matrix();
+  nlohmann::ordered_json a = nlohmann::ordered_json::array();
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) a.push_back(m(i, j));
+  }
+  return a;
+}
+
 }  // namespace atc::eval::registration

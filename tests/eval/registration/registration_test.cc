@@ -3,6 +3,8 @@
 // a scanner frame by a known X_SK, with noise. The oracles are that pose and
 // the offsets that were put in.
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <random>
 #include <string>
 #include <vector>
@@ -12,10 +14,13 @@
 #include <gtest/gtest.h>
 
 #include "atc/common/error.h"
+#include "atc/common/file_io.h"
 #include "atc/eval/registration/fiducial_registration.h"
 #include "atc/eval/registration/icp_registration.h"
 #include "atc/eval/surface_deviation.h"
 #include "atc/geometry/triangle_mesh.h"
+
+#include <unistd.h>
 
 namespace atc::eval::registration {
 namespace {
@@ -137,6 +142,64 @@ TEST(FiducialRegistration, BadFiducialsNameTheFiles) {
   const std::vector<Eigen::Vector3d> line{{0, 0, 0}, {10, 0, 0}, {20, 0, 0}, {30, 0, 0}};
   expect_error(line, {s.begin(), s.begin() + 4}, "collinear", "plan.csv");
   expect_error({k.begin(), k.begin() + 4}, ToS(line, 0, 1), "collinear", "scan.csv");
+}
+
+// x_mm,y_mm,z_mm with round-trip precision.
+std::string FiducialCsv(const std::vector<Eigen::Vector3d>& p) {
+  std::string text = "x_mm,y_mm,z_mm\n";
+  char buf[128];
+  for (const auto& q : p) {
+    std::snprintf(buf, sizeof(buf), "%.17g,%.17g,%.17g\n", q.x(), q.y(), q.z());
+    text += buf;
+  }
+  return text;
+}
+
+TEST(FiducialRegistration, FilesAreReadPlanFirstAndRegistered) {
+  namespace fs = std::filesystem;
+  const fs::path dir =
+      fs::temp_directory_path() / ("atc_fiducial_files_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const fs::path plan = dir / "plan.csv", scan = dir / "scan.csv";
+  WriteFileAtomically(plan, FiducialCsv(FiducialsK()));
+  WriteFileAtomically(scan, FiducialCsv(ToS(FiducialsK(), 0, 1)));
+  const auto fid = RegisterFiducialFiles(plan, scan);
+  EXPECT_LT(fid.fre_mm, 1e-9);
+  EXPECT_LT(RotationError(fid.X_KS, kX_KS), 1e-11);
+  EXPECT_LT((fid.X_KS.translation() - kX_KS.translation()).norm(), 1e-9);
+  EXPECT_EQ(fid.residuals_mm.size(), FiducialsK().size());
+  // Both files missing: the plan's is read first, so its name is the error's.
+  try {
+    RegisterFiducialFiles(dir / "no_plan.csv", dir / "no_scan.csv");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("no_plan.csv"));
+  }
+  // Counts differ: the message names both files.
+  const std::vector<Eigen::Vector3d> p_S = ToS(FiducialsK(), 0, 1);
+  WriteFileAtomically(scan, FiducialCsv({p_S.begin(), p_S.end() - 1}));
+  try {
+    RegisterFiducialFiles(plan, scan);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr(plan.string()));
+    EXPECT_THAT(e.what(), HasSubstr(scan.string()));
+  }
+  fs::remove_all(dir);
+}
+
+TEST(FiducialRegistration, TransformJsonIsTheMatrixRowMajor) {
+  const Eigen::Matrix3d R = kX_KS.rotation();
+  const Eigen::Vector3d p = kX_KS.translation();
+  const auto a = TransformJson(kX_KS);
+  auto at = [&](int k) { return a.at(static_cast<std::size_t>(k)).get<double>(); };
+  ASSERT_TRUE(a.is_array());
+  ASSERT_EQ(a.size(), 16u);
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) EXPECT_EQ(at(4 * i + j), R(i, j)) << i << j;
+    EXPECT_EQ(at(4 * i + 3), p(i)) << i;
+  }
+  for (int j = 0; j < 4; ++j) EXPECT_EQ(at(12 + j), j == 3 ? 1.0 : 0.0) << j;
 }
 
 TEST(IcpRegistration, RefinesAPerturbedPoseOnAnUnbiasedScan) {

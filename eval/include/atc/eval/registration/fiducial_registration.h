@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 
 #include "atc/calibration/registration.h"
 #include "atc/geometry/rigid_transform.h"
@@ -27,7 +28,7 @@ struct FiducialRegistration {
   geometry::RigidTransform X_KS{};  ///< Pose of the cloud frame S in the plan frame K.
   double fre_mm{0.0};               ///< RMS fiducial registration error.
   double max_residual_mm{0.0};
-  std::vector<double> residuals_mm{};
+  std::vector<double> residuals_mm{};  ///< One per fiducial pair, in file order.
 };
 
 /// Registers the cloud fiducials p_S onto the plan fiducials p_K.
@@ -40,5 +41,18 @@ FiducialRegistration RegisterFiducials(const std::vector<Eigen::Vector3d>& p_K,
                                        const std::string& nominal_name,
                                        const std::string& cloud_name,
                                        const calibration::RegistrationOptions& options = {});
+
+/// Reads the plan's fiducials (NOMINAL.csv), then the cloud's (CLOUD.csv), in
+/// that order so that the message for two bad files is the same on every
+/// compiler, and registers them (RegisterFiducials, naming the two files).
+/// @throws atc::Error naming the file (and line) or both files.
+FiducialRegistration RegisterFiducialFiles(const std::filesystem::path& nominal_csv,
+                                           const std::filesystem::path& cloud_csv,
+                                           const calibration::RegistrationOptions& options = {});
+
+/// X as the 16 entries of its 4x4 matrix, row-major: the "X_KS" field of every
+/// registration object the toolkit writes (`atc eval mesh`, `atc eval volume`,
+/// the scan study).
+nlohmann::ordered_json TransformJson(const geometry::RigidTransform& X);
 
 }  // namespace atc::eval::registration
