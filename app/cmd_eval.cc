@@ -10,6 +10,7 @@
 // converge) is reported per cloud, naming the file; the batch goes on, the
 // good clouds' results are printed, and the command exits 1 at the end.
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
@@ -17,6 +18,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -28,6 +30,7 @@
 #include "atc/eval/cloud_io.h"
 #include "atc/eval/fit/plane_fit.h"
 #include "atc/eval/fit/sphere_fit.h"
+#include "atc/experiment/trial_evaluation.h"
 
 #include "cli_checks.h"
 #ifdef ATC_HAVE_REPORTS
@@ -440,24 +443,12 @@ void WriteResultsJson(Shape shape, const EvalArgs& args, const std::vector<Cloud
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const CloudResult& r = rows[i];
     if (!r.error.empty()) continue;
-    const auto& s = r.fit.stats;
-    trials.push_back(json{{"geometry", args.geometry},
-                          {"trial", i + 1},
-                          {"mode", args.mode},
-                          {"operator", "digitized"},
-                          {"seed", 0},
-                          {"n", s.n},
-                          {"rms_mm", s.rms},
-                          {"var_mm2", s.var},
-                          {"min_mm", s.min},
-                          {"max_mm", s.max},
-                          {"mean_mm", s.mean},
-                          {"pv_mm", s.pv},
-                          {"pv_minzone_mm", r.fit.pv_minzone ? json(*r.fit.pv_minzone) : json()},
-                          {"model", r.fit.model},
-                          {"milling_time_s", nullptr},
-                          {"cloud", r.file},
-                          {"files", {{"deviations_csv", names[i]}}}});
+    json trial = experiment::DigitizedTrialJson(
+        args.geometry, static_cast<std::int64_t>(i + 1), args.mode, "digitized", r.fit.stats,
+        r.fit.pv_minzone ? json(*r.fit.pv_minzone) : json(), r.fit.model);
+    trial["cloud"] = r.file;
+    trial["files"] = {{"deviations_csv", names[i]}};
+    trials.push_back(std::move(trial));
   }
   if (trials.empty()) return;  // The contract needs at least one trial.
   json config{{"command", shape == Shape::kPlane ? "eval plane" : "eval sphere"},

@@ -130,4 +130,26 @@ eval::PlanVolumes TrialPlanVolumes(const eval::DexelBlock& block,
   ATC_THROW_UNLESS(false, "TrialPlanVolumes: no planned cavity for this nominal surface");
 }
 
+nlohmann::ordered_json DigitizedTrialJson(const std::string& geometry, std::int64_t trial,
+                                          const std::string& mode, const std::string& operator_name,
+                                          const eval::DeviationStats& s,
+                                          const nlohmann::ordered_json& pv_minzone_mm,
+                                          const nlohmann::ordered_json& model) {
+  return nlohmann::ordered_json{{"geometry", geometry},
+                                {"trial", trial},
+                                {"mode", mode},
+                                {"operator", operator_name},
+                                {"seed", 0},
+                                {"n", s.n},
+                                {"rms_mm", s.rms},
+                                {"var_mm2", s.var},
+                                {"min_mm", s.min},
+                                {"max_mm", s.max},
+                                {"mean_mm", s.mean},
+                                {"pv_mm", s.pv},
+                                {"pv_minzone_mm", pv_minzone_mm},
+                                {"model", model},
+                                {"milling_time_s", nullptr}};
+}
+
 }  // namespace atc::experiment

@@ -251,6 +251,23 @@ TEST(TrialEvaluation, HalfSphereDeviationIsRadiusMinusDistance) {
   EXPECT_NEAR(ev.stats.max, 0.07, 1e-9);
 }
 
+// The oracle is the contract's field order (reports/README.md) written out.
+TEST(TrialEvaluation, DigitizedTrialJsonHoldsTheContractFieldsInOrder) {
+  eval::DeviationStats s;
+  s.n = 3;
+  s.rms = 0.5;
+  s.var = 0.25;
+  s.mean = -0.125;
+  s.min = -1;
+  s.max = 0.75;
+  s.pv = 1.75;
+  const auto j = DigitizedTrialJson("cuboid", 2, "PCM", "u1", s, nullptr, {{"a", 1}});
+  EXPECT_EQ(j.dump(),
+            R"({"geometry":"cuboid","trial":2,"mode":"PCM","operator":"u1","seed":0,"n":3,)"
+            R"("rms_mm":0.5,"var_mm2":0.25,"min_mm":-1.0,"max_mm":0.75,"mean_mm":-0.125,)"
+            R"("pv_mm":1.75,"pv_minzone_mm":null,"model":{"a":1},"milling_time_s":null})");
+}
+
 TEST(TrialEvaluation, UnknownGeometryIsAnError) {
   EXPECT_THROW(EvaluateCloud("cone", Eigen::Matrix3Xd::Random(3, 10)), std::exception);
 }

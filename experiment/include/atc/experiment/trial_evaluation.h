@@ -12,10 +12,12 @@
 /// (material removed beyond the plan) is negative in both tables and in both
 /// maps, and material left standing is positive.
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 
 #include "atc/eval/fit/deviation_stats.h"
 #include "atc/eval/milling/dexel_block.h"
@@ -47,6 +49,17 @@ struct CloudEvaluation {
   std::string model_json;  ///< The fitted model as a JSON object.
   FitQuality fit{};
 };
+
+/// The leading fields of one trial of results.json (reports/README.md) for a
+/// digitized cloud evaluated here rather than milled in simulation, in the
+/// contract's order: geometry, trial, mode, operator, seed (0), n, rms_mm,
+/// var_mm2, min_mm, max_mm, mean_mm, pv_mm, pv_minzone_mm (null: not
+/// computed), model and milling_time_s (null). Callers append the rest.
+nlohmann::ordered_json DigitizedTrialJson(const std::string& geometry, std::int64_t trial,
+                                          const std::string& mode, const std::string& operator_name,
+                                          const eval::DeviationStats& s,
+                                          const nlohmann::ordered_json& pv_minzone_mm,
+                                          const nlohmann::ordered_json& model);
 
 /// Fits the reference of `geometry` ("cuboid": least-squares plane;
 /// "half_sphere": sphere of kHalfSphereRadiusMm, centre fitted) to the
