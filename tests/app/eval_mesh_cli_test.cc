@@ -2,7 +2,6 @@
 // pocket: the JSON contract, registration by fiducials (+ ICP), the sign of
 // the deviations, outliers, and the errors that name their file.
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -12,13 +11,12 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-#include <sys/wait.h>
 
 #include "atc/common/file_io.h"
 #include "atc/eval/cloud_io.h"
 #include "atc/geometry/rigid_transform.h"
 
-#include <unistd.h>
+#include "utils/cli_runner.h"
 
 namespace atc {
 namespace {
@@ -31,40 +29,15 @@ using ::testing::HasSubstr;
 // six degrees of freedom for ICP while the floor carries the overcut.
 const char* kNominal = "datasets/geometries/cuboid_pocket/constraint.ply";
 
-struct RunResult {
-  int code{-1};
-  std::string out;
-  std::string err;
-};
+using RunResult = ::atc::testing::CliResult;
 
 const geometry::RigidTransform kX_KS(
     Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 1, 0.2).normalized()).toRotationMatrix(),
     Eigen::Vector3d(-80, 40, 210));
 
-class EvalMeshCliTest : public ::testing::Test {
+class EvalMeshCliTest : public ::atc::testing::CliScratchTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("atc_eval_mesh_cli_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  RunResult Run(const std::string& args) {
-    const fs::path out = dir_ / "stdout.txt";
-    const fs::path err = dir_ / "stderr.txt";
-    const std::string cmd = std::string("'") + ATC_BINARY + "' " + args + " >'" + out.string() +
-                            "' 2>'" + err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    RunResult r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = ReadFileToString(out);
-    r.err = ReadFileToString(err);
-    return r;
-  }
-  std::string P(const std::string& name) const { return (dir_ / name).string(); }
+  EvalMeshCliTest() : CliScratchTest("atc_eval_mesh_cli", ATC_BINARY) {}
 
   // A scan in S: floor points (an overcut patch of -0.25 mm at x < -5), wall
   // points, block-top points, and `outliers` points 6 mm above the floor;
@@ -106,7 +79,6 @@ class EvalMeshCliTest : public ::testing::Test {
     WriteFileAtomically(P(plan), a);
     WriteFileAtomically(P(scan), b);
   }
-  fs::path dir_;
 };
 
 TEST_F(EvalMeshCliTest, FiducialsAndIcpGiveTheContractJson) {

@@ -3,7 +3,6 @@
 // partly 0.2 mm too deep, partly 0.1 mm high, over a known area), outliers
 // excluded and reported, the atomic --out file, registration by fiducials,
 // metres, and the errors that name their file, line or option.
-#include <cstdlib>
 #include <filesystem>
 #include <sstream>
 #include <string>
@@ -13,14 +12,13 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-#include <sys/wait.h>
 
 #include "atc/common/file_io.h"
 #include "atc/geometry/primitives.h"
 #include "atc/geometry/rigid_transform.h"
 #include "atc/geometry/triangle_mesh.h"
 
-#include <unistd.h>
+#include "utils/cli_runner.h"
 
 namespace atc {
 namespace {
@@ -31,40 +29,15 @@ using ::testing::HasSubstr;
 
 const char* kNominal = "datasets/geometries/cuboid_pocket/cad.ply";
 
-struct RunResult {
-  int code{-1};
-  std::string out;
-  std::string err;
-};
+using RunResult = ::atc::testing::CliResult;
 
 const geometry::RigidTransform kX_KS(
     Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 1, 0.2).normalized()).toRotationMatrix(),
     Eigen::Vector3d(-80, 40, 210));
 
-class EvalVolumeCliTest : public ::testing::Test {
+class EvalVolumeCliTest : public ::atc::testing::CliScratchTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("atc_eval_volume_cli_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  RunResult Run(const std::string& args) {
-    const fs::path out = dir_ / "stdout.txt";
-    const fs::path err = dir_ / "stderr.txt";
-    const std::string cmd = std::string("'") + ATC_BINARY + "' " + args + " >'" + out.string() +
-                            "' 2>'" + err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    RunResult r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = ReadFileToString(out);
-    r.err = ReadFileToString(err);
-    return r;
-  }
-  std::string P(const std::string& name) const { return (dir_ / name).string(); }
+  EvalVolumeCliTest() : CliScratchTest("atc_eval_volume_cli", ATC_BINARY) {}
 
   // The floor (z = -15) scanned over [-12, 12] x [-10, 10] in 1 mm cells,
   // 0.2 mm too deep at x < 0 and 0.1 mm high at x >= 0, mapped by X_SK and scaled.
@@ -91,7 +64,6 @@ class EvalVolumeCliTest : public ::testing::Test {
     EXPECT_EQ(r.code, 1) << args << "\n" << r.out;
     for (const auto& n : needles) EXPECT_THAT(r.err, HasSubstr(n)) << args;
   }
-  fs::path dir_;
 };
 
 TEST_F(EvalVolumeCliTest, FloorTooDeepGivesAreaTimesDepthInTheJson) {

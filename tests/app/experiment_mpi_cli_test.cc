@@ -13,7 +13,6 @@
 
 #include "utils/cli_runner.h"
 #include "utils/tiny_experiment.h"
-#include <unistd.h>
 
 namespace atc {
 namespace {
@@ -25,17 +24,17 @@ using ::atc::testing::RunUnderMpirun;
 using nlohmann::json;
 using ::testing::HasSubstr;
 
-TEST(ExperimentMpiCliTest, TwoRanksWriteTheSingleProcessResults) {
-#ifdef ATC_TEST_SANITIZED
-  GTEST_SKIP() << "OpenMPI's runtime leaks at exit, which LeakSanitizer reports";
-#endif
-  const fs::path dir = fs::temp_directory_path() / ("atc_mpi_cli_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
+class ExperimentMpiCliTest : public ::atc::testing::MpirunScratchTest {
+ protected:
+  ExperimentMpiCliTest() : MpirunScratchTest("atc_mpi_cli", ATC_BINARY) {}
+};
+
+TEST_F(ExperimentMpiCliTest, TwoRanksWriteTheSingleProcessResults) {
   // Four trials, two per rank.
-  WriteFileAtomically(dir / "tiny.json", ::atc::testing::TinyExperimentConfig(
-                                             "tiny", {"cuboid", "half_sphere"}, {"PCM", "EM"}));
-  const std::string config = (dir / "tiny.json").string();
-  const fs::path single = dir / "single", ranks = dir / "ranks";
+  WriteFileAtomically(dir_ / "tiny.json", ::atc::testing::TinyExperimentConfig(
+                                              "tiny", {"cuboid", "half_sphere"}, {"PCM", "EM"}));
+  const std::string config = (dir_ / "tiny.json").string();
+  const fs::path single = dir_ / "single", ranks = dir_ / "ranks";
   const auto one = ::atc::testing::RunProgram(
       ATC_BINARY, {"experiment", config, "--out", single.string(), "--no-report", "--jobs", "1"});
   ASSERT_EQ(one.code, 0) << one.err;
@@ -61,7 +60,6 @@ TEST(ExperimentMpiCliTest, TwoRanksWriteTheSingleProcessResults) {
   const auto again = RunUnderMpirun(2, ATC_BINARY, resume);
   ASSERT_EQ(again.code, 0) << again.out << again.err;
   EXPECT_EQ(ReadJsonFile(ranks / "results.json").dump(), merged.dump());
-  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -13,7 +13,6 @@
 
 #include "utils/cli_runner.h"
 #include "utils/tiny_experiment.h"
-#include <unistd.h>
 
 namespace atc {
 namespace {
@@ -25,18 +24,17 @@ using ::atc::testing::RunUnderMpirun;
 using nlohmann::json;
 using ::testing::HasSubstr;
 
-TEST(StudyMpiCliTest, TwoRanksWriteTheSingleProcessStudy) {
-#ifdef ATC_TEST_SANITIZED
-  GTEST_SKIP() << "OpenMPI's runtime leaks at exit, which LeakSanitizer reports";
-#endif
-  const fs::path dir =
-      fs::temp_directory_path() / ("atc_study_mpi_cli_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
+class StudyMpiCliTest : public ::atc::testing::MpirunScratchTest {
+ protected:
+  StudyMpiCliTest() : MpirunScratchTest("atc_study_mpi_cli", ATC_BINARY) {}
+};
+
+TEST_F(StudyMpiCliTest, TwoRanksWriteTheSingleProcessStudy) {
   // Two replicates of two cuboid trials: four trials, two per rank.
-  WriteFileAtomically(dir / "tiny.json",
+  WriteFileAtomically(dir_ / "tiny.json",
                       ::atc::testing::TinyExperimentConfig("tiny", {"cuboid"}, {"PCM", "SM"}));
-  const std::vector<std::string> study{"study", (dir / "tiny.json").string(), "--replicates", "2"};
-  const fs::path single = dir / "single", ranks = dir / "ranks";
+  const std::vector<std::string> study{"study", (dir_ / "tiny.json").string(), "--replicates", "2"};
+  const fs::path single = dir_ / "single", ranks = dir_ / "ranks";
   std::vector<std::string> one_process = study;
   one_process.insert(one_process.end(), {"--out", single.string(), "--no-report", "--jobs", "1"});
   const auto one = ::atc::testing::RunProgram(ATC_BINARY, one_process);
@@ -75,7 +73,6 @@ TEST(StudyMpiCliTest, TwoRanksWriteTheSingleProcessStudy) {
                 ReadFileToString(ranks / "replicate-2" / "results.json"),
             before);
   EXPECT_EQ(ReadFileToString(ranks / "study.json"), study_json);
-  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <utility>
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -144,6 +145,28 @@ std::filesystem::path MakeTestScratchDir(const std::string& prefix) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
+}
+
+CliScratchTest::CliScratchTest(std::string prefix, std::string program)
+    : prefix_(std::move(prefix)), program_(std::move(program)) {}
+
+void CliScratchTest::SetUp() { dir_ = MakeTestScratchDir(prefix_); }
+
+void CliScratchTest::TearDown() {
+  if (!dir_.empty()) fs::remove_all(dir_);
+}
+
+CliResult CliScratchTest::Run(const std::string& fragment) const {
+  return RunCommandLine(program_, fragment);
+}
+
+std::string CliScratchTest::P(const std::string& name) const { return (dir_ / name).string(); }
+
+void MpirunScratchTest::SetUp() {
+#ifdef ATC_TEST_SANITIZED
+  GTEST_SKIP() << "OpenMPI's runtime leaks at exit, which LeakSanitizer reports";
+#endif
+  CliScratchTest::SetUp();
 }
 
 }  // namespace atc::testing

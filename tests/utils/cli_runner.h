@@ -2,12 +2,15 @@
 // Running the built `atc` binary from the command-line tests: one runner for
 // every test directory, stdin from /dev/null (so `atc run`'s operator input
 // never waits on the test's terminal), stdout and stderr captured whole;
-// the same under mpirun, and in the background for the tests that signal it.
+// the same under mpirun, and in the background for the tests that signal it;
+// and the fixture of a command-line test that writes its inputs to a scratch
+// directory.
 
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <sys/types.h>
 
 // OpenMPI's runtime leaks at exit, which LeakSanitizer reports: the mpirun
@@ -54,5 +57,33 @@ pid_t SpawnInBackground(const std::string& program, const std::vector<std::strin
 
 /// A fresh scratch directory for one test: <tmp>/<prefix>_<test name>_<pid>.
 std::filesystem::path MakeTestScratchDir(const std::string& prefix);
+
+/// Fixture of a command-line test: each test gets a fresh scratch directory
+/// dir_ (MakeTestScratchDir(prefix)), removed after it; P(name) is the path of
+/// a file in it and Run(fragment) is RunCommandLine(program, fragment).
+class CliScratchTest : public ::testing::Test {
+ protected:
+  CliScratchTest(std::string prefix, std::string program);
+  void SetUp() override;
+  void TearDown() override;
+
+  CliResult Run(const std::string& fragment) const;
+  std::string P(const std::string& name) const;
+
+  std::filesystem::path dir_;
+
+ private:
+  std::string prefix_;
+  std::string program_;
+};
+
+/// CliScratchTest of a test that runs `program` under mpirun: skipped under
+/// the sanitizers (ATC_TEST_SANITIZED), whose leak check OpenMPI's runtime
+/// fails at exit.
+class MpirunScratchTest : public CliScratchTest {
+ protected:
+  using CliScratchTest::CliScratchTest;
+  void SetUp() override;
+};
 
 }  // namespace atc::testing
