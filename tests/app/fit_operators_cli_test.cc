@@ -188,28 +188,29 @@ TEST_F(FitOperatorsCliTest, PredictsTheHeldOutTable) {
 
 TEST_F(FitOperatorsCliTest, RefusesBadFieldsAndFlagsClearly) {
   const std::string base = "fit-operators " + Config() + " --out " + (dir_ / "x").string();
-  auto r = Run(base + " --fields experienced.push_mmm --table 1");
-  EXPECT_EQ(r.code, 1);
-  EXPECT_THAT(r.err, HasSubstr("field 'experienced.push_mmm': unknown or non-numeric profile "
-                               "field 'push_mmm'"));
-  r = Run(base + " --fields novice_a.push_mm --table 1");  // tiny has one trial: experienced only.
-  EXPECT_EQ(r.code, 1);
-  EXPECT_THAT(r.err, HasSubstr("unknown profile 'novice_a'"));
-  r = Run(base + " --fields experienced.push_mm=0:9 --table 1");
-  EXPECT_EQ(r.code, 1);
-  EXPECT_THAT(r.err, HasSubstr("valid range [0, 5]"));
-  r = Run(base + " --fields experienced.push_mm --table 3");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_THAT(r.err, HasSubstr("--table"));
-  r = Run(base + " --fields experienced.push_mm --table 1 --max-evaluations 0");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_THAT(r.err, HasSubstr("--max-evaluations"));
-  r = Run(base + " --fields experienced.push_mm --table 1 --replicates 0");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_THAT(r.err, HasSubstr("--replicates"));
-  r = Run(base + " --table 1");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_THAT(r.err, HasSubstr("--fields"));
+  // Bad field specs are errors of the run (exit 1), bad flags of the command
+  // line (exit 2); each case names its arguments when it fails.
+  struct Case {
+    std::string args;
+    int code;
+    std::string message;
+  };
+  const Case cases[] = {
+      {" --fields experienced.push_mmm --table 1", 1,
+       "field 'experienced.push_mmm': unknown or non-numeric profile field 'push_mmm'"},
+      // tiny has one trial: experienced only.
+      {" --fields novice_a.push_mm --table 1", 1, "unknown profile 'novice_a'"},
+      {" --fields experienced.push_mm=0:9 --table 1", 1, "valid range [0, 5]"},
+      {" --fields experienced.push_mm --table 3", 2, "--table"},
+      {" --fields experienced.push_mm --table 1 --max-evaluations 0", 2, "--max-evaluations"},
+      {" --fields experienced.push_mm --table 1 --replicates 0", 2, "--replicates"},
+      {" --table 1", 2, "--fields"},
+  };
+  for (const Case& c : cases) {
+    const auto r = Run(base + c.args);
+    EXPECT_EQ(r.code, c.code) << c.args;
+    EXPECT_THAT(r.err, HasSubstr(c.message)) << c.args;
+  }
   EXPECT_FALSE(fs::exists(dir_ / "x" / "fit.json"));  // Nothing ran.
 }
 
