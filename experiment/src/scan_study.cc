@@ -116,15 +116,6 @@ bool OnPatch(const std::string& geometry, const eval::NominalSurface& patch,
   return r > 0 && std::acos(std::clamp(-v.z() / r, -1.0, 1.0)) <= h.max_polar_angle;
 }
 
-json MatrixJson(const geometry::RigidTransform& X) {
-  const Eigen::Matrix4d m = X.matrix();
-  json a = json::array();
-  for (int i = 0; i < 4; ++i) {
-    for (int j = 0; j < 4; ++j) a.push_back(m(i, j));
-  }
-  return a;
-}
-
 struct EvaluatedRow {
   json trial;
   std::string dir;
@@ -144,9 +135,8 @@ EvaluatedRow EvaluateRow(const ScanStudyRow& row, int k, const ScanStudyOptions&
   if (row.fiducials) {
     const std::string nominal = row.fiducials->first.string();
     const std::string scanned = row.fiducials->second.string();
-    const auto fid = eval::registration::RegisterFiducials(
-        eval::registration::ReadFiducials(row.fiducials->first),
-        eval::registration::ReadFiducials(row.fiducials->second), nominal, scanned);
+    const auto fid =
+        eval::registration::RegisterFiducialFiles(row.fiducials->first, row.fiducials->second);
     X_KS = fid.X_KS;
     reg = json{{"method", "fiducials"},
                {"fre_mm", fid.fre_mm},
@@ -154,7 +144,7 @@ EvaluatedRow EvaluateRow(const ScanStudyRow& row, int k, const ScanStudyOptions&
                {"nominal", nominal},
                {"cloud", scanned}};
   }
-  reg["X_KS"] = MatrixJson(X_KS);
+  reg["X_KS"] = eval::registration::TransformJson(X_KS);
   const auto patch = MakePatch(row.geometry, o);
   std::vector<Eigen::Vector3d> kept;
   for (Eigen::Index i = 0; i < cloud.points_mm.cols(); ++i) {
@@ -181,40 +171,26 @@ EvaluatedRow EvaluateRow(const ScanStudyRow& row, int k, const ScanStudyOptions&
     std::snprintf(buf, sizeof(buf), "%.9g,%.9g,%.9g\n", p.x(), p.y(), patch->SignedDistance(p));
     out.map_csv += buf;
   }
-  const eval::DeviationStats& s = ev.stats;
-  out.trial = json{{"geometry", row.geometry},
-                   {"trial", k},
-                   {"mode", row.mode},
-                   {"operator", row.user},
-                   {"seed", 0},
-                   {"n", s.n},
-                   {"rms_mm", s.rms},
-                   {"var_mm2", s.var},
-                   {"min_mm", s.min},
-                   {"max_mm", s.max},
-                   {"mean_mm", s.mean},
-                   {"pv_mm", s.pv},
-                   {"pv_minzone_mm", ev.pv_minzone_mm},
-                   {"model", json::parse(ev.model_json)},
-                   {"milling_time_s", nullptr},
-                   {"files",
-                    {{"deviations_csv", out.dir + "/deviations.csv"},
-                     {"deviation_map_csv", out.dir + "/deviation_map.csv"},
-                     {"cloud_pcd", nullptr}}},
-                   {"fit",
-                    {{"converged", ev.fit.converged},
-                     {"termination", ev.fit.termination},
-                     {"iterations", ev.fit.iterations},
-                     {"message", ev.fit.message}}},
-                   {"user", row.user},
-                   {"user_trial", row.trial},
-                   {"manifest_line", row.line},
-                   {"cloud", cloud_name},
-                   {"registration", reg},
-                   {"selection",
-                    {{"points_read", cloud.points_mm.cols()},
-                     {"points_on_patch", kept.size()},
-                     {"max_distance_mm", o.max_distance_mm}}}};
+  out.trial = DigitizedTrialJson(row.geometry, k, row.mode, row.user, ev.stats, ev.pv_minzone_mm,
+                                 json::parse(ev.model_json));
+  out.trial.update(json{{"files",
+                         {{"deviations_csv", out.dir + "/deviations.csv"},
+                          {"deviation_map_csv", out.dir + "/deviation_map.csv"},
+                          {"cloud_pcd", nullptr}}},
+                        {"fit",
+                         {{"converged", ev.fit.converged},
+                          {"termination", ev.fit.termination},
+                          {"iterations", ev.fit.iterations},
+                          {"message", ev.fit.message}}},
+                        {"user", row.user},
+                        {"user_trial", row.trial},
+                        {"manifest_line", row.line},
+                        {"cloud", cloud_name},
+                        {"registration", reg},
+                        {"selection",
+                         {{"points_read", cloud.points_mm.cols()},
+                          {"points_on_patch", kept.size()},
+                          {"max_distance_mm", o.max_distance_mm}}}});
   return out;
 }
 
