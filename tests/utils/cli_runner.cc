@@ -101,23 +101,32 @@ CliResult RunCommandLine(const std::string& program, const std::string& fragment
   return RunProgram(program, SplitArguments(fragment));
 }
 
-CliResult RunUnderMpirun(int ranks, const std::string& program,
-                         const std::vector<std::string>& args) {
-  std::string mpirun;
+std::string FindMpirun() {
   const char* path = std::getenv("PATH");
   std::istringstream dirs(path != nullptr ? path : "");
-  for (std::string dir; mpirun.empty() && std::getline(dirs, dir, ':');) {
+  for (std::string dir; std::getline(dirs, dir, ':');) {
     const fs::path candidate = fs::path(dir.empty() ? "." : dir) / "mpirun";
-    if (::access(candidate.c_str(), X_OK) == 0) mpirun = candidate.string();
+    if (::access(candidate.c_str(), X_OK) == 0) return candidate.string();
   }
+  return {};
+}
+
+std::vector<std::string> MpirunArguments(int ranks, const std::string& program,
+                                         const std::vector<std::string>& args) {
+  std::vector<std::string> all{"--allow-run-as-root", "--oversubscribe", "-n",
+                               std::to_string(ranks), program};
+  all.insert(all.end(), args.begin(), args.end());
+  return all;
+}
+
+CliResult RunUnderMpirun(int ranks, const std::string& program,
+                         const std::vector<std::string>& args) {
+  const std::string mpirun = FindMpirun();
   if (mpirun.empty()) {
     ADD_FAILURE() << "mpirun not found on PATH";
     return {};
   }
-  std::vector<std::string> all{"--allow-run-as-root", "--oversubscribe", "-n",
-                               std::to_string(ranks), program};
-  all.insert(all.end(), args.begin(), args.end());
-  return RunProgram(mpirun, all);
+  return RunProgram(mpirun, MpirunArguments(ranks, program, args));
 }
 
 pid_t SpawnInBackground(const std::string& program, const std::vector<std::string>& args,

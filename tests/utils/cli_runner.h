@@ -45,6 +45,14 @@ std::vector<std::string> SplitArguments(const std::string& fragment);
 /// RunProgram(program, SplitArguments(fragment)).
 CliResult RunCommandLine(const std::string& program, const std::string& fragment);
 
+/// The path of mpirun on PATH; empty when there is none.
+std::string FindMpirun();
+
+/// The arguments of mpirun that run `program` with `args` on `ranks` ranks,
+/// as root and oversubscribed (a CI container may have fewer cores than ranks).
+std::vector<std::string> MpirunArguments(int ranks, const std::string& program,
+                                         const std::vector<std::string>& args);
+
 /// RunProgram of `mpirun -n <ranks> <program> <args>` (mpirun from PATH, as
 /// root and oversubscribed: a CI container may have fewer cores than ranks).
 CliResult RunUnderMpirun(int ranks, const std::string& program,

@@ -3,6 +3,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <gtest/gtest.h>
+
 namespace atc::testing {
 
 std::string TinyExperimentConfig(const std::string& name,
@@ -25,6 +27,27 @@ std::string ResultsWithoutWallClock(const std::filesystem::path& results_json) {
   nlohmann::json j = ReadJsonFile(results_json);
   for (auto& t : j.at("trials")) t.erase("wall_time_s");
   return j.dump(1);
+}
+
+std::map<std::string, WrittenTrial> WrittenTrials(const std::filesystem::path& dir) {
+  std::map<std::string, WrittenTrial> trials;
+  if (!std::filesystem::exists(dir / "results.json")) return trials;
+  const nlohmann::json j = ReadJsonFile(dir / "results.json");
+  for (const auto& t : j.at("trials")) {
+    const std::string key = t.at("geometry").get<std::string>() + " " +
+                            t.at("mode").get<std::string>() + " " +
+                            std::to_string(t.at("trial").get<int>());
+    WrittenTrial w{t.at("wall_time_s").get<double>(), {}};
+    for (const auto& f : t.at("files")) {
+      const std::filesystem::path file = dir / f.get<std::string>();
+      std::error_code ec;
+      const auto when = std::filesystem::last_write_time(file, ec);
+      EXPECT_FALSE(ec) << file << ": " << ec.message();
+      if (!ec) w.written.push_back(when.time_since_epoch().count());
+    }
+    EXPECT_TRUE(trials.emplace(key, w).second) << dir << ": " << key << " twice";
+  }
+  return trials;
 }
 
 }  // namespace atc::testing

@@ -4,6 +4,7 @@
 // reading of what the runs wrote.
 
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -23,5 +24,17 @@ nlohmann::json ReadJsonFile(const std::filesystem::path& path);
 /// A results.json without its trials' wall-clock field (the only field two
 /// runs of one config may differ in), as text.
 std::string ResultsWithoutWallClock(const std::filesystem::path& results_json);
+
+/// A trial as a run left it: its wall time and its files' modification
+/// times (ticks of std::filesystem::file_time_type); a rerun changes both.
+struct WrittenTrial {
+  double wall_time_s{0.0};
+  std::vector<long long> written;
+};
+
+/// Every trial of DIR/results.json by "geometry mode trial" (a trial listed
+/// twice or a missing file fails the test); empty without a results.json.
+/// results.json is replaced atomically, so a running run's is never half.
+std::map<std::string, WrittenTrial> WrittenTrials(const std::filesystem::path& dir);
 
 }  // namespace atc::testing
