@@ -49,6 +49,15 @@ inline Shard ReadShardFields(const JsonFields& f) {
   return s;
 }
 
+/// How to finish an incomplete shard: the shard's command again with --resume.
+/// A rank's directory of `mpirun -n N` (DIR/ranks/K_of_N) is such a shard; it
+/// is finished by the same mpirun command with --resume, not by one shard.
+inline std::string ResumeHint(const Shard& shard) {
+  return "rerun it with --shard " + ToString(shard) +
+         " --resume (a rank's directory of mpirun -n " + std::to_string(shard.count) +
+         ": rerun that mpirun command with --resume)";
+}
+
 /// A checked merge of shard directories, not written yet: a study merges all
 /// its replicates' plans before it writes the first, so that a refused merge
 /// leaves the output untouched.

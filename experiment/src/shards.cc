@@ -127,8 +127,7 @@ void CheckTrials(const std::vector<ShardDir>& shards, const ExperimentConfig& co
     ATC_THROW_UNLESS(missing.empty(), s.dir.string() << ": shard " << ToString(s.shard)
                                                      << " is incomplete (" << found.size() << " of "
                                                      << expected.size() << " trials; missing "
-                                                     << missing << "); rerun it with --shard "
-                                                     << ToString(s.shard) << " --resume");
+                                                     << missing << "); " << ResumeHint(s.shard));
   }
 }
 

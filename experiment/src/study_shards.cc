@@ -139,8 +139,7 @@ void CheckStudyShardComplete(const LoadedShard& s, const ExperimentConfig& confi
   }
   ATC_THROW_UNLESS(missing.empty(), s.dir.string()
                                         << ": " << Describe(s.marker) << " is incomplete ("
-                                        << missing << "); rerun it with --shard "
-                                        << ToString(s.marker.shard) << " --resume");
+                                        << missing << "); " << ResumeHint(s.marker.shard));
 }
 
 std::vector<LoadedShard> LoadStudyShards(const std::vector<fs::path>& shard_dirs,

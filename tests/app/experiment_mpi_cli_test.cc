@@ -121,6 +121,7 @@ void ExperimentMpiCliTest::KillRankThenResume(int victim) {
       {"merge", rank_dirs[0].string(), rank_dirs[1].string(), "--out", (dir_ / "m").string()});
   EXPECT_EQ(merge.code, 1);
   EXPECT_THAT(merge.err, HasSubstr("is incomplete"));
+  EXPECT_THAT(merge.err, HasSubstr("rerun that mpirun command with --resume"));  // Not one shard.
   EXPECT_FALSE(fs::exists(dir_ / "m" / "results.json"));
   // The finished trials are kept, each once with its files.
   const std::vector<std::map<std::string, WrittenTrial>> kept{WrittenTrials(rank_dirs[0]),

@@ -235,6 +235,7 @@ TEST_F(RunnerTest, MergeRefusesMissingOverlappingMismatchedAndIncompleteShards) 
   EXPECT_NE(incomplete.find(half.string() + ": shard 2/2 is incomplete (1 of 2 trials"),
             std::string::npos)
       << incomplete;
+  EXPECT_NE(incomplete.find("rerun it with --shard 2/2 --resume"), std::string::npos) << incomplete;
   const fs::path three = make("three", {2, 3}, c, 1);
   EXPECT_NE(merge_error({a, three}).find("another split"), std::string::npos);
   EXPECT_NE(merge_error({a, b, out}).find(out.string()), std::string::npos);  // Not a directory.
