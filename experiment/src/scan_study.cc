@@ -15,10 +15,13 @@
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
 #include "atc/common/version.h"
+#include "atc/datasets/planning_primitives.h"
 #include "atc/eval/cloud_io.h"
 #include "atc/eval/fit/library_versions.h"
 #include "atc/eval/milling/nominal_surface.h"
 #include "atc/eval/registration/fiducial_registration.h"
+#include "atc/eval/scan_volume.h"
+#include "atc/eval/surface_deviation.h"
 #include "atc/experiment/trial_evaluation.h"
 
 namespace atc::experiment {
@@ -28,6 +31,8 @@ namespace fs = std::filesystem;
 using json = nlohmann::ordered_json;
 
 constexpr const char* kColumns[] = {"user", "mode", "geometry", "trial", "cloud", "fiducials"};
+// The optional column: a manifest without it reads as before.
+constexpr const char* kScanMeshColumn = "scan_mesh";
 
 // Fewer points than this on the patch is a registration or selection failure,
 // not a measurement (the simulated digitizer takes at least 1200).
@@ -87,7 +92,25 @@ ScanStudyRow ParseRow(const std::vector<std::string>& f, const std::vector<int>&
                      where << ": fiducials '" << fid << "' (expected NOMINAL.csv:CLOUD.csv)");
     r.fiducials = std::make_pair(base / fid.substr(0, colon), base / fid.substr(colon + 1));
   }
+  if (col[6] >= 0 && !f[col[6]].empty()) r.scan_mesh = base / f[col[6]];
   return r;
+}
+
+// Column indices of the header: the six of kColumns, then scan_mesh's (-1
+// when absent), then the header's field count (every row's).
+std::vector<int> HeaderColumns(const std::vector<std::string>& f, const std::string& where) {
+  std::vector<int> col;
+  for (const char* c : kColumns) {
+    const auto it = std::find(f.begin(), f.end(), c);
+    ATC_THROW_UNLESS(it != f.end(), where << ": header lacks column '" << c
+                                          << "' (expected user,mode,geometry,trial,cloud,"
+                                             "fiducials)");
+    col.push_back(static_cast<int>(it - f.begin()));
+  }
+  const auto mesh = std::find(f.begin(), f.end(), kScanMeshColumn);
+  col.push_back(mesh == f.end() ? -1 : static_cast<int>(mesh - f.begin()));
+  col.push_back(static_cast<int>(f.size()));
+  return col;
 }
 
 // The patch the simulated digitizer samples, with the experiment's options.
@@ -116,6 +139,61 @@ bool OnPatch(const std::string& geometry, const eval::NominalSurface& patch,
   return r > 0 && std::acos(std::clamp(-v.z() / r, -1.0, 1.0)) <= h.max_polar_angle;
 }
 
+// The plan surfaces the scan meshes are integrated against, one AABB tree per
+// geometry, built when a row first needs it.
+class PlanSurfaces {
+ public:
+  const eval::SignedSurfaceDistance& Get(const std::string& geometry) {
+    auto it = plans_.find(geometry);
+    if (it == plans_.end()) {
+      it = plans_
+               .emplace(geometry, eval::SignedSurfaceDistance(ScanStudyPlanMesh(geometry),
+                                                              PlanName(geometry)))
+               .first;
+    }
+    return it->second;
+  }
+  static std::string PlanName(const std::string& geometry) {
+    return "the " + geometry + " plan surface (ScanStudyPlanMesh)";
+  }
+
+ private:
+  std::map<std::string, eval::SignedSurfaceDistance> plans_;
+};
+
+// The volumes of the row's scan mesh against its plan, the mesh mapped into K
+// by the cloud's X_KS: "overcut_volume_mm3", "undercut_volume_mm3" and
+// "scan_volume" with the other fields of `atc eval volume`'s output (its
+// "registration" is the trial's).
+// @throws atc::Error naming the mesh (the caller adds the manifest line).
+json ScanMeshVolumes(const ScanStudyRow& row, const geometry::RigidTransform& X_KS,
+                     const ScanStudyOptions& o, PlanSurfaces* plans) {
+  const std::string name = row.scan_mesh.string();
+  geometry::MeshLoadOptions load;
+  load.scale_to_mm = o.unit == "m" ? 1000.0 : 1.0;
+  geometry::TriangleMesh scan = geometry::LoadMesh(row.scan_mesh, load).mesh;
+  eval::ValidateScanMesh(scan, name);
+  scan.Transform(X_KS);
+  eval::ScanVolumeOptions vo;
+  vo.max_distance_mm = o.max_distance_mm;
+  vo.Validate();
+  const eval::ScanVolumeResult v =
+      eval::ComputeScanVolumes(plans->Get(row.geometry), scan, vo, name);
+  return json{{"overcut_volume_mm3", v.overcut_volume_mm3},
+              {"undercut_volume_mm3", v.undercut_volume_mm3},
+              {"scan_volume",
+               {{"scan", name},
+                {"nominal", PlanSurfaces::PlanName(row.geometry)},
+                {"area_mm2", v.area_mm2},
+                {"projected_area_mm2", v.projected_area_mm2},
+                {"approximated_area_mm2", v.approximated_area_mm2},
+                {"triangles", v.triangles},
+                {"excluded",
+                 {{"triangles", v.excluded_triangles},
+                  {"area_mm2", v.excluded_area_mm2},
+                  {"max_distance_mm", o.max_distance_mm}}}}}};
+}
+
 struct EvaluatedRow {
   json trial;
   std::string dir;
@@ -125,7 +203,8 @@ struct EvaluatedRow {
 
 // @throws atc::Error naming the cloud or fiducial file (the caller adds the
 // manifest line).
-EvaluatedRow EvaluateRow(const ScanStudyRow& row, int k, const ScanStudyOptions& o) {
+EvaluatedRow EvaluateRow(const ScanStudyRow& row, int k, const ScanStudyOptions& o,
+                         PlanSurfaces* plans) {
   const std::string cloud_name = row.cloud.string();
   eval::CloudReadOptions read;
   read.unit = eval::ParseLengthUnit(o.unit);
@@ -191,6 +270,8 @@ EvaluatedRow EvaluateRow(const ScanStudyRow& row, int k, const ScanStudyOptions&
                          {{"points_read", cloud.points_mm.cols()},
                           {"points_on_patch", kept.size()},
                           {"max_distance_mm", o.max_distance_mm}}}});
+  // No mesh: no volume fields (not computed), and the trial reads as before.
+  if (!row.scan_mesh.empty()) out.trial.update(ScanMeshVolumes(row, X_KS, o, plans));
   return out;
 }
 
@@ -213,14 +294,7 @@ std::vector<ScanStudyRow> ReadScanManifest(const fs::path& manifest) {
     const std::vector<std::string> f = SplitCommas(l);
     const std::string where = name + ":" + std::to_string(line);
     if (col.empty()) {
-      for (const char* c : kColumns) {
-        const auto it = std::find(f.begin(), f.end(), c);
-        ATC_THROW_UNLESS(it != f.end(), where << ": header lacks column '" << c
-                                              << "' (expected user,mode,geometry,trial,cloud,"
-                                                 "fiducials)");
-        col.push_back(static_cast<int>(it - f.begin()));
-      }
-      col.push_back(static_cast<int>(f.size()));  // Field count of every row.
+      col = HeaderColumns(f, where);
       continue;
     }
     ATC_THROW_UNLESS(static_cast<int>(f.size()) == col.back(),
@@ -236,6 +310,38 @@ std::vector<ScanStudyRow> ReadScanManifest(const fs::path& manifest) {
   ATC_THROW_UNLESS(!rows.empty(), name << ": no rows (header user,mode,geometry,trial,cloud,"
                                           "fiducials, then one row per scanned block)");
   return rows;
+}
+
+geometry::TriangleMesh ScanStudyPlanMesh(const std::string& geometry) {
+  using Eigen::Vector3d;
+  // The primitives of datasets/plans/cuboid_pocket.json and half_sphere.json
+  // (their constraint meshes), in the frame K of the study's patches.
+  datasets::PlanarRegion top;  // The block top at z = 0, 60 x 60 mm, with the opening.
+  top.normal = Vector3d::UnitZ();
+  top.u_axis = Vector3d::UnitX();
+  top.outline.size_mm = Eigen::Vector2d(60, 60);
+  datasets::PlanarShape hole;
+  geometry::TriangleMesh m;
+  if (geometry == "cuboid") {
+    m = datasets::MakeBoxSurface(Vector3d(-15, -15, -15), Vector3d(15, 15, 0), 6,
+                                 datasets::kBoxPlusZ, datasets::Facing::kInward);
+    hole.size_mm = Eigen::Vector2d(30, 30);
+    top.max_edge_mm = 5;  // The hole's vertices on the rim's (6 cells of 5 mm).
+  } else {
+    ATC_THROW_UNLESS(geometry == "half_sphere",
+                     "scan study: geometry '" << geometry << "' (expected cuboid or half_sphere)");
+    m = datasets::MakeSphereCapAbout(Vector3d::Zero(), kHalfSphereRadiusMm, -Vector3d::UnitZ(),
+                                     M_PI / 2, 24, 96, datasets::Facing::kInward,
+                                     Vector3d::UnitX());
+    hole.kind = datasets::PlanarShape::Kind::kCircle;
+    hole.radius_mm = kHalfSphereRadiusMm;
+    hole.segments = 96;  // The bowl's rim vertices.
+    top.max_edge_mm = 3;
+  }
+  top.hole = hole;
+  m.Append(datasets::MakePlanarRegion(top));
+  datasets::WeldVertices(&m, 1e-6);
+  return m;
 }
 
 void ScanStudyOptions::Validate() const {
@@ -257,11 +363,12 @@ int RunScanStudy(const fs::path& manifest, const fs::path& out_dir,
   // (user, trial) -> the study's trial number, in order of first appearance.
   std::map<std::pair<std::string, int>, int> pair_number;
   std::vector<EvaluatedRow> evaluated;
+  PlanSurfaces plans;
   for (const ScanStudyRow& r : rows) {
     const auto [it, fresh] = pair_number.emplace(std::make_pair(r.user, r.trial),
                                                  static_cast<int>(pair_number.size()) + 1);
     try {
-      evaluated.push_back(EvaluateRow(r, it->second, options));
+      evaluated.push_back(EvaluateRow(r, it->second, options, &plans));
     } catch (const Error& e) {
       // The row's line first, so that a lab finds the scan in its manifest.
       ATC_THROW_UNLESS(false, manifest.string() << ":" << r.line << ": " << e.what());

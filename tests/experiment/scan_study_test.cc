@@ -3,7 +3,9 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -15,6 +17,8 @@
 
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
+#include "atc/geometry/primitives.h"
+#include "atc/geometry/triangle_mesh.h"
 
 namespace atc::experiment {
 namespace {
@@ -202,6 +206,136 @@ TEST_F(ScanStudyTest, UnregisteredScanFailsNamingTheLineAndCloud) {
               ThrowsMessage<Error>(HasSubstr("manifest.csv:2: " + (dir_ / "far.csv").string() +
                                              ": only 0 of 100 points")));
   EXPECT_FALSE(fs::exists(dir_ / "out" / "results.json"));
+}
+
+// A cuboid study row whose cloud and fiducials are in a scanner frame S at a
+// known pose X_SK: the cloud a flat floor at z = -15 (the plan), enough for
+// the patch; meshes given in K are moved into S by the same pose.
+class ScanMeshStudyTest : public ScanStudyTest {
+ protected:
+  void SetUp() override {
+    ScanStudyTest::SetUp();
+    R_ = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+    t_ = Eigen::Vector3d(120, -40, 350);
+    std::vector<Eigen::Vector3d> cloud_S;
+    for (int i = 0; i < 10; ++i) {
+      for (int j = 0; j < 10; ++j) cloud_S.push_back(ToS({-9.0 + 2 * i, -9.0 + 2 * j, -15.0}));
+    }
+    const std::vector<Eigen::Vector3d> fid_K = {
+        {25, 25, 0}, {-25, 25, 0}, {-25, -25, 0}, {25, -20, 0}};
+    std::vector<Eigen::Vector3d> fid_S;
+    for (const auto& p : fid_K) fid_S.push_back(ToS(p));
+    Write("cloud.csv", Csv(cloud_S));
+    Write("nominal.csv", Csv(fid_K));
+    Write("cloud_fiducials.csv", Csv(fid_S));
+  }
+  Eigen::Vector3d ToS(const Eigen::Vector3d& p_K) const { return R_ * p_K + t_; }
+  // Saves the height field z = f(x, y) over [-14, 14]^2 (inside the pocket's
+  // walls), given in K, in the frame S.
+  void SaveFloorInS(const std::string& name, const std::function<double(double, double)>& f) {
+    geometry::TriangleMesh m = geometry::MakeHeightField(-14, 14, -14, 14, 28, f);
+    for (auto& v : m.vertices) v = ToS(v);
+    geometry::SaveMesh(m, dir_ / name);
+  }
+  json Run(const std::string& rows) {
+    Write("manifest.csv", "user,mode,scan_mesh,geometry,trial,cloud,fiducials\n" + rows);
+    RunScanStudy(dir_ / "manifest.csv", dir_ / "out");
+    return json::parse(ReadFileToString(dir_ / "out" / "results.json"));
+  }
+  std::string RunError(const std::string& mesh) {
+    try {
+      Run("bob,SM," + mesh + ",cuboid,1,cloud.csv,nominal.csv:cloud_fiducials.csv\n");
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "(no error)";
+  }
+  Eigen::Matrix3d R_;
+  Eigen::Vector3d t_;
+};
+
+TEST_F(ScanMeshStudyTest, VolumesOfScannedFloorsAgainstThePlan) {
+  // Milled 0.5 mm too deep over 28 x 28 mm: overcut = area * depth. A floor
+  // tilted by 0.02 through the plan: overcut = undercut = the integral of
+  // 0.02 |x| over x < 0 (resp. x > 0) = 0.02 * 14^2 / 2 * 28 mm^3.
+  SaveFloorInS("deep.ply", [](double, double) { return -15.5; });
+  SaveFloorInS("tilted.obj", [](double x, double) { return -15.0 + 0.02 * x; });
+  const std::string reg = ",cuboid,1,cloud.csv,nominal.csv:cloud_fiducials.csv\n";
+  const json r = Run("alice,EM,deep.ply" + reg + "alice,PCM,tilted.obj" + reg + "alice,SM," + reg);
+  const json& deep = r.at("trials").at(0);
+  const json& tilted = r.at("trials").at(1);
+  const json& none = r.at("trials").at(2);
+  ASSERT_EQ(deep.at("mode"), "EM");
+  EXPECT_NEAR(deep.at("overcut_volume_mm3").get<double>(), 28.0 * 28.0 * 0.5, 1e-6);
+  EXPECT_NEAR(deep.at("undercut_volume_mm3").get<double>(), 0.0, 1e-9);
+  EXPECT_NEAR(deep.at("scan_volume").at("projected_area_mm2").get<double>(), 28.0 * 28.0, 1e-6);
+  EXPECT_EQ(deep.at("scan_volume").at("excluded").at("triangles").get<int>(), 0);
+  EXPECT_EQ(deep.at("scan_volume").at("scan").get<std::string>(), (dir_ / "deep.ply").string());
+  const double wedge = 0.02 * 14.0 * 14.0 / 2.0 * 28.0;
+  EXPECT_NEAR(tilted.at("overcut_volume_mm3").get<double>(), wedge, 1e-6);
+  EXPECT_NEAR(tilted.at("undercut_volume_mm3").get<double>(), wedge, 1e-6);
+  // No mesh: no volume (missing, not 0).
+  ASSERT_EQ(none.at("mode"), "SM");
+  EXPECT_FALSE(none.contains("overcut_volume_mm3"));
+  EXPECT_FALSE(none.contains("undercut_volume_mm3"));
+  EXPECT_FALSE(none.contains("scan_volume"));
+}
+
+TEST_F(ScanMeshStudyTest, TheMeshIsRegisteredByTheRowsFiducials) {
+  // The same deep floor given in K instead of S: the cloud's X_KS moves it far
+  // off the plan, so it is reported as not registered.
+  geometry::TriangleMesh m =
+      geometry::MakeHeightField(-14, 14, -14, 14, 28, [](double, double) { return -15.5; });
+  geometry::SaveMesh(m, dir_ / "in_k.ply");
+  EXPECT_THAT(RunError("in_k.ply"),
+              HasSubstr("manifest.csv:2: " + (dir_ / "in_k.ply").string() + ": every one of its"));
+  EXPECT_FALSE(fs::exists(dir_ / "out" / "results.json"));
+}
+
+TEST_F(ScanMeshStudyTest, BadMeshesFailNamingTheManifestLineAndMesh) {
+  const std::string line = "manifest.csv:2: ";
+  EXPECT_THAT(RunError("missing.ply"), HasSubstr(line));
+  EXPECT_THAT(RunError("missing.ply"), HasSubstr((dir_ / "missing.ply").string()));
+  Write("nan.obj", "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n");
+  EXPECT_THAT(RunError("nan.obj"), HasSubstr(line));
+  EXPECT_THAT(RunError("nan.obj"), HasSubstr((dir_ / "nan.obj").string()));
+  Write("garbage.stl", "not a mesh");
+  EXPECT_THAT(RunError("garbage.stl"), HasSubstr(line + (dir_ / "garbage.stl").string()));
+  EXPECT_FALSE(fs::exists(dir_ / "out" / "results.json"));
+}
+
+TEST_F(ScanStudyTest, ManifestWithoutScanMeshesWritesTheSameResults) {
+  // The shipped example (no scan_mesh column), then the same manifest with an
+  // empty scan_mesh column: results.json byte for byte the same.
+  fs::copy("datasets/studies/example", dir_ / "ex", fs::copy_options::recursive);
+  const fs::path manifest = dir_ / "ex" / "manifest.csv";
+  const std::string text = ReadFileToString(manifest);
+  ASSERT_EQ(RunScanStudy(manifest, dir_ / "a"), 36);
+  std::string with_column;
+  std::stringstream ss(text);
+  for (std::string l; std::getline(ss, l);) {
+    const bool header = l.rfind("user,", 0) == 0;
+    with_column += l.empty() || l[0] == '#' ? l : l + (header ? ",scan_mesh" : ",");
+    with_column += "\n";
+  }
+  ASSERT_NE(with_column, text);
+  WriteFileAtomically(manifest, with_column);
+  ASSERT_EQ(ReadScanManifest(manifest).at(0).scan_mesh, fs::path());
+  ASSERT_EQ(RunScanStudy(manifest, dir_ / "b"), 36);
+  EXPECT_EQ(ReadFileToString(dir_ / "a" / "results.json"),
+            ReadFileToString(dir_ / "b" / "results.json"));
+}
+
+TEST_F(ScanStudyTest, PlanMeshesAreTheShippedConstraintSurfaces) {
+  for (const auto& [g, dir] : {std::pair<std::string, std::string>{"cuboid", "cuboid_pocket"},
+                               {"half_sphere", "half_sphere"}}) {
+    const geometry::MeshStats built = geometry::AnalyzeMesh(ScanStudyPlanMesh(g));
+    const geometry::MeshStats shipped = geometry::AnalyzeMesh(
+        geometry::LoadMesh("datasets/geometries/" + dir + "/constraint.ply").mesh);
+    EXPECT_NEAR(built.area_mm2, shipped.area_mm2, 1e-6) << g;
+    EXPECT_EQ(built.triangles, shipped.triangles) << g;
+  }
+  EXPECT_THROW(ScanStudyPlanMesh("cube"), Error);
 }
 
 }  // namespace

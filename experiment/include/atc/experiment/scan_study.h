@@ -19,11 +19,23 @@
 /// appearance and writes that number as "trial", so the modes of one user's
 /// trial share a number and are paired; "user" and "user_trial" keep the
 /// manifest's names.
+///
+/// Volumes: a row may also name a scanned surface mesh of the milled block
+/// (optional column `scan_mesh`). It is registered into K by the row's X_KS
+/// (the same fiducials as its cloud, or none) and integrated against the plan
+/// surface of its geometry (ScanStudyPlanMesh) as `atc eval volume` does
+/// (eval/scan_volume.h): the trial gets "overcut_volume_mm3" and
+/// "undercut_volume_mm3" (the fields of the simulated experiment's dexel
+/// volumes, drawn by `atc report`) and a "scan_volume" object with the
+/// fields of `atc eval volume`'s output. A trial without a mesh has no volume
+/// fields (not computed, never 0).
 
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include "atc/geometry/triangle_mesh.h"
 
 namespace atc::experiment {
 
@@ -38,10 +50,14 @@ struct ScanStudyRow {
   /// Empty: the cloud is in K already. Else NOMINAL.csv and CLOUD.csv (the
   /// `atc eval mesh --fiducials NOMINAL.csv:CLOUD.csv` pair).
   std::optional<std::pair<std::filesystem::path, std::filesystem::path>> fiducials{};
+  /// Scanned surface mesh of the block (any format geometry::LoadMesh reads),
+  /// in the cloud's frame and unit; empty: none (or no `scan_mesh` column).
+  std::filesystem::path scan_mesh{};
 };
 
 /// Reads a manifest. Blank lines and lines starting with '#' are skipped; the
-/// header must name the six columns (any order).
+/// header must name the six columns (any order) and may name a seventh,
+/// `scan_mesh` (a manifest without it is read as before).
 /// @throws atc::Error naming the file, line and field: a missing column, an
 ///         unknown mode or geometry, a trial that is not an integer >= 1, an
 ///         empty user or cloud, a fiducials field without ':', a repeated
@@ -53,9 +69,10 @@ struct ScanStudyOptions {
   double floor_margin_mm{3.0};             ///< ExperimentConfig::floor_margin_mm.
   double half_sphere_max_polar_deg{85.0};  ///< ExperimentConfig::half_sphere_max_polar_deg.
   /// Points farther than this from the nominal patch are not part of it (the
-  /// walls, the block top, stray points); mm.
+  /// walls, the block top, stray points); mm. Also the outlier distance of a
+  /// scan mesh's triangles (eval::ScanVolumeOptions::max_distance_mm).
   double max_distance_mm{2.0};
-  std::string unit{"mm"};  ///< Unit of the cloud coordinates ("mm" or "m").
+  std::string unit{"mm"};  ///< Unit of the cloud and scan mesh coordinates ("mm" or "m").
   /// @throws atc::Error naming the field, its value and the rule.
   void Validate() const;
 };
@@ -69,9 +86,20 @@ struct ScanStudyOptions {
 /// @return the number of trials written.
 /// @throws atc::Error naming the manifest line and file of the first failure
 ///         (unreadable cloud, bad fiducials, too few points on the patch, a
-///         fit without finite numbers). Nothing is written on failure.
+///         fit without finite numbers; an unreadable, empty, non-finite or
+///         non-manifold scan mesh, or one with no triangle within
+///         max_distance_mm of the plan: not registered). Nothing is written
+///         on failure.
 int RunScanStudy(const std::filesystem::path& manifest, const std::filesystem::path& out_dir,
                  const ScanStudyOptions& options = {});
+
+/// The planned surface of a study geometry in K (mm), normals from the
+/// protected material into the free space: the pocket's floor and walls plus
+/// the block top around the opening ("cuboid"), the bowl plus the block top
+/// ("half_sphere"); the constraint meshes of datasets/plans, built from the
+/// same primitives and parameters.
+/// @throws atc::Error for another geometry name.
+geometry::TriangleMesh ScanStudyPlanMesh(const std::string& geometry);
 
 /// Options of the example generator.
 struct ExampleStudyOptions {
