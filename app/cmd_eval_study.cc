@@ -6,6 +6,9 @@
 //       [--half-sphere-max-polar-deg A] [--max-distance-mm D] [--unit mm|m]
 //       [--no-report] [--gnuplot PATH]
 //   atc eval study --write-example DIR [--users N] [--trials N] [--points N] [--seed S]
+//
+// A manifest may add a `scan_mesh` column: the volumes against the plan of
+// each row's scanned surface mesh (scan_study.h).
 #include "cmd_eval_study.h"
 
 #include <cstdio>
@@ -73,9 +76,9 @@ void AddEvalStudyCommand(CLI::App& eval) {
                   "Half sphere: bowl points kept up to this polar angle")
       ->capture_default_str();
   cmd->add_option("--max-distance-mm", a->options.max_distance_mm,
-                  "Points farther from the nominal patch are not part of it")
+                  "Points (and scan mesh triangles) farther from the nominal are not part of it")
       ->capture_default_str();
-  cmd->add_option("--unit", a->options.unit, "Unit of the cloud coordinates")
+  cmd->add_option("--unit", a->options.unit, "Unit of the cloud and scan mesh coordinates")
       ->check(CLI::IsMember({"mm", "m"}))
       ->capture_default_str();
   cmd->add_flag("--no-report", a->no_report, "Write results.json and trials/ only");

@@ -68,7 +68,8 @@ std::string PlanVolumesHtml(const std::vector<ComparisonTable>& tables) {
     << "<p class=\"note\">Overcut: material removed inside the planned remaining material "
        "(beyond the plan). Undercut: planned removal left standing. Both in mm&sup3;, "
        "integrated over the milled block (the simulated runner: exactly along every dexel "
-       "column).</p>\n";
+       "column; a scan study: over the row's scanned surface mesh against the plan surface, "
+       "as atc eval volume). &ndash;: not recorded (a scan without a mesh).</p>\n";
   bool any = false;
   for (const auto& t : tables) {
     for (const auto& r : t.rows) any = any || (r.run && HasVolumes(*r.run));

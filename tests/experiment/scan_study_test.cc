@@ -1,6 +1,7 @@
 #include "atc/experiment/scan_study.h"
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
@@ -208,6 +209,21 @@ TEST_F(ScanStudyTest, UnregisteredScanFailsNamingTheLineAndCloud) {
   EXPECT_FALSE(fs::exists(dir_ / "out" / "results.json"));
 }
 
+// A binary PLY of one triangle with a NaN coordinate.
+std::string NanPly() {
+  std::string s =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty double x\n"
+      "property double y\nproperty double z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n";
+  const double v[9] = {0, 0, 0, 1, 0, 0, std::nan(""), 1, 0};
+  s.append(reinterpret_cast<const char*>(v), sizeof(v));
+  const unsigned char n = 3;
+  const std::int32_t f[3] = {0, 1, 2};
+  s.append(reinterpret_cast<const char*>(&n), 1);
+  s.append(reinterpret_cast<const char*>(f), sizeof(f));
+  return s;
+}
+
 // A cuboid study row whose cloud and fiducials are in a scanner frame S at a
 // known pose X_SK: the cloud a flat floor at z = -15 (the plan), enough for
 // the patch; meshes given in K are moved into S by the same pose.
@@ -296,9 +312,20 @@ TEST_F(ScanMeshStudyTest, BadMeshesFailNamingTheManifestLineAndMesh) {
   const std::string line = "manifest.csv:2: ";
   EXPECT_THAT(RunError("missing.ply"), HasSubstr(line));
   EXPECT_THAT(RunError("missing.ply"), HasSubstr((dir_ / "missing.ply").string()));
-  Write("nan.obj", "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n");
-  EXPECT_THAT(RunError("nan.obj"), HasSubstr(line));
-  EXPECT_THAT(RunError("nan.obj"), HasSubstr((dir_ / "nan.obj").string()));
+  Write("nan.obj", "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n");  // Malformed text.
+  EXPECT_THAT(RunError("nan.obj"), HasSubstr(line + (dir_ / "nan.obj").string()));
+  // A NaN stored as a binary double (SaveMesh refuses to write one).
+  Write("nan.ply", NanPly());
+  EXPECT_THAT(RunError("nan.ply"), HasSubstr(line + (dir_ / "nan.ply").string()));
+  EXPECT_THAT(RunError("nan.ply"), HasSubstr("NaN or Inf"));
+  // Three triangles on one edge: not one scanned surface.
+  geometry::TriangleMesh fan;
+  fan.vertices = {ToS({0, 0, -15}), ToS({1, 0, -15}), ToS({0, 1, -15}), ToS({0, -1, -15}),
+                  ToS({0, 0, -14})};
+  fan.faces = {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}};
+  geometry::SaveMesh(fan, dir_ / "fan.ply");
+  EXPECT_THAT(RunError("fan.ply"), HasSubstr(line + (dir_ / "fan.ply").string()));
+  EXPECT_THAT(RunError("fan.ply"), HasSubstr("non-manifold"));
   Write("garbage.stl", "not a mesh");
   EXPECT_THAT(RunError("garbage.stl"), HasSubstr(line + (dir_ / "garbage.stl").string()));
   EXPECT_FALSE(fs::exists(dir_ / "out" / "results.json"));
