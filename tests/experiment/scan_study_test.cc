@@ -353,6 +353,53 @@ TEST_F(ScanStudyTest, ManifestWithoutScanMeshesWritesTheSameResults) {
             ReadFileToString(dir_ / "b" / "results.json"));
 }
 
+// Volume of the cone from the origin to the triangles of `m` whose centroid
+// lies within `polar` of -z and below z = 0 (|sum of signed tetrahedra|).
+double ConeVolume(const geometry::TriangleMesh& m, double polar) {
+  double v = 0;
+  for (const auto& f : m.faces) {
+    const Eigen::Vector3d &a = m.vertices[f[0]], &b = m.vertices[f[1]], &c = m.vertices[f[2]];
+    const Eigen::Vector3d g = (a + b + c) / 3;
+    if (g.z() >= 0 || std::acos(-g.z() / g.norm()) > polar) continue;
+    v += a.dot(b.cross(c)) / 6;
+  }
+  return std::abs(v);
+}
+
+TEST_F(ScanStudyTest, BowlMilledTooWideIsAnOvercut) {
+  // Cloud and mesh in K (no fiducials): the bowl milled at R + 0.3 mm up to a
+  // polar angle of 67.5 deg (a ring of the plan's 24 x 96 bowl). Oracle: the
+  // volume between the scan and the plan's own facets of that cap, as the
+  // difference of their cones from the centre. The projected-prism integral
+  // (scan_volume.h) takes d over the scan's area, (R + d)^2 / R^2 times the
+  // plan's, where the shell holds (R^2 + R d + d^2 / 3) / R^2 times: it is
+  // larger by the factor 1 + d / R (2 % here), up to (d / R)^2 terms.
+  const double R = 15.0, d = 0.3, polar = 67.5 * M_PI / 180.0;
+  std::vector<Eigen::Vector3d> cloud;
+  for (int i = 1; i <= 8; ++i) {
+    for (int j = 0; j < 12; ++j) {
+      const double a = polar * i / 8.0, b = 2 * M_PI * j / 12.0;
+      cloud.emplace_back(R * std::sin(a) * std::cos(b), R * std::sin(a) * std::sin(b),
+                         -R * std::cos(a));
+    }
+  }
+  Write("bowl.csv", Csv(cloud));
+  const geometry::TriangleMesh scan =
+      geometry::MakeSphereCap(Eigen::Vector3d::Zero(), R + d, polar, 36, 96, true);
+  geometry::SaveMesh(scan, dir_ / "bowl.ply");
+  Write("manifest.csv",
+        "user,mode,geometry,trial,cloud,fiducials,scan_mesh\nu,EM,half_sphere,1,bowl.csv,,"
+        "bowl.ply\n");
+  ASSERT_EQ(RunScanStudy(dir_ / "manifest.csv", dir_ / "out"), 1);
+  const json t = json::parse(ReadFileToString(dir_ / "out" / "results.json")).at("trials").at(0);
+  const double between =
+      ConeVolume(scan, polar + 1e-9) - ConeVolume(ScanStudyPlanMesh("half_sphere"), polar + 1e-9);
+  const double overcut = t.at("overcut_volume_mm3").get<double>();
+  EXPECT_NEAR(overcut, between * (1 + d / R), 2 * (d / R) * (d / R) * between);
+  EXPECT_LT(t.at("undercut_volume_mm3").get<double>(), 1e-3 * between);
+  EXPECT_EQ(t.at("scan_volume").at("excluded").at("triangles").get<int>(), 0);
+}
+
 TEST_F(ScanStudyTest, PlanMeshesAreTheShippedConstraintSurfaces) {
   for (const auto& [g, dir] : {std::pair<std::string, std::string>{"cuboid", "cuboid_pocket"},
                                {"half_sphere", "half_sphere"}}) {
