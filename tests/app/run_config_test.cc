@@ -170,14 +170,9 @@ TEST(RunConfig, LoopPeriodMustEqualTheSyncPeriod) {
   const RunConfig c = ParseRunConfig(With(R"(, "period_s": 0.001)"), "run.json");
   EXPECT_NO_THROW(CheckLoopMatchesSync(c, 0.001, "stage.json"));
   EXPECT_NO_THROW(CheckLoopMatchesSync(c, 0.001 + 1e-12, "stage.json"));
-  std::string message;
-  try {
-    CheckLoopMatchesSync(c, 0.002, "stage.json");
-  } catch (const Error& e) {
-    message = e.what();
-  }
-  EXPECT_THAT(message, HasSubstr("run.json: field 'period_s' = 0.001 s differs from stage.json: "
-                                 "field 'sync_period_ms' = 2 ms (sync_period_s = 0.002 s)"));
+  EXPECT_THAT(::atc::testing::ErrorOf([&] { CheckLoopMatchesSync(c, 0.002, "stage.json"); }),
+              HasSubstr("run.json: field 'period_s' = 0.001 s differs from stage.json: "
+                        "field 'sync_period_ms' = 2 ms (sync_period_s = 0.002 s)"));
   EXPECT_THROW(CheckLoopMatchesSync(c, 0.0005, "stage.json"), Error);
   EXPECT_THROW(CheckLoopMatchesSync(c, NAN, "stage.json"), Error);
 }
@@ -394,16 +389,8 @@ TEST(RunConfig, UserTextInMessagesIsShortened) {
 }
 
 TEST(RunConfig, ReadRunConfigNamesAMissingFile) {
-  EXPECT_THROW(
-      {
-        try {
-          ReadRunConfig("no/such/run.json");
-        } catch (const Error& e) {
-          EXPECT_THAT(e.what(), HasSubstr("no/such/run.json"));
-          throw;
-        }
-      },
-      Error);
+  EXPECT_THAT(::atc::testing::ErrorOf([] { ReadRunConfig("no/such/run.json"); }),
+              HasSubstr("no/such/run.json"));
 }
 
 // The configs shipped in datasets/hw parse to what their comments describe,

@@ -10,6 +10,8 @@
 #include "atc/common/file_io.h"
 #include "atc/datasets/planning_primitives.h"
 
+#include "utils/error_of.h"
+
 namespace atc::datasets {
 namespace {
 
@@ -157,12 +159,8 @@ TEST(PlanTest, ErrorsNameFilePrimitiveAndField) {
       {std::string(300, '[') + std::string(300, ']'), {"my.json: malformed JSON: nesting deeper"}},
   };
   for (const auto& c : cases) {
-    try {
-      ParsePlan(c.text, "my.json");
-      ADD_FAILURE() << "no error for " << c.text;
-    } catch (const std::exception& e) {
-      for (const auto& s : c.expected) EXPECT_THAT(e.what(), HasSubstr(s)) << c.text;
-    }
+    const std::string e = ::atc::testing::ErrorOf([&] { ParsePlan(c.text, "my.json"); });
+    for (const auto& s : c.expected) EXPECT_THAT(e, HasSubstr(s)) << c.text;
   }
 }
 

@@ -3,6 +3,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "utils/error_of.h"
+
 namespace atc::datasets {
 namespace {
 
@@ -77,12 +79,9 @@ TEST(ReferenceTablesTest, ErrorsNameSourceLineAndColumn) {
       {"", "t.csv: empty table"},
   };
   for (const auto& c : cases) {
-    try {
-      ParseReferenceTable(c.text, "t.csv");
-      ADD_FAILURE() << "no error for " << c.text;
-    } catch (const std::exception& e) {
-      EXPECT_THAT(e.what(), HasSubstr(c.expected));
-    }
+    EXPECT_THAT(::atc::testing::ErrorOf([&] { ParseReferenceTable(c.text, "t.csv"); }),
+                HasSubstr(c.expected))
+        << c.text;
   }
   EXPECT_EQ(ParseReferenceTable(header, "t.csv").rows.size(), 0u);
 }

@@ -18,21 +18,15 @@
 #include "atc/eval/operator/milling_path.h"
 #include "atc/experiment/experiment.h"
 
+#include "utils/error_of.h"
+
 namespace atc {
 namespace {
 
+using ::atc::testing::ErrorOf;
 using ::testing::HasSubstr;
 
 const double kAbove = std::nextafter(kMaxBurrRadiusMm, std::numeric_limits<double>::infinity());
-
-std::string ErrorAt(double r, const std::function<void(double)>& check) {
-  try {
-    check(r);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 TEST(BurrRadius, EveryValidatorUsesTheOneRange) {
   EXPECT_EQ(BurrRadiusRange().Text(), "in (0, 10]");
@@ -69,10 +63,10 @@ TEST(BurrRadius, EveryValidatorUsesTheOneRange) {
        "e.json: field 'burr_radius_mm': expected a number in (0, 10]"},
   };
   for (const auto& v : validators) {
-    EXPECT_EQ(ErrorAt(kMaxBurrRadiusMm, v.check), "") << v.what;
-    EXPECT_EQ(ErrorAt(2.5, v.check), "") << v.what;
+    EXPECT_EQ(ErrorOf([&] { v.check(kMaxBurrRadiusMm); }), "no error") << v.what;
+    EXPECT_EQ(ErrorOf([&] { v.check(2.5); }), "no error") << v.what;
     for (const double bad : {kAbove, 0.0, -1.0, std::nan("")}) {
-      const std::string e = ErrorAt(bad, v.check);
+      const std::string e = ErrorOf([&] { v.check(bad); });
       EXPECT_THAT(e, HasSubstr(v.field)) << v.what << " at " << bad;
       EXPECT_THAT(e, HasSubstr("(0, 10]")) << v.what << " at " << bad;
     }

@@ -87,12 +87,10 @@ TEST_F(ExperimentConfigTest, ResumeRefusesResultsOfAnotherConfig) {
   other.operators[0].push_mm = 0.9;
   std::ofstream(out / "results.json")
       << R"({"trials": [], "config": )" << ExperimentConfigToJson(other) << "}";
-  try {
-    RunExperiment(config, out, /*resume=*/true, {}, nullptr);
-    FAIL() << "resumed over another config";
-  } catch (const atc::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("'operators'"), std::string::npos) << e.what();
-  }
+  EXPECT_THAT(
+      ::atc::testing::ErrorOf([&] { RunExperiment(config, out, /*resume=*/true, {}, nullptr); }),
+      ::testing::HasSubstr("'operators'"))
+      << "resumed over another config";
   // The file is left as it was: nothing is lost.
   std::ifstream in(out / "results.json");
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -104,12 +102,10 @@ TEST_F(ExperimentConfigTest, ResumeRejectsACorruptResultsFile) {
   const fs::path out = dir_ / "out";
   fs::create_directories(out);
   std::ofstream(out / "results.json") << "{\"trials\": [";
-  try {
-    RunExperiment(config, out, /*resume=*/true, {}, nullptr);
-    FAIL() << "resumed from a corrupt file";
-  } catch (const atc::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("results.json"), std::string::npos) << e.what();
-  }
+  EXPECT_THAT(
+      ::atc::testing::ErrorOf([&] { RunExperiment(config, out, /*resume=*/true, {}, nullptr); }),
+      ::testing::HasSubstr("results.json"))
+      << "resumed from a corrupt file";
 }
 
 // A trial record that is not what WriteResults writes is refused in the

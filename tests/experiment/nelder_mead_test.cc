@@ -15,6 +15,8 @@
 
 #include "atc/common/error.h"
 
+#include "utils/error_of.h"
+
 namespace atc::experiment {
 namespace {
 
@@ -166,12 +168,7 @@ TEST(NelderMead, RefusesIllPosedProblems) {
   auto f = [](const V& x) { return x[0] * x[0]; };
   NelderMeadOptions o;
   auto error = [&](const V& start, const V& lo, const V& hi, const V& step, auto objective) {
-    try {
-      MinimizeNelderMead(objective, start, lo, hi, step, o);
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
+    return ::atc::testing::ErrorOf([&] { MinimizeNelderMead(objective, start, lo, hi, step, o); });
   };
   EXPECT_THAT(error({}, {}, {}, {}, f), HasSubstr("no coordinates"));
   EXPECT_THAT(error({3.0}, {0.0}, {2.0}, {0.1}, f), HasSubstr("start 3 outside [0, 2]"));

@@ -14,18 +14,15 @@
 #include "atc/eval/operator/operator_profile.h"
 #include "atc/experiment/study.h"
 
+#include "utils/error_of.h"
+
 namespace atc::experiment {
 namespace {
 
 using ::testing::HasSubstr;
 
 std::string ErrorOf(const ExperimentConfig& c, const std::vector<std::string>& specs) {
-  try {
-    ParseFitParameters(c, specs);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "no error";
+  return ::atc::testing::ErrorOf([&] { ParseFitParameters(c, specs); });
 }
 
 TEST(OperatorFit, ParsesFieldsWithBoxesFromTheValidRange) {
@@ -102,13 +99,9 @@ TEST(OperatorFit, NamesTheFieldOfAnInconsistentProfile) {
   const ExperimentConfig c;
   // tremor_low_hz alone is valid up to 100 Hz, but not above tremor_high_hz (12).
   const auto ps = ParseFitParameters(c, {"novice_b.tremor_low_hz"});
-  try {
-    ApplyFitValues(c, ps, {20.0});
-    FAIL() << "no error";
-  } catch (const Error& e) {
-    EXPECT_THAT(std::string(e.what()), HasSubstr("field 'novice_b.tremor_low_hz' = 20"));
-    EXPECT_THAT(std::string(e.what()), HasSubstr("tremor_high_hz"));
-  }
+  const std::string e = ::atc::testing::ErrorOf([&] { ApplyFitValues(c, ps, {20.0}); });
+  EXPECT_THAT(e, HasSubstr("field 'novice_b.tremor_low_hz' = 20"));
+  EXPECT_THAT(e, HasSubstr("tremor_high_hz"));
 }
 
 TEST(OperatorFit, TablesSeedsAndObjective) {
@@ -128,13 +121,8 @@ TEST(OperatorFit, TablesSeedsAndObjective) {
 }
 
 TEST(OperatorFit, OptionsRefuseBadValuesNamingThem) {
-  auto error = [](OperatorFitOptions o) {
-    try {
-      o.Validate();
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
+  auto error = [](const OperatorFitOptions& o) {
+    return ::atc::testing::ErrorOf([&] { o.Validate(); });
   };
   OperatorFitOptions o;
   o.fields = {"novice_a.push_mm"};

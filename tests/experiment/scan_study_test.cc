@@ -16,6 +16,8 @@
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
 
+#include "utils/error_of.h"
+
 namespace atc::experiment {
 namespace {
 
@@ -39,12 +41,7 @@ class ScanStudyTest : public ::testing::Test {
   }
   std::string ManifestError(const std::string& body) {
     Write("m.csv", body);
-    try {
-      ReadScanManifest(dir_ / "m.csv");
-    } catch (const Error& e) {
-      return e.what();
-    }
-    return "(no error)";
+    return ::atc::testing::ErrorOf([&] { ReadScanManifest(dir_ / "m.csv"); });
   }
   fs::path dir_;
 };

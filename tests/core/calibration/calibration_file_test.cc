@@ -200,51 +200,25 @@ TEST(CalibrationFile, InvalidDataIsNeverWritten) {
   std::filesystem::remove_all(path.parent_path());
   CalibrationData d = Sample();
   d.burr_radius_mm = -1.0;
-  try {
-    WriteCalibrationFile(path, d);
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_EQ(std::string(e.what()),
-              path.string() + ": field 'burr_radius_mm': expected a number in (0, 10], got -1");
-  }
+  EXPECT_EQ(::atc::testing::ErrorOf([&] { WriteCalibrationFile(path, d); }),
+            path.string() + ": field 'burr_radius_mm': expected a number in (0, 10], got -1");
   EXPECT_FALSE(std::filesystem::exists(path));
   d = Sample();
   d.created.clear();
   EXPECT_THROW(CalibrationToJson(d), Error);
   d = Sample();
   d.X_CD = geometry::RigidTransform(2.0 * Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());
-  EXPECT_THAT(
-      [&] {
-        try {
-          CalibrationToJson(d);
-        } catch (const Error& e) {
-          return std::string(e.what());
-        }
-        return std::string();
-      }(),
-      StartsWith("calibration: field 'X_CA.rotation': is not a rotation matrix"));
-  EXPECT_THAT(
-      [&] {
-        try {
-          ReadCalibrationFile(path);
-        } catch (const Error& e) {
-          return std::string(e.what());
-        }
-        return std::string();
-      }(),
-      HasSubstr(path.string()));
+  EXPECT_THAT(::atc::testing::ErrorOf([&] { CalibrationToJson(d); }),
+              StartsWith("calibration: field 'X_CA.rotation': is not a rotation matrix"));
+  EXPECT_THAT(::atc::testing::ErrorOf([&] { ReadCalibrationFile(path); }),
+              HasSubstr(path.string()));
 }
 
 TEST(CalibrationFile, BurrRadiusEnteredByTheUser) {
   EXPECT_EQ(ParseBurrRadius("2.5"), 2.5);
   EXPECT_EQ(ParseBurrRadius(" 10 "), 10.0);
   const auto error_of = [](std::string_view text) {
-    try {
-      ParseBurrRadius(text);
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
+    return ::atc::testing::ErrorOf([&] { ParseBurrRadius(text); });
   };
   EXPECT_EQ(error_of("abc"), "burr radius 'abc' is not a number (mm)");
   EXPECT_EQ(error_of(""), "burr radius '' is not a number (mm)");

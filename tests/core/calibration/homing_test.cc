@@ -264,12 +264,7 @@ TEST(Homing, SteadyClockAdvances) {
 
 TEST(Homing, OptionsValidateNamesTheField) {
   const auto expect_error = [](const HomingOptions& o, const char* text) {
-    try {
-      o.Validate();
-      ADD_FAILURE() << "no error for " << text;
-    } catch (const Error& e) {
-      EXPECT_THAT(e.what(), HasSubstr(text));
-    }
+    EXPECT_THAT(::atc::testing::ErrorOf([&] { o.Validate(); }), HasSubstr(text));
   };
   expect_error({.speed_mm_per_s = 0.0}, "speed_mm_per_s = 0");
   expect_error({.period_s = 2.0}, "period_s = 2");

@@ -5,9 +5,12 @@
 
 #include "atc/common/error.h"
 
+#include "utils/error_of.h"
+
 namespace atc {
 namespace {
 
+using ::atc::testing::ErrorOf;
 using ::testing::HasSubstr;
 
 TEST(NumericTable, ParsesHeaderAndRows) {
@@ -28,13 +31,9 @@ TEST(NumericTable, WhitespaceAndTabs) {
 }
 
 TEST(NumericTable, MalformedFieldNamesLine) {
-  try {
-    ParseNumericTable("a,b\n1,2\n3,x\n", "f.csv");
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("f.csv:3"));
-    EXPECT_THAT(e.what(), HasSubstr("(b)"));
-  }
+  const std::string e = ErrorOf([] { ParseNumericTable("a,b\n1,2\n3,x\n", "f.csv"); });
+  EXPECT_THAT(e, HasSubstr("f.csv:3"));
+  EXPECT_THAT(e, HasSubstr("(b)"));
 }
 
 TEST(NumericTable, WrongFieldCountNamesLine) {
@@ -42,12 +41,9 @@ TEST(NumericTable, WrongFieldCountNamesLine) {
 }
 
 TEST(NumericTable, MissingColumn) {
-  try {
-    ParseNumericTable("a,b\n1,2\n", "f.csv", {.required_columns = {"t_s"}});
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("missing column 't_s'"));
-  }
+  EXPECT_THAT(
+      ErrorOf([] { ParseNumericTable("a,b\n1,2\n", "f.csv", {.required_columns = {"t_s"}}); }),
+      HasSubstr("missing column 't_s'"));
 }
 
 TEST(NumericTable, NonFiniteRowsRejectedOrSkipped) {

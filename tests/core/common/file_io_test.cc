@@ -2,9 +2,12 @@
 
 #include <filesystem>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "atc/common/error.h"
+
+#include "utils/error_of.h"
 
 namespace atc {
 namespace {
@@ -24,12 +27,8 @@ TEST(FileIo, AtomicWriteReplacesAndLeavesNoTemporary) {
 }
 
 TEST(FileIo, MissingFileNamesPath) {
-  try {
-    ReadFileToString("/nonexistent/atc.txt");
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/atc.txt"), std::string::npos);
-  }
+  EXPECT_THAT(::atc::testing::ErrorOf([] { ReadFileToString("/nonexistent/atc.txt"); }),
+              ::testing::HasSubstr("/nonexistent/atc.txt"));
 }
 
 }  // namespace

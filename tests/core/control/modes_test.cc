@@ -10,11 +10,13 @@
 #include "atc/common/error.h"
 
 #include "utils/alloc_counter.h"
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::control {
 namespace {
 
+using ::atc::testing::ErrorOf;
 using ::testing::HasSubstr;
 
 constexpr double kPi = std::numbers::pi;
@@ -30,13 +32,9 @@ TEST(Mode, ParseIsCaseInsensitiveAndRoundTrips) {
 
 TEST(Mode, UnknownTextNamesTheAcceptedValues) {
   for (const char* bad : {"", "XM", "evasive", "PCM2"}) {
-    try {
-      ParseMode(bad);
-      ADD_FAILURE() << bad;
-    } catch (const Error& e) {
-      EXPECT_THAT(e.what(), HasSubstr("'" + std::string(bad) + "'"));
-      EXPECT_THAT(e.what(), HasSubstr("expected PCM, EM or SM"));
-    }
+    const std::string e = ErrorOf([&] { ParseMode(bad); });
+    EXPECT_THAT(e, HasSubstr("'" + std::string(bad) + "'"));
+    EXPECT_THAT(e, HasSubstr("expected PCM, EM or SM"));
   }
 }
 
@@ -140,12 +138,7 @@ TEST(SmoothingOscillator, DegenerateAxisGivesZero) {
 
 TEST(SmoothingOscillator, ValidateNamesTheField) {
   const auto expect_error = [](const SmoothingOscillatorOptions& o, const char* text) {
-    try {
-      o.Validate();
-      ADD_FAILURE() << "no error for " << text;
-    } catch (const Error& e) {
-      EXPECT_THAT(e.what(), HasSubstr(text));
-    }
+    EXPECT_THAT(ErrorOf([&] { o.Validate(); }), HasSubstr(text));
     EXPECT_THROW(SmoothingOscillator{o}, Error);
   };
   expect_error({.amplitude_mm = -0.5}, "amplitude_mm = -0.5");
@@ -230,12 +223,7 @@ TEST(PcmPowerGate, RejectsBadOptions) {
   EXPECT_THROW(PcmPowerGate{o}, atc::Error);
   o = {};
   o.contact_tolerance_mm = NAN;
-  try {
-    PcmPowerGate gate(o);
-    ADD_FAILURE() << "no throw";
-  } catch (const atc::Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("contact_tolerance_mm"));
-  }
+  EXPECT_THAT(ErrorOf([&] { PcmPowerGate gate(o); }), HasSubstr("contact_tolerance_mm"));
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include "atc/common/error.h"
 
 #include "utils/alloc_counter.h"
+#include "utils/error_of.h"
 
 namespace atc::control {
 namespace {
@@ -47,12 +48,7 @@ TEST(SpeedLaw, MonotoneAndContinuousInsideTheWorkspace) {
 
 TEST(SpeedLaw, ValidateNamesTheField) {
   const auto expect_error = [](const SpeedLawOptions& o, const char* text) {
-    try {
-      o.Validate();
-      ADD_FAILURE() << "no error for " << text;
-    } catch (const Error& e) {
-      EXPECT_THAT(e.what(), HasSubstr(text));
-    }
+    EXPECT_THAT(::atc::testing::ErrorOf([&] { o.Validate(); }), HasSubstr(text));
     EXPECT_THROW(SpeedLaw{o}, Error);
   };
   expect_error({.max_rpm = 0.0}, "max_rpm = 0");

@@ -167,12 +167,7 @@ TEST_F(MeshIo, BadInputNamesTheFileAndElement) {
   EXPECT_THAT(idx, HasSubstr("idx.off"));
   TriangleMesh m = MakeQuadPatch({0, 0, 0}, {1, 0, 0}, {0, 1, 0});
   m.faces[1][2] = 99;
-  try {
-    ValidateMesh(m, "mem");
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("face 1"));
-  }
+  EXPECT_THAT(::atc::testing::ErrorOf([&] { ValidateMesh(m, "mem"); }), HasSubstr("face 1"));
   EXPECT_THROW(SaveMesh(MakeQuadPatch({0, 0, 0}, {1, 0, 0}, {0, 1, 0}), dir_ / "x.xyz"), Error);
 }
 

@@ -13,6 +13,7 @@
 #include "atc/common/error.h"
 
 #include "utils/alloc_counter.h"
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::kinematics {
@@ -275,12 +276,7 @@ TEST(Handheld2R1P, NonFiniteTargetIsInvalidInput) {
 
 TEST(Handheld2R1P, OptionsValidateNamesTheField) {
   const auto expect_error = [](const Handheld2R1POptions& o, const char* text) {
-    try {
-      o.Validate();
-      ADD_FAILURE() << "no error for " << text;
-    } catch (const Error& e) {
-      EXPECT_THAT(e.what(), HasSubstr(text));
-    }
+    EXPECT_THAT(::atc::testing::ErrorOf([&] { o.Validate(); }), HasSubstr(text));
   };
   Handheld2R1POptions o;
   o.X_CJ = geometry::RigidTransform(2.0 * Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero());

@@ -10,6 +10,7 @@
 #include "atc/common/error.h"
 
 #include "utils/alloc_counter.h"
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::kinematics {
@@ -147,12 +148,7 @@ TEST(XyzStage, UnitConversions) {
 
 TEST(XyzStage, OptionsValidateNamesTheField) {
   const auto expect_error = [](const XyzStageOptions& o, const char* field) {
-    try {
-      o.Validate();
-      ADD_FAILURE() << "no error for " << field;
-    } catch (const Error& e) {
-      EXPECT_THAT(e.what(), HasSubstr(field));
-    }
+    EXPECT_THAT(::atc::testing::ErrorOf([&] { o.Validate(); }), HasSubstr(field));
     EXPECT_THROW(XyzStage{o}, Error);
   };
   XyzStageOptions o;

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include <Eigen/Geometry>
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "atc/common/error.h"
@@ -13,11 +14,15 @@
 #include "atc/pipeline/atc_pipeline.h"
 #include "atc/pipeline/fakes.h"
 
+#include "utils/error_of.h"
+
 namespace atc::pipeline {
 namespace {
 
+using ::atc::testing::ErrorOf;
 using Eigen::Vector3d;
 using geometry::RigidTransform;
+using ::testing::HasSubstr;
 
 constexpr double kR = 2.5;
 constexpr double kTick = 1e-3;
@@ -185,12 +190,7 @@ TEST(AtcPipelinePrediction, StoppedCameraExtrapolatesNoFurtherThanTheCap) {
 TEST(AtcPipelinePrediction, InvalidPredictionOptionsAreRefused) {
   PipelineOptions o;
   o.prediction.max_horizon_s = 2.0;
-  try {
-    o.Validate();
-    ADD_FAILURE() << "no error";
-  } catch (const atc::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("prediction.max_horizon_s"), std::string::npos);
-  }
+  EXPECT_THAT(ErrorOf([&] { o.Validate(); }), HasSubstr("prediction.max_horizon_s"));
 }
 
 }  // namespace

@@ -17,6 +17,7 @@
 
 #include "utils/alloc_counter.h"
 #include "utils/brute_force.h"
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::pipeline {
@@ -546,16 +547,11 @@ TEST(AtcPipeline, RejectsBadOptions) {
   Rig rig(Floor(), SweepPath);
   rig.options().tracker_timeout_s = 0;
   EXPECT_THROW(rig.pipeline(), std::exception);
-  auto error_of = [](PipelineOptions o) -> std::string {
-    try {
-      o.Validate();
-    } catch (const Error& e) {
-      return e.what();
-    }
-    return "(no error)";
+  const auto error_of = [](const PipelineOptions& o) {
+    return ::atc::testing::ErrorOf([&] { o.Validate(); });
   };
   const PipelineOptions good;
-  EXPECT_EQ(error_of(good), "(no error)");
+  EXPECT_EQ(error_of(good), "no error");
   for (auto [name, field, bad] :
        std::vector<std::tuple<std::string, double PipelineOptions::*, double>>{
            {"joint_feedback_timeout_s", &PipelineOptions::joint_feedback_timeout_s, 0.0},

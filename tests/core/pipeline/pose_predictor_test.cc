@@ -9,9 +9,12 @@
 #include <string>
 
 #include <Eigen/Geometry>
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "atc/common/error.h"
+
+#include "utils/error_of.h"
 
 namespace atc::pipeline {
 namespace {
@@ -44,12 +47,7 @@ double AngleBetween(const Matrix3d& a, const Matrix3d& b) {
 }
 
 void ExpectThrowsNaming(const PosePredictorOptions& o, const std::string& field) {
-  try {
-    o.Validate();
-    ADD_FAILURE() << "no error for " << field;
-  } catch (const atc::Error& e) {
-    EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
-  }
+  EXPECT_THAT(::atc::testing::ErrorOf([&] { o.Validate(); }), ::testing::HasSubstr(field));
 }
 
 TEST(PosePredictorOptions, ValidateNamesTheField) {

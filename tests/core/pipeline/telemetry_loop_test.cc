@@ -17,12 +17,14 @@
 #include "atc/pipeline/telemetry.h"
 
 #include "utils/alloc_counter.h"
+#include "utils/error_of.h"
 #include <pthread.h>
 
 namespace atc::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
+using ::atc::testing::ErrorOf;
 
 TEST(SpscRing, OrderAndOverflowAcrossThreads) {
   static SpscRing<int, 1024> ring;
@@ -136,13 +138,9 @@ TEST(Telemetry, SpindleStateRoundTripAndVersion1FilesStillRead) {
                       v2.substr(0, 8) +
                           std::string(reinterpret_cast<const char*>(header3), sizeof(header3)) +
                           v2.substr(20));
-  try {
-    ReadTelemetry(dir / "v3.atctlm");
-    FAIL() << "expected a throw";
-  } catch (const Error& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("v3.atctlm: unsupported telemetry version 3 "
-                                               "(expected 1 or 2)"));
-  }
+  EXPECT_THAT(ErrorOf([&] { ReadTelemetry(dir / "v3.atctlm"); }),
+              ::testing::HasSubstr("v3.atctlm: unsupported telemetry version 3 "
+                                   "(expected 1 or 2)"));
   fs::remove_all(dir);
 }
 
@@ -156,13 +154,8 @@ TEST(Telemetry, RefusesSymlinksAndCreatesAPrivateFile) {
   const fs::path victim = dir / "victim.txt";
   WriteFileAtomically(victim, "precious");
   const fs::path path = dir / "run.atctlm";
-  auto error_of = [](const fs::path& p) -> std::string {
-    try {
-      const auto writer = std::make_unique<TelemetryWriter>(p);
-    } catch (const Error& e) {
-      return e.what();
-    }
-    return "(no error)";
+  const auto error_of = [](const fs::path& p) {
+    return ErrorOf([&] { const auto writer = std::make_unique<TelemetryWriter>(p); });
   };
   fs::create_symlink(victim, path.string() + ".partial");
   EXPECT_THAT(error_of(path), ::testing::HasSubstr("run.atctlm.partial: is a symbolic link"));

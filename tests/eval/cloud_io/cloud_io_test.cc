@@ -14,6 +14,7 @@
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
 
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::eval {
@@ -38,6 +39,10 @@ class CloudIoTest : public ::testing::Test {
     const fs::path p = dir_ / name;
     std::ofstream(p, std::ios::binary) << bytes;
     return p;
+  }
+  // The message of the atc::Error that reading a file of these bytes throws.
+  std::string ReadError(const std::string& name, const std::string& bytes) {
+    return ::atc::testing::ErrorOf([&] { ReadPointCloud(Write(name, bytes)); });
   }
 
   fs::path dir_;
@@ -253,12 +258,7 @@ TEST_F(CloudIoTest, PcdAsciiMalformedLineIsAnErrorWithLine) {
   // PCL 1.13 counts each of these lines as a point of zeros and drops the
   // last real point (or reads "1,2,3" as one value), with a warning only.
   const auto error = [&](const std::string& name, const std::string& body) {
-    try {
-      ReadPointCloud(Write(name, header + body));
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
+    return ReadError(name, header + body);
   };
   EXPECT_THAT(error("comment.pcd", "1 2 3\n# note\n4 5 6\n7 8 9\n"),
               HasSubstr("comment.pcd:13: expected 3 values per point"));
@@ -308,38 +308,30 @@ TEST_F(CloudIoTest, PcdHeaderIsCheckedBeforePclReadsTheFile) {
            points + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + points + "\nDATA " + data +
            "\n";
   };
-  const auto error = [&](const std::string& name, const std::string& bytes) {
-    try {
-      ReadPointCloud(Write(name, bytes));
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
-  EXPECT_THAT(error("empty.pcd", ""), HasSubstr("empty.pcd: not a PCD file (no DATA line)"));
-  EXPECT_THAT(error("size.pcd", "FIELDS x y z\nSIZE 4 4\n"),
+  EXPECT_THAT(ReadError("empty.pcd", ""), HasSubstr("empty.pcd: not a PCD file (no DATA line)"));
+  EXPECT_THAT(ReadError("size.pcd", "FIELDS x y z\nSIZE 4 4\n"),
               HasSubstr("size.pcd:2: SIZE has 2 values for 3 FIELDS"));
-  EXPECT_THAT(error("type.pcd", "FIELDS x y z\nSIZE 4 4 2\nTYPE F F F\n"),
+  EXPECT_THAT(ReadError("type.pcd", "FIELDS x y z\nSIZE 4 4 2\nTYPE F F F\n"),
               HasSubstr("type.pcd:3: field 3: TYPE 'F' with SIZE 2"));
-  EXPECT_THAT(error("key.pcd", "FIELDS x y z\nSIZES 4 4 4\n"),
+  EXPECT_THAT(ReadError("key.pcd", "FIELDS x y z\nSIZES 4 4 4\n"),
               HasSubstr("key.pcd:2: unknown PCD header keyword 'SIZES'"));
-  EXPECT_THAT(error("wh.pcd",
-                    "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 3\nHEIGHT 2\n"
-                    "POINTS 5\nDATA ascii\n"),
+  EXPECT_THAT(ReadError("wh.pcd",
+                        "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 3\nHEIGHT 2\n"
+                        "POINTS 5\nDATA ascii\n"),
               HasSubstr("wh.pcd: WIDTH 3 x HEIGHT 2 != POINTS 5"));
   // Two billion points claimed by an ascii file of one line.
-  EXPECT_THAT(error("many.pcd", header("2000000000", "ascii") + "1 2 3\n"),
+  EXPECT_THAT(ReadError("many.pcd", header("2000000000", "ascii") + "1 2 3\n"),
               HasSubstr("many.pcd: 1 data lines, the header says 2000000000 points"));
-  EXPECT_THAT(error("bin.pcd", header("3", "binary") + std::string(35, '\0')),
+  EXPECT_THAT(ReadError("bin.pcd", header("3", "binary") + std::string(35, '\0')),
               HasSubstr("bin.pcd: binary data of 35 bytes, the header needs 36"));
   std::string sizes(8, '\0');
   const std::uint32_t claimed[2] = {1000, 36};
   std::memcpy(sizes.data(), claimed, sizeof(claimed));
-  EXPECT_THAT(error("c.pcd", header("3", "binary_compressed") + sizes),
+  EXPECT_THAT(ReadError("c.pcd", header("3", "binary_compressed") + sizes),
               HasSubstr("c.pcd: binary_compressed size 1000 exceeds the 0 bytes in the file"));
   const std::uint32_t expand[2] = {0, 36};
   std::memcpy(sizes.data(), expand, sizeof(expand));
-  EXPECT_THAT(error("z.pcd", header("3", "binary_compressed") + sizes),
+  EXPECT_THAT(ReadError("z.pcd", header("3", "binary_compressed") + sizes),
               HasSubstr("cannot decompress to 36 bytes"));
 }
 
@@ -351,16 +343,8 @@ TEST_F(CloudIoTest, PcdDataThatPclWouldTakeForHeaderIsRefused) {
   const std::string header =
       "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\n"
       "POINTS 1\nDATA binary\n";
-  const auto file_error = [&](const std::string& name, const std::string& bytes) {
-    try {
-      ReadPointCloud(Write(name, bytes));
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   const auto error = [&](const std::string& name, const std::string& body) {
-    return file_error(name, header + body);
+    return ReadError(name, header + body);
   };
   EXPECT_THAT(error("points.pcd", "POINTS 999999999999\n"),
               HasSubstr("points.pcd:10: data line starts with a PCD header keyword"));
@@ -372,11 +356,11 @@ TEST_F(CloudIoTest, PcdDataThatPclWouldTakeForHeaderIsRefused) {
   // PCL ends the header at a line of blanks (here before FIELDS), a CRLF
   // file's empty line included.
   const std::string data(12, '\0');
-  EXPECT_THAT(file_error("blank.pcd", "# .PCD\n\t\n" + header + data),
+  EXPECT_THAT(ReadError("blank.pcd", "# .PCD\n\t\n" + header + data),
               HasSubstr("blank.pcd:2: a header line of blanks only"));
-  EXPECT_THAT(file_error("crlf.pcd", "# .PCD\r\n\r\n" + header + data),
+  EXPECT_THAT(ReadError("crlf.pcd", "# .PCD\r\n\r\n" + header + data),
               HasSubstr("crlf.pcd:2: a header line of blanks only"));
-  EXPECT_EQ(file_error("empty_line.pcd", "# .PCD\n\n" + header + data), "no error");
+  EXPECT_EQ(ReadError("empty_line.pcd", "# .PCD\n\n" + header + data), "no error");
 
   // 1, 2, 3 as float32: the first float's bytes hold no newline, so PCL's
   // header loop stops on that line and the data is read.

@@ -4,11 +4,13 @@
 #include <numbers>
 #include <random>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "atc/common/error.h"
 #include "atc/eval/milling/test_trajectories.h"
 
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::eval {
@@ -56,12 +58,7 @@ const DexelBlock& CleanHemisphere() {
 TEST(DigitizerTest, OptionsValidateNamesTheField) {
   DigitizerOptions o;
   o.max_points = 100;
-  try {
-    o.Validate();
-    FAIL() << "expected a throw";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("max_points"), std::string::npos) << e.what();
-  }
+  EXPECT_THAT(::atc::testing::ErrorOf([&] { o.Validate(); }), ::testing::HasSubstr("max_points"));
   o = DigitizerOptions{};
   o.noise_sigma = -0.1;
   EXPECT_THROW(o.Validate(), Error);

@@ -6,11 +6,13 @@
 #include <random>
 #include <vector>
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "atc/common/error.h"
 
 #include "eval/milling/capsule_oracle.h"
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::eval {
@@ -47,16 +49,7 @@ std::vector<OracleCapsule> OracleCapsulesB(const DexelBlock& block) {
 TEST(DexelBlockTest, OptionsValidateNamesTheField) {
   DexelBlockOptions o;
   o.resolution = 0.0;
-  EXPECT_THROW(
-      {
-        try {
-          o.Validate();
-        } catch (const Error& e) {
-          EXPECT_NE(std::string(e.what()).find("resolution"), std::string::npos) << e.what();
-          throw;
-        }
-      },
-      Error);
+  EXPECT_THAT(::atc::testing::ErrorOf([&] { o.Validate(); }), ::testing::HasSubstr("resolution"));
   o = DexelBlockOptions{};
   o.size.x() = 50.03;
   EXPECT_THROW(o.Validate(), Error);

@@ -10,6 +10,7 @@
 #include "atc/common/error.h"
 
 #include "utils/alloc_counter.h"
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::eval {
@@ -167,13 +168,8 @@ TEST(BurrSpindle, StepNoAlloc) {
 }
 
 TEST(BurrSpindle, OptionsAreValidated) {
-  auto error = [](BurrSpindleOptions o) {
-    try {
-      BurrSpindle s(o);
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
-    return std::string();
+  auto error = [](const BurrSpindleOptions& o) {
+    return ::atc::testing::ErrorOf([&] { BurrSpindle s(o); });
   };
   BurrSpindleOptions o;
   o.cutting_threshold_rpm = 60000.0;

@@ -14,11 +14,13 @@
 
 #include "atc/common/error.h"
 
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::eval {
 namespace {
 
+using ::atc::testing::ErrorOf;
 using Eigen::Vector3d;
 using ::testing::HasSubstr;
 constexpr double kPi = std::numbers::pi;
@@ -398,34 +400,22 @@ TEST(PlanMillingPath, ExtraFinishingPassRepeatsTheFinalLayer) {
   }
   MillingTaskOptions bad = Pocket();
   bad.finishing_passes = 0;
-  try {
-    PlanMillingPath(bad, OperatorProfile{});
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("'finishing_passes' = 0"));
-  }
+  EXPECT_THAT(ErrorOf([&] { PlanMillingPath(bad, OperatorProfile{}); }),
+              HasSubstr("'finishing_passes' = 0"));
 }
 
 TEST(PlanMillingPath, RejectsStrokesWiderThanTheBurrAndBadTasks) {
   OperatorProfile p;
   p.stroke_spacing_mm = 5.5;
-  try {
-    PlanMillingPath(Pocket(), p);
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("stroke_spacing_mm = 5.5 exceeds the burr diameter 5"));
-  }
+  EXPECT_THAT(ErrorOf([&] { PlanMillingPath(Pocket(), p); }),
+              HasSubstr("stroke_spacing_mm = 5.5 exceeds the burr diameter 5"));
   MillingTaskOptions t = Sphere();
   t.sphere_radius_mm = 4.0;
   EXPECT_THROW(PlanMillingPath(t, OperatorProfile{}), Error);
   t = Pocket();
   t.max_segment_mm = 0.0;
-  try {
-    PlanMillingPath(t, OperatorProfile{});
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("'max_segment_mm' = 0"));
-  }
+  EXPECT_THAT(ErrorOf([&] { PlanMillingPath(t, OperatorProfile{}); }),
+              HasSubstr("'max_segment_mm' = 0"));
 }
 
 }  // namespace

@@ -20,11 +20,13 @@
 #include "atc/eval/surface_deviation.h"
 #include "atc/geometry/triangle_mesh.h"
 
+#include "utils/error_of.h"
 #include <unistd.h>
 
 namespace atc::eval::registration {
 namespace {
 
+using ::atc::testing::ErrorOf;
 using ::testing::HasSubstr;
 const char* kCuboid = "datasets/geometries/cuboid_pocket/cad.ply";
 
@@ -127,13 +129,9 @@ TEST(FiducialRegistration, BadFiducialsNameTheFiles) {
   auto expect_error = [](const std::vector<Eigen::Vector3d>& k,
                          const std::vector<Eigen::Vector3d>& s, const std::string& what,
                          const std::string& file) {
-    try {
-      RegisterFiducials(k, s, "plan.csv", "scan.csv");
-      ADD_FAILURE() << what;
-    } catch (const Error& e) {
-      EXPECT_THAT(e.what(), HasSubstr(what));
-      EXPECT_THAT(e.what(), HasSubstr(file));
-    }
+    const std::string e = ErrorOf([&] { RegisterFiducials(k, s, "plan.csv", "scan.csv"); });
+    EXPECT_THAT(e, HasSubstr(what));
+    EXPECT_THAT(e, HasSubstr(file));
   };
   auto k = FiducialsK();
   auto s = ToS(k, 0, 1);
@@ -169,22 +167,14 @@ TEST(FiducialRegistration, FilesAreReadPlanFirstAndRegistered) {
   EXPECT_LT((fid.X_KS.translation() - kX_KS.translation()).norm(), 1e-9);
   EXPECT_EQ(fid.residuals_mm.size(), FiducialsK().size());
   // Both files missing: the plan's is read first, so its name is the error's.
-  try {
-    RegisterFiducialFiles(dir / "no_plan.csv", dir / "no_scan.csv");
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("no_plan.csv"));
-  }
+  EXPECT_THAT(ErrorOf([&] { RegisterFiducialFiles(dir / "no_plan.csv", dir / "no_scan.csv"); }),
+              HasSubstr("no_plan.csv"));
   // Counts differ: the message names both files.
   const std::vector<Eigen::Vector3d> p_S = ToS(FiducialsK(), 0, 1);
   WriteFileAtomically(scan, FiducialCsv({p_S.begin(), p_S.end() - 1}));
-  try {
-    RegisterFiducialFiles(plan, scan);
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr(plan.string()));
-    EXPECT_THAT(e.what(), HasSubstr(scan.string()));
-  }
+  const std::string e = ErrorOf([&] { RegisterFiducialFiles(plan, scan); });
+  EXPECT_THAT(e, HasSubstr(plan.string()));
+  EXPECT_THAT(e, HasSubstr(scan.string()));
   fs::remove_all(dir);
 }
 

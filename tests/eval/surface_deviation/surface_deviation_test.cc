@@ -15,6 +15,8 @@
 #include "atc/common/error.h"
 #include "atc/geometry/triangle_mesh.h"
 
+#include "utils/error_of.h"
+
 namespace atc::eval {
 namespace {
 
@@ -191,12 +193,9 @@ TEST(SurfaceDeviation, OutliersAreCountedAndExcludedAndRegionsSplit) {
   EXPECT_THROW(ComputeSurfaceDeviation(s, regions, p, clash, "scan.csv"), Error);
   // Every point an outlier is an error naming the cloud.
   o.max_distance_mm = 0.1;
-  try {
-    ComputeSurfaceDeviation(s, regions, p, o, "scan.csv");
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("scan.csv"));
-  }
+  EXPECT_THAT(
+      ::atc::testing::ErrorOf([&] { ComputeSurfaceDeviation(s, regions, p, o, "scan.csv"); }),
+      HasSubstr("scan.csv"));
 }
 
 }  // namespace

@@ -13,11 +13,13 @@
 #include "atc/common/file_io.h"
 
 #include "synthetic_results.h"
+#include "utils/error_of.h"
 #include "utils/test_meshes.h"
 
 namespace atc::reports {
 namespace {
 
+using ::atc::testing::ErrorOf;
 using ::testing::HasSubstr;
 
 TEST(DeviationsTest, StatisticsFollowTheirDefinitions) {
@@ -135,20 +137,11 @@ TEST(DeviationsTest, ReadsFilesAndNamesErrors) {
   WriteFileAtomically(dir / "dev.csv", "x_mm,y_mm,z_mm,d_mm\n0,0,0,0.5\n1,0,0,-0.25\n");
   EXPECT_EQ(ReadDeviations(dir / "dev.csv"), (std::vector<double>{0.5, -0.25}));
   WriteFileAtomically(dir / "nod.csv", "x_mm,y_mm,z_mm\n0,0,0\n");
-  try {
-    ReadDeviations(dir / "nod.csv");
-    ADD_FAILURE() << "no error";
-  } catch (const std::exception& e) {
-    EXPECT_THAT(e.what(), HasSubstr("nod.csv"));
-    EXPECT_THAT(e.what(), HasSubstr("d_mm"));
-  }
+  const std::string no_d = ErrorOf([&] { ReadDeviations(dir / "nod.csv"); });
+  EXPECT_THAT(no_d, HasSubstr("nod.csv"));
+  EXPECT_THAT(no_d, HasSubstr("d_mm"));
   WriteFileAtomically(dir / "bad.csv", "x_mm,y_mm,z_mm,d_mm\n0,0,0,0.5\n1,0,zero,1\n");
-  try {
-    ReadDeviations(dir / "bad.csv");
-    ADD_FAILURE() << "no error";
-  } catch (const std::exception& e) {
-    EXPECT_THAT(e.what(), HasSubstr("bad.csv:3"));
-  }
+  EXPECT_THAT(ErrorOf([&] { ReadDeviations(dir / "bad.csv"); }), HasSubstr("bad.csv:3"));
   WriteFileAtomically(dir / "map.csv", "x_mm,y_mm,d_mm\n0,0,1\n1,0,nan\n0,1,2\n1,1,3\n");
   const DeviationMap m = ReadDeviationMap(dir / "map.csv");
   EXPECT_EQ(m.nx, 2);

@@ -15,11 +15,13 @@
 #include "atc/datasets/reference_tables.h"
 
 #include "synthetic_results.h"
+#include "utils/error_of.h"
 
 namespace atc::reports {
 namespace {
 
 namespace fs = std::filesystem;
+using ::atc::testing::ErrorOf;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
@@ -330,25 +332,16 @@ TEST_F(ReportTest, MalformedResultsNameTheFieldAndWriteNothing) {
   auto doc = nlohmann::json::parse(Read("results.json"));
   doc["trials"][1]["rms_mm"] = "big";
   WriteFileAtomically(dir_ / "results.json", doc.dump());
-  try {
-    GenerateReport(dir_);
-    FAIL() << "no error";
-  } catch (const std::exception& e) {
-    EXPECT_THAT(
-        e.what(),
-        HasSubstr("results.json: field 'trials[1].rms_mm': expected a number >= 0, got 'big'"));
-  }
+  EXPECT_THAT(
+      ErrorOf([&] { GenerateReport(dir_); }),
+      HasSubstr("results.json: field 'trials[1].rms_mm': expected a number >= 0, got 'big'"));
   EXPECT_FALSE(fs::exists(dir_ / "report.html"));
   EXPECT_FALSE(fs::exists(dir_ / "figures"));
 }
 
 TEST_F(ReportTest, MissingResultsOrDirectoryIsAnError) {
   EXPECT_THROW(GenerateReport(dir_), std::exception);
-  try {
-    GenerateReport(dir_);
-  } catch (const std::exception& e) {
-    EXPECT_THAT(e.what(), HasSubstr("results.json: no such file"));
-  }
+  EXPECT_THAT(ErrorOf([&] { GenerateReport(dir_); }), HasSubstr("results.json: no such file"));
   EXPECT_THROW(GenerateReport(dir_ / "absent"), std::exception);
 }
 
@@ -356,13 +349,9 @@ TEST_F(ReportTest, MissingGnuplotNamesTheDebianPackage) {
   testing::WriteSyntheticRun(dir_, {.seed = 6, .geometries = {"cuboid"}, .trials = 1});
   ReportOptions options;
   options.gnuplot = "/nonexistent/bin/gnuplot";
-  try {
-    GenerateReport(dir_, options);
-    FAIL() << "no error";
-  } catch (const std::exception& e) {
-    EXPECT_THAT(e.what(), HasSubstr("gnuplot-nox"));
-    EXPECT_THAT(e.what(), HasSubstr("/nonexistent/bin/gnuplot"));
-  }
+  const std::string e = ErrorOf([&] { GenerateReport(dir_, options); });
+  EXPECT_THAT(e, HasSubstr("gnuplot-nox"));
+  EXPECT_THAT(e, HasSubstr("/nonexistent/bin/gnuplot"));
   EXPECT_FALSE(fs::exists(dir_ / "report.html"));
 }
 
@@ -374,13 +363,9 @@ TEST_F(ReportTest, FailingGnuplotIsAnError) {
   fs::permissions(fake, fs::perms::owner_all);
   ReportOptions options;
   options.gnuplot = fake.string();
-  try {
-    GenerateReport(dir_, options);
-    FAIL() << "no error";
-  } catch (const std::exception& e) {
-    EXPECT_THAT(e.what(), HasSubstr("gnuplot failed on fig12_cuboid_boxplot.gp"));
-    EXPECT_THAT(e.what(), HasSubstr("line 3: unknown terminal"));
-  }
+  const std::string e = ErrorOf([&] { GenerateReport(dir_, options); });
+  EXPECT_THAT(e, HasSubstr("gnuplot failed on fig12_cuboid_boxplot.gp"));
+  EXPECT_THAT(e, HasSubstr("line 3: unknown terminal"));
 }
 
 TEST_F(ReportTest, ReferenceDirectoryReplacesThePaperTables) {
@@ -400,12 +385,8 @@ TEST_F(ReportTest, ReferenceDirectoryReplacesThePaperTables) {
 
   WriteFileAtomically(ref / "table1_cuboid.csv",
                       "trial,mode,n,rms_mm,var_mm2,min_mm,max_mm\n1,XX,1,1,1,1,1\n");
-  try {
-    GenerateReport(dir_, options);
-    FAIL() << "no error";
-  } catch (const std::exception& e) {
-    EXPECT_THAT(e.what(), HasSubstr("table1_cuboid.csv:2: mode"));
-  }
+  EXPECT_THAT(ErrorOf([&] { GenerateReport(dir_, options); }),
+              HasSubstr("table1_cuboid.csv:2: mode"));
   options.reference_dir = dir_ / "no_such_dir";
   EXPECT_THROW(GenerateReport(dir_, options), std::exception);
 }
@@ -414,12 +395,7 @@ TEST(ReportOptionsTest, ValidateNamesTheField) {
   ReportOptions options;
   EXPECT_NO_THROW(options.Validate());
   options.gnuplot_timeout_s = 0;
-  try {
-    options.Validate();
-    FAIL() << "no error";
-  } catch (const std::exception& e) {
-    EXPECT_THAT(e.what(), HasSubstr("gnuplot_timeout_s"));
-  }
+  EXPECT_THAT(ErrorOf([&] { options.Validate(); }), HasSubstr("gnuplot_timeout_s"));
   options = {};
   options.consistency_tolerance_mm = -1;
   EXPECT_THROW(options.Validate(), std::exception);

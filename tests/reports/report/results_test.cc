@@ -9,9 +9,12 @@
 
 #include "atc/common/error.h"
 
+#include "utils/error_of.h"
+
 namespace atc::reports {
 namespace {
 
+using ::atc::testing::ErrorOf;
 using ::testing::HasSubstr;
 using json = nlohmann::json;
 
@@ -180,13 +183,9 @@ TEST(ResultsTest, ErrorsNameTheFileAndTheField) {
   for (const auto& c : cases) {
     json doc = ValidDoc();
     c.apply(doc);
-    try {
-      ParseRunResults(doc.dump(), "run/results.json");
-      ADD_FAILURE() << c.name << ": no error";
-    } catch (const std::exception& e) {
-      EXPECT_THAT(e.what(), ::testing::StartsWith("run/results.json: ")) << c.name;
-      EXPECT_THAT(e.what(), HasSubstr(c.expected)) << c.name;
-    }
+    const std::string e = ErrorOf([&] { ParseRunResults(doc.dump(), "run/results.json"); });
+    EXPECT_THAT(e, ::testing::StartsWith("run/results.json: ")) << c.name;
+    EXPECT_THAT(e, HasSubstr(c.expected)) << c.name;
   }
 }
 
@@ -208,13 +207,10 @@ TEST(ResultsTest, AnyGeometryNameIsAccepted) {
 }
 
 TEST(ResultsTest, MalformedJsonNamesTheFileAndPosition) {
-  try {
-    ParseRunResults("{\n  \"toolkit_version\": \"1\",\n  \"config\": {,\n}", "r.json");
-    FAIL() << "no error";
-  } catch (const std::exception& e) {
-    EXPECT_THAT(e.what(), HasSubstr("r.json: malformed JSON"));
-    EXPECT_THAT(e.what(), HasSubstr("line 3"));
-  }
+  const std::string e = ErrorOf(
+      [] { ParseRunResults("{\n  \"toolkit_version\": \"1\",\n  \"config\": {,\n}", "r.json"); });
+  EXPECT_THAT(e, HasSubstr("r.json: malformed JSON"));
+  EXPECT_THAT(e, HasSubstr("line 3"));
   // A number beyond double range is nlohmann's out_of_range, not parse_error.
   EXPECT_THAT([] { ParseRunResults("{\"toolkit_version\": 1e999}", "r.json"); },
               ::testing::ThrowsMessage<Error>(HasSubstr("r.json: malformed JSON")));
@@ -222,12 +218,8 @@ TEST(ResultsTest, MalformedJsonNamesTheFileAndPosition) {
 }
 
 TEST(ResultsTest, LoadNamesAMissingFile) {
-  try {
-    LoadRunResults("/nonexistent/dir/results.json");
-    FAIL() << "no error";
-  } catch (const std::exception& e) {
-    EXPECT_THAT(e.what(), HasSubstr("/nonexistent/dir/results.json"));
-  }
+  EXPECT_THAT(ErrorOf([] { LoadRunResults("/nonexistent/dir/results.json"); }),
+              HasSubstr("/nonexistent/dir/results.json"));
 }
 
 }  // namespace
