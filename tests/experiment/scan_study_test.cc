@@ -21,6 +21,8 @@
 #include "atc/geometry/primitives.h"
 #include "atc/geometry/triangle_mesh.h"
 
+#include "utils/error_of.h"
+
 namespace atc::experiment {
 namespace {
 
@@ -44,12 +46,7 @@ class ScanStudyTest : public ::testing::Test {
   }
   std::string ManifestError(const std::string& body) {
     Write("m.csv", body);
-    try {
-      ReadScanManifest(dir_ / "m.csv");
-    } catch (const Error& e) {
-      return e.what();
-    }
-    return "(no error)";
+    return ::atc::testing::ErrorOf([&] { ReadScanManifest(dir_ / "m.csv"); });
   }
   fs::path dir_;
 };
