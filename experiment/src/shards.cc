@@ -124,10 +124,11 @@ void CheckTrials(const std::vector<ShardDir>& shards, const ExperimentConfig& co
     for (const auto& k : expected) {
       if (found.count(k) == 0) missing += (missing.empty() ? "" : ", ") + k;
     }
-    ATC_THROW_UNLESS(missing.empty(), s.dir.string() << ": shard " << ToString(s.shard)
-                                                     << " is incomplete (" << found.size() << " of "
-                                                     << expected.size() << " trials; missing "
-                                                     << missing << "); " << ResumeHint(s.shard));
+    ATC_THROW_UNLESS(missing.empty(), s.dir.string()
+                                          << ": shard " << ToString(s.shard) << " is incomplete ("
+                                          << found.size() << " of " << expected.size()
+                                          << " trials; missing " << missing << "); "
+                                          << internal::ResumeHint(s.shard));
   }
 }
 

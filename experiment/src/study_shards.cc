@@ -137,9 +137,9 @@ void CheckStudyShardComplete(const LoadedShard& s, const ExperimentConfig& confi
                  std::to_string(found) + " of " + std::to_string(expected) + " trials";
     }
   }
-  ATC_THROW_UNLESS(missing.empty(), s.dir.string()
-                                        << ": " << Describe(s.marker) << " is incomplete ("
-                                        << missing << "); " << ResumeHint(s.marker.shard));
+  ATC_THROW_UNLESS(missing.empty(), s.dir.string() << ": " << Describe(s.marker)
+                                                   << " is incomplete (" << missing << "); "
+                                                   << internal::ResumeHint(s.marker.shard));
 }
 
 std::vector<LoadedShard> LoadStudyShards(const std::vector<fs::path>& shard_dirs,
