@@ -80,6 +80,9 @@ std::string PlanVolumesHtml(const std::vector<ComparisonTable>& tables) {
     return h.str();
   }
   for (const auto& t : tables) {
+    // A geometry without trials (a study of cuboids only) gets no empty table.
+    if (std::none_of(t.rows.begin(), t.rows.end(), [](const auto& r) { return r.run.has_value(); }))
+      continue;
     h << "<table class=\"volumes\"><caption>Volumes (" << HtmlEscape(t.geometry)
       << ")</caption><thead><tr><th>Trial</th><th>Mode</th><th>overcut [mm&sup3;]</th>"
       << "<th>undercut [mm&sup3;]</th></tr></thead><tbody>\n";

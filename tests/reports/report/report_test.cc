@@ -301,6 +301,9 @@ TEST_F(ReportTest, VolumesAreTabulatedPerTrialAndMode) {
   EXPECT_THAT(html, HasSubstr("<td>12.00</td><td>3.25</td>"));
   EXPECT_THAT(html, HasSubstr("<td>13.00</td><td>&ndash;</td>"));
   EXPECT_THAT(html, HasSubstr(">" + mode + "</td><td>2</td><td>12.50</td><td>3.25</td>"));
+  // A run of cuboids only: no (empty) half-sphere table beside the cuboid's.
+  EXPECT_THAT(html, HasSubstr("<caption>Volumes (cuboid)</caption>"));
+  EXPECT_THAT(html, Not(HasSubstr("Volumes (half_sphere)")));
 }
 
 TEST_F(ReportTest, AMapThatContradictsItsPointsIsListed) {
