@@ -126,20 +126,10 @@ void Run(const VolumeArgs& args) {
   const json reg = RegisterScan(args, &scan);
   const eval::SignedSurfaceDistance surface(std::move(nominal.mesh), args.nominal);
   const eval::ScanVolumeResult v = eval::ComputeScanVolumes(surface, scan, options, args.scan);
-  const json out{{"scan", args.scan},
-                 {"nominal", args.nominal},
-                 {"overcut_volume_mm3", v.overcut_volume_mm3},
-                 {"undercut_volume_mm3", v.undercut_volume_mm3},
-                 {"area_mm2", v.area_mm2},
-                 {"projected_area_mm2", v.projected_area_mm2},
-                 {"approximated_area_mm2", v.approximated_area_mm2},
-                 {"triangles", v.triangles},
-                 {"excluded",
-                  {{"triangles", v.excluded_triangles},
-                   {"area_mm2", v.excluded_area_mm2},
-                   {"max_distance_mm", args.max_distance_mm}}},
-                 {"registration", reg},
-                 {"conventions", kConventions}};
+  json out{{"scan", args.scan}, {"nominal", args.nominal}};
+  out.update(eval::ScanVolumeJson(v, options));
+  out["registration"] = reg;
+  out["conventions"] = kConventions;
   if (!args.out_dir.empty()) {
     WriteFileAtomically(fs::path(args.out_dir) / "volume.json", out.dump(2) + "\n");
   }

@@ -163,8 +163,8 @@ class PlanSurfaces {
 
 // The volumes of the row's scan mesh against its plan, the mesh mapped into K
 // by the cloud's X_KS: "overcut_volume_mm3", "undercut_volume_mm3" and
-// "scan_volume" with the other fields of `atc eval volume`'s output (its
-// "registration" is the trial's).
+// "scan_volume" with the fields of `atc eval volume`'s output but its
+// "registration" (the trial's) and "conventions" (the study's).
 // @throws atc::Error naming the mesh (the caller adds the manifest line).
 json ScanMeshVolumes(const ScanStudyRow& row, const geometry::RigidTransform& X_KS,
                      const ScanStudyOptions& o, PlanSurfaces* plans) {
@@ -179,19 +179,11 @@ json ScanMeshVolumes(const ScanStudyRow& row, const geometry::RigidTransform& X_
   vo.Validate();
   const eval::ScanVolumeResult v =
       eval::ComputeScanVolumes(plans->Get(row.geometry), scan, vo, name);
+  json scan_volume{{"scan", name}, {"nominal", PlanSurfaces::PlanName(row.geometry)}};
+  scan_volume.update(eval::ScanVolumeJson(v, vo));
   return json{{"overcut_volume_mm3", v.overcut_volume_mm3},
               {"undercut_volume_mm3", v.undercut_volume_mm3},
-              {"scan_volume",
-               {{"scan", name},
-                {"nominal", PlanSurfaces::PlanName(row.geometry)},
-                {"area_mm2", v.area_mm2},
-                {"projected_area_mm2", v.projected_area_mm2},
-                {"approximated_area_mm2", v.approximated_area_mm2},
-                {"triangles", v.triangles},
-                {"excluded",
-                 {{"triangles", v.excluded_triangles},
-                  {"area_mm2", v.excluded_area_mm2},
-                  {"max_distance_mm", o.max_distance_mm}}}}}};
+              {"scan_volume", std::move(scan_volume)}};
 }
 
 struct EvaluatedRow {

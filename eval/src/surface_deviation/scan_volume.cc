@@ -177,4 +177,17 @@ ScanVolumeResult ComputeScanVolumes(const SignedSurfaceDistance& nominal,
   return out;
 }
 
+nlohmann::ordered_json ScanVolumeJson(const ScanVolumeResult& v, const ScanVolumeOptions& options) {
+  return nlohmann::ordered_json{{"overcut_volume_mm3", v.overcut_volume_mm3},
+                                {"undercut_volume_mm3", v.undercut_volume_mm3},
+                                {"area_mm2", v.area_mm2},
+                                {"projected_area_mm2", v.projected_area_mm2},
+                                {"approximated_area_mm2", v.approximated_area_mm2},
+                                {"triangles", v.triangles},
+                                {"excluded",
+                                 {{"triangles", v.excluded_triangles},
+                                  {"area_mm2", v.excluded_area_mm2},
+                                  {"max_distance_mm", options.max_distance_mm}}}};
+}
+
 }  // namespace atc::eval

@@ -44,6 +44,8 @@
 #include <cstddef>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "atc/eval/surface_deviation.h"
 #include "atc/geometry/triangle_mesh.h"
 
@@ -88,5 +90,12 @@ void ValidateScanMesh(const geometry::TriangleMesh& scan_K, const std::string& s
 ScanVolumeResult ComputeScanVolumes(const SignedSurfaceDistance& nominal,
                                     const geometry::TriangleMesh& scan_K,
                                     const ScanVolumeOptions& options, const std::string& scan_name);
+
+/// The result as the fields of `atc eval volume`'s volume.json (one writer
+/// for it and for the scan study's "scan_volume"): "overcut_volume_mm3",
+/// "undercut_volume_mm3", "area_mm2", "projected_area_mm2",
+/// "approximated_area_mm2", "triangles" and "excluded" {"triangles",
+/// "area_mm2", "max_distance_mm" (the options' outlier distance)}.
+nlohmann::ordered_json ScanVolumeJson(const ScanVolumeResult& v, const ScanVolumeOptions& options);
 
 }  // namespace atc::eval
