@@ -16,13 +16,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string Slurp(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
 // The parent of every process, from the fourth field of /proc/<pid>/stat
 // (after the command name, which may itself hold spaces and parentheses).
 std::map<pid_t, pid_t> ParentsOfAll() {
@@ -31,7 +24,7 @@ std::map<pid_t, pid_t> ParentsOfAll() {
   for (const auto& entry : fs::directory_iterator("/proc", ec)) {
     const std::string name = entry.path().filename().string();
     if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
-    const std::string stat = Slurp(entry.path() / "stat");
+    const std::string stat = ReadFileOrEmpty(entry.path() / "stat");
     const std::size_t close = stat.rfind(')');
     if (close == std::string::npos) continue;  // Ended while listed.
     std::istringstream rest(stat.substr(close + 1));
@@ -57,7 +50,7 @@ std::vector<pid_t> DescendantsOf(pid_t root) {
 }
 
 int WorldRankOf(pid_t pid) {
-  const std::string environ = Slurp(fs::path("/proc") / std::to_string(pid) / "environ");
+  const std::string environ = ReadFileOrEmpty(fs::path("/proc") / std::to_string(pid) / "environ");
   const std::string key = "OMPI_COMM_WORLD_RANK=";
   std::istringstream vars(environ);
   for (std::string var; std::getline(vars, var, '\0');) {
@@ -67,7 +60,7 @@ int WorldRankOf(pid_t pid) {
 }
 
 bool IsRunning(pid_t pid) {
-  const std::string stat = Slurp(fs::path("/proc") / std::to_string(pid) / "stat");
+  const std::string stat = ReadFileOrEmpty(fs::path("/proc") / std::to_string(pid) / "stat");
   const std::size_t close = stat.rfind(')');
   if (close == std::string::npos || close + 2 >= stat.size()) return false;
   const char state = stat[close + 2];

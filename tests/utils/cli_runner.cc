@@ -16,18 +16,14 @@
 extern char** environ;
 
 namespace atc::testing {
-namespace {
-
 namespace fs = std::filesystem;
 
-std::string Slurp(const fs::path& path) {
+std::string ReadFileOrEmpty(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   std::ostringstream text;
   text << in.rdbuf();
   return text.str();
 }
-
-}  // namespace
 
 CliResult RunProgram(const std::string& program, const std::vector<std::string>& args,
                      const std::vector<std::string>& env) {
@@ -61,8 +57,8 @@ CliResult RunProgram(const std::string& program, const std::vector<std::string>&
   int status = 0;
   ::waitpid(pid, &status, 0);
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = Slurp(out);
-  r.err = Slurp(err);
+  r.out = ReadFileOrEmpty(out);
+  r.err = ReadFileOrEmpty(err);
   fs::remove(out);
   fs::remove(err);
   return r;

@@ -66,6 +66,11 @@ pid_t SpawnInBackground(const std::string& program, const std::vector<std::strin
 /// A fresh scratch directory for one test: <tmp>/<prefix>_<test name>_<pid>.
 std::filesystem::path MakeTestScratchDir(const std::string& prefix);
 
+/// A whole file, or "" when it cannot be opened: for files that may vanish
+/// while read (a process's /proc entries) and for outputs a run may not have
+/// written. Product code reads with atc::ReadFileToString, which throws.
+std::string ReadFileOrEmpty(const std::filesystem::path& path);
+
 /// Fixture of a command-line test: each test gets a fresh scratch directory
 /// dir_ (MakeTestScratchDir(prefix)), removed after it; P(name) is the path of
 /// a file in it and Run(fragment) is RunCommandLine(program, fragment).
