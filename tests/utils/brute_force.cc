@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
+#include <utility>
 
 namespace atc::testing {
 namespace {
@@ -53,14 +55,24 @@ double PointTriangleDistance(const Eigen::Vector3d& q, const geometry::Triangle&
                    PointSegmentDistance(q, t.c, t.a)});
 }
 
+namespace {
+
 // Golden-section search for the minimiser of a convex function on [0, 1].
+// With `slope` (a bound on |f'|) it stops as soon as the minimum provably
+// exceeds `bound`, returning nullopt: the minimiser stays in [a, b], so
+// f_min >= f(x) - slope * (b - a) for either probe x. `kPruneMargin` keeps
+// rounding from ever pruning a minimum that reaches `bound`.
+constexpr double kPruneMargin = 1e-9;
+
 template <typename F>
-double ArgMinConvex(const F& f) {
+std::optional<double> ArgMinConvex(const F& f, double slope = 0.0,
+                                   double bound = std::numeric_limits<double>::infinity()) {
   constexpr double kInvPhi = 0.6180339887498949;
   double a = 0.0, b = 1.0;
   double x1 = b - kInvPhi * (b - a), x2 = a + kInvPhi * (b - a);
   double f1 = f(x1), f2 = f(x2);
   while (b - a > 1e-12) {
+    if (std::min(f1, f2) - slope * (b - a) > bound + kPruneMargin) return std::nullopt;
     if (f1 <= f2) {
       b = x2;
       x2 = x1;
@@ -81,20 +93,41 @@ double ArgMinConvex(const F& f) {
   return best;
 }
 
+// The distance from l + s (p - l) to t has slope at most |p - l| in s (the
+// distance to a set is 1-Lipschitz in the point).
+double PrunedSegmentTriangleDistance(const Eigen::Vector3d& l, const Eigen::Vector3d& p,
+                                     const geometry::Triangle& t, double bound) {
+  auto f = [&](double s) { return PointTriangleDistance(l + s * (p - l), t); };
+  const std::optional<double> s = ArgMinConvex(f, (p - l).norm(), bound);
+  return s ? f(*s) : std::numeric_limits<double>::infinity();
+}
+
+// Lower bound of the distance from the segment l -> p to a triangle inside
+// the sphere (centre, radius).
+double SegmentSphereLowerBound(const Eigen::Vector3d& l, const Eigen::Vector3d& p,
+                               const Eigen::Vector3d& centre, double radius) {
+  const Eigen::Vector3d d = p - l;
+  const double len2 = d.squaredNorm();
+  const double u = len2 > 0 ? std::clamp((centre - l).dot(d) / len2, 0.0, 1.0) : 0.0;
+  return (centre - (l + u * d)).norm() - radius;
+}
+
+}  // namespace
+
 double SegmentTriangleDistance(const Eigen::Vector3d& l, const Eigen::Vector3d& p,
                                const geometry::Triangle& t) {
-  auto f = [&](double s) { return PointTriangleDistance(l + s * (p - l), t); };
-  return f(ArgMinConvex(f));
+  return PrunedSegmentTriangleDistance(l, p, t, std::numeric_limits<double>::infinity());
 }
 
 double FirstContact(const Eigen::Vector3d& l, const Eigen::Vector3d& p, double r,
                     const geometry::Triangle& t) {
   auto f = [&](double s) { return PointTriangleDistance(l + s * (p - l), t); };
   if (f(0.0) <= r) return 0.0;
-  // Locate the minimiser, then bisect the (monotone) descent before it.
-  const double s_min = ArgMinConvex(f);
-  if (f(s_min) > r) return 2.0;
-  double a = 0.0, b = s_min;
+  // Locate the minimiser (none when the minimum provably stays above r),
+  // then bisect the (monotone) descent before it.
+  const std::optional<double> s_min = ArgMinConvex(f, (p - l).norm(), r);
+  if (!s_min || f(*s_min) > r) return 2.0;
+  double a = 0.0, b = *s_min;
   for (int i = 0; i < 200 && b - a > 1e-15; ++i) {
     const double mid = 0.5 * (a + b);
     if (f(mid) <= r) {
@@ -125,14 +158,17 @@ double BruteForce::Distance(const Eigen::Vector3d& q, double cap) const {
 
 double BruteForce::SegmentDistance(const Eigen::Vector3d& l, const Eigen::Vector3d& p,
                                    double cap) const {
-  double best = cap;
+  // Nearest candidates first, so that `best` falls early and prunes the rest.
+  std::vector<std::pair<double, std::size_t>> candidates;
   for (std::size_t i = 0; i < tris_.size(); ++i) {
-    // Cull: distance from the bounding sphere's centre to the segment.
-    const Eigen::Vector3d d = p - l;
-    const double len2 = d.squaredNorm();
-    const double u = len2 > 0 ? std::clamp((centre_[i] - l).dot(d) / len2, 0.0, 1.0) : 0.0;
-    if ((centre_[i] - (l + u * d)).norm() - radius_[i] > best) continue;
-    best = std::min(best, SegmentTriangleDistance(l, p, tris_[i]));
+    const double lower = SegmentSphereLowerBound(l, p, centre_[i], radius_[i]);
+    if (lower <= cap) candidates.emplace_back(lower, i);
+  }
+  std::sort(candidates.begin(), candidates.end());
+  double best = cap;
+  for (const auto& [lower, i] : candidates) {
+    if (lower > best) break;
+    best = std::min(best, PrunedSegmentTriangleDistance(l, p, tris_[i], best));
   }
   return best;
 }
@@ -140,7 +176,11 @@ double BruteForce::SegmentDistance(const Eigen::Vector3d& l, const Eigen::Vector
 double BruteForce::FirstContact(const Eigen::Vector3d& l, const Eigen::Vector3d& p,
                                 double r) const {
   double best = 2.0;
-  for (const auto& t : tris_) best = std::min(best, atc::testing::FirstContact(l, p, r, t));
+  for (std::size_t i = 0; i < tris_.size(); ++i) {
+    // A triangle whose bounding sphere stays beyond r is never reached.
+    if (SegmentSphereLowerBound(l, p, centre_[i], radius_[i]) > r + kPruneMargin) continue;
+    best = std::min(best, atc::testing::FirstContact(l, p, r, tris_[i]));
+  }
   return best;
 }
 

@@ -26,7 +26,10 @@ double SegmentTriangleDistance(const Eigen::Vector3d& l, const Eigen::Vector3d& 
 double FirstContact(const Eigen::Vector3d& l, const Eigen::Vector3d& p, double r,
                     const geometry::Triangle& t);
 
-/// A brute-force checker over all triangles, with a bounding-sphere cull.
+/// A brute-force checker over all triangles. Bounding-sphere culls and
+/// searches that stop once a triangle provably cannot be the nearest only skip
+/// work: each answer is the minimum of the per-triangle functions above
+/// (brute_force_oracle_test checks it).
 class BruteForce {
  public:
   explicit BruteForce(std::vector<geometry::Triangle> triangles);
