@@ -14,6 +14,16 @@ set(ATC_SANITIZE "" CACHE STRING "Semicolon list of sanitizers, e.g. address;und
 set(ATC_TEST_OPTIMIZE "" CACHE STRING
     "Optimization flag for the test executables' own sources (e.g. -O1); empty: the build type's")
 
+option(ATC_USE_LLD "Link with lld when the compiler accepts -fuse-ld=lld" ON)
+if(ATC_USE_LLD)
+  # The suite is some 140 executables: lld links each 3-4x faster than GNU ld.
+  include(CheckLinkerFlag)
+  check_linker_flag(CXX -fuse-ld=lld ATC_HAVE_LLD)
+  if(ATC_HAVE_LLD)
+    add_link_options(-fuse-ld=lld)
+  endif()
+endif()
+
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(AtcHelpers)
 
