@@ -102,14 +102,24 @@ double PrunedSegmentTriangleDistance(const Eigen::Vector3d& l, const Eigen::Vect
   return s ? f(*s) : std::numeric_limits<double>::infinity();
 }
 
-// Lower bound of the distance from the segment l -> p to a triangle inside
-// the sphere (centre, radius).
-double SegmentSphereLowerBound(const Eigen::Vector3d& l, const Eigen::Vector3d& p,
+// Lower bound of the distance from the segment l -> l + d to a triangle
+// inside the sphere (centre, radius), len2 = |d|^2. Plain arithmetic: it runs
+// for every triangle of every query (and under the sanitizers Eigen's small
+// expressions are calls).
+double SegmentSphereLowerBound(const Eigen::Vector3d& l, const Eigen::Vector3d& d, double len2,
                                const Eigen::Vector3d& centre, double radius) {
-  const Eigen::Vector3d d = p - l;
-  const double len2 = d.squaredNorm();
-  const double u = len2 > 0 ? std::clamp((centre - l).dot(d) / len2, 0.0, 1.0) : 0.0;
-  return (centre - (l + u * d)).norm() - radius;
+  const double cx = centre.x() - l.x(), cy = centre.y() - l.y(), cz = centre.z() - l.z();
+  const double u =
+      len2 > 0 ? std::clamp((cx * d.x() + cy * d.y() + cz * d.z()) / len2, 0.0, 1.0) : 0.0;
+  const double ex = cx - u * d.x(), ey = cy - u * d.y(), ez = cz - u * d.z();
+  return std::sqrt(ex * ex + ey * ey + ez * ez) - radius;
+}
+
+// The same for the point q.
+double PointSphereLowerBound(const Eigen::Vector3d& q, const Eigen::Vector3d& centre,
+                             double radius) {
+  const double ex = centre.x() - q.x(), ey = centre.y() - q.y(), ez = centre.z() - q.z();
+  return std::sqrt(ex * ex + ey * ey + ez * ez) - radius;
 }
 
 }  // namespace
@@ -150,7 +160,7 @@ BruteForce::BruteForce(std::vector<geometry::Triangle> triangles) : tris_(std::m
 double BruteForce::Distance(const Eigen::Vector3d& q, double cap) const {
   double best = cap;
   for (std::size_t i = 0; i < tris_.size(); ++i) {
-    if ((q - centre_[i]).norm() - radius_[i] > best) continue;
+    if (PointSphereLowerBound(q, centre_[i], radius_[i]) > best) continue;
     best = std::min(best, PointTriangleDistance(q, tris_[i]));
   }
   return best;
@@ -160,8 +170,10 @@ double BruteForce::SegmentDistance(const Eigen::Vector3d& l, const Eigen::Vector
                                    double cap) const {
   // Nearest candidates first, so that `best` falls early and prunes the rest.
   std::vector<std::pair<double, std::size_t>> candidates;
+  const Eigen::Vector3d d = p - l;
+  const double len2 = d.squaredNorm();
   for (std::size_t i = 0; i < tris_.size(); ++i) {
-    const double lower = SegmentSphereLowerBound(l, p, centre_[i], radius_[i]);
+    const double lower = SegmentSphereLowerBound(l, d, len2, centre_[i], radius_[i]);
     if (lower <= cap) candidates.emplace_back(lower, i);
   }
   std::sort(candidates.begin(), candidates.end());
@@ -176,9 +188,11 @@ double BruteForce::SegmentDistance(const Eigen::Vector3d& l, const Eigen::Vector
 double BruteForce::FirstContact(const Eigen::Vector3d& l, const Eigen::Vector3d& p,
                                 double r) const {
   double best = 2.0;
+  const Eigen::Vector3d d = p - l;
+  const double len2 = d.squaredNorm();
   for (std::size_t i = 0; i < tris_.size(); ++i) {
     // A triangle whose bounding sphere stays beyond r is never reached.
-    if (SegmentSphereLowerBound(l, p, centre_[i], radius_[i]) > r + kPruneMargin) continue;
+    if (SegmentSphereLowerBound(l, d, len2, centre_[i], radius_[i]) > r + kPruneMargin) continue;
     best = std::min(best, atc::testing::FirstContact(l, p, r, tris_[i]));
   }
   return best;
@@ -187,7 +201,7 @@ double BruteForce::FirstContact(const Eigen::Vector3d& l, const Eigen::Vector3d&
 std::vector<Eigen::Vector3d> BruteForce::TouchNormals(const Eigen::Vector3d& q, double band) const {
   std::vector<Eigen::Vector3d> out;
   for (std::size_t i = 0; i < tris_.size(); ++i) {
-    if ((q - centre_[i]).norm() - radius_[i] > band) continue;
+    if (PointSphereLowerBound(q, centre_[i], radius_[i]) > band) continue;
     const Eigen::Vector3d c = ClosestPoint(q, tris_[i]);
     const double d = (q - c).norm();
     if (d <= band && d > 0) out.push_back((q - c) / d);
