@@ -16,7 +16,6 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
-#include <limits>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -57,28 +56,6 @@ constexpr const char* kConventions =
     "max(0, -d) and max(0, d) times |n_scan . n_nominal| (the area projected on the plan), "
     "exact over planar plan faces; scan triangles with a corner farther than max_distance_mm "
     "are excluded; X_KS maps the scan frame S to the plan frame K, 4x4 row-major";
-
-double Diagonal(const geometry::TriangleMesh& m) {
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector3d hi = -lo;
-  for (const auto& v : m.vertices) {
-    lo = lo.cwiseMin(v);
-    hi = hi.cwiseMax(v);
-  }
-  return m.vertices.empty() ? 0.0 : (hi - lo).norm();
-}
-
-// A scan whose extent differs from the plan's by a factor of 100 or more is in
-// the wrong unit (m read as mm or the reverse), not a milled block.
-void CheckUnits(const geometry::TriangleMesh& scan, const VolumeArgs& args,
-                const geometry::TriangleMesh& nominal) {
-  const double e = Diagonal(scan), n = Diagonal(nominal);
-  const double ratio = e / n;
-  ATC_THROW_UNLESS(ratio > 0.01 && ratio < 100,
-                   args.scan << ": the scan mesh spans " << e << " mm but " << args.nominal
-                             << " spans " << n << " mm (ratio " << ratio
-                             << "): units off by 1000? (--unit says the scan's unit)");
-}
 
 // One line of text; an ostream, not a fixed buffer, so no path is cut.
 void PrintText(const VolumeArgs& args, const eval::ScanVolumeResult& v, const json& reg) {
@@ -122,7 +99,7 @@ void Run(const VolumeArgs& args) {
   scan_options.scale_to_mm = args.unit == "m" ? 1000.0 : 1.0;
   geometry::TriangleMesh scan = geometry::LoadMesh(args.scan, scan_options).mesh;
   eval::ValidateScanMesh(scan, args.scan);
-  CheckUnits(scan, args, nominal.mesh);
+  eval::CheckScanMeshUnits(scan, args.scan, nominal.mesh, args.nominal);
   const json reg = RegisterScan(args, &scan);
   const eval::SignedSurfaceDistance surface(std::move(nominal.mesh), args.nominal);
   const eval::ScanVolumeResult v = eval::ComputeScanVolumes(surface, scan, options, args.scan);

@@ -173,12 +173,13 @@ json ScanMeshVolumes(const ScanStudyRow& row, const geometry::RigidTransform& X_
   load.scale_to_mm = o.unit == "m" ? 1000.0 : 1.0;
   geometry::TriangleMesh scan = geometry::LoadMesh(row.scan_mesh, load).mesh;
   eval::ValidateScanMesh(scan, name);
+  const eval::SignedSurfaceDistance& plan = plans->Get(row.geometry);
+  eval::CheckScanMeshUnits(scan, name, plan.mesh(), plan.source_name());
   scan.Transform(X_KS);
   eval::ScanVolumeOptions vo;
   vo.max_distance_mm = o.max_distance_mm;
   vo.Validate();
-  const eval::ScanVolumeResult v =
-      eval::ComputeScanVolumes(plans->Get(row.geometry), scan, vo, name);
+  const eval::ScanVolumeResult v = eval::ComputeScanVolumes(plan, scan, vo, name);
   json scan_volume{{"scan", name}, {"nominal", PlanSurfaces::PlanName(row.geometry)}};
   scan_volume.update(eval::ScanVolumeJson(v, vo));
   return json{{"overcut_volume_mm3", v.overcut_volume_mm3},

@@ -328,6 +328,50 @@ TEST_F(ScanMeshStudyTest, BadMeshesFailNamingTheManifestLineAndMesh) {
   EXPECT_FALSE(fs::exists(dir_ / "out" / "results.json"));
 }
 
+TEST_F(ScanMeshStudyTest, AScanMeshInTheWrongUnitFailsNamingTheLineAndMesh) {
+  // The deep floor of VolumesOfScannedFloorsAgainstThePlan saved in metres:
+  // read as mm it spans 0.04 mm against the plan's 45 mm (and the reverse,
+  // a mm mesh read as m, 40 m), refused before it gives a volume 1e9 off.
+  SaveFloorInS("deep_mm.ply", [](double, double) { return -15.5; });
+  geometry::TriangleMesh m = geometry::LoadMesh(dir_ / "deep_mm.ply").mesh;
+  for (auto& v : m.vertices) v *= 1e-3;
+  geometry::SaveMesh(m, dir_ / "deep_m.ply");
+  const std::string plan = "the cuboid plan surface (ScanStudyPlanMesh)";
+  EXPECT_THAT(RunError("deep_m.ply"),
+              AllOf(HasSubstr("manifest.csv:2: " + (dir_ / "deep_m.ply").string() +
+                              ": the scan mesh spans"),
+                    HasSubstr("but " + plan + " spans"), HasSubstr("units off by 1000?")));
+  EXPECT_FALSE(fs::exists(dir_ / "out" / "results.json"));
+  // With the study's unit m (the cloud in metres too; the fiducial CSVs say
+  // x_mm) the metre mesh gives the mm mesh's volume, and the mm mesh is refused.
+  std::vector<Eigen::Vector3d> cloud_m;
+  for (int i = 0; i < 10; ++i) {
+    for (int j = 0; j < 10; ++j) cloud_m.push_back(1e-3 * ToS({-9.0 + 2 * i, -9.0 + 2 * j, -15}));
+  }
+  std::string csv = Csv(cloud_m);
+  csv.replace(0, csv.find('\n'), "x_m,y_m,z_m");
+  Write("cloud_m.csv", csv);
+  Write("manifest.csv",
+        "user,mode,scan_mesh,geometry,trial,cloud,fiducials\n"
+        "bob,SM,deep_m.ply,cuboid,1,cloud_m.csv,nominal.csv:cloud_fiducials.csv\n");
+  ScanStudyOptions metres;
+  metres.unit = "m";
+  RunScanStudy(dir_ / "manifest.csv", dir_ / "out", metres);
+  const json r = json::parse(ReadFileToString(dir_ / "out" / "results.json"));
+  // The mesh's coordinates went through 1e-3 and back (a few ulps of 350 mm).
+  EXPECT_NEAR(r.at("trials").at(0).at("overcut_volume_mm3").get<double>(), 28.0 * 28.0 * 0.5, 1e-6);
+  fs::remove_all(dir_ / "out");
+  Write("manifest.csv",
+        "user,mode,scan_mesh,geometry,trial,cloud,fiducials\n"
+        "bob,SM,deep_mm.ply,cuboid,1,cloud_m.csv,nominal.csv:cloud_fiducials.csv\n");
+  EXPECT_THAT(
+      ::atc::testing::ErrorOf([&] { RunScanStudy(dir_ / "manifest.csv", dir_ / "out", metres); }),
+      AllOf(
+          HasSubstr("manifest.csv:2: " + (dir_ / "deep_mm.ply").string() + ": the scan mesh spans"),
+          HasSubstr("units off by 1000?")));
+  EXPECT_FALSE(fs::exists(dir_ / "out" / "results.json"));
+}
+
 TEST_F(ScanStudyTest, ManifestWithoutScanMeshesWritesTheSameResults) {
   // The shipped example (no scan_mesh column), then the same manifest with an
   // empty scan_mesh column: results.json byte for byte the same.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "atc/common/error.h"
@@ -123,6 +124,17 @@ class Integrator {
   double tolerance_mm_{1e-9};
 };
 
+// Bounding-box diagonal, mm (0 for no vertices).
+double Diagonal(const geometry::TriangleMesh& m) {
+  Vector3d lo = Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Vector3d hi = -lo;
+  for (const Vector3d& v : m.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  return m.vertices.empty() ? 0.0 : (hi - lo).norm();
+}
+
 }  // namespace
 
 void ScanVolumeOptions::Validate() const {
@@ -142,6 +154,17 @@ void ValidateScanMesh(const geometry::TriangleMesh& scan_K, const std::string& s
                    scan_name << ": the scan mesh is non-manifold (" << stats.non_manifold_edges
                              << " edges shared by more than two triangles); a scanned surface "
                                 "has at most two triangles per edge");
+}
+
+void CheckScanMeshUnits(const geometry::TriangleMesh& scan, const std::string& scan_name,
+                        const geometry::TriangleMesh& nominal, const std::string& nominal_name) {
+  const double e = Diagonal(scan), n = Diagonal(nominal);
+  const double ratio = e / n;
+  // Also false for a NaN ratio (both meshes a single point).
+  ATC_THROW_UNLESS(ratio > 0.01 && ratio < 100,
+                   scan_name << ": the scan mesh spans " << e << " mm but " << nominal_name
+                             << " spans " << n << " mm (ratio " << ratio
+                             << "): units off by 1000? (--unit says the scan's unit)");
 }
 
 ScanVolumeResult ComputeScanVolumes(const SignedSurfaceDistance& nominal,

@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "atc/geometry/primitives.h"
+#include "atc/geometry/rigid_transform.h"
 #include "atc/geometry/triangle_mesh.h"
 
 #include "utils/error_of.h"
@@ -170,6 +171,36 @@ TEST(ScanVolumeTest, BadScansAreErrorsNamingTheFile) {
   ScanVolumeOptions o;
   o.max_distance_mm = 0.0;
   EXPECT_THAT(ErrorOf([&] { o.Validate(); }), HasSubstr("max_distance_mm"));
+}
+
+TEST(ScanVolumeTest, ScanMeshUnitsOffBy1000AreAnErrorNamingBothFiles) {
+  const geometry::TriangleMesh plan = geometry::LoadMesh(kCuboid).mesh;  // Diagonal 45 mm.
+  const auto floor_mm = Floor(-12, 12, -12, 12, 4, [](double, double) { return -15.2; });
+  geometry::TriangleMesh floor_m = floor_mm, floor_um = floor_mm;
+  for (auto& v : floor_m.vertices) v *= 1e-3;  // Metres read as mm.
+  for (auto& v : floor_um.vertices) v *= 1e3;  // Millimetres read as metres (scaled by 1000).
+  // A scan of part of the plan (diagonal 34 / 45) passes, in either frame.
+  EXPECT_EQ(ErrorOf([&] { CheckScanMeshUnits(floor_mm, "mm.ply", plan, "plan.ply"); }), "no error");
+  geometry::TriangleMesh moved = floor_mm;
+  moved.Transform(geometry::RigidTransform::Translation({0, 0, 300}));
+  EXPECT_EQ(ErrorOf([&] { CheckScanMeshUnits(moved, "mm.ply", plan, "plan.ply"); }), "no error");
+  for (const auto& [scan, name] : {std::pair{floor_m, "m.ply"}, std::pair{floor_um, "um.ply"}}) {
+    SCOPED_TRACE(name);
+    EXPECT_THAT(ErrorOf([&] { CheckScanMeshUnits(scan, name, plan, "plan.ply"); }),
+                AllOf(HasSubstr(std::string(name) + ": the scan mesh spans"),
+                      HasSubstr("but plan.ply spans"), HasSubstr("units off by 1000?"),
+                      HasSubstr("--unit says the scan's unit")));
+  }
+  // The bound: the plan itself scaled by 99 or 1/99 passes, by 101 or 1/101 is refused.
+  const auto scaled = [&](double k) {
+    geometry::TriangleMesh m = plan;
+    for (auto& v : m.vertices) v *= k;
+    return ErrorOf([&] { CheckScanMeshUnits(m, "scaled.ply", plan, "plan.ply"); });
+  };
+  EXPECT_EQ(scaled(99.0), "no error");
+  EXPECT_EQ(scaled(1.0 / 99.0), "no error");
+  EXPECT_THAT(scaled(101.0), HasSubstr("(ratio 101)"));
+  EXPECT_THAT(scaled(1.0 / 101.0), HasSubstr("units off by 1000?"));
 }
 
 }  // namespace

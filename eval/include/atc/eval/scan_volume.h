@@ -83,6 +83,17 @@ struct ScanVolumeResult {
 /// @throws atc::Error naming `scan_name` and what is wrong.
 void ValidateScanMesh(const geometry::TriangleMesh& scan_K, const std::string& scan_name);
 
+/// Checks that the scan mesh is in the nominal's unit: a scan whose extent
+/// (bounding-box diagonal) differs from the nominal's by a factor of 100 or
+/// more is in the wrong unit (metres read as mm or the reverse), not a milled
+/// block, and its volumes would be silently wrong by up to 1e9. Frame-free
+/// (the diagonal does not change under a rigid motion), so it runs before
+/// registration.
+/// @param scan_name, nominal_name the mesh files, used in the message.
+/// @throws atc::Error naming both files, their extents and the ratio.
+void CheckScanMeshUnits(const geometry::TriangleMesh& scan, const std::string& scan_name,
+                        const geometry::TriangleMesh& nominal, const std::string& nominal_name);
+
 /// The volumes between `scan_K` and `nominal` (see the file comment).
 /// @param scan_name the scan mesh file, used in messages.
 /// @throws atc::Error naming `scan_name` when ValidateScanMesh throws or every

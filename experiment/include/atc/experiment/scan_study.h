@@ -87,8 +87,9 @@ struct ScanStudyOptions {
 /// @throws atc::Error naming the manifest line and file of the first failure
 ///         (unreadable cloud, bad fiducials, too few points on the patch, a
 ///         fit without finite numbers; an unreadable, empty, non-finite or
-///         non-manifold scan mesh, or one with no triangle within
-///         max_distance_mm of the plan: not registered). Nothing is written
+///         non-manifold scan mesh, one whose extent is 100 times the plan's
+///         or a hundredth of it (units off by 1000), or one with no triangle
+///         within max_distance_mm of the plan: not registered). Nothing is written
 ///         on failure.
 int RunScanStudy(const std::filesystem::path& manifest, const std::filesystem::path& out_dir,
                  const ScanStudyOptions& options = {});
