@@ -1,9 +1,11 @@
 // Runs the built `atc eval volume` on generated scan meshes of the shipped
 // cuboid pocket: the JSON contract against closed-form volumes (a floor
 // partly 0.2 mm too deep, partly 0.1 mm high, over a known area), outliers
-// excluded and reported, the atomic --out file, registration by fiducials,
-// metres, and the errors that name their file, line or option.
+// excluded and reported, the atomic --out file, registration by fiducials
+// and by ICP, metres, and the errors that name their file, line or option.
+#include <cmath>
 #include <filesystem>
+#include <numbers>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -184,6 +186,144 @@ TEST_F(EvalVolumeCliTest, AScanInItsOwnFrameNeedsItsFiducials) {
       {P("bad.csv") + ":3: field 3 (z_mm)"});
   ExpectError(std::string(kNominal) + " " + scan + " --fiducials " + P("line_k.csv"),
               {"--fiducials", "expected NOMINAL.csv:SCAN.csv"});
+}
+
+// A scan of the whole pocket, in K: the floor over [-12, 12]^2 (1 mm cells)
+// with a 0.2 mm deep dent at |x|, |y| <= 4 and the rest raised by delta, and
+// the four walls over 24 x 10 mm (3 mm clear of every crease and of the open
+// top). delta makes the floor vertices' mean deviation zero and the layout is
+// symmetric in x and y, so the point-to-plane gradient at the identity
+// (sum of d_i and of its moments) is zero: the plan pose is ICP's optimum.
+struct PocketScan {
+  geometry::TriangleMesh mesh;
+  double delta{0};
+  double rms_mm{0};  // RMS of the vertices' distances to the plan at the plan pose.
+};
+PocketScan MakePocketScan() {
+  PocketScan s;
+  int in = 0, out = 0;
+  for (int i = -12; i <= 12; ++i) {
+    for (int j = -12; j <= 12; ++j) (std::abs(i) <= 4 && std::abs(j) <= 4 ? in : out) += 1;
+  }
+  s.delta = 0.2 * in / out;
+  const double delta = s.delta;
+  s.mesh = geometry::MakeHeightField(-12, 12, -12, 12, 24, [delta](double x, double y) {
+    return std::abs(x) <= 4 + 1e-9 && std::abs(y) <= 4 + 1e-9 ? -15.2 : -15.0 + delta;
+  });
+  for (int w = 0; w < 4; ++w) {
+    // (u, v) over [-12, 12] x [-13, -3] onto the wall x = 15 turned by w quarter turns.
+    geometry::TriangleMesh wall =
+        geometry::MakeHeightField(-12, 12, -13, -3, 12, [](double, double) { return 0.0; });
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(w * std::numbers::pi / 2, Eigen::Vector3d::UnitZ()).matrix();
+    for (auto& v : wall.vertices) v = R * Eigen::Vector3d(15.0, v.x(), v.y());
+    s.mesh.Append(wall);
+  }
+  const auto n = static_cast<double>(s.mesh.vertices.size());
+  s.rms_mm = std::sqrt((in * 0.2 * 0.2 + out * delta * delta) / n);
+  return s;
+}
+
+TEST_F(EvalVolumeCliTest, IcpRecoversTheVolumesOfADisplacedScan) {
+  const PocketScan pocket = MakePocketScan();
+  geometry::SaveMesh(pocket.mesh, P("pocket.ply"));
+  // The same scan moved by 1 degree about a skew axis and 0.5 mm.
+  const geometry::RigidTransform X_SK(
+      Eigen::AngleAxisd(std::numbers::pi / 180, Eigen::Vector3d(1, 2, 3).normalized())
+          .toRotationMatrix(),
+      Eigen::Vector3d(0.3, -0.24, 0.32));
+  geometry::TriangleMesh moved = pocket.mesh;
+  moved.Transform(X_SK);
+  geometry::SaveMesh(moved, P("moved.ply"));
+  const auto run = [&](const std::string& args) {
+    const RunResult r = Run(std::string("eval volume ") + kNominal + " " + args + " --json");
+    EXPECT_EQ(r.code, 0) << args << "\n" << r.err;
+    return r.code == 0 ? json::parse(r.out) : json::object();
+  };
+  const json ref = run(P("pocket.ply"));
+  const json icp = run(P("moved.ply") + " --icp");
+  const json raw = run(P("moved.ply"));
+  ASSERT_FALSE(ref.empty() || icp.empty() || raw.empty());
+  EXPECT_EQ(ref["registration"]["method"], "none");
+  EXPECT_TRUE(ref["registration"]["icp_rms_mm"].is_null());
+  // ICP stops after an update that moves every vertex by less than 1e-7 mm;
+  // on planes with the right faces matched that Gauss-Newton update errs only
+  // to second order in the rotation it makes, so the pose is the optimum to
+  // the rounding of the coordinates (~1e-14 mm), which over the ~1500 mm^2 of
+  // scan is ~1e-11 mm^3 (measured: 1e-12). 1e-8 mm^3 and 1e-10 on X_KS leave
+  // a wide margin, yet a pose off by the stopping rule's 1e-7 mm (1e-4 mm^3)
+  // fails.
+  for (const char* f : {"overcut_volume_mm3", "undercut_volume_mm3"}) {
+    SCOPED_TRACE(f);
+    EXPECT_GT(ref[f].get<double>(), 10.0);
+    EXPECT_NEAR(icp[f].get<double>(), ref[f].get<double>(), 1e-8);
+    // Without ICP the 0.5 mm shift changes each volume by tens of mm^3 (86 and 273).
+    EXPECT_GT(std::abs(raw[f].get<double>() - ref[f].get<double>()), 5.0);
+  }
+  EXPECT_NEAR(icp["projected_area_mm2"].get<double>(), ref["projected_area_mm2"].get<double>(),
+              1e-8);
+  const json& reg = icp["registration"];
+  EXPECT_EQ(reg["method"], "icp");
+  EXPECT_TRUE(reg["fre_mm"].is_null());
+  EXPECT_EQ(reg["icp_converged"], true);
+  EXPECT_GT(reg["icp_iterations"].get<int>(), 1);
+  EXPECT_EQ(reg["icp_points"].get<std::size_t>(), pocket.mesh.vertices.size());
+  EXPECT_NEAR(reg["icp_rms_mm"].get<double>(), pocket.rms_mm, 1e-12);
+  // X_KS is the inverse motion.
+  const Eigen::Matrix4d X = X_SK.inverse().matrix();
+  for (int i = 0; i < 16; ++i) {
+    EXPECT_NEAR(reg["X_KS"][static_cast<std::size_t>(i)].get<double>(), X(i / 4, i % 4), 1e-10)
+        << i;
+  }
+  // The text names the ICP RMS.
+  const RunResult t = Run(std::string("eval volume ") + kNominal + " " + P("moved.ply") + " --icp");
+  ASSERT_EQ(t.code, 0) << t.err;
+  EXPECT_THAT(t.out, HasSubstr("registration icp, ICP RMS "));
+}
+
+TEST_F(EvalVolumeCliTest, IcpAfterFiducialsAndIcpThatCannotFixThePoseIsAnError) {
+  // Fiducials 0.3 mm off along x leave the scan shifted; ICP takes it back.
+  const PocketScan pocket = MakePocketScan();
+  geometry::SaveMesh(pocket.mesh, P("pocket.ply"));
+  geometry::TriangleMesh in_s = pocket.mesh;
+  in_s.Transform(kX_KS.inverse());
+  geometry::SaveMesh(in_s, P("pocket_s.ply"));
+  const std::vector<Eigen::Vector3d> k{{-25, -25, 0}, {25, -25, 0}, {25, 25, 0}, {-25, 25, 0}};
+  std::vector<Eigen::Vector3d> s, k_off;
+  for (const auto& p : k) {
+    s.push_back(kX_KS.inverse() * p);
+    k_off.push_back(p + Eigen::Vector3d(0.3, 0, 0));
+  }
+  WriteFileAtomically(P("plan.csv"), FiducialCsv(k_off));
+  WriteFileAtomically(P("scan.csv"), FiducialCsv(s));
+  const std::string fid = " --fiducials " + P("plan.csv") + ":" + P("scan.csv");
+  const RunResult ref =
+      Run(std::string("eval volume ") + kNominal + " " + P("pocket.ply") + " --json");
+  const RunResult r =
+      Run(std::string("eval volume ") + kNominal + " " + P("pocket_s.ply") + fid + " --icp --json");
+  ASSERT_EQ(ref.code, 0) << ref.err;
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json a = json::parse(ref.out), b = json::parse(r.out);
+  // Tolerances as in IcpRecoversTheVolumesOfADisplacedScan.
+  EXPECT_EQ(b["registration"]["method"], "fiducials+icp");
+  EXPECT_LT(b["registration"]["fre_mm"].get<double>(), 1e-9);  // A pure shift fits exactly.
+  EXPECT_EQ(b["registration"]["fiducials"]["n"], 4);
+  EXPECT_NEAR(b["overcut_volume_mm3"].get<double>(), a["overcut_volume_mm3"].get<double>(), 1e-8);
+  EXPECT_NEAR(b["undercut_volume_mm3"].get<double>(), a["undercut_volume_mm3"].get<double>(), 1e-8);
+  const Eigen::Matrix4d X = kX_KS.matrix();
+  for (int i = 0; i < 16; ++i) {
+    EXPECT_NEAR(b["registration"]["X_KS"][static_cast<std::size_t>(i)].get<double>(),
+                X(i / 4, i % 4), 1e-10)
+        << i;
+  }
+  // A floor alone leaves x, y and the turn about z free: not converged, an
+  // error naming the scan, exit 1.
+  const std::string floor = WriteScan("floor.ply", {});
+  ExpectError(std::string(kNominal) + " " + floor + " --icp",
+              {floor + ": ICP is ill-conditioned", "six degrees of freedom"});
+  // Units are checked before ICP: a metre scan read as mm is named as such.
+  const std::string metres = WriteScan("metres.ply", {}, 0.001);
+  ExpectError(std::string(kNominal) + " " + metres + " --icp", {metres, "units off by 1000"});
 }
 
 TEST_F(EvalVolumeCliTest, BadMeshesAreErrorsNamingTheFile) {
