@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "atc/geometry/primitives.h"
+
 #include "utils/brute_force.h"
 #include "utils/test_meshes.h"
 
