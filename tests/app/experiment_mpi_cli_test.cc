@@ -131,13 +131,8 @@ void ExperimentMpiCliTest::KillRankThenResume(int victim) {
   ASSERT_LT(victim_kept, 6u) << "all the killed rank's trials finished before the kill";
 
   run.push_back("--resume");
-  {
-    ::atc::testing::BackgroundProcess job(
-        mpirun, ::atc::testing::MpirunArguments(2, ATC_BINARY, run), dir_ / "resumed.txt");
-    const auto code = job.Wait(kLimit);
-    ASSERT_TRUE(code.has_value()) << "mpirun --resume still running";
-    ASSERT_EQ(*code, 0) << ReadFileToString(dir_ / "resumed.txt");
-  }
+  ASSERT_TRUE(::atc::testing::MpirunSucceedsWithin(mpirun, 2, ATC_BINARY, run, dir_ / "resumed.txt",
+                                                   kLimit));
   // The single process's results, trial files bit for bit ...
   EXPECT_EQ(ResultsWithoutWallClock(out / "results.json"),
             ResultsWithoutWallClock(single / "results.json"));
@@ -155,11 +150,7 @@ void ExperimentMpiCliTest::KillRankThenResume(int victim) {
   for (std::size_t r = 0; r < rank_dirs.size(); ++r) {
     const auto all = WrittenTrials(rank_dirs[r]);
     EXPECT_EQ(all.size(), 6u) << rank_dirs[r];
-    for (const auto& [key, k] : kept[r]) {
-      ASSERT_EQ(all.count(key), 1u) << key;
-      EXPECT_EQ(all.at(key).wall_time_s, k.wall_time_s) << key << " ran again";
-      EXPECT_EQ(all.at(key).written, k.written) << key << "'s files were rewritten";
-    }
+    ASSERT_NO_FATAL_FAILURE(::atc::testing::ExpectKeptTrialsNotRunAgain(all, kept[r]));
   }
 }
 

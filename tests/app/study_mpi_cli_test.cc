@@ -136,13 +136,8 @@ TEST_F(StudyMpiCliTest, KilledRankLosesOnlyItsUnfinishedTrials) {
   ASSERT_LT(kept[1].size(), 6u) << "all the killed rank's trials finished before the kill";
 
   run.push_back("--resume");
-  {
-    ::atc::testing::BackgroundProcess job(
-        mpirun, ::atc::testing::MpirunArguments(2, ATC_BINARY, run), dir_ / "resumed.txt");
-    const auto code = job.Wait(kLimit);
-    ASSERT_TRUE(code.has_value()) << "mpirun --resume still running";
-    ASSERT_EQ(*code, 0) << ReadFileToString(dir_ / "resumed.txt");
-  }
+  ASSERT_TRUE(::atc::testing::MpirunSucceedsWithin(mpirun, 2, ATC_BINARY, run, dir_ / "resumed.txt",
+                                                   kLimit));
   EXPECT_EQ(ReadFileToString(out / "study.json"), ReadFileToString(single / "study.json"));
   for (const char* rep : {"replicate-1", "replicate-2"}) {
     EXPECT_EQ(ResultsWithoutWallClock(out / rep / "results.json"),
@@ -161,11 +156,7 @@ TEST_F(StudyMpiCliTest, KilledRankLosesOnlyItsUnfinishedTrials) {
   for (std::size_t r = 0; r < rank_dirs.size(); ++r) {
     const auto all = StudyTrials(rank_dirs[r], 2);
     EXPECT_EQ(all.size(), 6u) << rank_dirs[r];
-    for (const auto& [key, k] : kept[r]) {
-      ASSERT_EQ(all.count(key), 1u) << key;
-      EXPECT_EQ(all.at(key).wall_time_s, k.wall_time_s) << key << " ran again";
-      EXPECT_EQ(all.at(key).written, k.written) << key << "'s files were rewritten";
-    }
+    ASSERT_NO_FATAL_FAILURE(::atc::testing::ExpectKeptTrialsNotRunAgain(all, kept[r]));
   }
 }
 

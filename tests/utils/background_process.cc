@@ -137,4 +137,21 @@ pid_t BackgroundProcess::RankPid(const std::filesystem::path& executable, int ra
   return -1;
 }
 
+::testing::AssertionResult MpirunSucceedsWithin(const std::string& mpirun, int ranks,
+                                                const std::string& program,
+                                                const std::vector<std::string>& args,
+                                                const std::filesystem::path& log,
+                                                std::chrono::seconds limit) {
+  BackgroundProcess job(mpirun, MpirunArguments(ranks, program, args), log);
+  const std::optional<int> code = job.Wait(limit);
+  if (!code.has_value()) {
+    return ::testing::AssertionFailure() << "mpirun still running after " << limit.count() << " s";
+  }
+  if (*code != 0) {
+    return ::testing::AssertionFailure() << "mpirun exited " << *code << ":\n"
+                                         << ReadFileOrEmpty(log);
+  }
+  return ::testing::AssertionSuccess();
+}
+
 }  // namespace atc::testing

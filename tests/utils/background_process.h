@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <sys/types.h>
 
 namespace atc::testing {
@@ -57,5 +58,15 @@ class BackgroundProcess {
   pid_t pid_;
   std::optional<int> code_;
 };
+
+/// Runs `mpirun -n <ranks> <program> <args>` (mpirun at `mpirun`, the
+/// arguments of MpirunArguments) in the background, output to `log`, and
+/// waits up to `limit` for it: success when it exited 0; otherwise a failure
+/// that says it still ran, or its exit code and the log.
+::testing::AssertionResult MpirunSucceedsWithin(const std::string& mpirun, int ranks,
+                                                const std::string& program,
+                                                const std::vector<std::string>& args,
+                                                const std::filesystem::path& log,
+                                                std::chrono::seconds limit);
 
 }  // namespace atc::testing

@@ -50,4 +50,13 @@ std::map<std::string, WrittenTrial> WrittenTrials(const std::filesystem::path& d
   return trials;
 }
 
+void ExpectKeptTrialsNotRunAgain(const std::map<std::string, WrittenTrial>& now,
+                                 const std::map<std::string, WrittenTrial>& kept) {
+  for (const auto& [key, k] : kept) {
+    ASSERT_EQ(now.count(key), 1u) << key;
+    EXPECT_EQ(now.at(key).wall_time_s, k.wall_time_s) << key << " ran again";
+    EXPECT_EQ(now.at(key).written, k.written) << key << "'s files were rewritten";
+  }
+}
+
 }  // namespace atc::testing

@@ -37,4 +37,11 @@ struct WrittenTrial {
 /// results.json is replaced atomically, so a running run's is never half.
 std::map<std::string, WrittenTrial> WrittenTrials(const std::filesystem::path& dir);
 
+/// Expects each trial of `kept` (what WrittenTrials read before a rerun) in
+/// `now` (what it read after) once and not run again: the same wall time and
+/// its files not rewritten. A kept trial missing from `now` is a fatal
+/// failure (callers wrap the call in ASSERT_NO_FATAL_FAILURE).
+void ExpectKeptTrialsNotRunAgain(const std::map<std::string, WrittenTrial>& now,
+                                 const std::map<std::string, WrittenTrial>& kept);
+
 }  // namespace atc::testing
