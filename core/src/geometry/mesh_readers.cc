@@ -221,23 +221,24 @@ PlyLayout FindPlyLayout(const std::vector<PlyElement>& elements, const std::stri
   return layout;
 }
 
+// The point of a vertex record from its scalar values, by property.
+Eigen::Vector3d PlyPoint(const PlyLayout& layout, const std::vector<double>& values) {
+  return Eigen::Vector3d(values[layout.xyz[0]], values[layout.xyz[1]], values[layout.xyz[2]]);
+}
+
 // ASCII data: one record per line.
 PolygonSoup ReadPlyAsciiData(std::string_view bytes, const PlyHeader& header,
                              const PlyLayout& layout, const std::string& name) {
-  const std::vector<PlyElement>& elements = header.elements;
-  const std::size_t vertex_el = layout.vertex_el, face_el = layout.face_el;
-  const int* xyz = layout.xyz;
-  const int index_list = layout.index_list;
   PolygonSoup soup;
   std::vector<double> values;  // Scalar values of the current record, by property.
   std::vector<std::size_t> poly;
   Lines lines(bytes, header.data_offset, header.end_header_line);
   std::vector<std::string_view> tok;
   for (std::size_t e = 0; e <= layout.last; ++e) {
-    const PlyElement& el = elements[e];
+    const PlyElement& el = header.elements[e];
     // Every record takes at least one line of two bytes.
-    if (e == vertex_el) soup.points.reserve(ReserveFor(el.count, lines.remaining(), 2));
-    if (e == face_el) soup.polygons.reserve(ReserveFor(el.count, lines.remaining(), 2));
+    if (e == layout.vertex_el) soup.points.reserve(ReserveFor(el.count, lines.remaining(), 2));
+    if (e == layout.face_el) soup.polygons.reserve(ReserveFor(el.count, lines.remaining(), 2));
     for (std::uint64_t r = 0; r < el.count; ++r) {
       ATC_THROW_UNLESS(lines.NextNonBlank(&tok), name << ": data end after " << r << " of "
                                                       << el.count << " '" << el.name
@@ -261,7 +262,7 @@ PolygonSoup ReadPlyAsciiData(std::string_view bytes, const PlyHeader& header,
             ParseInteger(tok[t], &n) && n >= 0 && static_cast<std::uint64_t>(n) < tok.size() - t,
             where << "bad list length '" << tok[t].substr(0, 40) << "' for '" << prop.name << "'");
         ++t;
-        const bool indices = e == face_el && static_cast<int>(k) == index_list;
+        const bool indices = e == layout.face_el && static_cast<int>(k) == layout.index_list;
         if (indices) poly.clear();
         for (std::int64_t i = 0; i < n; ++i, ++t) {
           if (indices) {
@@ -281,8 +282,8 @@ PolygonSoup ReadPlyAsciiData(std::string_view bytes, const PlyHeader& header,
       }
       ATC_THROW_UNLESS(t == tok.size(),
                        where << "expected " << t << " values, found " << tok.size());
-      if (e == vertex_el) {
-        const Eigen::Vector3d p(values[xyz[0]], values[xyz[1]], values[xyz[2]]);
+      if (e == layout.vertex_el) {
+        const Eigen::Vector3d p = PlyPoint(layout, values);
         ATC_THROW_UNLESS(p.allFinite(), where << "a NaN or Inf coordinate");
         soup.points.push_back(p);
       }
@@ -294,17 +295,13 @@ PolygonSoup ReadPlyAsciiData(std::string_view bytes, const PlyHeader& header,
 // Binary data (either byte order): records are checked against the bytes left.
 PolygonSoup ReadPlyBinaryData(std::string_view bytes, const PlyHeader& header,
                               const PlyLayout& layout, const std::string& name) {
-  const std::vector<PlyElement>& elements = header.elements;
-  const std::size_t vertex_el = layout.vertex_el, face_el = layout.face_el;
-  const int* xyz = layout.xyz;
-  const int index_list = layout.index_list;
   PolygonSoup soup;
   std::vector<double> values;  // Scalar values of the current record, by property.
   std::vector<std::size_t> poly;
   const bool swap = PlyNeedsByteSwap(header.format);
   std::size_t offset = header.data_offset;
   for (std::size_t e = 0; e <= layout.last; ++e) {
-    const PlyElement& el = elements[e];
+    const PlyElement& el = header.elements[e];
     if (el.properties.empty()) continue;  // Records of no bytes.
     std::size_t min_record = 0;
     bool fixed = true;
@@ -317,9 +314,9 @@ PolygonSoup ReadPlyBinaryData(std::string_view bytes, const PlyHeader& header,
                      name << ": binary data too short for " << el.count << " '" << el.name
                           << "' records (header line " << el.line << "): " << left
                           << " bytes left at offset " << offset);
-    if (e == vertex_el) soup.points.reserve(static_cast<std::size_t>(el.count));
-    if (e == face_el) soup.polygons.reserve(static_cast<std::size_t>(el.count));
-    if (fixed && e != vertex_el) {  // Skipped as a whole.
+    if (e == layout.vertex_el) soup.points.reserve(static_cast<std::size_t>(el.count));
+    if (e == layout.face_el) soup.polygons.reserve(static_cast<std::size_t>(el.count));
+    if (fixed && e != layout.vertex_el) {  // Skipped as a whole.
       offset += static_cast<std::size_t>(el.count) * min_record;
       continue;
     }
@@ -350,7 +347,7 @@ PolygonSoup ReadPlyBinaryData(std::string_view bytes, const PlyHeader& header,
         ATC_THROW_UNLESS(items <= (bytes.size() - offset) / item_size,
                          name << ": binary data end inside '" << el.name << "' record " << r
                               << " (list of " << items << " at byte offset " << offset << ")");
-        if (e == face_el && static_cast<int>(k) == index_list) {
+        if (e == layout.face_el && static_cast<int>(k) == layout.index_list) {
           poly.clear();
           for (std::size_t i = 0; i < items; ++i) {
             const double idx =
@@ -363,8 +360,8 @@ PolygonSoup ReadPlyBinaryData(std::string_view bytes, const PlyHeader& header,
         }
         offset += items * item_size;
       }
-      if (e == vertex_el) {
-        const Eigen::Vector3d p(values[xyz[0]], values[xyz[1]], values[xyz[2]]);
+      if (e == layout.vertex_el) {
+        const Eigen::Vector3d p = PlyPoint(layout, values);
         ATC_THROW_UNLESS(p.allFinite(), name << ": vertex " << r << " (byte offset "
                                              << record_offset << ") has a NaN or Inf coordinate");
         soup.points.push_back(p);
