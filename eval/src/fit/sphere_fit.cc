@@ -81,6 +81,24 @@ Sphere AlgebraicCentred(const Eigen::Matrix3Xd& q) {
   return out;
 }
 
+// The normal equations of the sphere's residuals r_i = |q_i - c| - R at
+// (c, R): J^T J (its lower triangle) and, when `jtr` is not null, J^T r. Rows
+// of J: (-u_i, -1) with u_i = (q_i - c) / |q_i - c|; a point at the centre
+// gives no row.
+void SphereNormalEquations(const Eigen::Matrix3Xd& q, const Eigen::Vector3d& c, double radius,
+                           Eigen::Matrix4d* jtj, Eigen::Vector4d* jtr) {
+  jtj->setZero();
+  if (jtr != nullptr) jtr->setZero();
+  for (Eigen::Index i = 0; i < q.cols(); ++i) {
+    const Eigen::Vector3d v = q.col(i) - c;
+    const double dist = v.norm();
+    if (!(dist > 0)) continue;
+    const Eigen::Vector4d j(-v(0) / dist, -v(1) / dist, -v(2) / dist, -1.0);
+    jtj->selfadjointView<Eigen::Lower>().rankUpdate(j);
+    if (jtr != nullptr) *jtr += j * (dist - radius);
+  }
+}
+
 // Gauss-Newton steps from a converged solution, accepted while they shrink.
 // Ceres accepts steps by their cost reduction, which rounding hides once the
 // parameters are within about sigma * sqrt(3 eps) (3e-9 mm at sigma = 0.15
@@ -90,16 +108,9 @@ void PolishGaussNewton(const Eigen::Matrix3Xd& q, bool fix_radius, Eigen::Vector
                        double* radius) {
   double previous = std::numeric_limits<double>::infinity();
   for (int step = 0; step < 4; ++step) {
-    Eigen::Matrix4d jtj = Eigen::Matrix4d::Zero();
-    Eigen::Vector4d jtr = Eigen::Vector4d::Zero();
-    for (Eigen::Index i = 0; i < q.cols(); ++i) {
-      const Eigen::Vector3d v = q.col(i) - *c;
-      const double dist = v.norm();
-      if (!(dist > 0)) continue;
-      const Eigen::Vector4d j(-v(0) / dist, -v(1) / dist, -v(2) / dist, -1.0);
-      jtj.selfadjointView<Eigen::Lower>().rankUpdate(j);
-      jtr += j * (dist - *radius);
-    }
+    Eigen::Matrix4d jtj;
+    Eigen::Vector4d jtr;
+    SphereNormalEquations(q, *c, *radius, &jtj, &jtr);
     Eigen::Vector4d delta = Eigen::Vector4d::Zero();
     if (fix_radius) {
       delta.head<3>() =
@@ -133,15 +144,8 @@ void AddCovariance(ceres::Problem* problem, const Eigen::Matrix3Xd& q, bool radi
   if (solver.loss != RobustLoss::kNone || solver.covariance_from_full_jacobian) {
     ok = internal::CeresCovariance(problem, blocks, &cov);
   } else {
-    // Rows of J: (-u_i, -1) with u_i = (q_i - c) / |q_i - c|.
-    Eigen::Matrix4d jtj = Eigen::Matrix4d::Zero();
-    for (Eigen::Index i = 0; i < q.cols(); ++i) {
-      const Eigen::Vector3d v = q.col(i) - *c;
-      const double dist = v.norm();
-      if (!(dist > 0)) continue;
-      const Eigen::Vector4d j(-v(0) / dist, -v(1) / dist, -v(2) / dist, -1.0);
-      jtj.selfadjointView<Eigen::Lower>().rankUpdate(j);
-    }
+    Eigen::Matrix4d jtj;
+    SphereNormalEquations(q, *c, *radius, &jtj, nullptr);
     const Eigen::Matrix4d full = jtj.selfadjointView<Eigen::Lower>();
     ok = internal::CeresCovarianceFromNormalMatrix(full.topLeftCorner(n_params, n_params), blocks,
                                                    &cov);
