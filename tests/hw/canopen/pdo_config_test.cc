@@ -27,16 +27,38 @@ PdoConfig Tpdo1() {
   return c;
 }
 
-TEST(PdoConfig, SequenceFrameByFrameAndReadBack) {
+// A master on an in-process bus and node kNode answering its SDOs from a
+// DictionaryServer; `mutate`, when given, alters what the node stores (it is
+// set before the node answers anything).
+struct DictionaryRig {
+  using Mutate = decltype(DictionaryServer::mutate);
+  explicit DictionaryRig(Mutate mutate = {}) : dict(MakeDictionary(std::move(mutate))) {}
+  // The SDO requests the node received (COB-ID 0x600 + node), as text.
+  std::vector<std::string> SdoRequests() const {
+    std::vector<std::string> got;
+    for (const CanFrame& f : server.FramesWithId(0x603)) got.push_back(ToString(f));
+    return got;
+  }
+
   InProcessCanBus bus;
-  auto endpoint = bus.CreateEndpoint("master");
-  auto dict = std::make_shared<DictionaryServer>(kNode);
-  FakeResponder server(bus.CreateEndpoint("node"),
-                       [dict](const CanFrame& f) { return dict->Handle(f); });
-  CanopenMaster master(endpoint.get(), kMasterOptions);
-  master.ConfigurePdo(kNode, Tpdo1());
-  std::vector<std::string> got;
-  for (const CanFrame& f : server.FramesWithId(0x603)) got.push_back(ToString(f));
+  std::unique_ptr<CanTransport> endpoint{bus.CreateEndpoint("master")};
+  std::shared_ptr<DictionaryServer> dict;
+  FakeResponder server{bus.CreateEndpoint("node"),
+                       [d = dict](const CanFrame& f) { return d->Handle(f); }};
+  CanopenMaster master{endpoint.get(), kMasterOptions};
+
+ private:
+  static std::shared_ptr<DictionaryServer> MakeDictionary(Mutate mutate) {
+    auto dict = std::make_shared<DictionaryServer>(kNode);
+    dict->mutate = std::move(mutate);
+    return dict;
+  }
+};
+
+TEST(PdoConfig, SequenceFrameByFrameAndReadBack) {
+  DictionaryRig rig;
+  rig.master.ConfigurePdo(kNode, Tpdo1());
+  const std::vector<std::string> got = rig.SdoRequests();
   const std::vector<std::string> expected = {
       // 1. disable (bit 31 of the COB-ID)
       "603#2300180183010080",
@@ -62,7 +84,7 @@ TEST(PdoConfig, SequenceFrameByFrameAndReadBack) {
       "603#40001A0200000000",
   };
   EXPECT_EQ(got, expected);
-  const PdoConfig back = master.ReadPdo(kNode, false, 1);
+  const PdoConfig back = rig.master.ReadPdo(kNode, false, 1);
   EXPECT_TRUE(back.enabled);
   EXPECT_EQ(back.cob_id, 0x183u);
   EXPECT_EQ(back.mapping, Tpdo1().mapping);
@@ -70,36 +92,24 @@ TEST(PdoConfig, SequenceFrameByFrameAndReadBack) {
 }
 
 TEST(PdoConfig, RpdoSequenceAndDisableOnly) {
-  InProcessCanBus bus;
-  auto endpoint = bus.CreateEndpoint("master");
-  auto dict = std::make_shared<DictionaryServer>(kNode);
-  FakeResponder server(bus.CreateEndpoint("node"),
-                       [dict](const CanFrame& f) { return dict->Handle(f); });
-  CanopenMaster master(endpoint.get(), kMasterOptions);
+  DictionaryRig rig;
   PdoConfig off;
   off.rpdo = true;
   off.number = 2;
   off.enabled = false;
-  master.ConfigurePdo(kNode, off);
-  std::vector<std::string> got;
-  for (const CanFrame& f : server.FramesWithId(0x603)) got.push_back(ToString(f));
+  rig.master.ConfigurePdo(kNode, off);
+  const std::vector<std::string> got = rig.SdoRequests();
   const std::vector<std::string> expected = {"603#2301140103030080", "603#4001140100000000"};
   EXPECT_EQ(got, expected);
 }
 
 TEST(PdoConfig, ReadBackMismatchIsRefused) {
-  InProcessCanBus bus;
-  auto endpoint = bus.CreateEndpoint("master");
-  auto dict = std::make_shared<DictionaryServer>(kNode);
   // A drive that silently truncates the second mapping entry to 16 bits.
-  dict->mutate = [](std::uint16_t index, std::uint8_t sub, std::uint32_t v) {
+  DictionaryRig rig([](std::uint16_t index, std::uint8_t sub, std::uint32_t v) {
     return index == 0x1A00 && sub == 2 ? (v & 0xFFFFFF00u) | 16u : v;
-  };
-  FakeResponder server(bus.CreateEndpoint("node"),
-                       [dict](const CanFrame& f) { return dict->Handle(f); });
-  CanopenMaster master(endpoint.get(), kMasterOptions);
+  });
   try {
-    master.ConfigurePdo(kNode, Tpdo1());
+    rig.master.ConfigurePdo(kNode, Tpdo1());
     FAIL() << "expected a throw";
   } catch (const atc::Error& e) {
     EXPECT_NE(std::string(e.what()).find("node 3: TPDO1 read-back mapping differs"),
