@@ -28,17 +28,7 @@ void CheckPointSet(const std::vector<Eigen::Vector3d>& p, const char* name,
                                         << options.min_point_separation_mm << ")");
     }
   }
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const auto& x : p) centroid += x;
-  centroid /= static_cast<double>(p.size());
-  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (const auto& x : p) scatter += (x - centroid) * (x - centroid).transpose();
-  // Eigenvalues ascending: the two smallest are the squared distances from the
-  // principal line.
-  const Eigen::Vector3d lambda =
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvalues();
-  const double line_rms =
-      std::sqrt(std::max(0.0, lambda[0] + lambda[1]) / static_cast<double>(p.size()));
+  const double line_rms = LineRmsMm(p);
   ATC_THROW_UNLESS(line_rms >= options.min_line_deviation_mm,
                    "registration: the points of "
                        << name << " are collinear (RMS distance " << line_rms
@@ -48,6 +38,20 @@ void CheckPointSet(const std::vector<Eigen::Vector3d>& p, const char* name,
 }
 
 }  // namespace
+
+double LineRmsMm(const std::vector<Eigen::Vector3d>& p) {
+  ATC_THROW_UNLESS(!p.empty(), "registration: no points to fit a line to");
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& x : p) centroid += x;
+  centroid /= static_cast<double>(p.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& x : p) scatter += (x - centroid) * (x - centroid).transpose();
+  // Eigenvalues ascending: the two smallest are the squared distances from the
+  // principal line.
+  const Eigen::Vector3d lambda =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvalues();
+  return std::sqrt(std::max(0.0, lambda[0] + lambda[1]) / static_cast<double>(p.size()));
+}
 
 void RegistrationOptions::Validate() const {
   ATC_THROW_UNLESS(std::isfinite(min_point_separation_mm) && min_point_separation_mm >= 0.0,

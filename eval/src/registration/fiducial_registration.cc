@@ -1,31 +1,9 @@
 #include "atc/eval/registration/fiducial_registration.h"
 
-#include <algorithm>
-#include <cmath>
-
-#include <Eigen/Eigenvalues>
-
 #include "atc/common/error.h"
 #include "atc/eval/cloud_io.h"
 
 namespace atc::eval::registration {
-namespace {
-
-// RMS distance of the points from their best-fit line (the two smallest
-// eigenvalues of the scatter), the same measure RegisterPointPairs uses;
-// checked here first so that the message names the file.
-double LineRms(const std::vector<Eigen::Vector3d>& p) {
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const auto& x : p) centroid += x;
-  centroid /= static_cast<double>(p.size());
-  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (const auto& x : p) scatter += (x - centroid) * (x - centroid).transpose();
-  const Eigen::Vector3d lambda =
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvalues();
-  return std::sqrt(std::max(0.0, lambda[0] + lambda[1]) / static_cast<double>(p.size()));
-}
-
-}  // namespace
 
 std::vector<Eigen::Vector3d> ReadFiducials(const std::filesystem::path& path) {
   const PointCloud cloud = ReadPointCloud(path);
@@ -49,7 +27,9 @@ FiducialRegistration RegisterFiducials(const std::vector<Eigen::Vector3d>& p_K,
                                                   << " hold " << p_K.size()
                                                   << " pairs; at least 3 are needed");
   for (const auto& [p, name] : {std::pair{&p_K, &nominal_name}, std::pair{&p_S, &cloud_name}}) {
-    const double line_rms = LineRms(*p);
+    // Checked here first (RegisterPointPairs checks it too) so that the
+    // message names the file.
+    const double line_rms = calibration::LineRmsMm(*p);
     ATC_THROW_UNLESS(line_rms >= options.min_line_deviation_mm,
                      *name << ": the fiducials are collinear (RMS distance " << line_rms
                            << " mm from their best-fit line, minimum "

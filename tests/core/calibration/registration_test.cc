@@ -145,5 +145,23 @@ TEST(Registration, DegenerateInputIsRejectedWithTheReason) {
               HasSubstr("min_line_deviation_mm = 0"));
 }
 
+// Oracle: the corners of an a x b rectangle (a > b) lie b/2 from its long
+// midline, the best-fit line; a pose changes nothing.
+TEST(Registration, LineRmsIsTheDistanceFromTheBestFitLine) {
+  auto rng = atc::testing::MakeRng(52);
+  for (int trial = 0; trial < 20; ++trial) {
+    const geometry::RigidTransform X = RandomPose(rng);
+    const double a = 20.0 + trial, b = 1.0 + 0.5 * trial;
+    const std::vector<Eigen::Vector3d> corners{
+        X * Eigen::Vector3d{0, 0, 0}, X * Eigen::Vector3d{a, 0, 0}, X * Eigen::Vector3d{0, b, 0},
+        X * Eigen::Vector3d{a, b, 0}};
+    EXPECT_NEAR(LineRmsMm(corners), b / 2, 1e-9 * a) << trial;
+    std::vector<Eigen::Vector3d> on_a_line;
+    for (int i = 0; i < 5; ++i) on_a_line.push_back(X * Eigen::Vector3d{3.0 * i, 0, 0});
+    EXPECT_LT(LineRmsMm(on_a_line), 1e-6) << trial;
+  }
+  EXPECT_THAT(::atc::testing::ErrorOf([] { LineRmsMm({}); }), HasSubstr("no points"));
+}
+
 }  // namespace
 }  // namespace atc::calibration

@@ -42,6 +42,12 @@ struct RegistrationResult {
   std::vector<double> residuals_mm{};
 };
 
+/// RMS distance of the points from their best-fit line (the two smallest
+/// eigenvalues of their scatter), mm: the collinearity measure that
+/// RegistrationOptions::min_line_deviation_mm bounds.
+/// @throws atc::Error when `p` is empty.
+double LineRmsMm(const std::vector<Eigen::Vector3d>& p);
+
 /// Least-squares rigid registration in closed form (Horn/Umeyama): the
 /// centroids are aligned and the rotation is taken from the SVD of the 3x3
 /// cross-covariance, with the sign of the last singular direction flipped when
