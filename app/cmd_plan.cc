@@ -31,6 +31,9 @@ void RunPlan(const PlanArgs& args) {
         m.name.c_str(), s.triangles, s.components, s.boundary_edges, s.bbox_min.x(), s.bbox_min.y(),
         s.bbox_min.z(), s.bbox_max.x(), s.bbox_max.y(), s.bbox_max.z());
   }
+  for (const auto& fit : plan.fits) {
+    std::printf("  fit %s\n", datasets::DescribeFit(fit, ", ").c_str());
+  }
   for (const auto& path : written) std::printf("wrote %s\n", path.string().c_str());
 }
 

@@ -30,6 +30,12 @@ using internal::Scope;
 using internal::TriangleBudget;
 using json = nlohmann::json;
 
+std::string FormatDir(const Eigen::Vector3d& v) {
+  char buf[80];
+  std::snprintf(buf, sizeof(buf), "%.6f, %.6f, %.6f", v.x(), v.y(), v.z());
+  return buf;
+}
+
 std::string FormatMm(double v) {
   char buf[32];
   std::snprintf(buf, sizeof(buf), "%.3f", std::abs(v) < 5e-4 ? 0.0 : v);
@@ -95,17 +101,44 @@ std::map<std::string, std::size_t> ReadMeshes(const JsonFields& root, Plan* plan
   throw Error(f.file() + ": missing field '" + f.PathOf(key) + "' (" + why + ")");
 }
 
+// A point (the mean, e.g. of a divot digitized several times) or a line
+// (centroid and principal direction) fitted to "fit.points_csv".
+void FitConstruction(const JsonFields& f, const std::string& type, const std::string& name,
+                     Scope* scope) {
+  const PrimitiveFields p{f, type + " '" + name + "'"};
+  PlanFit fit;
+  const std::vector<Eigen::Vector3d> pts =
+      internal::ReadFitPoints(p, type, name, type == "point" ? 1 : 2, *scope, &fit);
+  if (type == "point") {
+    internal::FitPointTo(pts, p.Where("fit"), &fit);
+    scope->points[name] = fit.point_mm;
+  } else {
+    internal::FitLineTo(pts, p.Where("fit"), &fit);
+    scope->lines[name] = Scope::Line{fit.point_mm, fit.direction};
+  }
+  scope->fits.push_back(std::move(fit));
+}
+
 // A point or a line: construction only, named, visible to later primitives.
 void ReadConstruction(const JsonFields& f, const std::string& type, const std::string& name,
                       Scope* scope) {
   if (name.empty()) Missing(f, "name", "a " + type + " is referenced by name");
   if (f.Has("in")) f.Fail("in", "a " + type + " is construction only (no triangles)");
   if (type == "point") {
-    internal::RejectUnknownOf(f, {"type", "name", "at_mm"});
+    internal::RejectUnknownOf(f, {"type", "name", "at_mm", "fit"});
+    if (internal::HasFit(f, {"at_mm"})) {
+      FitConstruction(f, type, name, scope);
+      return;
+    }
     scope->points[name] = internal::ReadPosition(f, "at_mm", *scope);
     return;
   }
-  internal::RejectUnknownOf(f, {"type", "name", "through_mm", "direction", "from_mm", "to_mm"});
+  internal::RejectUnknownOf(f,
+                            {"type", "name", "through_mm", "direction", "from_mm", "to_mm", "fit"});
+  if (internal::HasFit(f, {"through_mm", "direction", "from_mm", "to_mm"})) {
+    FitConstruction(f, type, name, scope);
+    return;
+  }
   Scope::Line line;
   if (f.Has("through_mm")) {
     if (f.Has("from_mm") || f.Has("to_mm")) {
@@ -179,7 +212,43 @@ void ReadPrimitive(const JsonFields& f, const std::map<std::string, std::size_t>
   for (std::size_t t : targets) plan->meshes[t].mesh.Append(mesh);
 }
 
+std::string FormatVector(const Eigen::Vector3d& v) {
+  return FormatMm(v.x()) + ", " + FormatMm(v.y()) + ", " + FormatMm(v.z());
+}
+
+// The README's table of fitted primitives with their residuals (mm), in the
+// primitive's own frame.
+std::string FitTable(const std::vector<PlanFit>& fits) {
+  std::ostringstream out;
+  out << "## Fitted primitives\n\n"
+      << "Least-squares fits to digitized points; rms and max are the points' distances to the "
+         "fitted primitive.\n\n";
+  out << "| primitive | points file | n | rms (mm) | max (mm) | fitted |\n";
+  out << "|---|---|---|---|---|---|\n";
+  for (const PlanFit& f : fits) out << "| " << DescribeFit(f) << " |\n";
+  return out.str();
+}
+
 }  // namespace
+
+std::string DescribeFit(const PlanFit& fit, std::string_view separator) {
+  const std::string sep(separator);
+  std::string values;
+  if (fit.type == "point") values = "at " + FormatVector(fit.point_mm);
+  if (fit.type == "line") {
+    values = "through " + FormatVector(fit.point_mm) + ", direction " + FormatDir(fit.direction);
+  }
+  if (fit.type == "plane") {
+    values = "centroid " + FormatVector(fit.point_mm) + ", normal " + FormatDir(fit.direction);
+  }
+  if (fit.type == "sphere") {
+    values = "centre " + FormatVector(fit.point_mm) + ", radius " + FormatMm(fit.radius_mm) +
+             (fit.radius_fixed ? " (fixed)" : "");
+  }
+  return fit.type + (fit.name.empty() ? "" : " '" + fit.name + "'") + sep + "`" + fit.points_csv +
+         "`" + sep + std::to_string(fit.points) + sep + FormatMm(fit.rms_mm) + sep +
+         FormatMm(fit.max_mm) + sep + values;
+}
 
 Plan ParsePlan(std::string_view json_text, const std::string& source_name,
                const PlanOptions& options) {
@@ -199,8 +268,10 @@ Plan ParsePlan(std::string_view json_text, const std::string& source_name,
     root.Fail("primitives", "expected a non-empty array of primitives, got an empty array");
   }
   Scope scope;
+  scope.options = options;
   TriangleBudget budget(options.max_triangles);
   for (const JsonFields& p : primitives) ReadPrimitive(p, mesh_index, &scope, &budget, &plan);
+  plan.fits = std::move(scope.fits);
 
   for (auto& m : plan.meshes) {
     if (m.mesh.faces.empty()) {
@@ -212,8 +283,9 @@ Plan ParsePlan(std::string_view json_text, const std::string& source_name,
   return plan;
 }
 
-Plan LoadPlan(const std::filesystem::path& path) {
-  return ParsePlan(ReadFileToString(path), path.string());
+Plan LoadPlan(const std::filesystem::path& path, PlanOptions options) {
+  options.base_dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
+  return ParsePlan(ReadFileToString(path), path.string(), options);
 }
 
 std::string PlanReadme(const Plan& plan, const std::string& plan_file_name) {
@@ -245,6 +317,7 @@ std::string PlanReadme(const Plan& plan, const std::string& plan_file_name) {
   }
   out << "\n";
   for (const auto& m : plan.meshes) out << "- `" << m.name << "`: " << m.description << "\n";
+  if (!plan.fits.empty()) out << "\n" << FitTable(plan.fits);
   return out.str();
 }
 

@@ -7,16 +7,19 @@
 // ..., got ...". Errors of a whole primitive (its geometry, its budget) name
 // it with its type and name: "<file>: field 'primitives[2]' (plane 'top'): ...".
 
+#include <filesystem>
 #include <initializer_list>
 #include <map>
 #include <optional>
 #include <set>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <Eigen/Geometry>
 
 #include "atc/common/json_fields.h"
+#include "atc/datasets/plan.h"
 #include "atc/datasets/planning_primitives.h"
 #include "atc/geometry/rigid_transform.h"
 #include "atc/geometry/triangle_mesh.h"
@@ -38,6 +41,8 @@ struct Scope {
   std::map<std::string, Line> lines;
   std::map<std::string, Axis> revolutions;
   std::set<std::string> names;
+  PlanOptions options;        // Where fit.points_csv files are, and their limits.
+  std::vector<PlanFit> fits;  // The fitted primitives so far.
 };
 
 /// One entry of "primitives" with the label its whole-primitive errors carry.
@@ -47,6 +52,28 @@ struct PrimitiveFields {
   /// "<file>: field 'primitives[2]' (plane 'top')", or of its field `key`.
   std::string Where(std::string_view key = "") const { return f.Where(key) + " (" + label + ")"; }
 };
+
+/// Whether a primitive is fitted to digitized points ("fit" given); then its
+/// geometric fields in `fitted` must be absent ("<key>: ... give either").
+bool HasFit(const JsonFields& f, std::initializer_list<std::string_view> fitted);
+/// The points of "fit": {"points_csv": FILE} (FILE relative to
+/// options.base_dir; columns x_mm, y_mm, z_mm), with the record of the fit
+/// started (type, name, file, n). @throws atc::Error naming the plan file,
+/// the primitive and the CSV file: no base_dir, not a regular file, too
+/// large, a malformed row, fewer than `min_points` points.
+std::vector<Eigen::Vector3d> ReadFitPoints(const PrimitiveFields& p, const std::string& type,
+                                           const std::string& name, std::size_t min_points,
+                                           const Scope& scope, PlanFit* fit);
+/// The least-squares fits; each fills the fitted values and residuals of
+/// `fit` and throws atc::Error "<where>: <csv>: <why>" on degenerate points.
+void FitPointTo(const std::vector<Eigen::Vector3d>& pts, const std::string& where, PlanFit* fit);
+void FitLineTo(const std::vector<Eigen::Vector3d>& pts, const std::string& where, PlanFit* fit);
+/// `side_hint` (unit) picks the normal's sign.
+void FitPlaneTo(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector3d& side_hint,
+                const std::string& where, PlanFit* fit);
+/// `fixed_radius_mm` > 0 fixes the radius (only the centre is fitted).
+void FitSphereTo(const std::vector<Eigen::Vector3d>& pts, double fixed_radius_mm,
+                 const std::string& where, PlanFit* fit);
 
 /// PlanOptions::max_triangles. Each primitive is charged, before it is built,
 /// an upper bound of its triangles from its parameters (times the meshes it

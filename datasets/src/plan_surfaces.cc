@@ -66,13 +66,35 @@ int IntegerOf(const JsonFields& f, std::string_view key, int fallback, int lo, i
   return static_cast<int>(f.Integer(key, fallback, lo, hi));
 }
 
-TriangleMesh BuildPlane(const PrimitiveFields& p, const Scope& scope, TriangleBudget* budget) {
+// A plane fitted to "fit.points_csv": "normal" is the side hint, a given
+// "point_mm" (the outline's centre) is projected onto the fitted plane.
+void FitPlane(const PrimitiveFields& p, const std::string& name, Scope* scope,
+              PlanarRegion* region) {
+  PlanFit fit;
+  const std::vector<Eigen::Vector3d> pts = ReadFitPoints(p, "plane", name, 3, *scope, &fit);
+  FitPlaneTo(pts, ReadDirection(p.f, "normal", *scope), p.Where("fit"), &fit);
+  region->normal = fit.direction;
+  region->point_mm = fit.point_mm;
+  if (p.f.Has("point_mm")) {
+    const Eigen::Vector3d q = ReadPosition(p.f, "point_mm", *scope);
+    region->point_mm = q - (q - fit.point_mm).dot(fit.direction) * fit.direction;
+  }
+  scope->fits.push_back(std::move(fit));
+}
+
+TriangleMesh BuildPlane(const PrimitiveFields& p, const std::string& name, Scope* scope_ptr,
+                        TriangleBudget* budget) {
   const JsonFields& f = p.f;
+  const Scope& scope = *scope_ptr;
   RejectUnknownOf(f, {"type", "name", "in", "transform", "point_mm", "normal", "u_axis", "size_mm",
-                      "radius_mm", "segments", "hole", "max_edge_mm"});
+                      "radius_mm", "segments", "hole", "max_edge_mm", "fit"});
   PlanarRegion region;
-  region.point_mm = ReadPosition(f, "point_mm", scope);
-  region.normal = ReadDirection(f, "normal", scope);
+  if (HasFit(f, {})) {
+    FitPlane(p, name, scope_ptr, &region);
+  } else {
+    region.point_mm = ReadPosition(f, "point_mm", scope);
+    region.normal = ReadDirection(f, "normal", scope);
+  }
   region.u_axis = ReadDirection(f, "u_axis", scope, Eigen::Vector3d::Zero());
   region.outline = ReadShape(f, scope, region.point_mm, region.normal, 64);
   if (const auto hole = f.OptionalObject("hole")) {
@@ -106,12 +128,31 @@ TriangleMesh BuildBox(const PrimitiveFields& p, const Scope& scope, TriangleBudg
   return Build(p.Where(), [&] { return MakeBoxSurface(lo, hi, cells, open, facing); });
 }
 
-TriangleMesh BuildSphere(const PrimitiveFields& p, const Scope& scope, TriangleBudget* budget) {
+// A sphere fitted to "fit.points_csv"; a given "radius_mm" fixes the radius.
+std::pair<Eigen::Vector3d, double> FitSphere(const PrimitiveFields& p, const std::string& name,
+                                             Scope* scope) {
+  const double fixed = p.f.Has("radius_mm") ? p.f.Number("radius_mm", FieldRange::Above(0)) : 0.0;
+  PlanFit fit;
+  const std::vector<Eigen::Vector3d> pts = ReadFitPoints(p, "sphere", name, 4, *scope, &fit);
+  FitSphereTo(pts, fixed, p.Where("fit"), &fit);
+  std::pair<Eigen::Vector3d, double> out{fit.point_mm, fit.radius_mm};
+  scope->fits.push_back(std::move(fit));
+  return out;
+}
+
+TriangleMesh BuildSphere(const PrimitiveFields& p, const std::string& name, Scope* scope_ptr,
+                         TriangleBudget* budget) {
   const JsonFields& f = p.f;
+  const Scope& scope = *scope_ptr;
   RejectUnknownOf(f, {"type", "name", "in", "transform", "centre_mm", "radius_mm", "cap", "rings",
-                      "segments", "subdivisions", "u_axis", "normals"});
-  const Eigen::Vector3d c = ReadPosition(f, "centre_mm", scope);
-  const double r = f.Number("radius_mm", FieldRange::Above(0));
+                      "segments", "subdivisions", "u_axis", "normals", "fit"});
+  const std::pair<Eigen::Vector3d, double> centre_radius =
+      HasFit(f, {"centre_mm"})
+          ? FitSphere(p, name, scope_ptr)
+          : std::pair<Eigen::Vector3d, double>{ReadPosition(f, "centre_mm", scope),
+                                               f.Number("radius_mm", FieldRange::Above(0))};
+  const Eigen::Vector3d c = centre_radius.first;
+  const double r = centre_radius.second;
   const Facing facing = ReadFacing(f);
   if (const auto cap = f.OptionalObject("cap")) {
     RejectUnknownOf(*cap, {"axis", "max_polar_deg"});
@@ -288,9 +329,9 @@ TriangleMesh BuildRevolution(const PrimitiveFields& p, Scope* scope,
 TriangleMesh BuildSurface(const PrimitiveFields& p, const std::string& type,
                           const std::string& name, const std::optional<RigidTransform>& own,
                           Scope* scope, TriangleBudget* budget) {
-  if (type == "plane") return BuildPlane(p, *scope, budget);
+  if (type == "plane") return BuildPlane(p, name, scope, budget);
   if (type == "box") return BuildBox(p, *scope, budget);
-  if (type == "sphere") return BuildSphere(p, *scope, budget);
+  if (type == "sphere") return BuildSphere(p, name, scope, budget);
   if (type == "cylinder") return BuildCylinder(p, *scope, budget);
   if (type == "revolution") return BuildRevolution(p, scope, own, name, budget);
   // ReadPrimitive has checked the type against this list.

@@ -8,10 +8,14 @@
 /// target surface). The schema is documented in datasets/README.md.
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "atc/geometry/triangle_mesh.h"
 
@@ -22,6 +26,29 @@ struct PlanMesh {
   std::string name{};         ///< File stem, e.g. "constraint".
   std::string description{};  ///< From the plan's "meshes" object.
   geometry::TriangleMesh mesh{};
+};
+
+/// A primitive fitted by least squares to digitized pointer points (the
+/// "fit" field, OrthoCAD-style planning with a pointer, paper Sec. 2.1).
+struct PlanFit {
+  std::string type{};                ///< "point", "line", "plane" or "sphere".
+  std::string name{};                ///< The primitive's name (may be empty for a plane or sphere).
+  std::string points_csv{};          ///< As written in the plan.
+  std::filesystem::path csv_path{};  ///< Resolved against the plan file's directory.
+  std::size_t points{0};
+  /// Point-to-primitive distances: to the mean point, the line, the plane or
+  /// the sphere's surface.
+  double rms_mm{0};
+  double max_mm{0};
+  /// The fitted values in the primitive's own frame (before its transform):
+  /// the mean (point), centroid (line, plane) or centre (sphere) ...
+  Eigen::Vector3d point_mm{Eigen::Vector3d::Zero()};
+  /// ... the unit direction (line) or normal (plane, agreeing with the hint);
+  /// zero for a point or sphere ...
+  Eigen::Vector3d direction{Eigen::Vector3d::Zero()};
+  /// ... and the radius (sphere; as given when radius_mm fixes it), else 0.
+  double radius_mm{0};
+  bool radius_fixed{false};
 };
 
 /// A parsed and assembled plan.
@@ -35,6 +62,7 @@ struct Plan {
   std::vector<std::string> formats{};  ///< Output formats: "stl", "ply", "obj".
   double weld_mm{1e-6};                ///< Weld tolerance applied to every output mesh.
   std::vector<PlanMesh> meshes{};
+  std::vector<PlanFit> fits{};  ///< In the order of the primitives.
 };
 
 /// Options of ParsePlan.
@@ -44,6 +72,14 @@ struct PlanOptions {
   /// from its parameters before it is built, so a small file cannot ask for
   /// gigabytes; the shipped plans need about 20000.
   std::size_t max_triangles{20'000'000};
+  /// The directory that "fit.points_csv" paths are relative to. Without it a
+  /// fit is an error, so that parsing text (from a fuzzer, say) never opens
+  /// files; LoadPlan sets it to the plan file's directory.
+  std::optional<std::filesystem::path> base_dir{};
+  /// Largest points file a fit reads, and most points in it: a plan must not
+  /// be able to make the planner read without end.
+  std::uintmax_t max_points_file_bytes{64u << 20};
+  std::size_t max_points{1'000'000};
 };
 
 /// Parses a plan and assembles its meshes.
@@ -57,13 +93,19 @@ struct PlanOptions {
 Plan ParsePlan(std::string_view json_text, const std::string& source_name,
                const PlanOptions& options = {});
 
-/// Reads and parses a plan file. @throws atc::Error as ParsePlan, or naming the path.
-Plan LoadPlan(const std::filesystem::path& path);
+/// Reads and parses a plan file, with base_dir its directory. @throws
+/// atc::Error as ParsePlan, or naming the path.
+Plan LoadPlan(const std::filesystem::path& path, PlanOptions options = {});
 
 /// The README.md text `WritePlan` writes: title, description, frame, units,
 /// what is protected, facing convention, and per file its triangle, vertex,
-/// component and open-edge counts, bounding box and area.
+/// component and open-edge counts, bounding box and area; the fitted
+/// primitives with their residuals, when there are any.
 std::string PlanReadme(const Plan& plan, const std::string& plan_file_name);
+
+/// One fit as the README's table row shows it, the cells joined by
+/// `separator`: primitive, points file, n, rms_mm, max_mm, fitted values (mm).
+std::string DescribeFit(const PlanFit& fit, std::string_view separator = " | ");
 
 /// Writes every mesh in every format (`<out_dir>/<mesh>.<format>`) and README.md,
 /// atomically, creating out_dir. @return the written paths.

@@ -1,0 +1,283 @@
+// Primitives fitted to digitized pointer points (plan_internal.h): the
+// OrthoCAD-style planning of paper Sec. 2.1, where the surgeon touches a
+// divot, an edge, a flat or a spherical surface with a tracked pointer and
+// the planner makes a point, line, plane or sphere of the recorded points by
+// least squares. Every fit reports its point-to-primitive residuals, so a
+// slipped pointer shows up as a large max_mm instead of a silently tilted cut.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <optional>
+#include <system_error>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include "atc/common/csv.h"
+#include "atc/common/error.h"
+
+#include "plan_internal.h"
+
+namespace atc::datasets::internal {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Points closer together than this are the same point: a pointer's accuracy
+// is tenths of a millimetre, so nothing meaningful is lost.
+constexpr double kCoincidentMm = 1e-6;
+// A point set whose spread across a direction is below this fraction of its
+// largest spread is degenerate in that direction (collinear, coplanar).
+constexpr double kFlatRatio = 1e-6;
+// The plane normal's side hint must be at least this far from perpendicular
+// to the fitted normal, otherwise the side of the plane is a guess.
+constexpr double kMinHintAngleDeg = 5.0;
+
+std::string Number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
+
+[[noreturn]] void Degenerate(const std::string& where, const PlanFit& fit, const std::string& why) {
+  throw Error(where + ": " + fit.csv_path.string() + ": " + why);
+}
+
+// Centroid and principal axes of the points: the columns of `axes` in
+// ascending order of `spread`, the rms extent of the points along each.
+struct Principal {
+  Eigen::Vector3d centroid;
+  Eigen::Matrix3d axes;
+  Eigen::Vector3d spread;
+};
+
+Principal PrincipalAxes(const std::vector<Eigen::Vector3d>& pts) {
+  Principal out;
+  out.centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : pts) out.centroid += p;
+  out.centroid /= static_cast<double>(pts.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& p : pts) scatter += (p - out.centroid) * (p - out.centroid).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter);
+  out.axes = es.eigenvectors();
+  out.spread = (es.eigenvalues().cwiseMax(0.0) / static_cast<double>(pts.size())).cwiseSqrt();
+  return out;
+}
+
+// rms_mm and max_mm of the distances.
+void SetResiduals(const std::vector<double>& d, PlanFit* fit) {
+  double sum = 0, max = 0;
+  for (double v : d) {
+    sum += v * v;
+    max = std::max(max, std::abs(v));
+  }
+  fit->rms_mm = std::sqrt(sum / static_cast<double>(d.size()));
+  fit->max_mm = max;
+}
+
+// One Gauss-Newton step on the geometric residuals |p - c| - r, in the
+// centre (and the radius when it is free). Returns the step, or nullopt when
+// the normal equations are singular.
+std::optional<Eigen::Vector4d> SphereStep(const std::vector<Eigen::Vector3d>& pts,
+                                          const Eigen::Vector3d& c, double r, bool free_radius) {
+  Eigen::Matrix4d JtJ = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d Jtr = Eigen::Vector4d::Zero();
+  for (const auto& p : pts) {
+    const Eigen::Vector3d d = p - c;
+    const double len = d.norm();
+    Eigen::Vector4d J;
+    J.head<3>() = len > 0 ? Eigen::Vector3d(-d / len) : Eigen::Vector3d::Zero();
+    J(3) = free_radius ? -1.0 : 0.0;
+    JtJ += J * J.transpose();
+    Jtr += J * (len - r);
+  }
+  if (!free_radius) JtJ(3, 3) = 1.0;  // The radius row is then inert.
+  const Eigen::LDLT<Eigen::Matrix4d> ldlt(JtJ);
+  if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-14)) return std::nullopt;
+  Eigen::Vector4d step = ldlt.solve(-Jtr);
+  if (!free_radius) step(3) = 0;
+  if (!step.allFinite()) return std::nullopt;
+  return step;
+}
+
+// The algebraic sphere: |q|^2 = 2 c.q + k is linear in (c, k), solved in
+// coordinates centred on the centroid and scaled by the rms spread so the
+// normal equations stay well conditioned.
+void AlgebraicSphere(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector3d& centroid,
+                     double scale, Eigen::Vector3d* centre, double* radius) {
+  Eigen::Matrix4d AtA = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d Atb = Eigen::Vector4d::Zero();
+  for (const auto& p : pts) {
+    const Eigen::Vector3d q = (p - centroid) / scale;
+    const Eigen::Vector4d a(2 * q.x(), 2 * q.y(), 2 * q.z(), 1.0);
+    AtA += a * a.transpose();
+    Atb += a * q.squaredNorm();
+  }
+  const Eigen::Vector4d x = AtA.ldlt().solve(Atb);
+  *centre = centroid + scale * x.head<3>();
+  const double r2 = x(3) + x.head<3>().squaredNorm();
+  *radius = r2 > 0 ? scale * std::sqrt(r2) : 0.0;
+}
+
+}  // namespace
+
+bool HasFit(const JsonFields& f, std::initializer_list<std::string_view> fitted) {
+  if (!f.Has("fit")) return false;
+  for (std::string_view key : fitted) {
+    if (f.Has(key)) {
+      f.Fail(key, "is fitted from fit.points_csv: give either '" + std::string(key) +
+                      "' or 'fit', not both");
+    }
+  }
+  return true;
+}
+
+std::vector<Eigen::Vector3d> ReadFitPoints(const PrimitiveFields& p, const std::string& type,
+                                           const std::string& name, std::size_t min_points,
+                                           const Scope& scope, PlanFit* fit) {
+  const JsonFields f = p.f.Object("fit");
+  RejectUnknownOf(f, {"points_csv"});
+  const std::string where = f.Where("points_csv") + " (" + p.label + ")";
+  fit->type = type;
+  fit->name = name;
+  fit->points_csv = f.String("points_csv");
+  if (fit->points_csv.empty()) throw Error(where + ": expected a file name, got \"\"");
+  if (!scope.options.base_dir) {
+    throw Error(where + ": fit.points_csv needs a plan file: use LoadPlan / atc plan FILE");
+  }
+  fit->csv_path = *scope.options.base_dir / fit->points_csv;
+  const std::string file = where + ": " + fit->csv_path.string();
+  // Only regular files of a bounded size: a device, a FIFO or /dev/zero
+  // would otherwise be read without end.
+  std::error_code ec;
+  const fs::file_status status = fs::status(fit->csv_path, ec);
+  if (ec || !fs::exists(status)) throw Error(file + ": cannot open: no such file");
+  if (!fs::is_regular_file(status)) throw Error(file + ": not a regular file");
+  const std::uintmax_t bytes = fs::file_size(fit->csv_path, ec);
+  if (ec || bytes > scope.options.max_points_file_bytes) {
+    throw Error(file + ": larger than the limit of " +
+                std::to_string(scope.options.max_points_file_bytes) + " bytes");
+  }
+  NumericTableOptions options;
+  options.required_columns = {"x_mm", "y_mm", "z_mm"};
+  NumericTable table;
+  try {
+    table = ReadNumericTable(fit->csv_path, options);
+  } catch (const Error& e) {
+    throw Error(where + ": " + e.what());
+  }
+  if (table.rows() > scope.options.max_points) {
+    throw Error(file + ": " + std::to_string(table.rows()) + " points, more than the limit of " +
+                std::to_string(scope.options.max_points));
+  }
+  if (table.rows() < min_points) {
+    throw Error(file + ": " + std::to_string(table.rows()) + " point(s), a " + type +
+                " needs at least " + std::to_string(min_points));
+  }
+  const std::size_t cx = *table.FindColumn("x_mm");
+  const std::size_t cy = *table.FindColumn("y_mm");
+  const std::size_t cz = *table.FindColumn("z_mm");
+  std::vector<Eigen::Vector3d> pts;
+  pts.reserve(table.rows());
+  for (std::size_t i = 0; i < table.rows(); ++i) {
+    pts.emplace_back(table.at(i, cx), table.at(i, cy), table.at(i, cz));
+  }
+  fit->points = pts.size();
+  return pts;
+}
+
+void FitPointTo(const std::vector<Eigen::Vector3d>& pts, const std::string& /*where*/,
+                PlanFit* fit) {
+  const Principal pa = PrincipalAxes(pts);
+  fit->point_mm = pa.centroid;
+  std::vector<double> d;
+  for (const auto& p : pts) d.push_back((p - pa.centroid).norm());
+  SetResiduals(d, fit);
+}
+
+void FitLineTo(const std::vector<Eigen::Vector3d>& pts, const std::string& where, PlanFit* fit) {
+  const Principal pa = PrincipalAxes(pts);
+  if (!(pa.spread(2) > kCoincidentMm)) {
+    Degenerate(where, *fit,
+               "the points coincide (spread " + Number(pa.spread(2)) +
+                   " mm): a line needs two distinct points");
+  }
+  Eigen::Vector3d u = pa.axes.col(2).normalized();
+  if (u.dot(pts.back() - pts.front()) < 0) u = -u;  // From the first point to the last.
+  fit->point_mm = pa.centroid;
+  fit->direction = u;
+  std::vector<double> d;
+  for (const auto& p : pts) {
+    const Eigen::Vector3d q = p - pa.centroid;
+    d.push_back((q - q.dot(u) * u).norm());
+  }
+  SetResiduals(d, fit);
+}
+
+void FitPlaneTo(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector3d& side_hint,
+                const std::string& where, PlanFit* fit) {
+  const Principal pa = PrincipalAxes(pts);
+  if (!(pa.spread(2) > kCoincidentMm)) {
+    Degenerate(where, *fit, "the points coincide: a plane needs three non-collinear points");
+  }
+  if (!(pa.spread(1) > kFlatRatio * pa.spread(2))) {
+    Degenerate(where, *fit,
+               "the points are collinear (spread across their line " + Number(pa.spread(1)) +
+                   " mm): a plane needs three non-collinear points");
+  }
+  Eigen::Vector3d n = pa.axes.col(0).normalized();
+  const double cos_hint = n.dot(side_hint.normalized());
+  const double angle_deg = std::acos(std::min(1.0, std::abs(cos_hint))) * 180.0 / M_PI;
+  if (angle_deg > 90.0 - kMinHintAngleDeg) {
+    Degenerate(where, *fit,
+               "the fitted normal is " + Number(angle_deg) +
+                   " deg from the 'normal' hint, within " + Number(kMinHintAngleDeg) +
+                   " deg of perpendicular: which side is free is ambiguous (give a 'normal' "
+                   "pointing into the free side)");
+  }
+  if (cos_hint < 0) n = -n;
+  fit->point_mm = pa.centroid;
+  fit->direction = n;
+  std::vector<double> d;
+  for (const auto& p : pts) d.push_back((p - pa.centroid).dot(n));
+  SetResiduals(d, fit);
+}
+
+void FitSphereTo(const std::vector<Eigen::Vector3d>& pts, double fixed_radius_mm,
+                 const std::string& where, PlanFit* fit) {
+  const Principal pa = PrincipalAxes(pts);
+  if (!(pa.spread(0) > kFlatRatio * pa.spread(2)) || !(pa.spread(2) > kCoincidentMm)) {
+    Degenerate(where, *fit,
+               "the points are coplanar (spread off their plane " + Number(pa.spread(0)) +
+                   " mm): a sphere needs four points not on one plane");
+  }
+  const bool free_radius = !(fixed_radius_mm > 0);
+  Eigen::Vector3d c;
+  double r = 0;
+  AlgebraicSphere(pts, pa.centroid, pa.spread.norm(), &c, &r);
+  if (!free_radius) r = fixed_radius_mm;
+  const double scale = std::max(pa.spread(2), r);
+  // Gauss-Newton converges quadratically near the minimum; the last step,
+  // not the iteration count, says whether it got there.
+  double last_step = std::numeric_limits<double>::infinity();
+  for (int it = 0; it < 100 && c.allFinite(); ++it) {
+    const std::optional<Eigen::Vector4d> step = SphereStep(pts, c, r, free_radius);
+    if (!step) break;
+    c += step->head<3>();
+    r += (*step)(3);
+    last_step = step->norm();
+    if (last_step <= 1e-13 * scale) break;
+  }
+  if (!(last_step <= 1e-9 * scale) || !c.allFinite() || !(r > 0)) {
+    Degenerate(where, *fit, "the sphere fit did not converge (points too close to a plane?)");
+  }
+  fit->point_mm = c;
+  fit->radius_mm = r;
+  fit->radius_fixed = !free_radius;
+  std::vector<double> d;
+  for (const auto& p : pts) d.push_back((p - c).norm() - r);
+  SetResiduals(d, fit);
+}
+
+}  // namespace atc::datasets::internal
