@@ -160,6 +160,23 @@ TEST_F(CliTest, PlanErrorsAndExitCodes) {
   EXPECT_FALSE(fs::exists(dir_ / "o"));
 }
 
+// A fitted plane: its points file is found beside the plan (not in the
+// working directory), and its residuals are printed and tabulated.
+TEST_F(CliTest, PlanPrintsEachFit) {
+  WriteFileAtomically(dir_ / "pts" / "top.csv",
+                      "x_mm,y_mm,z_mm\n0,0,2.1\n10,0,1.9\n0,10,1.9\n10,10,2.1\n");
+  WriteFileAtomically(dir_ / "fit.json", R"({"name": "f", "title": "F", "frame": "F",
+    "protected": "P", "meshes": {"constraint": "c"}, "primitives": [
+      {"type": "plane", "name": "top", "fit": {"points_csv": "pts/top.csv"}, "normal": "+z",
+       "size_mm": [10, 10]}]})");
+  const Result r = Atc({"plan", (dir_ / "fit.json").string(), "--out", (dir_ / "o").string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("fit plane 'top', `pts/top.csv`, 4, 0.100, 0.100, centroid 5.000, "
+                               "5.000, 2.000, normal 0.000000, 0.000000, 1.000000"));
+  EXPECT_THAT(ReadFileToString(dir_ / "o" / "README.md"),
+              HasSubstr("| plane 'top' | `pts/top.csv` | 4 | 0.100 | 0.100 |"));
+}
+
 TEST_F(CliTest, ReportWritesTheReport) {
   testing::WriteSyntheticRun(dir_, {.seed = 31});
   const Result r = Atc({"report", dir_.string()});

@@ -88,8 +88,10 @@ struct PlanOptions {
 ///         "primitives[<index>] (<type> '<name>')" for primitive errors, on
 ///         malformed JSON (with line and column), a missing or mistyped field, an
 ///         unknown field or type, an unknown or forward reference to a point or
-///         line, invalid geometry, a mesh that receives no triangles, or more
-///         triangles than options.max_triangles.
+///         line, invalid geometry, a mesh that receives no triangles, more
+///         triangles than options.max_triangles, or a "fit" that cannot be made
+///         (no options.base_dir, an unreadable, oversized or malformed points
+///         file, degenerate points; naming the primitive and the file).
 Plan ParsePlan(std::string_view json_text, const std::string& source_name,
                const PlanOptions& options = {});
 
