@@ -250,8 +250,16 @@ std::string DescribeFit(const PlanFit& fit, std::string_view separator) {
          FormatMm(fit.max_mm) + sep + values;
 }
 
+void PlanOptions::Validate() const {
+  ATC_THROW_UNLESS(max_triangles > 0, "PlanOptions::max_triangles: expected > 0, got 0");
+  ATC_THROW_UNLESS(max_points_file_bytes > 0,
+                   "PlanOptions::max_points_file_bytes: expected > 0, got 0");
+  ATC_THROW_UNLESS(max_points > 0, "PlanOptions::max_points: expected > 0, got 0");
+}
+
 Plan ParsePlan(std::string_view json_text, const std::string& source_name,
                const PlanOptions& options) {
+  options.Validate();
   const json doc = ParseExternalJson<json>(json_text, source_name, "malformed JSON");
   const JsonFields root(doc, source_name);
   Plan plan;

@@ -30,6 +30,8 @@ constexpr double kCoincidentMm = 1e-6;
 // A point set whose spread across a direction is below this fraction of its
 // largest spread is degenerate in that direction (collinear, coplanar).
 constexpr double kFlatRatio = 1e-6;
+// Coordinates beyond this (1 km) are not pointer readings in millimetres.
+constexpr double kMaxCoordinateMm = 1e6;
 // The plane normal's side hint must be at least this far from perpendicular
 // to the fitted normal, otherwise the side of the plane is a guess.
 constexpr double kMinHintAngleDeg = 5.0;
@@ -182,6 +184,12 @@ std::vector<Eigen::Vector3d> ReadFitPoints(const PrimitiveFields& p, const std::
   pts.reserve(table.rows());
   for (std::size_t i = 0; i < table.rows(); ++i) {
     pts.emplace_back(table.at(i, cx), table.at(i, cy), table.at(i, cz));
+    // Finite but absurd values would overflow the sums of squares.
+    if (!(pts.back().cwiseAbs().maxCoeff() <= kMaxCoordinateMm)) {
+      throw Error(where + ": " + fit->csv_path.string() + ":" +
+                  std::to_string(table.line_numbers[i]) + ": a coordinate beyond +-" +
+                  Number(kMaxCoordinateMm) + " mm, not a pointer reading in mm");
+    }
   }
   fit->points = pts.size();
   return pts;

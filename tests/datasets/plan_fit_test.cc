@@ -302,6 +302,9 @@ TEST_F(PlanFitTest, DegenerateInputsNameThePlanThePrimitiveAndTheCsv) {
   WriteFileAtomically(dir_ / "pts" / "cols.csv", "x,y,z\n1,2,3\n");
   expect(R"({"type": "point", "name": "q", "fit": {"points_csv": "pts/cols.csv"}})", "cols.csv",
          "missing column 'x_mm'");
+  WriteFileAtomically(dir_ / "pts" / "huge.csv", "x_mm,y_mm,z_mm\n1,2,3\n1e300,0,0\n");
+  expect(R"({"type": "point", "name": "q", "fit": {"points_csv": "pts/huge.csv"}})", "huge.csv:3",
+         "a coordinate beyond +-1e+06 mm");
   expect(R"({"type": "point", "name": "q", "fit": {"points_csv": "pts/absent.csv"}})", "absent.csv",
          "no such file");
 }
@@ -354,6 +357,20 @@ TEST_F(PlanFitTest, PointsFilesMustBeRegularAndBounded) {
       ErrorOfLoad(R"({"type": "point", "name": "z", "fit": {"points_csv": ")" + csv + R"("}})",
                   few),
       HasSubstr("20 points, more than the limit of 10"));
+}
+
+TEST(PlanOptionsTest, ValidateRefusesZeroLimits) {
+  PlanOptions options;
+  EXPECT_EQ(ErrorOf([&] { options.Validate(); }), "no error");
+  options.max_points = 0;
+  EXPECT_THAT(ErrorOf([&] { ParsePlan("{}", "x.json", options); }),
+              HasSubstr("PlanOptions::max_points"));
+  options = PlanOptions{};
+  options.max_points_file_bytes = 0;
+  EXPECT_THAT(ErrorOf([&] { options.Validate(); }), HasSubstr("max_points_file_bytes"));
+  options = PlanOptions{};
+  options.max_triangles = 0;
+  EXPECT_THAT(ErrorOf([&] { options.Validate(); }), HasSubstr("max_triangles"));
 }
 
 TEST_F(PlanFitTest, ReadmeListsTheFitsOnlyWhenThereAreAny) {

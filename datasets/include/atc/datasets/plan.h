@@ -80,6 +80,9 @@ struct PlanOptions {
   /// be able to make the planner read without end.
   std::uintmax_t max_points_file_bytes{64u << 20};
   std::size_t max_points{1'000'000};
+
+  /// @throws atc::Error naming the option when a limit is zero.
+  void Validate() const;
 };
 
 /// Parses a plan and assembles its meshes.
