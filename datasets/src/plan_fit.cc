@@ -1,5 +1,5 @@
 // Primitives fitted to digitized pointer points (plan_internal.h): the
-// OrthoCAD-style planning of paper Sec. 2.1, where the surgeon touches a
+// OrthoCAD-style planning of paper Sec. 2.2, where the surgeon touches a
 // divot, an edge, a flat or a spherical surface with a tracked pointer and
 // the planner makes a point, line, plane or sphere of the recorded points by
 // least squares. Every fit reports its point-to-primitive residuals, so a

@@ -252,6 +252,34 @@ TEST_F(PlanFitTest, LineAndPointFitsAreUsableByLaterPrimitives) {
   EXPECT_LT(worst, 1e-9);
 }
 
+TEST_F(PlanFitTest, NoisyLineAndPointHaveTheRmsOfTheirNoise) {
+  // Isotropic noise of sigma per axis (the paper's pointer: 0.15 mm): the
+  // distance to a line has rms sigma * sqrt(2) (two axes across it), to the
+  // mean point sigma * sqrt(3).
+  const double sigma = 0.15;
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, sigma);
+  std::uniform_real_distribution<double> along(-30, 30);
+  const Eigen::Vector3d d0 = Eigen::Vector3d(1, 1, -2).normalized(), p0(-4, 8, 2);
+  const auto jitter = [&] { return Eigen::Vector3d(noise(rng), noise(rng), noise(rng)); };
+  Points line, divot;
+  for (int i = 0; i < 4000; ++i) {
+    line.push_back(p0 + along(rng) * d0 + jitter());
+    divot.push_back(p0 + jitter());
+  }
+  const Plan plan = Load(R"({"type": "line", "name": "l", "fit": {"points_csv": ")" +
+                         Write("line", line) + R"("}},
+      {"type": "point", "name": "d", "fit": {"points_csv": ")" +
+                         Write("divot", divot) + R"("}})");
+  const PlanFit& l = plan.fits.at(0);
+  EXPECT_NEAR(l.rms_mm, sigma * std::sqrt(2.0), 0.1 * sigma);
+  EXPECT_GT(l.direction.dot(line.back() - line.front()), 0);
+  EXPECT_GT(std::abs(l.direction.dot(d0)), std::cos(0.001));
+  const PlanFit& d = plan.fits.at(1);
+  EXPECT_NEAR(d.rms_mm, sigma * std::sqrt(3.0), 0.1 * sigma);
+  EXPECT_LT((d.point_mm - p0).norm(), 0.02);  // 6 std of the mean of 4000 draws.
+}
+
 TEST_F(PlanFitTest, DegenerateInputsNameThePlanThePrimitiveAndTheCsv) {
   const std::string plan_file = (dir_ / "plan.json").string();
   const auto expect = [&](const std::string& primitive, const std::string& csv,

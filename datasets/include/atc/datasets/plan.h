@@ -29,7 +29,7 @@ struct PlanMesh {
 };
 
 /// A primitive fitted by least squares to digitized pointer points (the
-/// "fit" field, OrthoCAD-style planning with a pointer, paper Sec. 2.1).
+/// "fit" field, OrthoCAD-style planning with a pointer, paper Sec. 2.2).
 struct PlanFit {
   std::string type{};                ///< "point", "line", "plane" or "sphere".
   std::string name{};                ///< The primitive's name (may be empty for a plane or sphere).
