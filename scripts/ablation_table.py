@@ -22,7 +22,8 @@ import json
 import math
 import os
 import sys
-import tempfile
+
+from markdown_out import emit
 
 # Two-sided 95 % Student t quantiles t_{0.975, df}, df = 1..30 (standard tables).
 T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
@@ -123,18 +124,6 @@ def build(baseline, ablations):
             "'*' = the interval excludes 0:\n\n" + "\n".join(deltas) + "\n")
 
 
-def write_atomically(path, text):
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=d, prefix=".ablation_table.")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
-
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--baseline", required=True, help="study.json (or its directory) of paper.json")
@@ -143,10 +132,7 @@ def main():
     args = p.parse_args()
     baseline = load_study(args.baseline)
     text = build(baseline, [load_study(s) for s in args.studies])
-    if args.out:
-        write_atomically(args.out, text)
-    else:
-        sys.stdout.write(text)
+    emit(text, args.out)
 
 
 if __name__ == "__main__":

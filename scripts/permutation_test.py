@@ -27,7 +27,8 @@ import itertools
 import json
 import os
 import sys
-import tempfile
+
+from markdown_out import emit
 
 MODE_ORDER = {"PCM": 0, "EM": 1, "SM": 2}
 
@@ -121,28 +122,13 @@ def build(path, tables):
     return "\n".join(lines) + "\n"
 
 
-def write_atomically(path, text):
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=d, prefix=".permutation_test.")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
-
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("study", help="study.json (or its directory) of `atc study`")
     p.add_argument("--out", help="write the Markdown here instead of stdout")
     args = p.parse_args()
     text = build(*load_tables(args.study))
-    if args.out:
-        write_atomically(args.out, text)
-    else:
-        sys.stdout.write(text)
+    emit(text, args.out)
 
 
 if __name__ == "__main__":
