@@ -18,12 +18,11 @@ written atomically). Python standard library only.
 """
 
 import argparse
-import json
 import math
 import os
 import sys
 
-from markdown_out import emit
+from study_io import emit, read_study
 
 # Two-sided 95 % Student t quantiles t_{0.975, df}, df = 1..30 (standard tables).
 T975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
@@ -56,13 +55,7 @@ def mean_ci(values):
 
 
 def load_study(path):
-    if os.path.isdir(path):
-        path = os.path.join(path, "study.json")
-    try:
-        with open(path, encoding="utf-8") as f:
-            study = json.load(f)
-    except (OSError, json.JSONDecodeError) as e:
-        sys.exit(f"ablation_table.py: {path}: {e}")
+    path, study = read_study(path, "ablation_table.py")
     for key in ("config", "replicate_seeds", "cells"):
         if key not in study:
             sys.exit(f"ablation_table.py: {path}: no field '{key}' (not a study.json?)")

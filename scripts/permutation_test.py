@@ -24,11 +24,10 @@ better than chance, never strong evidence that it is. Markdown goes to stdout
 
 import argparse
 import itertools
-import json
 import os
 import sys
 
-from markdown_out import emit
+from study_io import emit, read_study
 
 MODE_ORDER = {"PCM": 0, "EM": 1, "SM": 2}
 
@@ -40,13 +39,7 @@ def fail(message):
 def load_tables(path):
     """{geometry: {"trials": [k...], "profile": {k: name}, "sim": {(mode, k): v},
     "paper": {(mode, k): v}}} from a study.json."""
-    if os.path.isdir(path):
-        path = os.path.join(path, "study.json")
-    try:
-        with open(path, encoding="utf-8") as f:
-            study = json.load(f)
-    except (OSError, json.JSONDecodeError) as e:
-        fail(f"{path}: {e}")
+    path, study = read_study(path, "permutation_test.py")
     if not isinstance(study.get("trials"), list) or not study["trials"]:
         fail(f"{path}: no field 'trials' with per-trial results (not a study.json?)")
     tables = {}
