@@ -184,12 +184,14 @@ TEST(ScanVolumeTest, ScanMeshUnitsOffBy1000AreAnErrorNamingBothFiles) {
   geometry::TriangleMesh moved = floor_mm;
   moved.Transform(geometry::RigidTransform::Translation({0, 0, 300}));
   EXPECT_EQ(ErrorOf([&] { CheckScanMeshUnits(moved, "mm.ply", plan, "plan.ply"); }), "no error");
-  for (const auto& [scan, name] : {std::pair{floor_m, "m.ply"}, std::pair{floor_um, "um.ply"}}) {
+  for (const auto& scan_and_name : {std::pair{floor_m, "m.ply"}, std::pair{floor_um, "um.ply"}}) {
+    // Named copies: clang 14 cannot capture structured bindings in a lambda.
+    const geometry::TriangleMesh& scan = scan_and_name.first;
+    const std::string name = scan_and_name.second;
     SCOPED_TRACE(name);
     EXPECT_THAT(ErrorOf([&] { CheckScanMeshUnits(scan, name, plan, "plan.ply"); }),
-                AllOf(HasSubstr(std::string(name) + ": the scan mesh spans"),
-                      HasSubstr("but plan.ply spans"), HasSubstr("units off by 1000?"),
-                      HasSubstr("--unit says the scan's unit")));
+                AllOf(HasSubstr(name + ": the scan mesh spans"), HasSubstr("but plan.ply spans"),
+                      HasSubstr("units off by 1000?"), HasSubstr("--unit says the scan's unit")));
   }
   // The bound: the plan itself scaled by 99 or 1/99 passes, by 101 or 1/101 is refused.
   const auto scaled = [&](double k) {
