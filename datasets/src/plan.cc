@@ -110,7 +110,7 @@ void FitConstruction(const JsonFields& f, const std::string& type, const std::st
   const std::vector<Eigen::Vector3d> pts =
       internal::ReadFitPoints(p, type, name, type == "point" ? 1 : 2, *scope, &fit);
   if (type == "point") {
-    internal::FitPointTo(pts, p.Where("fit"), &fit);
+    internal::FitPointTo(pts, &fit);
     scope->points[name] = fit.point_mm;
   } else {
     internal::FitLineTo(pts, p.Where("fit"), &fit);

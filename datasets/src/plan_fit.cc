@@ -195,12 +195,13 @@ std::vector<Eigen::Vector3d> ReadFitPoints(const PrimitiveFields& p, const std::
   return pts;
 }
 
-void FitPointTo(const std::vector<Eigen::Vector3d>& pts, const std::string& /*where*/,
-                PlanFit* fit) {
-  const Principal pa = PrincipalAxes(pts);
-  fit->point_mm = pa.centroid;
+void FitPointTo(const std::vector<Eigen::Vector3d>& pts, PlanFit* fit) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : pts) mean += p;
+  mean /= static_cast<double>(pts.size());
+  fit->point_mm = mean;
   std::vector<double> d;
-  for (const auto& p : pts) d.push_back((p - pa.centroid).norm());
+  for (const auto& p : pts) d.push_back((p - mean).norm());
   SetResiduals(d, fit);
 }
 

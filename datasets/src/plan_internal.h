@@ -65,8 +65,9 @@ std::vector<Eigen::Vector3d> ReadFitPoints(const PrimitiveFields& p, const std::
                                            const std::string& name, std::size_t min_points,
                                            const Scope& scope, PlanFit* fit);
 /// The least-squares fits; each fills the fitted values and residuals of
-/// `fit` and throws atc::Error "<where>: <csv>: <why>" on degenerate points.
-void FitPointTo(const std::vector<Eigen::Vector3d>& pts, const std::string& where, PlanFit* fit);
+/// `fit` and throws atc::Error "<where>: <csv>: <why>" on degenerate points
+/// (a mean of n >= 1 points has none).
+void FitPointTo(const std::vector<Eigen::Vector3d>& pts, PlanFit* fit);
 void FitLineTo(const std::vector<Eigen::Vector3d>& pts, const std::string& where, PlanFit* fit);
 /// `side_hint` (unit) picks the normal's sign.
 void FitPlaneTo(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector3d& side_hint,

@@ -14,6 +14,7 @@
 #include "atc/common/file_io.h"
 #include "atc/datasets/plan.h"
 
+#include "utils/cli_runner.h"
 #include "utils/error_of.h"
 
 namespace atc::datasets {
@@ -73,10 +74,7 @@ Points OnSphere(const Eigen::Vector3d& c, double r, int count, double polar_deg,
 class PlanFitTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("atc-plan-fit-" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
+    dir_ = atc::testing::MakeTestScratchDir("atc-plan-fit");
     fs::create_directories(dir_ / "pts");
   }
   void TearDown() override { fs::remove_all(dir_); }
