@@ -6,6 +6,8 @@
 #include <optional>
 #include <utility>
 
+#include "utils/golden_section.h"
+
 namespace atc::testing {
 namespace {
 
@@ -67,27 +69,12 @@ constexpr double kPruneMargin = 1e-9;
 template <typename F>
 std::optional<double> ArgMinConvex(const F& f, double slope = 0.0,
                                    double bound = std::numeric_limits<double>::infinity()) {
-  constexpr double kInvPhi = 0.6180339887498949;
-  double a = 0.0, b = 1.0;
-  double x1 = b - kInvPhi * (b - a), x2 = a + kInvPhi * (b - a);
-  double f1 = f(x1), f2 = f(x2);
-  while (b - a > 1e-12) {
-    if (std::min(f1, f2) - slope * (b - a) > bound + kPruneMargin) return std::nullopt;
-    if (f1 <= f2) {
-      b = x2;
-      x2 = x1;
-      f2 = f1;
-      x1 = b - kInvPhi * (b - a);
-      f1 = f(x1);
-    } else {
-      a = x1;
-      x1 = x2;
-      f1 = f2;
-      x2 = a + kInvPhi * (b - a);
-      f2 = f(x2);
-    }
-  }
-  double best = 0.5 * (a + b);
+  // About 58 steps shrink [0, 1] below 1e-12; the cap is never reached.
+  const std::optional<Bracket> br = GoldenSection(
+      f, 0.0, 1.0, 1e-12, 1000,
+      [&](double f_best, double width) { return f_best - slope * width > bound + kPruneMargin; });
+  if (!br) return std::nullopt;
+  double best = 0.5 * (br->lo + br->hi);
   if (f(0.0) <= f(best)) best = 0.0;
   if (f(1.0) <= f(best)) best = 1.0;
   return best;
@@ -147,6 +134,13 @@ double FirstContact(const Eigen::Vector3d& l, const Eigen::Vector3d& p, double r
     }
   }
   return b;
+}
+
+std::vector<geometry::Triangle> TrianglesOf(const geometry::TriangleMesh& mesh) {
+  std::vector<geometry::Triangle> t;
+  t.reserve(mesh.num_triangles());
+  for (std::size_t i = 0; i < mesh.num_triangles(); ++i) t.push_back(mesh.triangle(i));
+  return t;
 }
 
 BruteForce::BruteForce(std::vector<geometry::Triangle> triangles) : tris_(std::move(triangles)) {

@@ -14,6 +14,9 @@
 
 namespace atc::testing {
 
+/// The triangles of `mesh`, in its order (the input of BruteForce).
+std::vector<geometry::Triangle> TrianglesOf(const geometry::TriangleMesh& mesh);
+
 /// Distance from q to triangle t.
 double PointTriangleDistance(const Eigen::Vector3d& q, const geometry::Triangle& t);
 
@@ -33,6 +36,8 @@ double FirstContact(const Eigen::Vector3d& l, const Eigen::Vector3d& p, double r
 class BruteForce {
  public:
   explicit BruteForce(std::vector<geometry::Triangle> triangles);
+  /// Over every triangle of `mesh`.
+  explicit BruteForce(const geometry::TriangleMesh& mesh) : BruteForce(TrianglesOf(mesh)) {}
   /// Minimum distance from q to any triangle, capped at `cap`.
   double Distance(const Eigen::Vector3d& q,
                   double cap = std::numeric_limits<double>::infinity()) const;

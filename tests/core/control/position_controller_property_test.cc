@@ -29,12 +29,6 @@ struct Stats {
   long sweeps = 0, cached_sweeps = 0, gathers = 0;
 };
 
-std::vector<geometry::Triangle> Tris(const TriangleMesh& m) {
-  std::vector<geometry::Triangle> t;
-  for (std::size_t i = 0; i < m.num_triangles(); ++i) t.push_back(m.triangle(i));
-  return t;
-}
-
 // Runs `iterations` controller steps with a random hand: a random walk with
 // slow drift, pushes toward `attractor` (into the constraints), occasional
 // jumps of several mm; checks every invariant on every step.
@@ -42,7 +36,7 @@ void RunRandomHand(const TriangleMesh& mesh, double radius, const Vector3d& star
                    const Vector3d& attractor, double box, int iterations, std::uint64_t seed,
                    Stats* stats) {
   const geometry::CollisionWorld world(mesh);
-  const atc::testing::BruteForce brute(Tris(mesh));
+  const atc::testing::BruteForce brute(mesh);
   PositionControllerOptions options;
   options.radius_mm = radius;
   PositionController ctrl(&world, options);

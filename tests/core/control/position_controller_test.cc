@@ -29,16 +29,10 @@ TriangleMesh Plane(const Vector3d& c, const Vector3d& n, double h = 20, int cell
   return MakeQuadPatch(c - h * u - h * v, 2 * h * u, 2 * h * v, cells, cells);
 }
 
-std::vector<Triangle> Tris(const TriangleMesh& m) {
-  std::vector<Triangle> t;
-  for (std::size_t i = 0; i < m.num_triangles(); ++i) t.push_back(m.triangle(i));
-  return t;
-}
-
 class Scene {
  public:
   explicit Scene(TriangleMesh mesh, PositionControllerOptions options = {})
-      : mesh_(std::move(mesh)), world_(mesh_), brute_(Tris(mesh_)), ctrl_(&world_, options) {}
+      : mesh_(std::move(mesh)), world_(mesh_), brute_(mesh_), ctrl_(&world_, options) {}
   PositionController& ctrl() { return ctrl_; }
   const atc::testing::BruteForce& brute() const { return brute_; }
   // Starts at `l` (must be free) then runs one iteration toward `home`.

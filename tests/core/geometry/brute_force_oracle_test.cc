@@ -19,12 +19,9 @@ namespace {
 using Eigen::Vector3d;
 
 std::vector<Triangle> Terrain() {
-  const TriangleMesh mesh = MakeHeightField(-8, 8, -8, 8, 16, [](double x, double y) {
+  return atc::testing::TrianglesOf(MakeHeightField(-8, 8, -8, 8, 16, [](double x, double y) {
     return 1.5 * std::sin(0.4 * x) * std::cos(0.3 * y) + 0.2 * std::sin(2.3 * x + 1.1 * y);
-  });
-  std::vector<Triangle> tris;
-  for (std::size_t i = 0; i < mesh.num_triangles(); ++i) tris.push_back(mesh.triangle(i));
-  return tris;
+  }));
 }
 
 // Segments from just above the terrain (touching distance r within +-20 um),

@@ -24,12 +24,6 @@ double Terrain(double x, double y) {
   return 1.5 * std::sin(0.4 * x) * std::cos(0.3 * y) + 0.2 * std::sin(2.3 * x + 1.1 * y);
 }
 
-std::vector<Triangle> Tris(const TriangleMesh& m) {
-  std::vector<Triangle> t;
-  for (std::size_t i = 0; i < m.num_triangles(); ++i) t.push_back(m.triangle(i));
-  return t;
-}
-
 TEST(SweepSphere, FaceContactIsExactWithFaceNormal) {
   const CollisionWorld world(MakeQuadPatch({-10, -10, 0}, {20, 0, 0}, {0, 20, 0}, 4, 4));
   SweepResult r;
@@ -106,8 +100,10 @@ TEST(SweepSphere, PenetratingStartIsItsOwnStatus) {
 // The report names the deepest penetration whatever the triangle order, for the
 // hierarchy, the cache and the brute force alike.
 TEST(SweepSphere, PenetrationIsTheDeepest) {
-  const std::vector<Triangle> shallow = Tris(MakeQuadPatch({-10, -10, 0}, {20, 0, 0}, {0, 20, 0}));
-  const std::vector<Triangle> deep = Tris(MakeQuadPatch({-10, -10, 3}, {20, 0, 0}, {0, 20, 0}));
+  const std::vector<Triangle> shallow =
+      atc::testing::TrianglesOf(MakeQuadPatch({-10, -10, 0}, {20, 0, 0}, {0, 20, 0}));
+  const std::vector<Triangle> deep =
+      atc::testing::TrianglesOf(MakeQuadPatch({-10, -10, 3}, {20, 0, 0}, {0, 20, 0}));
   const Vector3d l(0.3, 0.2, 2.0);  // 2.0 above one plane (0.5 deep), 1.0 below the other (1.5).
   for (const bool deep_first : {false, true}) {
     std::vector<Triangle> tris = deep_first ? deep : shallow;
@@ -218,7 +214,7 @@ TEST(SweepSphereProperty, MatchesBruteForceOnRandomSoups) {
 // independent brute force for the first contact.
 TEST(SweepSphereProperty, CapsuleCullsKeepEveryContactWhenSliding) {
   const TriangleMesh mesh = MakeHeightField(-10, 10, -10, 10, 70, Terrain);
-  const std::vector<Triangle> tris = Tris(mesh);
+  const std::vector<Triangle> tris = atc::testing::TrianglesOf(mesh);
   const CollisionWorld world(tris);
   const atc::testing::BruteForce brute(tris);
   auto rng = atc::testing::MakeRng(11);
@@ -321,7 +317,7 @@ TEST(Distance, MatchesBruteForce) {
   std::uniform_real_distribution<double> u(-10, 10);
   const TriangleMesh mesh = MakeIcosphere({1, 2, 3}, 6, 3);
   const CollisionWorld world(mesh);
-  const atc::testing::BruteForce brute(Tris(mesh));
+  const atc::testing::BruteForce brute(mesh);
   for (int i = 0; i < 300; ++i) {
     const Vector3d q{u(rng), u(rng), u(rng)};
     EXPECT_NEAR(world.Distance(q, 1e9), brute.Distance(q), 1e-12);
@@ -355,7 +351,7 @@ std::vector<std::pair<int, int>> ContactSet(const SweepResult& r) {
 TEST(SweepCache, GatherHoldsEveryTriangleWithinItsRadius) {
   const TriangleMesh mesh = MakeHeightField(
       -10, 10, -10, 10, 60, [](double x, double y) { return std::sin(0.5 * x) + 0.3 * y; });
-  const std::vector<Triangle> tris = Tris(mesh);
+  const std::vector<Triangle> tris = atc::testing::TrianglesOf(mesh);
   const CollisionWorld world(tris);
   auto rng = atc::testing::MakeRng(21);
   std::uniform_real_distribution<double> u(-8, 8);

@@ -28,12 +28,6 @@ using geometry::RigidTransform;
 constexpr double kR = 2.5;
 constexpr double kDt = 1e-3;
 
-std::vector<geometry::Triangle> Tris(const geometry::TriangleMesh& m) {
-  std::vector<geometry::Triangle> t;
-  for (std::size_t i = 0; i < m.num_triangles(); ++i) t.push_back(m.triangle(i));
-  return t;
-}
-
 // A rig: constraints in K, bone marker at a fixed non-trivial pose, a device
 // whose home position follows `path(t)` in K, a calibrated xyz stage.
 class Rig {
@@ -42,7 +36,7 @@ class Rig {
       control::Mode mode = control::Mode::kEm)
       : mesh_(std::move(mesh)),
         world_(mesh_),
-        brute_(Tris(mesh_)),
+        brute_(mesh_),
         path_(std::move(path)),
         X_WK_(Eigen::AngleAxisd(0.3, Vector3d(1, 2, 3).normalized()).toRotationMatrix(),
               Vector3d(100, -50, 900)),

@@ -15,6 +15,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "utils/golden_section.h"
+
 namespace atc::testing {
 
 /// A capsule as the oracle sees it (kept separate from atc::eval::Capsule on
@@ -43,30 +45,11 @@ inline std::optional<std::pair<double, double>> OracleLineCapsule(const Eigen::V
   // Bracket: the closest approach lies within reach of the segment's ends.
   const double s_a = (c.a - o).dot(d);
   const double s_b = (c.b - o).dot(d);
-  double lo = std::min(s_a, s_b) - c.r - 1.0;
-  double hi = std::max(s_a, s_b) + c.r + 1.0;
+  const double lo = std::min(s_a, s_b) - c.r - 1.0;
+  const double hi = std::max(s_a, s_b) + c.r + 1.0;
   // Golden-section search on the convex distance.
-  const double g = (std::sqrt(5.0) - 1.0) / 2.0;
-  double x1 = hi - g * (hi - lo);
-  double x2 = lo + g * (hi - lo);
-  double f1 = dist(x1);
-  double f2 = dist(x2);
-  for (int it = 0; it < 200 && hi - lo > 1e-12; ++it) {
-    if (f1 < f2) {
-      hi = x2;
-      x2 = x1;
-      f2 = f1;
-      x1 = hi - g * (hi - lo);
-      f1 = dist(x1);
-    } else {
-      lo = x1;
-      x1 = x2;
-      f1 = f2;
-      x2 = lo + g * (hi - lo);
-      f2 = dist(x2);
-    }
-  }
-  const double s_star = 0.5 * (lo + hi);
+  const Bracket br = GoldenSection(dist, lo, hi, 1e-12, 200);
+  const double s_star = 0.5 * (br.lo + br.hi);
   if (dist(s_star) > c.r) return std::nullopt;
   const auto crossing = [&](double inside, double outside) {
     for (int it = 0; it < 200; ++it) {
