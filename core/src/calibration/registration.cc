@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
 #include "atc/common/error.h"
+#include "atc/geometry/principal_axes.h"
 
 namespace atc::calibration {
 namespace {
@@ -41,16 +41,9 @@ void CheckPointSet(const std::vector<Eigen::Vector3d>& p, const char* name,
 
 double LineRmsMm(const std::vector<Eigen::Vector3d>& p) {
   ATC_THROW_UNLESS(!p.empty(), "registration: no points to fit a line to");
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const auto& x : p) centroid += x;
-  centroid /= static_cast<double>(p.size());
-  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (const auto& x : p) scatter += (x - centroid) * (x - centroid).transpose();
-  // Eigenvalues ascending: the two smallest are the squared distances from the
-  // principal line.
-  const Eigen::Vector3d lambda =
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvalues();
-  return std::sqrt(std::max(0.0, lambda[0] + lambda[1]) / static_cast<double>(p.size()));
+  // The two smallest spreads are the rms distances across the principal line.
+  const geometry::PrincipalAxes pa = geometry::PrincipalAxesOf(p);
+  return std::hypot(pa.spread(0), pa.spread(1));
 }
 
 void RegistrationOptions::Validate() const {
