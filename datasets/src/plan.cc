@@ -101,22 +101,59 @@ std::map<std::string, std::size_t> ReadMeshes(const JsonFields& root, Plan* plan
   throw Error(f.file() + ": missing field '" + f.PathOf(key) + "' (" + why + ")");
 }
 
-// A point (the mean, e.g. of a divot digitized several times) or a line
-// (centroid and principal direction) fitted to "fit.points_csv".
-void FitConstruction(const JsonFields& f, const std::string& type, const std::string& name,
-                     Scope* scope) {
-  const PrimitiveFields p{f, type + " '" + name + "'"};
+// A point (the (weighted) mean, e.g. of a divot digitized several times)
+// fitted to "fit.points_csv".
+void FitPoint(const JsonFields& f, const std::string& name, Scope* scope) {
+  const PrimitiveFields p{f, "point '" + name + "'"};
   PlanFit fit;
-  const std::vector<Eigen::Vector3d> pts =
-      internal::ReadFitPoints(p, type, name, type == "point" ? 1 : 2, *scope, &fit);
-  if (type == "point") {
-    internal::FitPointTo(pts, &fit);
-    scope->points[name] = fit.point_mm;
-  } else {
-    internal::FitLineTo(pts, p.Where("fit"), &fit);
-    scope->lines[name] = Scope::Line{fit.point_mm, fit.direction};
-  }
+  internal::FitPointTo(internal::ReadFitPoints(p, "point", name, 1, *scope, &fit), &fit);
+  scope->points[name] = fit.point_mm;
   scope->fits.push_back(std::move(fit));
+}
+
+// A line fitted to "fit.points_csv" (centroid and principal direction),
+// constrained by its relations.
+void FitLine(const PrimitiveFields& p, const std::string& name,
+             const internal::Relations& relations, Scope* scope) {
+  using Kind = internal::DirectionConstraint::Kind;
+  if (relations.Complete()) {
+    internal::FailAt(
+        p, "fit",
+        "the relations (" + relations.text +
+            ") fix the line completely: nothing is left to fit (drop 'fit' or a relation)");
+  }
+  // Two points make a free line; one does when the relations fix its
+  // direction or it passes through a given point.
+  const std::size_t min_points =
+      relations.direction.kind == Kind::kFixed || relations.through ? 1 : 2;
+  PlanFit fit;
+  const internal::FitPoints pts =
+      internal::ReadFitPoints(p, "line", name, min_points, *scope, &fit);
+  internal::FitLineTo(pts, relations, p.Where("fit"), &fit);
+  scope->lines[name] = Scope::Line{fit.point_mm, fit.direction};
+  scope->fits.push_back(std::move(fit));
+}
+
+// A declared line snapped to its relations: through the "through" point or
+// "through_mm", its direction as SnappedDirection.
+Scope::Line SnapLine(const PrimitiveFields& p, const internal::Relations& relations,
+                     const Scope& scope) {
+  const JsonFields& f = p.f;
+  for (const char* key : {"from_mm", "to_mm"}) {
+    if (f.Has(key)) {
+      internal::FailAt(p, key,
+                       "a line snapped by relations is given by 'through' or 'through_mm' and "
+                       "'direction', not by from_mm + to_mm");
+    }
+  }
+  if (relations.through && f.Has("through_mm")) {
+    internal::FailAt(p, "through_mm", "'through' places the line already: give one of the two");
+  }
+  Scope::Line line;
+  line.through =
+      relations.through ? *relations.through : internal::ReadPosition(f, "through_mm", scope);
+  line.direction = internal::SnappedDirection(p, "direction", relations, scope);
+  return line;
 }
 
 // A point or a line: construction only, named, visible to later primitives.
@@ -127,16 +164,22 @@ void ReadConstruction(const JsonFields& f, const std::string& type, const std::s
   if (type == "point") {
     internal::RejectUnknownOf(f, {"type", "name", "at_mm", "fit"});
     if (internal::HasFit(f, {"at_mm"})) {
-      FitConstruction(f, type, name, scope);
+      FitPoint(f, name, scope);
       return;
     }
     scope->points[name] = internal::ReadPosition(f, "at_mm", *scope);
     return;
   }
-  internal::RejectUnknownOf(f,
-                            {"type", "name", "through_mm", "direction", "from_mm", "to_mm", "fit"});
+  internal::RejectUnknownOf(f, {"type", "name", "through_mm", "direction", "from_mm", "to_mm",
+                                "fit", "parallel_to", "perpendicular_to", "through", "offset_mm"});
+  const PrimitiveFields p{f, type + " '" + name + "'"};
+  const internal::Relations relations = internal::ReadRelations(p, type, name, *scope);
   if (internal::HasFit(f, {"through_mm", "direction", "from_mm", "to_mm"})) {
-    FitConstruction(f, type, name, scope);
+    FitLine(p, name, relations, scope);
+    return;
+  }
+  if (!relations.text.empty()) {
+    scope->lines[name] = SnapLine(p, relations, *scope);
     return;
   }
   Scope::Line line;
@@ -198,11 +241,22 @@ void ReadPrimitive(const JsonFields& f, const std::map<std::string, std::size_t>
       f.Fail("name", "'" + name + "' is already used by an earlier primitive");
     }
   }
+  const PrimitiveFields p{f, type + (name.empty() ? "" : " '" + name + "'")};
+  if (type != "plane" && type != "line") {
+    for (std::string_view key : internal::kRelationKeys) {
+      if (f.Has(key)) {
+        internal::FailAt(p, key,
+                         "a " + type +
+                             " takes no relations (parallel_to, perpendicular_to, through and "
+                             "offset_mm apply to planes and lines)");
+      }
+    }
+  }
+  if (!name.empty()) scope->types[name] = type;
   if (type == "point" || type == "line") {
     ReadConstruction(f, type, name, scope);
     return;
   }
-  const PrimitiveFields p{f, type + (name.empty() ? "" : " '" + name + "'")};
   const std::vector<std::size_t> targets = ReadTargets(f, mesh_index);
   std::optional<RigidTransform> own;
   if (f.Has("transform")) own = internal::ReadTransform(f, "transform");
@@ -239,12 +293,16 @@ std::string DescribeFit(const PlanFit& fit, std::string_view separator) {
     values = "through " + FormatVector(fit.point_mm) + ", direction " + FormatDir(fit.direction);
   }
   if (fit.type == "plane") {
-    values = "centroid " + FormatVector(fit.point_mm) + ", normal " + FormatDir(fit.direction);
+    values = (fit.through ? "through " : "centroid ") + FormatVector(fit.point_mm) + ", normal " +
+             FormatDir(fit.direction);
   }
   if (fit.type == "sphere") {
     values = "centre " + FormatVector(fit.point_mm) + ", radius " + FormatMm(fit.radius_mm) +
              (fit.radius_fixed ? " (fixed)" : "");
   }
+  std::string notes = fit.relations.empty() ? "" : "constrained " + fit.relations;
+  if (fit.weighted) notes += (notes.empty() ? "" : "; ") + std::string("weighted by accuracy_mm");
+  if (!notes.empty()) values += " (" + notes + ")";
   return fit.type + (fit.name.empty() ? "" : " '" + fit.name + "'") + sep + "`" + fit.points_csv +
          "`" + sep + std::to_string(fit.points) + sep + FormatMm(fit.rms_mm) + sep +
          FormatMm(fit.max_mm) + sep + values;

@@ -16,6 +16,7 @@
 
 #include "atc/common/csv.h"
 #include "atc/common/error.h"
+#include "atc/geometry/principal_axes.h"
 
 #include "plan_internal.h"
 
@@ -46,25 +47,28 @@ std::string Number(double v) {
   throw Error(where + ": " + fit.csv_path.string() + ": " + why);
 }
 
-// Centroid and principal axes of the points: the columns of `axes` in
-// ascending order of `spread`, the rms extent of the points along each.
-struct Principal {
-  Eigen::Vector3d centroid;
-  Eigen::Matrix3d axes;
-  Eigen::Vector3d spread;
+using geometry::PrincipalAxes;
+using geometry::PrincipalAxesOf;
+using Kind = DirectionConstraint::Kind;
+
+double WeightOf(const FitPoints& pts, std::size_t i) { return pts.w.empty() ? 1.0 : pts.w[i]; }
+
+// The scatter of `pa` restricted to the plane perpendicular to the unit b: its
+// axes of least and largest spread there (a constrained fit's 2-D eigenproblem).
+struct InPlane {
+  Eigen::Vector3d least, largest;
+  double least_spread, largest_spread;
 };
 
-Principal PrincipalAxes(const std::vector<Eigen::Vector3d>& pts) {
-  Principal out;
-  out.centroid = Eigen::Vector3d::Zero();
-  for (const auto& p : pts) out.centroid += p;
-  out.centroid /= static_cast<double>(pts.size());
-  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (const auto& p : pts) scatter += (p - out.centroid) * (p - out.centroid).transpose();
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter);
-  out.axes = es.eigenvectors();
-  out.spread = (es.eigenvalues().cwiseMax(0.0) / static_cast<double>(pts.size())).cwiseSqrt();
-  return out;
+InPlane Restricted(const PrincipalAxes& pa, const Eigen::Vector3d& b) {
+  Eigen::Matrix<double, 3, 2> B;
+  B.col(0) = b.unitOrthogonal();
+  B.col(1) = b.cross(B.col(0)).normalized();
+  const Eigen::Matrix2d S = B.transpose() * pa.scatter * B;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(S);
+  const Eigen::Vector2d spread = (es.eigenvalues().cwiseMax(0.0) / pa.weight_sum).cwiseSqrt();
+  return {(B * es.eigenvectors().col(0)).normalized(), (B * es.eigenvectors().col(1)).normalized(),
+          spread(0), spread(1)};
 }
 
 // rms_mm and max_mm of the distances.
@@ -78,21 +82,22 @@ void SetResiduals(const std::vector<double>& d, PlanFit* fit) {
   fit->max_mm = max;
 }
 
-// One Gauss-Newton step on the geometric residuals |p - c| - r, in the
-// centre (and the radius when it is free). Returns the step, or nullopt when
-// the normal equations are singular.
-std::optional<Eigen::Vector4d> SphereStep(const std::vector<Eigen::Vector3d>& pts,
-                                          const Eigen::Vector3d& c, double r, bool free_radius) {
+// One Gauss-Newton step on the (weighted) geometric residuals |p - c| - r,
+// in the centre (and the radius when it is free). Returns the step, or
+// nullopt when the normal equations are singular.
+std::optional<Eigen::Vector4d> SphereStep(const FitPoints& pts, const Eigen::Vector3d& c, double r,
+                                          bool free_radius) {
   Eigen::Matrix4d JtJ = Eigen::Matrix4d::Zero();
   Eigen::Vector4d Jtr = Eigen::Vector4d::Zero();
-  for (const auto& p : pts) {
-    const Eigen::Vector3d d = p - c;
+  for (std::size_t i = 0; i < pts.p.size(); ++i) {
+    const Eigen::Vector3d d = pts.p[i] - c;
     const double len = d.norm();
     Eigen::Vector4d J;
     J.head<3>() = len > 0 ? Eigen::Vector3d(-d / len) : Eigen::Vector3d::Zero();
     J(3) = free_radius ? -1.0 : 0.0;
-    JtJ += J * J.transpose();
-    Jtr += J * (len - r);
+    const double w = WeightOf(pts, i);
+    JtJ += w * J * J.transpose();
+    Jtr += w * J * (len - r);
   }
   if (!free_radius) JtJ(3, 3) = 1.0;  // The radius row is then inert.
   const Eigen::LDLT<Eigen::Matrix4d> ldlt(JtJ);
@@ -103,23 +108,42 @@ std::optional<Eigen::Vector4d> SphereStep(const std::vector<Eigen::Vector3d>& pt
   return step;
 }
 
-// The algebraic sphere: |q|^2 = 2 c.q + k is linear in (c, k), solved in
-// coordinates centred on the centroid and scaled by the rms spread so the
-// normal equations stay well conditioned.
-void AlgebraicSphere(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector3d& centroid,
-                     double scale, Eigen::Vector3d* centre, double* radius) {
+// The algebraic sphere: |q|^2 = 2 c.q + k is linear in (c, k), solved (with
+// the points' weights) in coordinates centred on the centroid and scaled by
+// the rms spread so the normal equations stay well conditioned.
+void AlgebraicSphere(const FitPoints& pts, const Eigen::Vector3d& centroid, double scale,
+                     Eigen::Vector3d* centre, double* radius) {
   Eigen::Matrix4d AtA = Eigen::Matrix4d::Zero();
   Eigen::Vector4d Atb = Eigen::Vector4d::Zero();
-  for (const auto& p : pts) {
-    const Eigen::Vector3d q = (p - centroid) / scale;
+  for (std::size_t i = 0; i < pts.p.size(); ++i) {
+    const Eigen::Vector3d q = (pts.p[i] - centroid) / scale;
     const Eigen::Vector4d a(2 * q.x(), 2 * q.y(), 2 * q.z(), 1.0);
-    AtA += a * a.transpose();
-    Atb += a * q.squaredNorm();
+    AtA += WeightOf(pts, i) * a * a.transpose();
+    Atb += WeightOf(pts, i) * a * q.squaredNorm();
   }
   const Eigen::Vector4d x = AtA.ldlt().solve(Atb);
   *centre = centroid + scale * x.head<3>();
   const double r2 = x(3) + x.head<3>().squaredNorm();
   *radius = r2 > 0 ? scale * std::sqrt(r2) : 0.0;
+}
+
+// The accuracy_mm column: weights 1 / accuracy^2. An accuracy below a
+// micrometre or beyond the coordinate limit is not a pointer's, and its
+// weight would overflow the sums.
+std::vector<double> ReadWeights(const NumericTable& table, std::size_t column,
+                                const std::string& file) {
+  std::vector<double> w;
+  w.reserve(table.rows());
+  for (std::size_t i = 0; i < table.rows(); ++i) {
+    const double a = table.at(i, column);
+    if (!(std::isfinite(a) && a >= kCoincidentMm && a <= kMaxCoordinateMm)) {
+      throw Error(file + ":" + std::to_string(table.line_numbers[i]) +
+                  ": accuracy_mm = " + Number(a) + ": expected a finite accuracy > 0 (from " +
+                  Number(kCoincidentMm) + " to " + Number(kMaxCoordinateMm) + " mm)");
+    }
+    w.push_back(1.0 / (a * a));
+  }
+  return w;
 }
 
 }  // namespace
@@ -135,9 +159,8 @@ bool HasFit(const JsonFields& f, std::initializer_list<std::string_view> fitted)
   return true;
 }
 
-std::vector<Eigen::Vector3d> ReadFitPoints(const PrimitiveFields& p, const std::string& type,
-                                           const std::string& name, std::size_t min_points,
-                                           const Scope& scope, PlanFit* fit) {
+FitPoints ReadFitPoints(const PrimitiveFields& p, const std::string& type, const std::string& name,
+                        std::size_t min_points, const Scope& scope, PlanFit* fit) {
   const JsonFields f = p.f.Object("fit");
   RejectUnknownOf(f, {"points_csv"});
   const std::string where = f.Where("points_csv") + " (" + p.label + ")";
@@ -175,87 +198,147 @@ std::vector<Eigen::Vector3d> ReadFitPoints(const PrimitiveFields& p, const std::
   }
   if (table.rows() < min_points) {
     throw Error(file + ": " + std::to_string(table.rows()) + " point(s), a " + type +
+                (p.f.Has("parallel_to") || p.f.Has("perpendicular_to") || p.f.Has("through")
+                     ? " with these relations"
+                     : "") +
                 " needs at least " + std::to_string(min_points));
   }
   const std::size_t cx = *table.FindColumn("x_mm");
   const std::size_t cy = *table.FindColumn("y_mm");
   const std::size_t cz = *table.FindColumn("z_mm");
-  std::vector<Eigen::Vector3d> pts;
-  pts.reserve(table.rows());
+  FitPoints pts;
+  pts.p.reserve(table.rows());
   for (std::size_t i = 0; i < table.rows(); ++i) {
-    pts.emplace_back(table.at(i, cx), table.at(i, cy), table.at(i, cz));
+    pts.p.emplace_back(table.at(i, cx), table.at(i, cy), table.at(i, cz));
     // Finite but absurd values would overflow the sums of squares.
-    if (!(pts.back().cwiseAbs().maxCoeff() <= kMaxCoordinateMm)) {
-      throw Error(where + ": " + fit->csv_path.string() + ":" +
-                  std::to_string(table.line_numbers[i]) + ": a coordinate beyond +-" +
+    if (!(pts.p.back().cwiseAbs().maxCoeff() <= kMaxCoordinateMm)) {
+      throw Error(file + ":" + std::to_string(table.line_numbers[i]) + ": a coordinate beyond +-" +
                   Number(kMaxCoordinateMm) + " mm, not a pointer reading in mm");
     }
   }
-  fit->points = pts.size();
+  if (const auto ca = table.FindColumn("accuracy_mm")) {
+    pts.w = ReadWeights(table, *ca, file);
+    fit->weighted = true;
+  }
+  fit->points = pts.p.size();
   return pts;
 }
 
-void FitPointTo(const std::vector<Eigen::Vector3d>& pts, PlanFit* fit) {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : pts) mean += p;
-  mean /= static_cast<double>(pts.size());
-  fit->point_mm = mean;
+void FitPointTo(const FitPoints& pts, PlanFit* fit) {
+  const PrincipalAxes pa = PrincipalAxesOf(pts.p, pts.w);
+  fit->point_mm = pa.centre;
   std::vector<double> d;
-  for (const auto& p : pts) d.push_back((p - mean).norm());
+  for (const auto& p : pts.p) d.push_back((p - pa.centre).norm());
   SetResiduals(d, fit);
 }
 
-void FitLineTo(const std::vector<Eigen::Vector3d>& pts, const std::string& where, PlanFit* fit) {
-  const Principal pa = PrincipalAxes(pts);
-  if (!(pa.spread(2) > kCoincidentMm)) {
-    Degenerate(where, *fit,
-               "the points coincide (spread " + Number(pa.spread(2)) +
-                   " mm): a line needs two distinct points");
+void FitLineTo(const FitPoints& pts, const Relations& relations, const std::string& where,
+               PlanFit* fit) {
+  // The scatter about the "through" point, else about the weighted centroid
+  // (the best point of a line of any given direction).
+  const PrincipalAxes pa = PrincipalAxesOf(pts.p, pts.w, relations.through);
+  const DirectionConstraint& dc = relations.direction;
+  Eigen::Vector3d u = dc.v;
+  if (dc.kind == Kind::kPerpendicular) {
+    const InPlane in = Restricted(pa, dc.v);
+    if (!(in.largest_spread > kCoincidentMm)) {
+      Degenerate(where, *fit,
+                 "the points lie on one line along the direction the fitted line must be "
+                 "perpendicular to (spread across it " +
+                     Number(in.largest_spread) + " mm): its direction is undefined");
+    }
+    u = in.largest;
+  } else if (dc.kind == Kind::kFree) {
+    if (!(pa.spread(2) > kCoincidentMm)) {
+      Degenerate(where, *fit,
+                 "the points coincide" +
+                     std::string(relations.through ? " with the 'through' point" : "") +
+                     " (spread " + Number(pa.spread(2)) + " mm): a line needs two distinct points");
+    }
+    u = pa.axes.col(2).normalized();
   }
-  Eigen::Vector3d u = pa.axes.col(2).normalized();
-  if (u.dot(pts.back() - pts.front()) < 0) u = -u;  // From the first point to the last.
-  fit->point_mm = pa.centroid;
+  if (dc.kind != Kind::kFixed) {
+    // From the first point to the last (from the "through" point for one point).
+    const Eigen::Vector3d along =
+        pts.p.size() > 1 ? Eigen::Vector3d(pts.p.back() - pts.p.front()) : pts.p[0] - pa.centre;
+    if (u.dot(along) < 0) u = -u;
+  }
+  fit->point_mm = pa.centre;
   fit->direction = u;
+  fit->relations = relations.text;
+  fit->through = relations.through.has_value();
   std::vector<double> d;
-  for (const auto& p : pts) {
-    const Eigen::Vector3d q = p - pa.centroid;
+  for (const auto& p : pts.p) {
+    const Eigen::Vector3d q = p - pa.centre;
     d.push_back((q - q.dot(u) * u).norm());
   }
   SetResiduals(d, fit);
 }
 
-void FitPlaneTo(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector3d& side_hint,
-                const std::string& where, PlanFit* fit) {
-  const Principal pa = PrincipalAxes(pts);
+namespace {
+
+// The normal of least (weighted) scatter the relations allow.
+Eigen::Vector3d ConstrainedNormal(const PrincipalAxes& pa, const Relations& relations,
+                                  const std::string& where, const PlanFit& fit) {
+  const DirectionConstraint& dc = relations.direction;
+  if (dc.kind == Kind::kFixed) return dc.v;
+  if (dc.kind == Kind::kPerpendicular) {
+    const InPlane in = Restricted(pa, dc.v);
+    if (!(in.largest_spread > kCoincidentMm)) {
+      Degenerate(where, fit,
+                 "the points" + std::string(relations.through ? " and the 'through' point" : "") +
+                     " lie on one line along the direction the plane must contain (spread across "
+                     "it " +
+                     Number(in.largest_spread) + " mm): the normal is undefined");
+    }
+    return in.least;
+  }
+  const std::string with = relations.through ? " with the 'through' point" : "";
   if (!(pa.spread(2) > kCoincidentMm)) {
-    Degenerate(where, *fit, "the points coincide: a plane needs three non-collinear points");
+    Degenerate(where, fit,
+               "the points coincide" + with + ": a plane needs three non-collinear points");
   }
   if (!(pa.spread(1) > kFlatRatio * pa.spread(2))) {
-    Degenerate(where, *fit,
-               "the points are collinear (spread across their line " + Number(pa.spread(1)) +
-                   " mm): a plane needs three non-collinear points");
+    Degenerate(where, fit,
+               "the points are collinear" + with + " (spread across their line " +
+                   Number(pa.spread(1)) + " mm): the normal is undefined; a plane needs three " +
+                   "non-collinear points");
   }
-  Eigen::Vector3d n = pa.axes.col(0).normalized();
-  const double cos_hint = n.dot(side_hint.normalized());
-  const double angle_deg = std::acos(std::min(1.0, std::abs(cos_hint))) * 180.0 / M_PI;
-  if (angle_deg > 90.0 - kMinHintAngleDeg) {
-    Degenerate(where, *fit,
-               "the fitted normal is " + Number(angle_deg) +
-                   " deg from the 'normal' hint, within " + Number(kMinHintAngleDeg) +
-                   " deg of perpendicular: which side is free is ambiguous (give a 'normal' "
-                   "pointing into the free side)");
+  return pa.axes.col(0).normalized();
+}
+
+}  // namespace
+
+void FitPlaneTo(const FitPoints& pts, const std::optional<Eigen::Vector3d>& side_hint,
+                const Relations& relations, const std::string& where, PlanFit* fit) {
+  // About the "through" point, else the weighted centroid: the best offset
+  // for any normal.
+  const PrincipalAxes pa = PrincipalAxesOf(pts.p, pts.w, relations.through);
+  Eigen::Vector3d n = ConstrainedNormal(pa, relations, where, *fit);
+  if (side_hint) {
+    const double cos_hint = n.dot(side_hint->normalized());
+    const double angle_deg = std::acos(std::min(1.0, std::abs(cos_hint))) * 180.0 / M_PI;
+    if (angle_deg > 90.0 - kMinHintAngleDeg) {
+      Degenerate(where, *fit,
+                 "the fitted normal is " + Number(angle_deg) +
+                     " deg from the 'normal' hint, within " + Number(kMinHintAngleDeg) +
+                     " deg of perpendicular: which side is free is ambiguous (give a 'normal' "
+                     "pointing into the free side)");
+    }
+    if (cos_hint < 0) n = -n;
   }
-  if (cos_hint < 0) n = -n;
-  fit->point_mm = pa.centroid;
+  fit->point_mm = pa.centre;
   fit->direction = n;
+  fit->relations = relations.text;
+  fit->through = relations.through.has_value();
   std::vector<double> d;
-  for (const auto& p : pts) d.push_back((p - pa.centroid).dot(n));
+  for (const auto& p : pts.p) d.push_back((p - pa.centre).dot(n));
   SetResiduals(d, fit);
 }
 
-void FitSphereTo(const std::vector<Eigen::Vector3d>& pts, double fixed_radius_mm,
-                 const std::string& where, PlanFit* fit) {
-  const Principal pa = PrincipalAxes(pts);
+void FitSphereTo(const FitPoints& pts, double fixed_radius_mm, const std::string& where,
+                 PlanFit* fit) {
+  const PrincipalAxes pa = PrincipalAxesOf(pts.p, pts.w);
   if (!(pa.spread(0) > kFlatRatio * pa.spread(2)) || !(pa.spread(2) > kCoincidentMm)) {
     Degenerate(where, *fit,
                "the points are coplanar (spread off their plane " + Number(pa.spread(0)) +
@@ -264,7 +347,7 @@ void FitSphereTo(const std::vector<Eigen::Vector3d>& pts, double fixed_radius_mm
   const bool free_radius = !(fixed_radius_mm > 0);
   Eigen::Vector3d c;
   double r = 0;
-  AlgebraicSphere(pts, pa.centroid, pa.spread.norm(), &c, &r);
+  AlgebraicSphere(pts, pa.centre, pa.spread.norm(), &c, &r);
   if (!free_radius) r = fixed_radius_mm;
   const double scale = std::max(pa.spread(2), r);
   // Gauss-Newton converges quadratically near the minimum; the last step,
@@ -285,7 +368,7 @@ void FitSphereTo(const std::vector<Eigen::Vector3d>& pts, double fixed_radius_mm
   fit->radius_mm = r;
   fit->radius_fixed = !free_radius;
   std::vector<double> d;
-  for (const auto& p : pts) d.push_back((p - c).norm() - r);
+  for (const auto& p : pts.p) d.push_back((p - c).norm() - r);
   SetResiduals(d, fit);
 }
 

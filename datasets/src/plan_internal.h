@@ -32,6 +32,10 @@ struct Scope {
     Eigen::Vector3d through;
     Eigen::Vector3d direction;  // unit
   };
+  struct Plane {
+    Eigen::Vector3d point;
+    Eigen::Vector3d normal;  // unit, into the free side
+  };
   struct Axis {
     Eigen::Vector3d base;
     Eigen::Vector3d axis;  // unit
@@ -39,10 +43,12 @@ struct Scope {
   };
   std::map<std::string, Eigen::Vector3d> points;
   std::map<std::string, Line> lines;
+  std::map<std::string, Plane> planes;  // Named planes, in the plan frame.
   std::map<std::string, Axis> revolutions;
   std::set<std::string> names;
-  PlanOptions options;        // Where fit.points_csv files are, and their limits.
-  std::vector<PlanFit> fits;  // The fitted primitives so far.
+  std::map<std::string, std::string> types;  // Name -> type of the earlier primitives.
+  PlanOptions options;                       // Where fit.points_csv files are, and their limits.
+  std::vector<PlanFit> fits;                 // The fitted primitives so far.
 };
 
 /// One entry of "primitives" with the label its whole-primitive errors carry.
@@ -53,28 +59,86 @@ struct PrimitiveFields {
   std::string Where(std::string_view key = "") const { return f.Where(key) + " (" + label + ")"; }
 };
 
+/// "<file>: field 'primitives[2].<key>' (plane 'top'): <what>".
+[[noreturn]] void FailAt(const PrimitiveFields& p, std::string_view key, const std::string& what);
+
+/// What the relations of a plane or line leave free of its normal or
+/// direction: anything, a direction perpendicular to `v`, or +-`v` itself.
+struct DirectionConstraint {
+  enum class Kind { kFree, kPerpendicular, kFixed };
+  Kind kind{Kind::kFree};
+  Eigen::Vector3d v{Eigen::Vector3d::Zero()};  ///< Unit.
+};
+
+/// The relations of a plane or a line (OrthoCAD-style snapping):
+/// "parallel_to" and "perpendicular_to" (an earlier plane or line),
+/// "through" (an earlier point) and, for a plane parallel to a plane,
+/// "offset_mm" (along that plane's normal).
+struct Relations {
+  DirectionConstraint direction;
+  std::optional<Eigen::Vector3d> through;
+  /// With offset_mm: a point of the offset plane (its normal is +-direction.v).
+  std::optional<Eigen::Vector3d> offset_origin;
+  /// "parallel to plane 'a', through point 'q'"; empty without relations.
+  std::string text;
+  /// Whether nothing is left to fit: the direction and a point are fixed.
+  bool Complete() const {
+    return direction.kind == DirectionConstraint::Kind::kFixed && (through || offset_origin);
+  }
+};
+
+/// The relation fields every primitive type but plane and line refuses.
+inline constexpr std::string_view kRelationKeys[] = {"parallel_to", "perpendicular_to", "through",
+                                                     "offset_mm"};
+
+/// Reads and resolves the relations of a plane or line `name` against the
+/// earlier primitives of `scope`. @throws atc::Error naming the primitive and
+/// the field: an unknown, later or wrongly typed reference, contradictory or
+/// degenerate relations, offset_mm without parallel_to a plane or on a line.
+Relations ReadRelations(const PrimitiveFields& p, const std::string& type, const std::string& name,
+                        const Scope& scope);
+
+/// The normal (plane) or direction (line) of a declared primitive snapped
+/// to its relations: `key` ("normal", "direction") is the given direction,
+/// the sign hint when the relations fix it (optional then), projected onto
+/// the plane perpendicular to direction.v when they leave one degree of
+/// freedom. @throws atc::Error naming the primitive and `key` when the
+/// given direction is within 5 deg of what it must be projected away from,
+/// or the sign is ambiguous.
+Eigen::Vector3d SnappedDirection(const PrimitiveFields& p, std::string_view key,
+                                 const Relations& relations, const Scope& scope);
+
 /// Whether a primitive is fitted to digitized points ("fit" given); then its
 /// geometric fields in `fitted` must be absent ("<key>: ... give either").
 bool HasFit(const JsonFields& f, std::initializer_list<std::string_view> fitted);
+/// Digitized points with their weights 1 / accuracy_mm^2 (empty without an
+/// accuracy_mm column: every point weighs 1).
+struct FitPoints {
+  std::vector<Eigen::Vector3d> p;
+  std::vector<double> w;
+};
 /// The points of "fit": {"points_csv": FILE} (FILE relative to
-/// options.base_dir; columns x_mm, y_mm, z_mm), with the record of the fit
-/// started (type, name, file, n). @throws atc::Error naming the plan file,
-/// the primitive and the CSV file: no base_dir, not a regular file, too
-/// large, a malformed row, fewer than `min_points` points.
-std::vector<Eigen::Vector3d> ReadFitPoints(const PrimitiveFields& p, const std::string& type,
-                                           const std::string& name, std::size_t min_points,
-                                           const Scope& scope, PlanFit* fit);
-/// The least-squares fits; each fills the fitted values and residuals of
-/// `fit` and throws atc::Error "<where>: <csv>: <why>" on degenerate points
-/// (a mean of n >= 1 points has none).
-void FitPointTo(const std::vector<Eigen::Vector3d>& pts, PlanFit* fit);
-void FitLineTo(const std::vector<Eigen::Vector3d>& pts, const std::string& where, PlanFit* fit);
-/// `side_hint` (unit) picks the normal's sign.
-void FitPlaneTo(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector3d& side_hint,
-                const std::string& where, PlanFit* fit);
+/// options.base_dir; columns x_mm, y_mm, z_mm and optionally accuracy_mm),
+/// with the record of the fit started (type, name, file, n, weighted).
+/// @throws atc::Error naming the plan file, the primitive and the CSV file:
+/// no base_dir, not a regular file, too large, a malformed row or accuracy,
+/// fewer than `min_points` points.
+FitPoints ReadFitPoints(const PrimitiveFields& p, const std::string& type, const std::string& name,
+                        std::size_t min_points, const Scope& scope, PlanFit* fit);
+/// The (weighted) least-squares fits; each fills the fitted values and
+/// residuals of `fit` and throws atc::Error "<where>: <csv>: <why>" on
+/// degenerate points (a mean of n >= 1 points has none). The line and plane
+/// fits are constrained by `relations` (never Complete()).
+void FitPointTo(const FitPoints& pts, PlanFit* fit);
+void FitLineTo(const FitPoints& pts, const Relations& relations, const std::string& where,
+               PlanFit* fit);
+/// `side_hint` (unit) picks the normal's sign; without it (allowed only when
+/// the relations fix the normal) the normal is +direction.v.
+void FitPlaneTo(const FitPoints& pts, const std::optional<Eigen::Vector3d>& side_hint,
+                const Relations& relations, const std::string& where, PlanFit* fit);
 /// `fixed_radius_mm` > 0 fixes the radius (only the centre is fitted).
-void FitSphereTo(const std::vector<Eigen::Vector3d>& pts, double fixed_radius_mm,
-                 const std::string& where, PlanFit* fit);
+void FitSphereTo(const FitPoints& pts, double fixed_radius_mm, const std::string& where,
+                 PlanFit* fit);
 
 /// PlanOptions::max_triangles. Each primitive is charged, before it is built,
 /// an upper bound of its triangles from its parameters (times the meshes it

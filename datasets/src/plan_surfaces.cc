@@ -66,13 +66,30 @@ int IntegerOf(const JsonFields& f, std::string_view key, int fallback, int lo, i
   return static_cast<int>(f.Integer(key, fallback, lo, hi));
 }
 
-// A plane fitted to "fit.points_csv": "normal" is the side hint, a given
+// A plane fitted to "fit.points_csv", constrained by its relations: "normal"
+// is the side hint (optional when the relations fix the normal), a given
 // "point_mm" (the outline's centre) is projected onto the fitted plane.
-void FitPlane(const PrimitiveFields& p, const std::string& name, Scope* scope,
-              PlanarRegion* region) {
+void FitPlane(const PrimitiveFields& p, const std::string& name, const Relations& relations,
+              Scope* scope, PlanarRegion* region) {
+  if (relations.Complete()) {
+    FailAt(p, "fit",
+           "the relations (" + relations.text +
+               ") fix the plane completely: nothing is left to fit (drop 'fit' or a relation)");
+  }
+  using Kind = DirectionConstraint::Kind;
+  // Parameters left to the fit: the normal's (2, 1 or 0) and the offset's
+  // (1, or 0 through a point); each point adds one equation.
+  const int normal_dof = relations.direction.kind == Kind::kFree            ? 2
+                         : relations.direction.kind == Kind::kPerpendicular ? 1
+                                                                            : 0;
+  const std::size_t min_points = static_cast<std::size_t>(normal_dof + (relations.through ? 0 : 1));
   PlanFit fit;
-  const std::vector<Eigen::Vector3d> pts = ReadFitPoints(p, "plane", name, 3, *scope, &fit);
-  FitPlaneTo(pts, ReadDirection(p.f, "normal", *scope), p.Where("fit"), &fit);
+  const FitPoints pts = ReadFitPoints(p, "plane", name, min_points, *scope, &fit);
+  std::optional<Eigen::Vector3d> hint;
+  if (p.f.Has("normal") || relations.direction.kind != Kind::kFixed) {
+    hint = ReadDirection(p.f, "normal", *scope);
+  }
+  FitPlaneTo(pts, hint, relations, p.Where("fit"), &fit);
   region->normal = fit.direction;
   region->point_mm = fit.point_mm;
   if (p.f.Has("point_mm")) {
@@ -82,18 +99,47 @@ void FitPlane(const PrimitiveFields& p, const std::string& name, Scope* scope,
   scope->fits.push_back(std::move(fit));
 }
 
-TriangleMesh BuildPlane(const PrimitiveFields& p, const std::string& name, Scope* scope_ptr,
+// A declared plane snapped to its relations: the normal as SnappedDirection,
+// the plane through the "through" point or at the offset, and a given
+// "point_mm" projected onto it (the snapping point by default).
+void SnapPlane(const PrimitiveFields& p, const Relations& relations, const Scope& scope,
+               PlanarRegion* region) {
+  region->normal = SnappedDirection(p, "normal", relations, scope);
+  const std::optional<Eigen::Vector3d> on =
+      relations.through ? relations.through : relations.offset_origin;
+  if (!on) {
+    region->point_mm = ReadPosition(p.f, "point_mm", scope);
+    return;
+  }
+  const Eigen::Vector3d q = p.f.Has("point_mm") ? ReadPosition(p.f, "point_mm", scope) : *on;
+  region->point_mm = q - (q - *on).dot(region->normal) * region->normal;
+}
+
+TriangleMesh BuildPlane(const PrimitiveFields& p, const std::string& name,
+                        const std::optional<RigidTransform>& own, Scope* scope_ptr,
                         TriangleBudget* budget) {
   const JsonFields& f = p.f;
   const Scope& scope = *scope_ptr;
   RejectUnknownOf(f, {"type", "name", "in", "transform", "point_mm", "normal", "u_axis", "size_mm",
-                      "radius_mm", "segments", "hole", "max_edge_mm", "fit"});
+                      "radius_mm", "segments", "hole", "max_edge_mm", "fit", "parallel_to",
+                      "perpendicular_to", "through", "offset_mm"});
+  const Relations relations = ReadRelations(p, "plane", name, scope);
+  if (!relations.text.empty() && own) {
+    FailAt(p, "transform",
+           "a plane with relations is snapped in the plan frame, where its references are: give "
+           "no 'transform'");
+  }
   PlanarRegion region;
   if (HasFit(f, {})) {
-    FitPlane(p, name, scope_ptr, &region);
+    FitPlane(p, name, relations, scope_ptr, &region);
   } else {
-    region.point_mm = ReadPosition(f, "point_mm", scope);
-    region.normal = ReadDirection(f, "normal", scope);
+    SnapPlane(p, relations, scope, &region);
+  }
+  if (!name.empty()) {
+    // Later relations see the plane where its triangles are.
+    Scope::Plane plane{region.point_mm, region.normal};
+    if (own) plane = {(*own) * region.point_mm, own->rotation() * region.normal};
+    scope_ptr->planes[name] = plane;
   }
   region.u_axis = ReadDirection(f, "u_axis", scope, Eigen::Vector3d::Zero());
   region.outline = ReadShape(f, scope, region.point_mm, region.normal, 64);
@@ -133,7 +179,7 @@ std::pair<Eigen::Vector3d, double> FitSphere(const PrimitiveFields& p, const std
                                              Scope* scope) {
   const double fixed = p.f.Has("radius_mm") ? p.f.Number("radius_mm", FieldRange::Above(0)) : 0.0;
   PlanFit fit;
-  const std::vector<Eigen::Vector3d> pts = ReadFitPoints(p, "sphere", name, 4, *scope, &fit);
+  const FitPoints pts = ReadFitPoints(p, "sphere", name, 4, *scope, &fit);
   FitSphereTo(pts, fixed, p.Where("fit"), &fit);
   std::pair<Eigen::Vector3d, double> out{fit.point_mm, fit.radius_mm};
   scope->fits.push_back(std::move(fit));
@@ -329,7 +375,7 @@ TriangleMesh BuildRevolution(const PrimitiveFields& p, Scope* scope,
 TriangleMesh BuildSurface(const PrimitiveFields& p, const std::string& type,
                           const std::string& name, const std::optional<RigidTransform>& own,
                           Scope* scope, TriangleBudget* budget) {
-  if (type == "plane") return BuildPlane(p, name, scope, budget);
+  if (type == "plane") return BuildPlane(p, name, own, scope, budget);
   if (type == "box") return BuildBox(p, *scope, budget);
   if (type == "sphere") return BuildSphere(p, name, scope, budget);
   if (type == "cylinder") return BuildCylinder(p, *scope, budget);

@@ -41,7 +41,8 @@ struct PlanFit {
   double rms_mm{0};
   double max_mm{0};
   /// The fitted values in the primitive's own frame (before its transform):
-  /// the mean (point), centroid (line, plane) or centre (sphere) ...
+  /// the (weighted) mean (point), centroid (line, plane; the given point of
+  /// one fitted "through" a point) or centre (sphere) ...
   Eigen::Vector3d point_mm{Eigen::Vector3d::Zero()};
   /// ... the unit direction (line) or normal (plane, agreeing with the hint);
   /// zero for a point or sphere ...
@@ -49,6 +50,13 @@ struct PlanFit {
   /// ... and the radius (sphere; as given when radius_mm fixes it), else 0.
   double radius_mm{0};
   bool radius_fixed{false};
+  /// The relations the fit was constrained by ("parallel to plane 'a',
+  /// through point 'q'"); empty for a free fit.
+  std::string relations{};
+  bool through{false};  ///< Whether point_mm is the given "through" point, not fitted.
+  /// Whether the points file had an accuracy_mm column: each point then
+  /// weighs 1 / accuracy^2 in the fit (the residuals stay plain distances).
+  bool weighted{false};
 };
 
 /// A parsed and assembled plan.
@@ -91,10 +99,11 @@ struct PlanOptions {
 ///         "primitives[<index>] (<type> '<name>')" for primitive errors, on
 ///         malformed JSON (with line and column), a missing or mistyped field, an
 ///         unknown field or type, an unknown or forward reference to a point or
-///         line, invalid geometry, a mesh that receives no triangles, more
-///         triangles than options.max_triangles, or a "fit" that cannot be made
-///         (no options.base_dir, an unreadable, oversized or malformed points
-///         file, degenerate points; naming the primitive and the file).
+///         line, an unknown, later, wrongly typed, contradictory or degenerate
+///         relation (parallel_to, perpendicular_to, through, offset_mm), invalid geometry, a mesh
+///         that receives no triangles, more triangles than options.max_triangles, or a "fit" that
+///         cannot be made (no options.base_dir, an unreadable, oversized or malformed points file
+///         or accuracy_mm, degenerate points; naming the primitive and the file).
 Plan ParsePlan(std::string_view json_text, const std::string& source_name,
                const PlanOptions& options = {});
 
