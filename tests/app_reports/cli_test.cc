@@ -177,6 +177,22 @@ TEST_F(CliTest, PlanPrintsEachFit) {
               HasSubstr("| plane 'top' | `pts/top.csv` | 4 | 0.100 | 0.100 |"));
 }
 
+// The shipped example of relations and a weighted fit: each fit's line says
+// what constrained it and whether the pointer's accuracy weighted it.
+TEST_F(CliTest, PlanPrintsTheRelationsAndWeightsOfEachFit) {
+  const Result r =
+      Atc({"plan", "datasets/plans/examples/pointer_cut.json", "--out", (dir_ / "o").string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("fit plane 'top', `pointer_cut/top.csv`, 16, "));
+  EXPECT_THAT(r.out, HasSubstr(" (weighted by accuracy_mm)\n"));
+  EXPECT_THAT(r.out, HasSubstr("(constrained parallel to plane 'top')\n"));
+  EXPECT_THAT(r.out, HasSubstr("fit plane 'wall', `pointer_cut/wall.csv`, 10, "));
+  EXPECT_THAT(r.out,
+              HasSubstr("(constrained perpendicular to plane 'top', through point 'entry')"));
+  EXPECT_THAT(ReadFileToString(dir_ / "o" / "README.md"),
+              HasSubstr("| line 'edge' | `pointer_cut/edge.csv` | 6 |"));
+}
+
 TEST_F(CliTest, ReportWritesTheReport) {
   testing::WriteSyntheticRun(dir_, {.seed = 31});
   const Result r = Atc({"report", dir_.string()});
