@@ -38,7 +38,7 @@ struct Reference {
   Eigen::Vector3d direction;
 };
 
-// "<what> '<name>'" of the allowed types, for the messages.
+// The allowed types as words for the messages: "plane or line".
 std::string Kinds(std::initializer_list<std::string_view> allowed) {
   std::string s;
   std::size_t i = 0;
