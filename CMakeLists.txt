@@ -13,6 +13,8 @@ option(ATC_BUILD_FUZZERS "Build the libFuzzer targets of tests/fuzz (needs clang
 set(ATC_SANITIZE "" CACHE STRING "Semicolon list of sanitizers, e.g. address;undefined")
 set(ATC_TEST_OPTIMIZE "" CACHE STRING
     "Optimization flag for the test executables' own sources (e.g. -O1); empty: the build type's")
+set(ATC_LIGHT_TEST_OPTIMIZE "" CACHE STRING
+    "Optimization flag for the light test executables (atc_optimize_test LIGHT); empty: ATC_TEST_OPTIMIZE")
 
 option(ATC_USE_LLD "Link with lld when the compiler accepts -fuse-ld=lld" ON)
 if(ATC_USE_LLD)

@@ -44,11 +44,38 @@ function(atc_add_library module)
   atc_target_warnings(atc_${module})
 endfunction()
 
-# atc_add_tests_in_dir(DEPS <targets...> [LABELS <labels...>])
+# atc_optimize_test(<target> [LIGHT])
+# The optimization of a test executable's own sources (assertions, fixtures):
+# ATC_TEST_OPTIMIZE, or for a LIGHT test ATC_LIGHT_TEST_OPTIMIZE when it is set.
+# The libraries and the shared oracles of tests/utils keep the build type's
+# flags; the last -O flag wins. The release preset compiles tests at -O1 (about
+# a quarter less compile time than -O3, the same checks of -O3 libraries). The
+# asan preset compiles LIGHT tests at -O0: clang's optimizer and back end are
+# about half of such a file's compile time under the sanitizers, and their code
+# only drives the libraries or the command line. The others (oracles and
+# property loops in the test's own file, e.g. the controller's property tests)
+# run about ten times slower at -O0 and stay at the build type's -O2.
+function(atc_optimize_test target)
+  cmake_parse_arguments(ARG "LIGHT" "" "" ${ARGN})
+  set(_flag "${ATC_TEST_OPTIMIZE}")
+  if(ARG_LIGHT AND ATC_LIGHT_TEST_OPTIMIZE)
+    set(_flag "${ATC_LIGHT_TEST_OPTIMIZE}")
+  endif()
+  if(_flag)
+    target_compile_options(${target} PRIVATE ${_flag})
+  endif()
+endfunction()
+
+# atc_add_tests_in_dir(DEPS <targets...> [LABELS <labels...>] [LIGHT])
 # One GoogleTest executable per *_test.cc file of the current directory; each
-# TEST becomes its own CTest test (discovered when ctest runs).
+# TEST becomes its own CTest test (discovered when ctest runs). LIGHT: see
+# atc_optimize_test.
 function(atc_add_tests_in_dir)
-  cmake_parse_arguments(ARG "" "" "DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "LIGHT" "" "DEPS;LABELS" ${ARGN})
+  set(_light "")
+  if(ARG_LIGHT)
+    set(_light LIGHT)
+  endif()
   file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
   file(RELATIVE_PATH _rel ${PROJECT_SOURCE_DIR}/tests ${CMAKE_CURRENT_SOURCE_DIR})
   string(REPLACE "/" "_" _prefix "${_rel}")
@@ -58,12 +85,7 @@ function(atc_add_tests_in_dir)
     add_executable(${_exe} ${_file})
     target_link_libraries(${_exe} PRIVATE ${ARG_DEPS} atc_test_utils GTest::gmock GTest::gtest_main)
     atc_target_warnings(${_exe})
-    # The test's own code (assertions, fixtures) needs no -O3 to check -O3 libraries: the
-    # release preset compiles it at -O1, about a quarter less compile time. The libraries and
-    # the shared oracles of tests/utils keep the build type's flags. The last -O flag wins.
-    if(ATC_TEST_OPTIMIZE)
-      target_compile_options(${_exe} PRIVATE ${ATC_TEST_OPTIMIZE})
-    endif()
+    atc_optimize_test(${_exe} ${_light})
     gtest_discover_tests(${_exe}
       TEST_PREFIX "${_rel}/${_name}."
       DISCOVERY_MODE PRE_TEST

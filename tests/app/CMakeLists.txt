@@ -29,6 +29,7 @@ foreach(_file ${_tests})
   target_compile_definitions(${_exe} PRIVATE ATC_BINARY="$<TARGET_FILE:atc>")
   add_dependencies(${_exe} atc)
   atc_target_warnings(${_exe})
+  atc_optimize_test(${_exe} LIGHT)
   gtest_discover_tests(${_exe}
     TEST_PREFIX "app/${_name}."
     DISCOVERY_MODE PRE_TEST

@@ -8,6 +8,7 @@ target_link_libraries(app_reports_cli_test PRIVATE atc::core atc_reports_test_ut
 target_compile_definitions(app_reports_cli_test PRIVATE ATC_BINARY="$<TARGET_FILE:atc>")
 add_dependencies(app_reports_cli_test atc)
 atc_target_warnings(app_reports_cli_test)
+atc_optimize_test(app_reports_cli_test LIGHT)
 gtest_discover_tests(app_reports_cli_test
   TEST_PREFIX "app_reports/cli_test."
   DISCOVERY_MODE PRE_TEST

@@ -1,4 +1,4 @@
-atc_add_tests_in_dir(DEPS atc::experiment)
+atc_add_tests_in_dir(DEPS atc::experiment LIGHT)
 
 # scripts/ablation_table.py and scripts/permutation_test.py (standard-library
 # Python) against hand-computed intervals and permutation counts.

@@ -1,1 +1,1 @@
-atc_add_tests_in_dir(DEPS atc::core)
+atc_add_tests_in_dir(DEPS atc::core LIGHT)

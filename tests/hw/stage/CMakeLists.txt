@@ -1,1 +1,1 @@
-atc_add_tests_in_dir(DEPS atc::hw)
+atc_add_tests_in_dir(DEPS atc::hw LIGHT)

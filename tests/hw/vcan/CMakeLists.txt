@@ -1,5 +1,5 @@
 # The real-kernel SocketCAN test: a QEMU guest runs atc_vcan_guest over vcan0.
-atc_add_tests_in_dir(DEPS atc::hw LABELS vcan)
+atc_add_tests_in_dir(DEPS atc::hw LABELS vcan LIGHT)
 
 # The guest binary is linked statically so it runs in a bare initramfs. It is
 # built from the hw sources (plus the one core source hw needs) without the
