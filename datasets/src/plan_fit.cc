@@ -225,10 +225,17 @@ FitPoints ReadFitPoints(const PrimitiveFields& p, const std::string& type, const
 }
 
 void FitPointTo(const FitPoints& pts, PlanFit* fit) {
-  const PrincipalAxes pa = PrincipalAxesOf(pts.p, pts.w);
-  fit->point_mm = pa.centre;
+  // The (weighted) mean; no axes are needed.
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double weight_sum = 0;
+  for (std::size_t i = 0; i < pts.p.size(); ++i) {
+    sum += WeightOf(pts, i) * pts.p[i];
+    weight_sum += WeightOf(pts, i);
+  }
+  const Eigen::Vector3d mean = sum / weight_sum;
+  fit->point_mm = mean;
   std::vector<double> d;
-  for (const auto& p : pts.p) d.push_back((p - pa.centre).norm());
+  for (const auto& p : pts.p) d.push_back((p - mean).norm());
   SetResiduals(d, fit);
 }
 
