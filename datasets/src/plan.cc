@@ -19,6 +19,7 @@
 #include "atc/geometry/primitives.h"
 
 #include "plan_internal.h"
+#include "reference_data.h"
 
 namespace atc::datasets {
 namespace {
@@ -352,6 +353,35 @@ Plan ParsePlan(std::string_view json_text, const std::string& source_name,
 Plan LoadPlan(const std::filesystem::path& path, PlanOptions options) {
   options.base_dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
   return ParsePlan(ReadFileToString(path), path.string(), options);
+}
+
+std::vector<std::string> ShippedPlanNames() {
+  std::vector<std::string> names;
+  for (const internal::EmbeddedPlan& p : internal::EmbeddedPlans()) names.emplace_back(p.name);
+  return names;
+}
+
+Plan ShippedPlan(std::string_view name) {
+  std::string known;
+  for (const internal::EmbeddedPlan& p : internal::EmbeddedPlans()) {
+    if (p.name == name) {
+      // Named as the file it was compiled from, so that an error (a plan
+      // edited into an invalid one) points at the source.
+      return ParsePlan(p.json, "datasets/plans/" + std::string(name) + ".json");
+    }
+    known += (known.empty() ? "" : ", ") + std::string(p.name);
+  }
+  ATC_THROW_UNLESS(false, "no shipped plan '" << name << "' (datasets/plans has: " << known << ")");
+}
+
+const geometry::TriangleMesh& PlanMeshNamed(const Plan& plan, std::string_view mesh) {
+  std::string known;
+  for (const PlanMesh& m : plan.meshes) {
+    if (m.name == mesh) return m.mesh;
+    known += (known.empty() ? "" : ", ") + m.name;
+  }
+  ATC_THROW_UNLESS(false,
+                   plan.source << ": no mesh '" << mesh << "' (the plan has: " << known << ")");
 }
 
 std::string PlanReadme(const Plan& plan, const std::string& plan_file_name) {

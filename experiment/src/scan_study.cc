@@ -15,7 +15,7 @@
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
 #include "atc/common/version.h"
-#include "atc/datasets/planning_primitives.h"
+#include "atc/datasets/plan.h"
 #include "atc/eval/cloud_io.h"
 #include "atc/eval/fit/library_versions.h"
 #include "atc/eval/milling/nominal_surface.h"
@@ -306,35 +306,11 @@ std::vector<ScanStudyRow> ReadScanManifest(const fs::path& manifest) {
 }
 
 geometry::TriangleMesh ScanStudyPlanMesh(const std::string& geometry) {
-  using Eigen::Vector3d;
-  // The primitives of datasets/plans/cuboid_pocket.json and half_sphere.json
-  // (their constraint meshes), in the frame K of the study's patches.
-  datasets::PlanarRegion top;  // The block top at z = 0, 60 x 60 mm, with the opening.
-  top.normal = Vector3d::UnitZ();
-  top.u_axis = Vector3d::UnitX();
-  top.outline.size_mm = Eigen::Vector2d(60, 60);
-  datasets::PlanarShape hole;
-  geometry::TriangleMesh m;
-  if (geometry == "cuboid") {
-    m = datasets::MakeBoxSurface(Vector3d(-15, -15, -15), Vector3d(15, 15, 0), 6,
-                                 datasets::kBoxPlusZ, datasets::Facing::kInward);
-    hole.size_mm = Eigen::Vector2d(30, 30);
-    top.max_edge_mm = 5;  // The hole's vertices on the rim's (6 cells of 5 mm).
-  } else {
-    ATC_THROW_UNLESS(geometry == "half_sphere",
-                     "scan study: geometry '" << geometry << "' (expected cuboid or half_sphere)");
-    m = datasets::MakeSphereCapAbout(Vector3d::Zero(), kHalfSphereRadiusMm, -Vector3d::UnitZ(),
-                                     M_PI / 2, 24, 96, datasets::Facing::kInward,
-                                     Vector3d::UnitX());
-    hole.kind = datasets::PlanarShape::Kind::kCircle;
-    hole.radius_mm = kHalfSphereRadiusMm;
-    hole.segments = 96;  // The bowl's rim vertices.
-    top.max_edge_mm = 3;
-  }
-  top.hole = hole;
-  m.Append(datasets::MakePlanarRegion(top));
-  datasets::WeldVertices(&m, 1e-6);
-  return m;
+  ATC_THROW_UNLESS(geometry == "cuboid" || geometry == "half_sphere",
+                   "scan study: geometry '" << geometry << "' (expected cuboid or half_sphere)");
+  const datasets::Plan plan =
+      datasets::ShippedPlan(geometry == "cuboid" ? "cuboid_pocket" : geometry);
+  return datasets::PlanMeshNamed(plan, "constraint");
 }
 
 void ScanStudyOptions::Validate() const {

@@ -250,6 +250,37 @@ TEST(PlanTest, FieldErrorsNameTheJsonPathAndTheExpectedRange) {
   EXPECT_NEAR(AnalyzeMesh(noted.meshes[0].mesh).bbox_max.z(), 2, 1e-12);
 }
 
+// The compiled-in plans are the files of datasets/plans, vertex for vertex
+// (a stale build would differ from the file it claims to be).
+TEST(PlanTest, ShippedPlansAreThePlanFiles) {
+  const std::vector<std::string> names = ShippedPlanNames();
+  EXPECT_THAT(names,
+              ::testing::ElementsAre("cuboid_pocket", "femoral_neck_osteotomy", "half_sphere"));
+  for (const std::string& name : names) {
+    const Plan shipped = ShippedPlan(name);
+    const Plan file = LoadPlan("datasets/plans/" + name + ".json");
+    EXPECT_EQ(shipped.source, "datasets/plans/" + name + ".json");
+    ASSERT_EQ(shipped.meshes.size(), file.meshes.size()) << name;
+    for (std::size_t i = 0; i < file.meshes.size(); ++i) {
+      const geometry::TriangleMesh& a = shipped.meshes[i].mesh;
+      const geometry::TriangleMesh& b = PlanMeshNamed(file, shipped.meshes[i].name);
+      ASSERT_EQ(a.vertices.size(), b.vertices.size()) << name;
+      ASSERT_EQ(a.faces.size(), b.faces.size()) << name;
+      for (std::size_t v = 0; v < a.vertices.size(); ++v) {
+        ASSERT_EQ(a.vertices[v], b.vertices[v]) << name << " vertex " << v;
+      }
+      for (std::size_t f = 0; f < a.faces.size(); ++f) {
+        ASSERT_EQ(a.faces[f], b.faces[f]) << name << " face " << f;
+      }
+    }
+  }
+  EXPECT_EQ(testing::ErrorOf([] { ShippedPlan("cuboid"); }),
+            "no shipped plan 'cuboid' (datasets/plans has: cuboid_pocket, "
+            "femoral_neck_osteotomy, half_sphere)");
+  EXPECT_EQ(testing::ErrorOf([] { PlanMeshNamed(ShippedPlan("half_sphere"), "bone"); }),
+            "datasets/plans/half_sphere.json: no mesh 'bone' (the plan has: cad, constraint)");
+}
+
 // A plan of a few hundred bytes could ask for 1e7 triangles per primitive;
 // the budget refuses it before building, naming the primitive.
 TEST(PlanTest, TriangleBudgetIsChargedBeforeBuilding) {

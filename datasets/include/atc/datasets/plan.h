@@ -111,6 +111,21 @@ Plan ParsePlan(std::string_view json_text, const std::string& source_name,
 /// atc::Error as ParsePlan, or naming the path.
 Plan LoadPlan(const std::filesystem::path& path, PlanOptions options = {});
 
+/// The plans shipped in datasets/plans/ (not its examples), by file stem:
+/// "cuboid_pocket", "femoral_neck_osteotomy", "half_sphere". They are compiled
+/// into the library at configure time, so that a program finds them from any
+/// directory; the JSON files stay their single source.
+std::vector<std::string> ShippedPlanNames();
+
+/// Parses the shipped plan `name` (a file stem of ShippedPlanNames). The same
+/// meshes as LoadPlan("datasets/plans/<name>.json"). @throws atc::Error naming
+/// `name` and the shipped ones when there is no such plan.
+Plan ShippedPlan(std::string_view name);
+
+/// The mesh `mesh` of `plan` (e.g. "constraint"). @throws atc::Error naming
+/// the plan, the mesh and the plan's meshes when it has none of that name.
+const geometry::TriangleMesh& PlanMeshNamed(const Plan& plan, std::string_view mesh);
+
 /// The README.md text `WritePlan` writes: title, description, frame, units,
 /// what is protected, facing convention, and per file its triangle, vertex,
 /// component and open-edge counts, bounding box and area; the fitted

@@ -97,8 +97,8 @@ int RunScanStudy(const std::filesystem::path& manifest, const std::filesystem::p
 /// The planned surface of a study geometry in K (mm), normals from the
 /// protected material into the free space: the pocket's floor and walls plus
 /// the block top around the opening ("cuboid"), the bowl plus the block top
-/// ("half_sphere"); the constraint meshes of datasets/plans, built from the
-/// same primitives and parameters.
+/// ("half_sphere"): the constraint mesh of the shipped plan
+/// (datasets/plans/cuboid_pocket.json, half_sphere.json; datasets::ShippedPlan).
 /// @throws atc::Error for another geometry name.
 geometry::TriangleMesh ScanStudyPlanMesh(const std::string& geometry);
 
