@@ -39,6 +39,7 @@
 #include "atc/pipeline/atc_pipeline.h"
 #include "atc/pipeline/pose_predictor_json.h"
 
+#include "osteotomy.h"
 #include "trial_geometry.h"
 #include "trial_setup.h"
 
@@ -136,9 +137,9 @@ std::vector<eval::OperatorProfile> ParseOperators(const JsonFields& f) {
 void ExperimentConfig::Validate() const {
   ATC_THROW_UNLESS(!geometries.empty(), "experiment: field 'geometries' is empty");
   for (const auto& g : geometries) {
-    ATC_THROW_UNLESS(
-        g == "cuboid" || g == "half_sphere",
-        "experiment: field 'geometries': '" << g << "' (expected cuboid or half_sphere)");
+    ATC_THROW_UNLESS(internal::FindTrialGeometry(g) != nullptr,
+                     "experiment: field 'geometries': '"
+                         << g << "' (expected cuboid, half_sphere or osteotomy)");
   }
   ATC_THROW_UNLESS(!modes.empty(), "experiment: field 'modes' is empty");
   ATC_THROW_UNLESS(!operators.empty(), "experiment: field 'operators' is empty");
@@ -197,9 +198,10 @@ ExperimentConfig ParseExperimentConfig(std::string_view text, const std::string&
     c.geometries = f.Strings("geometries");
     for (std::size_t i = 0; i < c.geometries.size(); ++i) {
       const std::string& g = c.geometries[i];
-      if (g != "cuboid" && g != "half_sphere") {
-        // The experiment simulates the paper's two foam blocks only.
-        f.Expected("geometries[" + std::to_string(i) + "]", "one of: cuboid, half_sphere", json(g));
+      if (internal::FindTrialGeometry(g) == nullptr) {
+        // The paper's two foam blocks (Sec. 2.8.1) and the osteotomy (Sec. 2.8.2).
+        f.Expected("geometries[" + std::to_string(i) + "]",
+                   "one of: cuboid, half_sphere, osteotomy", json(g));
       }
     }
   }
@@ -316,8 +318,49 @@ bool ReadFitAndDigitizer(const JsonFields& t, TrialResult* r) {
 // A value that may be absent (a trial resumed from an older results.json): null.
 json OptionalJson(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 
-json TrialJson(const TrialResult& t) {
-  return {{"geometry", t.geometry == "cuboid" ? "cuboid" : "half_sphere"},
+json CutPlaneJson(const CutPlaneEvaluation& c) {
+  return {{"name", c.name},
+          {"n", c.n},
+          {"rms_mm", c.rms_mm},
+          {"pv_mm", c.pv_mm},
+          {"position_error_mm", c.position_error_mm},
+          {"angle_error_deg", c.angle_error_deg},
+          {"planned_min_mm", c.planned_min_mm},
+          {"planned_max_mm", c.planned_max_mm},
+          {"normal", {c.normal_K.x(), c.normal_K.y(), c.normal_K.z()}},
+          {"offset_mm", c.offset_mm},
+          {"fit",
+           {{"converged", c.fit.converged},
+            {"termination", c.fit.termination},
+            {"iterations", c.fit.iterations},
+            {"message", c.fit.message}}}};
+}
+
+// A "cut_planes" record of an earlier results.json. @throws atc::Error naming the field.
+CutPlaneEvaluation ReadCutPlane(const JsonFields& c) {
+  const FieldRange any = FieldRange::Any();
+  CutPlaneEvaluation e;
+  e.name = c.String("name");
+  e.n = static_cast<std::size_t>(c.WholeNumber("n", 0, std::numeric_limits<std::int64_t>::max()));
+  e.rms_mm = c.Number("rms_mm", any);
+  e.pv_mm = c.Number("pv_mm", any);
+  e.position_error_mm = c.Number("position_error_mm", any);
+  e.angle_error_deg = c.Number("angle_error_deg", any);
+  e.planned_min_mm = c.Number("planned_min_mm", any);
+  e.planned_max_mm = c.Number("planned_max_mm", any);
+  const std::vector<double> n = c.Numbers("normal", 3, any);
+  e.normal_K = Eigen::Vector3d(n[0], n[1], n[2]);
+  e.offset_mm = c.Number("offset_mm", any);
+  const JsonFields f = c.Object("fit");
+  e.fit.converged = f.Bool("converged");
+  e.fit.termination = f.String("termination");
+  ReadInteger(f, "iterations", &e.fit.iterations);
+  e.fit.message = f.String("message", "");
+  return e;
+}
+
+json TrialCoreJson(const TrialResult& t) {
+  return {{"geometry", t.geometry},
           {"trial", t.trial},
           {"mode", t.mode},
           {"operator", t.operator_name},
@@ -342,7 +385,9 @@ json TrialJson(const TrialResult& t) {
           {"files",
            {{"deviations_csv", t.dir + "/deviations.csv"},
             {"cloud_pcd", t.dir + "/cloud.pcd"},
-            {"deviation_map_csv", t.dir + "/deviation_map.csv"}}},
+            // The osteotomy's faces are vertical: no map over x, y (trial.cc).
+            {"deviation_map_csv",
+             t.cut_planes.empty() ? json(t.dir + "/deviation_map.csv") : json(nullptr)}}},
           {"fit",
            {{"converged", t.fit.converged},
 
@@ -357,6 +402,16 @@ json TrialJson(const TrialResult& t) {
             {"points", t.digitizer.points}}}};
 }
 
+json TrialJson(const TrialResult& t) {
+  json j = TrialCoreJson(t);
+  // Only the osteotomy's trials have the record: the paper's stay as they were.
+  if (!t.cut_planes.empty()) {
+    j["cut_planes"] = json::array();
+    for (const CutPlaneEvaluation& c : t.cut_planes) j["cut_planes"].push_back(CutPlaneJson(c));
+  }
+  return j;
+}
+
 }  // namespace
 
 void WriteResults(const ExperimentConfig& config, const std::vector<TrialResult>& trials,
@@ -367,6 +422,10 @@ void WriteResults(const ExperimentConfig& config, const std::vector<TrialResult>
   j["library_versions"] = LibraryVersionsJson();
   j["config"] = json::parse(ExperimentConfigToJson(config));
   j["options"] = internal::TrialSetupJson(internal::MakeTrialSetup(config, control::Mode::kEm));
+  if (std::find(config.geometries.begin(), config.geometries.end(), "osteotomy") !=
+      config.geometries.end()) {
+    j["options"]["osteotomy"] = internal::OsteotomyOptionsJson(config);
+  }
   j["trials"] = json::array();
   for (const auto& t : trials) {
     j["trials"].push_back(TrialJson(t));
@@ -428,6 +487,9 @@ bool ReadFinishedTrial(const JsonFields& t, const ExperimentConfig& config, Tria
   // A trial without a fit record predates the half-sphere sign of the
   // contract: it is run again rather than mixed into this run.
   if (!ReadFitAndDigitizer(t, &r)) return false;
+  if (t.HasValue("cut_planes")) {
+    for (const JsonFields& c : t.Objects("cut_planes")) r.cut_planes.push_back(ReadCutPlane(c));
+  }
   r.dir = "trials/" + r.geometry + "_" + r.mode + "_" + std::to_string(r.trial);
   *out = std::move(r);
   return true;

@@ -23,6 +23,7 @@
 #include "atc/kinematics/xyz_stage.h"
 #include "atc/pipeline/atc_pipeline.h"
 
+#include "osteotomy.h"
 #include "trial_device.h"
 #include "trial_geometry.h"
 #include "trial_setup.h"
@@ -34,6 +35,7 @@ namespace {
 constexpr TrialGeometry kGeometries[] = {
     {"cuboid", eval::TaskGeometry::kCuboidPocket, 0ull},
     {"half_sphere", eval::TaskGeometry::kHalfSphere, 7ull},
+    {"osteotomy", eval::TaskGeometry::kOsteotomySlab, 13ull},
 };
 
 geometry::TriangleMesh BlockTopRing(double inner_half, double outer_half, int cells) {
@@ -83,8 +85,8 @@ const TrialGeometry* FindTrialGeometry(const std::string& name) {
 
 const TrialGeometry& GetTrialGeometry(const std::string& name) {
   const TrialGeometry* g = FindTrialGeometry(name);
-  ATC_THROW_UNLESS(g != nullptr,
-                   "experiment: geometry '" << name << "' (expected cuboid or half_sphere)");
+  ATC_THROW_UNLESS(g != nullptr, "experiment: geometry '"
+                                     << name << "' (expected cuboid, half_sphere or osteotomy)");
   return *g;
 }
 
@@ -99,6 +101,8 @@ geometry::TriangleMesh ConstraintMesh(const TrialGeometry& geometry) {
       return PocketConstraints();
     case eval::TaskGeometry::kHalfSphere:
       return HalfSphereConstraints();
+    case eval::TaskGeometry::kOsteotomySlab:
+      return GetOsteotomyPlan().constraint;
   }
   ATC_THROW_UNLESS(false, "experiment: no constraints for geometry '" << geometry.name << "'");
 }
@@ -110,8 +114,26 @@ std::unique_ptr<eval::NominalSurface> MakeNominal(const TrialGeometry& geometry,
       return std::make_unique<eval::PocketFloor>(setup.floor);
     case eval::TaskGeometry::kHalfSphere:
       return std::make_unique<eval::Hemisphere>(setup.hemisphere);
+    case eval::TaskGeometry::kOsteotomySlab:
+      return std::make_unique<CutPlaneDisks>(GetOsteotomyPlan().cut_planes);
   }
   ATC_THROW_UNLESS(false, "experiment: no nominal surface for geometry '" << geometry.name << "'");
+}
+
+eval::DexelBlockOptions StockOptions(const TrialGeometry& geometry, const TrialSetup& setup) {
+  if (geometry.task != eval::TaskGeometry::kOsteotomySlab) return setup.block;
+  return OsteotomyStockOptions(GetOsteotomyPlan(), setup.block);
+}
+
+eval::MillingTaskOptions TaskOptions(const TrialGeometry& geometry, const TrialSetup& setup) {
+  eval::MillingTaskOptions task = setup.task;
+  task.geometry = geometry.task;
+  if (geometry.task == eval::TaskGeometry::kOsteotomySlab) {
+    const OsteotomyPlan& plan = GetOsteotomyPlan();
+    task.slab_half_thickness_mm = plan.slab_half_thickness_mm;
+    task.slab_section_radius_mm = plan.section_radius_mm;
+  }
+  return task;
 }
 
 }  // namespace internal
@@ -192,8 +214,7 @@ void SimulateMilling(const ExperimentConfig& config, const internal::TrialGeomet
   const double dt = 1.0 / config.rate_hz;
 
   // Operator.
-  eval::MillingTaskOptions task = setup.task;
-  task.geometry = geometry.task;
+  const eval::MillingTaskOptions task = internal::TaskOptions(geometry, setup);
   eval::Operator op(eval::PlanMillingPath(task, profile), profile, rng);
 
   // Constraints, kinematics (device frame D = stage frame C; the home position
@@ -259,7 +280,11 @@ CloudEvaluation DigitizeAndFit(const eval::DexelBlock& block, const eval::Nomina
   pts->resize(3, static_cast<Eigen::Index>(cloud.points_K.size()));
   for (std::size_t i = 0; i < cloud.points_K.size(); ++i)
     pts->col(static_cast<Eigen::Index>(i)) = cloud.points_K[i];
-  CloudEvaluation evaluation = EvaluateCloud(res->geometry, *pts);
+  CloudEvaluation evaluation =
+      res->geometry == "osteotomy"
+          ? EvaluateCutPlanes(internal::GetOsteotomyPlan().cut_planes, *pts)
+          : EvaluateCloud(res->geometry, *pts);
+  res->cut_planes = evaluation.cut_planes;
   const eval::DeviationStats& stats = evaluation.stats;
   res->pv_minzone_mm = evaluation.pv_minzone_mm;
   res->fit = evaluation.fit;
@@ -275,7 +300,8 @@ CloudEvaluation DigitizeAndFit(const eval::DexelBlock& block, const eval::Nomina
 }
 
 // deviations.csv, cloud.pcd and deviation_map.csv (a 0.25 mm grid of the
-// milled surface against the nominal) under out_dir / res.dir.
+// milled surface against the nominal; not for the osteotomy) under
+// out_dir / res.dir.
 void WriteTrialFiles(const eval::DexelBlock& block, const eval::NominalSurface& nominal,
                      const Eigen::Matrix3Xd& pts, const std::vector<double>& d,
                      const std::filesystem::path& out_dir, const TrialResult& res) {
@@ -289,7 +315,11 @@ void WriteTrialFiles(const eval::DexelBlock& block, const eval::NominalSurface& 
   }
   WriteFileAtomically(dir / "deviations.csv", csv);
   eval::WritePcdBinary(dir / "cloud.pcd", pts, d, "d");
-  WriteFileAtomically(dir / "deviation_map.csv", DeviationMapCsv(block, nominal));
+  // The osteotomy's cut faces are vertical: a map over x, y of K would be
+  // empty (results.json names no map for those trials).
+  if (res.cut_planes.empty()) {
+    WriteFileAtomically(dir / "deviation_map.csv", DeviationMapCsv(block, nominal));
+  }
 }
 
 }  // namespace
@@ -302,15 +332,19 @@ TrialResult RunTrial(const ExperimentConfig& config, const std::string& geometry
   // One stream per trial: the operator's realisation first, then the digitizer.
   std::mt19937_64 rng(res.seed);
   const internal::TrialSetup setup = internal::MakeTrialSetup(config, mode);
-  eval::DexelBlock block(setup.block);
+  eval::DexelBlock block(internal::StockOptions(geometry, setup));
   SimulateMilling(config, geometry, setup, rng, &block, &res);
   const std::unique_ptr<eval::NominalSurface> nominal = internal::MakeNominal(geometry, setup);
   Eigen::Matrix3Xd pts;
   const CloudEvaluation evaluation = DigitizeAndFit(block, *nominal, setup, rng, &pts, &res);
   WriteTrialFiles(block, *nominal, pts, evaluation.d_mm, out_dir, res);
-  const eval::PlanVolumes volumes = TrialPlanVolumes(block, *nominal);
-  res.overcut_volume_mm3 = volumes.overcut_volume_mm3;
-  res.undercut_volume_mm3 = volumes.undercut_volume_mm3;
+  // The osteotomy's stock is a box, not the bone: volumes against the plan
+  // would count the box's corners; they stay null (results.json).
+  if (geometry.task != eval::TaskGeometry::kOsteotomySlab) {
+    const eval::PlanVolumes volumes = TrialPlanVolumes(block, *nominal);
+    res.overcut_volume_mm3 = volumes.overcut_volume_mm3;
+    res.undercut_volume_mm3 = volumes.undercut_volume_mm3;
+  }
   res.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   return res;

@@ -1,5 +1,6 @@
 #include "atc/experiment/trial_evaluation.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -40,6 +41,97 @@ void RequireFinite(const std::vector<double>& d, const std::string& geometry,
 }
 
 }  // namespace
+
+CutPlaneEvaluation EvaluateCutPlane(const PlannedCutPlane& plan,
+                                    const Eigen::Ref<const Eigen::Matrix3Xd>& points_K) {
+  ATC_THROW_UNLESS(points_K.cols() >= 3, "EvaluateCutPlane: " << plan.name << ": "
+                                                              << points_K.cols()
+                                                              << " points (need at least 3)");
+  const Vector3d n_plan = plan.normal_K.normalized();
+  eval::PlaneFitOptions fo;
+  fo.outward_hint = n_plan;  // Out of the protected bone, into the slab.
+  const eval::PlaneFitResult fit = eval::FitPlane(points_K, fo);
+  CutPlaneEvaluation out;
+  out.name = plan.name;
+  out.n = static_cast<std::size_t>(points_K.cols());
+  std::vector<double> d(out.n);
+  for (std::size_t i = 0; i < out.n; ++i) {
+    d[i] = fit.plane.SignedDistance(points_K.col(static_cast<Eigen::Index>(i)));
+  }
+  RequireFinite(d, plan.name, fit.summary);
+  const eval::DeviationStats stats = eval::ComputeDeviationStats(d);
+  out.rms_mm = stats.rms;
+  out.pv_mm = stats.pv;
+  const Vector3d& n_fit = fit.plane.normal;
+  // Where the planned normal through the planned centre meets the fitted
+  // plane: c + t n_plan with n_fit . (c + t n_plan) = offset.
+  const double cos_angle = n_fit.dot(n_plan);
+  ATC_THROW_UNLESS(cos_angle > 1e-6, "EvaluateCutPlane: " << plan.name
+                                                          << ": fitted plane perpendicular to "
+                                                             "the planned one");
+  out.position_error_mm = (fit.plane.offset_mm - n_fit.dot(plan.centre_K)) / cos_angle;
+  out.angle_error_deg = std::atan2(n_fit.cross(n_plan).norm(), cos_angle) * 180.0 / M_PI;
+  out.planned_min_mm = std::numeric_limits<double>::infinity();
+  out.planned_max_mm = -std::numeric_limits<double>::infinity();
+  for (Eigen::Index i = 0; i < points_K.cols(); ++i) {
+    const double dp = n_plan.dot(points_K.col(i) - plan.centre_K);
+    out.planned_min_mm = std::min(out.planned_min_mm, dp);
+    out.planned_max_mm = std::max(out.planned_max_mm, dp);
+  }
+  out.normal_K = n_fit;
+  out.offset_mm = fit.plane.offset_mm;
+  out.fit = Quality(fit.summary);
+  return out;
+}
+
+CloudEvaluation EvaluateCutPlanes(const std::vector<PlannedCutPlane>& planes,
+                                  const Eigen::Ref<const Eigen::Matrix3Xd>& points_K) {
+  ATC_THROW_UNLESS(!planes.empty(), "EvaluateCutPlanes: no planned planes");
+  const Eigen::Index n = points_K.cols();
+  std::vector<std::vector<Eigen::Index>> members(planes.size());
+  for (Eigen::Index i = 0; i < n; ++i) {
+    std::size_t best = 0;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < planes.size(); ++k) {
+      const double dk =
+          std::abs(planes[k].normal_K.normalized().dot(points_K.col(i) - planes[k].centre_K));
+      if (dk < best_d) {
+        best_d = dk;
+        best = k;
+      }
+    }
+    members[best].push_back(i);
+  }
+  CloudEvaluation out;
+  out.d_mm.resize(static_cast<std::size_t>(n));
+  json model_planes = json::array();
+  for (std::size_t k = 0; k < planes.size(); ++k) {
+    Eigen::Matrix3Xd pts(3, static_cast<Eigen::Index>(members[k].size()));
+    for (std::size_t j = 0; j < members[k].size(); ++j) {
+      pts.col(static_cast<Eigen::Index>(j)) = points_K.col(members[k][j]);
+    }
+    CutPlaneEvaluation e = EvaluateCutPlane(planes[k], pts);
+    for (const Eigen::Index i : members[k]) {
+      out.d_mm[static_cast<std::size_t>(i)] = e.normal_K.dot(points_K.col(i)) - e.offset_mm;
+    }
+    out.pv_minzone_mm =
+        std::max(out.pv_minzone_mm, eval::ComputePlaneMinZone(pts, e.normal_K).pv_mm);
+    model_planes.push_back({{"name", e.name},
+                            {"normal", {e.normal_K.x(), e.normal_K.y(), e.normal_K.z()}},
+                            {"offset_mm", e.offset_mm}});
+    out.cut_planes.push_back(std::move(e));
+  }
+  out.fit = out.cut_planes.front().fit;
+  for (const CutPlaneEvaluation& e : out.cut_planes) {
+    if (!e.fit.converged) {
+      out.fit = e.fit;
+      break;
+    }
+  }
+  out.model_json = json{{"type", "cut_planes"}, {"planes", model_planes}}.dump();
+  out.stats = eval::ComputeDeviationStats(out.d_mm);
+  return out;
+}
 
 CloudEvaluation EvaluateCloud(const std::string& geometry,
                               const Eigen::Ref<const Eigen::Matrix3Xd>& points_K) {

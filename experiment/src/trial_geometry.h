@@ -1,6 +1,7 @@
 #pragma once
-// The two workpieces of the paper's experiment (Sec. 2.8.1, Tables 1 and 2)
-// and what a trial needs of each, chosen once from the config's geometry name
+// The two workpieces of the paper's experiment (Sec. 2.8.1, Tables 1 and 2),
+// the femoral neck osteotomy (Sec. 2.8.2, osteotomy.h), and what a trial
+// needs of each, chosen once from the config's geometry name
 // instead of comparing strings at every use.
 
 #include <cstdint>
@@ -17,7 +18,7 @@
 namespace atc::experiment::internal {
 
 struct TrialGeometry {
-  const char* name;           ///< As in configs and results.json: "cuboid", "half_sphere".
+  const char* name;  ///< As in configs and results.json: "cuboid", "half_sphere", "osteotomy".
   eval::TaskGeometry task;    ///< The operator's milling task.
   std::uint64_t seed_offset;  ///< Part of the trial seed (TrialSeed).
 };
@@ -34,10 +35,19 @@ std::uint64_t TrialSeed(const ExperimentConfig& config, const TrialGeometry& geo
 
 /// The constraint surfaces in the block frame K (top at z = 0): the milled
 /// target plus the block top around its opening. Protected: everything else.
+/// The osteotomy's are the plan's constraint mesh in the bone frame K.
 geometry::TriangleMesh ConstraintMesh(const TrialGeometry& geometry);
 
 /// The nominal surface the digitizer probes and the maps are measured from.
 std::unique_ptr<eval::NominalSurface> MakeNominal(const TrialGeometry& geometry,
                                                   const TrialSetup& setup);
+
+/// The dexel block of a trial: setup.block for the paper's geometries, the
+/// box around the slab for the osteotomy (OsteotomyStockOptions).
+eval::DexelBlockOptions StockOptions(const TrialGeometry& geometry, const TrialSetup& setup);
+
+/// The operator's task: setup.task for the geometry, with the slab's
+/// dimensions from the plan for the osteotomy.
+eval::MillingTaskOptions TaskOptions(const TrialGeometry& geometry, const TrialSetup& setup);
 
 }  // namespace atc::experiment::internal

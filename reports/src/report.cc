@@ -23,6 +23,7 @@
 #include "atc/reports/results.h"
 #include "atc/reports/tables.h"
 
+#include "cut_plane_table.h"
 #include "encoding.h"
 #include "figures.h"
 #include "surface_view.h"
@@ -614,13 +615,18 @@ void AddGeometryFigures(const ComparisonTable& table, const std::vector<TrialDat
                              MapRangeNote(maps, limit) + ".";
 }
 
-// Step 5: tables.md, tables.csv and tables.tex.
+// Step 5: tables.md, tables.csv and tables.tex (and cut_planes.csv).
 void WriteTables(const fs::path& dir, const std::vector<ComparisonTable>& tables,
                  std::vector<fs::path>* written) {
-  const std::pair<const char*, std::string> table_files[] = {{"tables.md", TablesMarkdown(tables)},
-                                                             {"tables.csv", TablesCsv(tables)},
-                                                             {"tables.tex", TablesLatex(tables)}};
+  // The osteotomy's cut planes follow the paper's tables in tables.md, and
+  // have a CSV of their own (only written when the run has them).
+  const std::pair<const char*, std::string> table_files[] = {
+      {"tables.md", TablesMarkdown(tables) + CutPlanesMarkdown(tables)},
+      {"tables.csv", TablesCsv(tables)},
+      {"tables.tex", TablesLatex(tables)},
+      {"cut_planes.csv", CutPlanesCsv(tables)}};
   for (const auto& [name, text] : table_files) {
+    if (text.empty()) continue;
     WriteFileAtomically(dir / name, text);
     written->push_back(dir / name);
   }
@@ -695,6 +701,7 @@ std::string ReportHtml(const LoadedRun& loaded, const std::vector<ComparisonTabl
   }
   // The volumes against the plan after the paper's figures, which stay on the first screens.
   h << internal::PlanVolumesHtml(tables);
+  h << internal::CutPlanesHtml(tables);  // Nothing without osteotomy trials.
   h << analysis_html;  // Statistics across users, then the 3D view of the surfaces.
   h << "<h2 id=\"trials\">Trials</h2>\n" << TrialsHtml(data);
   h << "<h2 id=\"config\">Configuration</h2>\n<pre>" << HtmlEscape(loaded.run.config_json)

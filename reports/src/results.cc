@@ -46,6 +46,17 @@ TrialFit ParseFit(const JsonFields& f) {
   return fit;
 }
 
+TrialCutPlane ParseCutPlane(const JsonFields& c) {
+  TrialCutPlane p;
+  p.name = c.String("name");
+  p.n = c.Integer("n", 0, kNoUpperBound);
+  p.rms_mm = c.Number("rms_mm", FieldRange::AtLeast(0));
+  p.pv_mm = c.Number("pv_mm", FieldRange::AtLeast(0));
+  p.position_error_mm = c.Number("position_error_mm", FieldRange::Any());
+  p.angle_error_deg = c.Number("angle_error_deg", FieldRange::AtLeast(0));
+  return p;
+}
+
 TrialResult ParseTrial(const JsonFields& t, std::size_t index) {
   TrialResult r;
   r.index = index;
@@ -79,6 +90,9 @@ TrialResult ParseTrial(const JsonFields& t, std::size_t index) {
     r.files.cloud_pcd = OptionalPath(*files, "cloud_pcd");
   }
   if (const auto fit = OptionalObject(t, "fit")) r.fit = ParseFit(*fit);
+  if (t.HasValue("cut_planes")) {
+    for (const JsonFields& c : t.Objects("cut_planes")) r.cut_planes.push_back(ParseCutPlane(c));
+  }
   return r;
 }
 

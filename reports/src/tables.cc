@@ -134,6 +134,58 @@ std::string TablesMarkdown(const std::vector<ComparisonTable>& tables) {
   return out.str();
 }
 
+namespace {
+
+bool HasCutPlanes(const ComparisonTable& t) {
+  return std::any_of(t.rows.begin(), t.rows.end(),
+                     [](const ComparisonRow& r) { return r.run && !r.run->cut_planes.empty(); });
+}
+
+}  // namespace
+
+std::string CutPlanesMarkdown(const std::vector<ComparisonTable>& tables) {
+  std::ostringstream out;
+  for (const auto& t : tables) {
+    if (!HasCutPlanes(t)) continue;
+    out << "### " << t.geometry
+        << ": cut planes against the plan (paper Sec. 2.8.2)\n\n"
+           "Flatness: RMS and peak-to-valley of the residuals from the fitted plane. Position "
+           "error: signed distance of the fitted plane from the planned one at the planned "
+           "centre, along the planned normal (+ material left in front of the plane, - cut into "
+           "the protected bone). Angle error: between the fitted and the planned normal.\n\n";
+    out << "| Trial | Mode | plane | n | rms [mm] | PV [mm] | position error [mm] | angle error "
+           "[deg] |\n";
+    out << "|---:|:--|:--|--:|--:|--:|--:|--:|\n";
+    for (const auto& r : t.rows) {
+      if (!r.run) continue;
+      for (const TrialCutPlane& c : r.run->cut_planes) {
+        out << "| " << r.trial << " | " << r.mode << " | " << c.name << " | " << c.n << " | "
+            << Fixed(c.rms_mm, 3) << " | " << Fixed(c.pv_mm, 3) << " | "
+            << Fixed(c.position_error_mm, 3) << " | " << Fixed(c.angle_error_deg, 3) << " |\n";
+      }
+    }
+    out << "\n";
+  }
+  return out.str();
+}
+
+std::string CutPlanesCsv(const std::vector<ComparisonTable>& tables) {
+  if (std::none_of(tables.begin(), tables.end(), HasCutPlanes)) return {};
+  std::ostringstream out;
+  out << "geometry,trial,mode,plane,n,rms_mm,pv_mm,position_error_mm,angle_error_deg\n";
+  for (const auto& t : tables) {
+    for (const auto& r : t.rows) {
+      if (!r.run) continue;
+      for (const TrialCutPlane& c : r.run->cut_planes) {
+        out << t.geometry << "," << r.trial << "," << r.mode << "," << c.name << "," << c.n << ","
+            << Csv(c.rms_mm) << "," << Csv(c.pv_mm) << "," << Csv(c.position_error_mm) << ","
+            << Csv(c.angle_error_deg) << "\n";
+      }
+    }
+  }
+  return out.str();
+}
+
 std::string TablesCsv(const std::vector<ComparisonTable>& tables) {
   std::ostringstream out;
   out << "geometry,trial,mode,n,rms_mm,var_mm2,min_mm,max_mm,mean_mm,pv_minzone_mm,"

@@ -76,10 +76,11 @@ TEST(ExperimentConfig, TypesAndJsonErrorsNameTheFile) {
 // The fields the reader checks (file, field, expected range) are those
 // Validate checks for configs built in code.
 TEST(ExperimentConfig, GeometriesAndCrossChecks) {
-  EXPECT_THAT([] { ParseExperimentConfig(R"({"geometries": ["cuboid", "plate"]})", "c.json"); },
-              ThrowsMessage<Error>(HasSubstr(
-                  "c.json: field 'geometries[1]': expected one of: cuboid, half_sphere, got "
-                  "'plate'")));
+  EXPECT_THAT(
+      [] { ParseExperimentConfig(R"({"geometries": ["cuboid", "plate"]})", "c.json"); },
+      ThrowsMessage<Error>(HasSubstr(
+          "c.json: field 'geometries[1]': expected one of: cuboid, half_sphere, osteotomy, got "
+          "'plate'")));
   EXPECT_THAT([] { ParseExperimentConfig(R"({"geometries": []})", "c.json"); },
               ThrowsMessage<Error>(HasSubstr("c.json: experiment: field 'geometries' is empty")));
   EXPECT_THAT(

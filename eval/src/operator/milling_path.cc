@@ -62,6 +62,58 @@ void PlanPocket(const MillingTaskOptions& task, const OperatorProfile& profile, 
   path->LineTo(Vector3d(x, y, clear_z), up, PathSegmentKind::kRetract, num_layers - 1);
 }
 
+// Half chord of the section (radius R about the x axis) at the height within
+// the burr's reach of zc that is nearest the axis: the widest bone the burr
+// meets on a layer at zc.
+double SlabHalfChord(double R, double r, double zc) {
+  const double z = std::abs(zc) <= r ? 0.0 : zc - std::copysign(r, zc);
+  return std::sqrt(std::max(0.0, R * R - z * z));
+}
+
+void PlanSlab(const MillingTaskOptions& task, const OperatorProfile& profile, MillingPath* path) {
+  const double r = task.burr_radius_mm;
+  const double R = task.slab_section_radius_mm;
+  const double clear_z = R + r + task.clearance_mm;
+  const double e = task.slab_half_thickness_mm - r + profile.push_mm;  // pushed cut plane
+  const double s = profile.stroke_spacing_mm;
+  std::vector<double> layer_z = SlabLayerCentreZ(task, profile);
+  layer_z.insert(layer_z.end(), task.finishing_passes - 1, layer_z.back());
+  const int num_layers = static_cast<int>(layer_z.size());
+  const int first_finish = num_layers - task.finishing_passes;
+
+  std::vector<double> stroke_x;
+  for (double x = -e; x < e - 1e-9; x += s) stroke_x.push_back(x);
+  stroke_x.push_back(e);
+
+  const auto stroke_end = [&](double z) { return SlabHalfChord(R, r, z) + r + profile.push_mm; };
+  const Vector3d up = Vector3d::UnitZ();
+  double x = -e;
+  double y = -stroke_end(layer_z[0]);
+  // Entry in the middle of the 10 mm slot: at the nominal wall the hand's
+  // drift alone would put the burr into a cut-plane disk before it starts.
+  *path = MillingPath(Vector3d(0.0, y, clear_z), up);
+  path->LineTo(Vector3d(0.0, y, layer_z[0]), up, PathSegmentKind::kApproach, 0);
+  for (int layer = 0; layer < num_layers; ++layer) {
+    const PathSegmentKind kind =
+        layer >= first_finish ? PathSegmentKind::kFinish : PathSegmentKind::kRough;
+    const double z = layer_z[layer];
+    // The plunge into this layer, outside the section at the stroke end (for
+    // layer 0: from the slab centre into the pushed cut plane).
+    y = std::copysign(stroke_end(z), y);
+    path->LineTo(Vector3d(x, y, z), up, kind, layer);
+    const bool ascending = x < 0.0;
+    const int n = static_cast<int>(stroke_x.size());
+    for (int j = 0; j < n; ++j) {
+      const double xj = ascending ? stroke_x[j] : stroke_x[n - 1 - j];
+      path->LineTo(Vector3d(xj, y, z), up, kind, layer);  // step-over outside the section
+      y = -y;
+      path->LineTo(Vector3d(xj, y, z), up, kind, layer);  // the stroke across the section
+      x = xj;
+    }
+  }
+  path->LineTo(Vector3d(x, y, clear_z), up, PathSegmentKind::kRetract, num_layers - 1);
+}
+
 Vector3d OnSphere(double rho, double polar, double azimuth) {
   // Polar angle from the -z axis: 0 at the pole (0, 0, -rho), pi/2 on the rim.
   return rho * Vector3d(std::sin(polar) * std::cos(azimuth), std::sin(polar) * std::sin(azimuth),
@@ -172,6 +224,8 @@ const char* ToString(TaskGeometry geometry) {
       return "cuboid_pocket";
     case TaskGeometry::kHalfSphere:
       return "half_sphere";
+    case TaskGeometry::kOsteotomySlab:
+      return "osteotomy_slab";
   }
   return "?";
 }
@@ -255,6 +309,17 @@ void MillingTaskOptions::Validate() const {
                    "MillingTaskOptions: field 'sphere_radius_mm' = "
                        << sphere_radius_mm << " must be at least the burr diameter "
                        << 2.0 * burr_radius_mm);
+  // Checked for the slab only: the paper's geometries accept any burr of the
+  // range, wider than the 10 mm slab.
+  ATC_THROW_UNLESS(
+      geometry != TaskGeometry::kOsteotomySlab ||
+          (std::isfinite(slab_half_thickness_mm) && slab_half_thickness_mm > burr_radius_mm),
+      "MillingTaskOptions: field 'slab_half_thickness_mm' = "
+          << slab_half_thickness_mm << " must exceed burr_radius_mm = " << burr_radius_mm);
+  ATC_THROW_UNLESS(geometry != TaskGeometry::kOsteotomySlab ||
+                       (positive(slab_section_radius_mm) && slab_section_radius_mm <= 200.0),
+                   "MillingTaskOptions: field 'slab_section_radius_mm' = "
+                       << slab_section_radius_mm << " must be in (0, 200]");
   ATC_THROW_UNLESS(
       std::isfinite(clearance_mm) && clearance_mm >= 0.0 && clearance_mm <= 100.0,
       "MillingTaskOptions: field 'clearance_mm' = " << clearance_mm << " must be in [0, 100]");
@@ -281,6 +346,20 @@ std::vector<double> PocketLayerCentreZ(const MillingTaskOptions& task,
   return z;
 }
 
+std::vector<double> SlabLayerCentreZ(const MillingTaskOptions& task,
+                                     const OperatorProfile& profile) {
+  CheckCommon(task, profile);
+  const double r = task.burr_radius_mm;
+  const double R = task.slab_section_radius_mm;
+  std::vector<double> z;
+  // No stock layer: the cut planes are walls, finished by every layer's push.
+  for (int k = 1; R + r - k * profile.depth_of_cut_mm > -R + 1e-9; ++k) {
+    z.push_back(R + r - k * profile.depth_of_cut_mm);
+  }
+  z.push_back(-R - profile.push_mm);
+  return z;
+}
+
 std::vector<double> SphereShellCentreRadii(const MillingTaskOptions& task,
                                            const OperatorProfile& profile) {
   CheckCommon(task, profile);
@@ -304,10 +383,16 @@ Vector3d HalfSphereShaft(const Vector3d& c_K, double shaft_normal_blend) {
 MillingPath PlanMillingPath(const MillingTaskOptions& task, const OperatorProfile& profile) {
   CheckCommon(task, profile);
   MillingPath path;
-  if (task.geometry == TaskGeometry::kCuboidPocket) {
-    PlanPocket(task, profile, &path);
-  } else {
-    PlanHalfSphere(task, profile, &path);
+  switch (task.geometry) {
+    case TaskGeometry::kCuboidPocket:
+      PlanPocket(task, profile, &path);
+      break;
+    case TaskGeometry::kHalfSphere:
+      PlanHalfSphere(task, profile, &path);
+      break;
+    case TaskGeometry::kOsteotomySlab:
+      PlanSlab(task, profile, &path);
+      break;
   }
   return path;
 }

@@ -203,6 +203,69 @@ TEST(PocketRaster, EntersFromAboveStaysInsideThePushAndLeavesUpward) {
   }
 }
 
+MillingTaskOptions Slab() {
+  MillingTaskOptions t;
+  t.geometry = TaskGeometry::kOsteotomySlab;
+  t.slab_half_thickness_mm = 5.0;
+  t.slab_section_radius_mm = 15.7;
+  return t;
+}
+
+TEST(SlabRaster, LayersFromTheTopOfTheSectionToBelowIt) {
+  const OperatorProfile p;
+  const std::vector<double> z = SlabLayerCentreZ(Slab(), p);
+  const double R = 15.7, r = 2.5;
+  ASSERT_GE(z.size(), 2u);
+  EXPECT_NEAR(z.front(), R + r - p.depth_of_cut_mm, 1e-12);
+  EXPECT_NEAR(z.back(), -R - p.push_mm, 1e-12);
+  for (std::size_t i = 0; i + 2 < z.size(); ++i) {
+    EXPECT_NEAR(z[i] - z[i + 1], p.depth_of_cut_mm, 1e-12);
+  }
+  EXPECT_GT(z[z.size() - 2], -R);
+  EXPECT_LE(z[z.size() - 2] - z.back(), p.depth_of_cut_mm + 1e-12);
+}
+
+// The burr centre stays inside the pushed slab, enters and leaves from above
+// with the shaft up, and the burr's sphere along the cutting segments reaches
+// every point of both cut planes inside the section (brute force over the
+// segments): the faces are milled by the burr's sides.
+TEST(SlabRaster, StaysInThePushedSlabAndReachesBothCutPlanes) {
+  const OperatorProfile p;
+  const MillingTaskOptions task = Slab();
+  const MillingPath path = PlanMillingPath(task, p);
+  const auto& v = path.vertices();
+  const double a = 5.0, r = 2.5, R = 15.7;
+  EXPECT_EQ(path.kind(0), PathSegmentKind::kApproach);
+  EXPECT_NEAR(v.front().p_K.z(), R + r + task.clearance_mm, 1e-12);
+  EXPECT_NEAR(v.front().p_K.x(), 0.0, 1e-12);  // in the middle of the slot
+  EXPECT_NEAR(v[1].p_K.x(), 0.0, 1e-12);       // vertical entry
+  EXPECT_LT(v[1].p_K.z(), v[0].p_K.z());
+  EXPECT_EQ(path.kind(path.num_segments() - 1), PathSegmentKind::kRetract);
+  EXPECT_NEAR(v.back().p_K.z(), v.front().p_K.z(), 1e-12);
+  for (const PathVertex& pv : v) {
+    EXPECT_LE(std::abs(pv.p_K.x()), a - r + p.push_mm + 1e-12);
+    EXPECT_TRUE(testing::CompareMatrices(pv.shaft_K, Vector3d::UnitZ(), 0));
+  }
+  std::mt19937_64 rng(5);
+  int checked = 0;
+  for (int k = 0; k < 600; ++k) {
+    const double y = Uniform(rng, -R, R), z = Uniform(rng, -R, R);
+    if (y * y + z * z > R * R) continue;
+    for (const double x : {-a, a}) {
+      const Vector3d q(x, y, z);
+      double best = 1e9;
+      for (int i = 0; i < path.num_segments(); ++i) {
+        if (path.kind(i) == PathSegmentKind::kRough || path.kind(i) == PathSegmentKind::kFinish) {
+          best = std::min(best, SegmentDistance(q, v[i].p_K, v[i + 1].p_K));
+        }
+      }
+      EXPECT_LE(best, r) << q.transpose();
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 800);
+}
+
 TEST(HalfSphereSpiral, ShellsGrowToTheFinalShellBeyondThePush) {
   const OperatorProfile p;
   const std::vector<double> rho = SphereShellCentreRadii(Sphere(), p);

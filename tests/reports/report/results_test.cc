@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "atc/common/error.h"
+#include "atc/reports/tables.h"
 
 #include "utils/error_of.h"
 
@@ -100,6 +101,52 @@ TEST(ResultsTest, VolumesAreOptional) {
   EXPECT_FALSE(run.trials[1].undercut_volume_mm3.has_value());
   const RunResults old = ParseRunResults(ValidDoc().dump(), "results.json");
   EXPECT_FALSE(old.trials[0].overcut_volume_mm3.has_value());
+}
+
+// The osteotomy's "cut_planes" are read, listed per plane in tables.md and
+// cut_planes.csv, and absent from a run without them (no file, no table).
+TEST(ResultsTest, CutPlanesAreReadAndTabulated) {
+  json doc = ValidDoc();
+  doc["trials"][0]["geometry"] = "osteotomy";
+  doc["trials"][0]["cut_planes"] = {{{"name", "distal_cut"},
+                                     {"n", 2},
+                                     {"rms_mm", 0.25},
+                                     {"pv_mm", 1.5},
+                                     {"position_error_mm", -0.125},
+                                     {"angle_error_deg", 0.5},
+                                     {"offset_mm", -5}},
+                                    {{"name", "proximal_cut"},
+                                     {"n", 1},
+                                     {"rms_mm", 0.0},
+                                     {"pv_mm", 0.0},
+                                     {"position_error_mm", 0.375},
+                                     {"angle_error_deg", 0.0}}};
+  const RunResults run = ParseRunResults(doc.dump(), "results.json");
+  ASSERT_EQ(run.trials[0].cut_planes.size(), 2u);
+  const TrialCutPlane& d = run.trials[0].cut_planes[0];
+  EXPECT_EQ(d.name, "distal_cut");
+  EXPECT_EQ(d.n, 2);
+  EXPECT_EQ(d.position_error_mm, -0.125);
+  EXPECT_EQ(run.trials[0].cut_planes[1].position_error_mm, 0.375);
+  EXPECT_TRUE(run.trials[1].cut_planes.empty());
+
+  const std::vector<ComparisonTable> tables = {
+      BuildComparison(run, "osteotomy", datasets::ReferenceTable{})};
+  EXPECT_EQ(CutPlanesCsv(tables),
+            "geometry,trial,mode,plane,n,rms_mm,pv_mm,position_error_mm,angle_error_deg\n"
+            "osteotomy,1,EM,distal_cut,2,0.25,1.5,-0.125,0.5\n"
+            "osteotomy,1,EM,proximal_cut,1,0,0,0.375,0\n");
+  EXPECT_THAT(CutPlanesMarkdown(tables),
+              HasSubstr("| 1 | EM | distal_cut | 2 | 0.250 | 1.500 | -0.125 | 0.500 |"));
+  const RunResults paper = ParseRunResults(ValidDoc().dump(), "results.json");
+  const std::vector<ComparisonTable> none = {
+      BuildComparison(paper, "cuboid", datasets::ReferenceTable{})};
+  EXPECT_EQ(CutPlanesCsv(none), "");
+  EXPECT_EQ(CutPlanesMarkdown(none), "");
+
+  doc["trials"][0]["cut_planes"][0]["angle_error_deg"] = -1;
+  EXPECT_THAT(ErrorOf([&] { ParseRunResults(doc.dump(), "results.json"); }),
+              HasSubstr("angle_error_deg"));
 }
 
 struct Mutation {

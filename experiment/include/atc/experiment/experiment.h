@@ -8,7 +8,10 @@
 ///   -> digitizer (eval/digitize) -> fit and statistics (eval/fit)
 /// at 1 kHz in simulated time. The operator realisation (its seed) depends on
 /// geometry and trial only, so PCM, EM and SM of one trial see the same hand:
-/// the modes differ only in the controller.
+/// the modes differ only in the controller. The geometry "osteotomy" is the
+/// femoral neck osteotomy of Sec. 2.8.2 on the shipped plan (a slab between
+/// two cut planes; each milled face is evaluated against its planned plane,
+/// TrialResult::cut_planes; docs/experiment.md).
 ///
 /// Outputs in the run directory: results.json = {"toolkit_version",
 /// "git_describe", "library_versions", "config", "options", "trials": [...]}
@@ -129,6 +132,9 @@ struct TrialResult {
   struct Digitizer {
     int requested{0}, attempts{0}, misses{0}, started_inside{0}, points{0};
   } digitizer{};
+  /// The osteotomy's cut faces against the plan (EvaluateCutPlanes), distal
+  /// first; empty for the paper's geometries (results.json has no record then).
+  std::vector<CutPlaneEvaluation> cut_planes{};
 };
 
 /// Runs one trial and writes its files under out_dir/trials/...

@@ -41,6 +41,40 @@ struct FitQuality {
   std::string message;                 ///< Ceres' message.
 };
 
+/// A planned cut plane of the osteotomy (paper Sec. 2.8.2): the disk of the
+/// plan's cad mesh where the plane crosses the bone, frame K, mm.
+struct PlannedCutPlane {
+  std::string name;                                   ///< "distal_cut", "proximal_cut".
+  Eigen::Vector3d centre_K{Eigen::Vector3d::Zero()};  ///< Centre of the disk.
+  /// Unit normal from the protected bone into the slab (the free side).
+  Eigen::Vector3d normal_K{Eigen::Vector3d::UnitX()};
+  double radius_mm{0};  ///< Radius of the bone section in the plane.
+};
+
+/// One milled cut face against its planned plane (results.json "cut_planes",
+/// reports/README.md). Signs as in the file comment: positive on the free
+/// side (into the slab), so a cut into the protected bone is negative.
+struct CutPlaneEvaluation {
+  std::string name;  ///< As the planned plane.
+  std::size_t n{0};  ///< Digitized points on the face.
+  /// Flatness: RMS and peak-to-valley of the residuals from the fitted plane.
+  double rms_mm{0};
+  double pv_mm{0};
+  /// Signed distance from the planned plane to the fitted one along the
+  /// planned normal, at the planned centre: > 0 material left standing in
+  /// front of the plane, < 0 the face lies inside the protected bone.
+  double position_error_mm{0};
+  /// Angle between the fitted and the planned normal, degrees (>= 0).
+  double angle_error_deg{0};
+  /// Signed distances of the points from the planned plane: planned_min_mm is
+  /// the deepest point into the protected bone when negative.
+  double planned_min_mm{0};
+  double planned_max_mm{0};
+  Eigen::Vector3d normal_K{Eigen::Vector3d::UnitX()};  ///< Fitted, toward the free side.
+  double offset_mm{0};                                 ///< Fitted: normal_K . p = offset_mm.
+  FitQuality fit{};
+};
+
 /// The fit and statistics of one digitized cloud.
 struct CloudEvaluation {
   std::vector<double> d_mm;  ///< Signed deviation per point (see the file comment).
@@ -48,6 +82,9 @@ struct CloudEvaluation {
   double pv_minzone_mm{0};
   std::string model_json;  ///< The fitted model as a JSON object.
   FitQuality fit{};
+  /// The osteotomy's cut faces (EvaluateCutPlanes); empty for the paper's
+  /// geometries.
+  std::vector<CutPlaneEvaluation> cut_planes{};
 };
 
 /// The leading fields of one trial of results.json (reports/README.md) for a
@@ -68,6 +105,24 @@ nlohmann::ordered_json DigitizedTrialJson(const std::string& geometry, std::int6
 ///         whose parameters or deviations are not finite (no number to flag).
 CloudEvaluation EvaluateCloud(const std::string& geometry,
                               const Eigen::Ref<const Eigen::Matrix3Xd>& points_K);
+
+/// Fits a plane (eval::FitPlane, oriented to the planned normal) to the
+/// columns of `points_K` and compares it with `plan`; see CutPlaneEvaluation.
+/// @throws atc::Error for fewer than 3 or degenerate points or a fit that is
+///         not finite.
+CutPlaneEvaluation EvaluateCutPlane(const PlannedCutPlane& plan,
+                                    const Eigen::Ref<const Eigen::Matrix3Xd>& points_K);
+
+/// The osteotomy's cloud: each point goes to the planned plane it lies
+/// nearest to, each face is evaluated by EvaluateCutPlane (in the order of
+/// `planes`), and the cloud's deviations are the residuals from each point's
+/// own fitted plane (free side positive). model_json is {"type":
+/// "cut_planes", "planes": [{"name", "normal", "offset_mm"}, ...]};
+/// pv_minzone_mm the largest of the faces' minimum-zone widths; fit the first
+/// face fit that did not converge, else the first.
+/// @throws atc::Error as EvaluateCutPlane, or for an empty `planes`.
+CloudEvaluation EvaluateCutPlanes(const std::vector<PlannedCutPlane>& planes,
+                                  const Eigen::Ref<const Eigen::Matrix3Xd>& points_K);
 
 /// The deviation map of the milled surface from the nominal one as CSV
 /// (x_mm,y_mm,d_mm) on a 0.25 mm grid over the region the table evaluates

@@ -29,6 +29,19 @@ struct TrialFit {
   std::int64_t iterations{0};
 };
 
+/// One cut face of an osteotomy trial against its planned plane (results.json
+/// "cut_planes", optional; paper Sec. 2.8.2). Signs as the deviations': a
+/// position error > 0 leaves material in front of the plane, < 0 cuts into
+/// the protected bone.
+struct TrialCutPlane {
+  std::string name{};  ///< e.g. "distal_cut", "proximal_cut".
+  std::int64_t n{0};   ///< Digitized points on the face.
+  double rms_mm{0.0};  ///< Flatness: RMS of the residuals from the fitted plane.
+  double pv_mm{0.0};   ///< Flatness: their peak-to-valley.
+  double position_error_mm{0.0};
+  double angle_error_deg{0.0};
+};
+
 /// One milled and measured trial (one row of Table 1 or 2).
 struct TrialResult {
   std::size_t index{0};    ///< Position in results.json's "trials" array.
@@ -51,7 +64,8 @@ struct TrialResult {
   std::optional<double> undercut_volume_mm3{};
   std::string model_json{};  ///< The fitted model as compact JSON ("" if absent).
   TrialFiles files{};
-  std::optional<TrialFit> fit{};  ///< Absent in runs that do not record it.
+  std::optional<TrialFit> fit{};            ///< Absent in runs that do not record it.
+  std::vector<TrialCutPlane> cut_planes{};  ///< Osteotomy trials only; else empty.
 };
 
 /// A whole run.

@@ -49,6 +49,16 @@ std::string TablesMarkdown(const std::vector<ComparisonTable>& tables);
 /// empty fields where a value is missing.
 std::string TablesCsv(const std::vector<ComparisonTable>& tables);
 
+/// The osteotomy's cut faces against the plan (TrialResult::cut_planes,
+/// paper Sec. 2.8.2) as GitHub Markdown: per geometry whose trials have
+/// them, one row per (trial, mode, plane): n, flatness (RMS and PV of the
+/// residuals), signed position error and angle error. "" when no trial has
+/// cut planes (the paper's tables.md is unchanged).
+std::string CutPlanesMarkdown(const std::vector<ComparisonTable>& tables);
+/// The same as CSV: geometry,trial,mode,plane,n,rms_mm,pv_mm,position_error_mm,
+/// angle_error_deg; "" when no trial has cut planes.
+std::string CutPlanesCsv(const std::vector<ComparisonTable>& tables);
+
 /// LaTeX with booktabs (\toprule, \midrule, \cmidrule, \bottomrule): one table
 /// environment per geometry; needs \usepackage{booktabs}.
 std::string TablesLatex(const std::vector<ComparisonTable>& tables);

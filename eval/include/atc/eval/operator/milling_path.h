@@ -10,6 +10,10 @@
 ///    centre may go to |x|, |y| <= w - r and z >= -D + r.
 ///  - half sphere: cavity of radius R = 15 centred at the origin, the bowl
 ///    z <= 0. The burr centre may go to |c| <= R - r.
+///  - osteotomy slab (Sec. 2.8.2): the layer x in [-a, a] of a bone section of
+///    radius R about the x axis (the neck axis), a = 5 and R ~ 15.7 in the
+///    shipped plan. The burr centre may go to |x| <= a - r; the cut faces
+///    x = -a and x = +a are milled by the burr's sides.
 ///
 /// Strategies, as a freehand user would mill them:
 ///  - Pocket raster. Layers from the top down: roughing layers whose burr bottom
@@ -22,6 +26,18 @@
 ///    does not feel. Entry from above: the hand comes down vertically at the
 ///    nominal corner, then moves into the pushed corner; layers are joined by a
 ///    vertical plunge where the previous one ended; the end is a vertical retract.
+///  - Slab raster (osteotomy). Layers from the top of the section down: burr
+///    centre z = R + r - k * depth_of_cut (k = 1, 2, ...) while above -R, then
+///    the final layer at z = -R - push, below the section, so that the burr's
+///    sides reach the cut faces down to the bottom of the bone. Each layer is a
+///    boustrophedon of strokes along y across the section, stroke spacing s in
+///    x from wall to wall (|x| = a - r + push: pushed into both cut planes, as
+///    into the pocket's walls); a stroke runs to |y| = w + r + push, w the half
+///    chord of the section at the height within the burr's reach nearest the
+///    axis: the user crosses the bone he sees, plus the burr. Entry from above
+///    at the slab centre, a vertical plunge between layers at the stroke end
+///    (then along the wall to the next layer's stroke end), vertical retract.
+///    The shaft is +z_K throughout (approached from +z).
 ///  - Half-sphere spiral. Concentric spherical shells whose milled surface radius
 ///    grows from the inside out: R - stock - j * depth_of_cut (j = ..., 1, 0; only
 ///    shells with a centre radius >= r / 2), then the final shell at R + push
@@ -115,10 +131,11 @@ class MillingPath {
   int num_layers_{0};
 };
 
-/// The two test geometries of the paper.
-enum class TaskGeometry : std::uint8_t { kCuboidPocket = 0, kHalfSphere = 1 };
+/// The two test geometries of the paper's Sec. 2.8.1 and the femoral neck
+/// osteotomy of Sec. 2.8.2.
+enum class TaskGeometry : std::uint8_t { kCuboidPocket = 0, kHalfSphere = 1, kOsteotomySlab = 2 };
 
-/// "cuboid_pocket", "half_sphere".
+/// "cuboid_pocket", "half_sphere", "osteotomy_slab".
 const char* ToString(TaskGeometry geometry);
 
 /// What is milled, and with which burr (mm).
@@ -128,6 +145,11 @@ struct MillingTaskOptions {
   double pocket_half_width_mm{15.0};  ///< Pocket x, y in [-w, w].
   double pocket_depth_mm{15.0};       ///< Pocket z in [-D, 0].
   double sphere_radius_mm{15.0};      ///< Cavity radius, centre at the origin.
+  /// Osteotomy: the slab is x in [-a, a] (a = slab_half_thickness_mm) of a
+  /// section of radius slab_section_radius_mm about the x axis. The
+  /// experiment sets both from the plan (its cad cut-plane disks).
+  double slab_half_thickness_mm{5.0};
+  double slab_section_radius_mm{15.7};
   /// Height of the burr *bottom* above the block top when the hand enters,
   /// moves between shells and leaves.
   double clearance_mm{5.0};
@@ -156,6 +178,11 @@ MillingPath PlanMillingPath(const MillingTaskOptions& task, const OperatorProfil
 /// final layer). Exposed for the experiment runner and tests.
 std::vector<double> PocketLayerCentreZ(const MillingTaskOptions& task,
                                        const OperatorProfile& profile);
+
+/// Osteotomy slab: burr-centre z of every layer, top down (the last is the
+/// final layer below the section).
+std::vector<double> SlabLayerCentreZ(const MillingTaskOptions& task,
+                                     const OperatorProfile& profile);
 
 /// Half sphere: burr-centre radius of every shell, inside out (the last is the
 /// final shell).
