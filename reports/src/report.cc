@@ -623,7 +623,7 @@ void WriteTables(const fs::path& dir, const std::vector<ComparisonTable>& tables
   const std::pair<const char*, std::string> table_files[] = {
       {"tables.md", TablesMarkdown(tables) + CutPlanesMarkdown(tables)},
       {"tables.csv", TablesCsv(tables)},
-      {"tables.tex", TablesLatex(tables)},
+      {"tables.tex", TablesLatex(tables) + CutPlanesLatex(tables)},
       {"cut_planes.csv", CutPlanesCsv(tables)}};
   for (const auto& [name, text] : table_files) {
     if (text.empty()) continue;

@@ -186,6 +186,36 @@ std::string CutPlanesCsv(const std::vector<ComparisonTable>& tables) {
   return out.str();
 }
 
+std::string CutPlanesLatex(const std::vector<ComparisonTable>& tables) {
+  std::ostringstream out;
+  const auto number = [](double v) {
+    const std::string f = Fixed(v, 3);
+    return f.front() == '-' ? "$" + f + "$" : f;
+  };
+  for (const auto& t : tables) {
+    if (!HasCutPlanes(t)) continue;
+    out << "\\begin{table}[htbp]\n\\centering\\footnotesize\n";
+    out << "\\caption{" << TexEscape(t.geometry)
+        << ": cut planes against the plan (flatness: RMS and PV of the residuals from the "
+           "fitted plane; position error: signed, $>0$ material left in front of the plane, "
+           "$<0$ cut into the protected bone)}\n";
+    out << "\\label{tab:atc-" << TexEscape(t.geometry) << "-cut-planes}\n";
+    out << "\\begin{tabular}{rll rrrrr}\n\\toprule\n";
+    out << "Trial & Mode & plane & $n$ & rms [mm] & PV [mm] & position [mm] & angle [deg] "
+           "\\\\\n\\midrule\n";
+    for (const auto& r : t.rows) {
+      if (!r.run) continue;
+      for (const TrialCutPlane& c : r.run->cut_planes) {
+        out << r.trial << " & " << r.mode << " & " << TexEscape(c.name) << " & " << c.n << " & "
+            << number(c.rms_mm) << " & " << number(c.pv_mm) << " & " << number(c.position_error_mm)
+            << " & " << number(c.angle_error_deg) << " \\\\\n";
+      }
+    }
+    out << "\\bottomrule\n\\end{tabular}\n\\end{table}\n\n";
+  }
+  return out.str();
+}
+
 std::string TablesCsv(const std::vector<ComparisonTable>& tables) {
   std::ostringstream out;
   out << "geometry,trial,mode,n,rms_mm,var_mm2,min_mm,max_mm,mean_mm,pv_minzone_mm,"

@@ -138,11 +138,14 @@ TEST(ResultsTest, CutPlanesAreReadAndTabulated) {
             "osteotomy,1,EM,proximal_cut,1,0,0,0.375,0\n");
   EXPECT_THAT(CutPlanesMarkdown(tables),
               HasSubstr("| 1 | EM | distal_cut | 2 | 0.250 | 1.500 | -0.125 | 0.500 |"));
+  EXPECT_THAT(CutPlanesLatex(tables),
+              HasSubstr("1 & EM & distal\\_cut & 2 & 0.250 & 1.500 & $-0.125$ & 0.500 \\\\"));
   const RunResults paper = ParseRunResults(ValidDoc().dump(), "results.json");
   const std::vector<ComparisonTable> none = {
       BuildComparison(paper, "cuboid", datasets::ReferenceTable{})};
   EXPECT_EQ(CutPlanesCsv(none), "");
   EXPECT_EQ(CutPlanesMarkdown(none), "");
+  EXPECT_EQ(CutPlanesLatex(none), "");
 
   doc["trials"][0]["cut_planes"][0]["angle_error_deg"] = -1;
   EXPECT_THAT(ErrorOf([&] { ParseRunResults(doc.dump(), "results.json"); }),

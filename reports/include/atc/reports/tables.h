@@ -59,6 +59,10 @@ std::string CutPlanesMarkdown(const std::vector<ComparisonTable>& tables);
 /// angle_error_deg; "" when no trial has cut planes.
 std::string CutPlanesCsv(const std::vector<ComparisonTable>& tables);
 
+/// The same as LaTeX with booktabs (one table environment per geometry,
+/// \label{tab:atc-<geometry>-cut-planes}); "" when no trial has cut planes.
+std::string CutPlanesLatex(const std::vector<ComparisonTable>& tables);
+
 /// LaTeX with booktabs (\toprule, \midrule, \cmidrule, \bottomrule): one table
 /// environment per geometry; needs \usepackage{booktabs}.
 std::string TablesLatex(const std::vector<ComparisonTable>& tables);
