@@ -306,6 +306,41 @@ TEST_F(ReportTest, VolumesAreTabulatedPerTrialAndMode) {
   EXPECT_THAT(html, Not(HasSubstr("Volumes (half_sphere)")));
 }
 
+// The osteotomy's cut planes: a section with a row per trial and plane and
+// the mean per mode, a CSV beside the tables; a run without them has neither.
+TEST_F(ReportTest, CutPlanesAreTabulatedOnlyWhenTheRunHasThem) {
+  testing::WriteSyntheticRun(dir_, {.seed = 4, .geometries = {"cuboid"}, .trials = 2});
+  GenerateReport(dir_);
+  EXPECT_THAT(Read("report.html"), Not(HasSubstr("id=\"cut_planes\"")));
+  EXPECT_FALSE(fs::exists(dir_ / "cut_planes.csv"));
+  auto doc = nlohmann::json::parse(Read("results.json"));
+  const std::string mode = doc["trials"][0]["mode"];
+  int k = 0;
+  for (auto& t : doc["trials"]) {
+    if (t["mode"] != mode) continue;
+    t["cut_planes"] = {{{"name", "distal_cut"},
+                        {"n", 10},
+                        {"rms_mm", 0.25},
+                        {"pv_mm", 1.5},
+                        {"position_error_mm", k == 0 ? -0.5 : -0.25},
+                        {"angle_error_deg", 0.5}}};
+    ++k;
+  }
+  ASSERT_EQ(k, 2);
+  WriteFileAtomically(dir_ / "results.json", doc.dump());
+  GenerateReport(dir_);
+  const std::string html = Read("report.html");
+  EXPECT_THAT(html, HasSubstr("Cut planes against the plan (osteotomy, Sec. 2.8.2)</h2>"));
+  EXPECT_THAT(html, HasSubstr("<td>distal_cut</td><td>10</td><td>0.250</td><td>1.500</td>"
+                              "<td>-0.500</td><td>0.500</td>"));
+  // Mean per mode over the two trials: position (-0.5 - 0.25) / 2.
+  EXPECT_THAT(html, HasSubstr(">" + mode +
+                              "</td><td>distal_cut</td><td>2</td><td>0.250</td><td>1.500</td>"
+                              "<td>-0.375</td><td>0.500</td>"));
+  EXPECT_TRUE(fs::exists(dir_ / "cut_planes.csv"));
+  EXPECT_THAT(Read("tables.md"), HasSubstr("cut planes against the plan"));
+}
+
 TEST_F(ReportTest, AMapThatContradictsItsPointsIsListed) {
   testing::WriteSyntheticRun(dir_, {.seed = 4, .geometries = {"cuboid"}, .trials = 1});
   const auto doc = nlohmann::json::parse(Read("results.json"));
