@@ -247,6 +247,9 @@ std::map<std::string, datasets::ReferenceTable> LoadPaperTables(
     const std::vector<std::string>& geometries, const std::string& reference_dir) {
   std::map<std::string, datasets::ReferenceTable> out;
   for (const auto& g : geometries) {
+    // The paper has tables of its foam blocks only: the osteotomy's cells
+    // (Sec. 2.8.2) get no paper mean (SummarizeStudy).
+    if (g != "cuboid" && g != "half_sphere") continue;
     out[g] = reference_dir.empty()
                  ? datasets::PaperReferenceTable(g)
                  : datasets::ReadReferenceTable(fs::path(reference_dir) /
