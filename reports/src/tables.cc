@@ -134,6 +134,88 @@ std::string TablesMarkdown(const std::vector<ComparisonTable>& tables) {
   return out.str();
 }
 
+namespace {
+
+bool HasCutPlanes(const ComparisonTable& t) {
+  return std::any_of(t.rows.begin(), t.rows.end(),
+                     [](const ComparisonRow& r) { return r.run && !r.run->cut_planes.empty(); });
+}
+
+}  // namespace
+
+std::string CutPlanesMarkdown(const std::vector<ComparisonTable>& tables) {
+  std::ostringstream out;
+  for (const auto& t : tables) {
+    if (!HasCutPlanes(t)) continue;
+    out << "### " << t.geometry
+        << ": cut planes against the plan (paper Sec. 2.8.2)\n\n"
+           "Flatness: RMS and peak-to-valley of the residuals from the fitted plane. Position "
+           "error: signed distance of the fitted plane from the planned one at the planned "
+           "centre, along the planned normal (+ material left in front of the plane, - cut into "
+           "the protected bone). Angle error: between the fitted and the planned normal.\n\n";
+    out << "| Trial | Mode | plane | n | rms [mm] | PV [mm] | position error [mm] | angle error "
+           "[deg] |\n";
+    out << "|---:|:--|:--|--:|--:|--:|--:|--:|\n";
+    for (const auto& r : t.rows) {
+      if (!r.run) continue;
+      for (const TrialCutPlane& c : r.run->cut_planes) {
+        out << "| " << r.trial << " | " << r.mode << " | " << c.name << " | " << c.n << " | "
+            << Fixed(c.rms_mm, 3) << " | " << Fixed(c.pv_mm, 3) << " | "
+            << Fixed(c.position_error_mm, 3) << " | " << Fixed(c.angle_error_deg, 3) << " |\n";
+      }
+    }
+    out << "\n";
+  }
+  return out.str();
+}
+
+std::string CutPlanesCsv(const std::vector<ComparisonTable>& tables) {
+  if (std::none_of(tables.begin(), tables.end(), HasCutPlanes)) return {};
+  std::ostringstream out;
+  out << "geometry,trial,mode,plane,n,rms_mm,pv_mm,position_error_mm,angle_error_deg\n";
+  for (const auto& t : tables) {
+    for (const auto& r : t.rows) {
+      if (!r.run) continue;
+      for (const TrialCutPlane& c : r.run->cut_planes) {
+        out << t.geometry << "," << r.trial << "," << r.mode << "," << c.name << "," << c.n << ","
+            << Csv(c.rms_mm) << "," << Csv(c.pv_mm) << "," << Csv(c.position_error_mm) << ","
+            << Csv(c.angle_error_deg) << "\n";
+      }
+    }
+  }
+  return out.str();
+}
+
+std::string CutPlanesLatex(const std::vector<ComparisonTable>& tables) {
+  std::ostringstream out;
+  const auto number = [](double v) {
+    const std::string f = Fixed(v, 3);
+    return f.front() == '-' ? "$" + f + "$" : f;
+  };
+  for (const auto& t : tables) {
+    if (!HasCutPlanes(t)) continue;
+    out << "\\begin{table}[htbp]\n\\centering\\footnotesize\n";
+    out << "\\caption{" << TexEscape(t.geometry)
+        << ": cut planes against the plan (flatness: RMS and PV of the residuals from the "
+           "fitted plane; position error: signed, $>0$ material left in front of the plane, "
+           "$<0$ cut into the protected bone)}\n";
+    out << "\\label{tab:atc-" << TexEscape(t.geometry) << "-cut-planes}\n";
+    out << "\\begin{tabular}{rll rrrrr}\n\\toprule\n";
+    out << "Trial & Mode & plane & $n$ & rms [mm] & PV [mm] & position [mm] & angle [deg] "
+           "\\\\\n\\midrule\n";
+    for (const auto& r : t.rows) {
+      if (!r.run) continue;
+      for (const TrialCutPlane& c : r.run->cut_planes) {
+        out << r.trial << " & " << r.mode << " & " << TexEscape(c.name) << " & " << c.n << " & "
+            << number(c.rms_mm) << " & " << number(c.pv_mm) << " & " << number(c.position_error_mm)
+            << " & " << number(c.angle_error_deg) << " \\\\\n";
+      }
+    }
+    out << "\\bottomrule\n\\end{tabular}\n\\end{table}\n\n";
+  }
+  return out.str();
+}
+
 std::string TablesCsv(const std::vector<ComparisonTable>& tables) {
   std::ostringstream out;
   out << "geometry,trial,mode,n,rms_mm,var_mm2,min_mm,max_mm,mean_mm,pv_minzone_mm,"
