@@ -10,20 +10,12 @@
 #include "atc/common/random.h"
 #include "atc/datasets/plan.h"
 
-#include "osteotomy_plan.h"
 #include "trial_setup.h"
 
 namespace atc::experiment::internal {
 namespace {
 
 using Eigen::Vector3d;
-
-const geometry::TriangleMesh& PlanMeshNamed(const datasets::Plan& plan, const std::string& name) {
-  for (const datasets::PlanMesh& m : plan.meshes) {
-    if (m.name == name) return m.mesh;
-  }
-  ATC_THROW_UNLESS(false, kOsteotomyPlanFile << ": no '" << name << "' mesh");
-}
 
 // The disk of the cad triangles on one side of x = 0 (the slab centre).
 PlannedCutPlane Disk(const geometry::TriangleMesh& cad, bool distal) {
@@ -53,10 +45,10 @@ PlannedCutPlane Disk(const geometry::TriangleMesh& cad, bool distal) {
 }
 
 OsteotomyPlan BuildPlan() {
-  const datasets::Plan plan = datasets::ParsePlan(EmbeddedOsteotomyPlanJson(), kOsteotomyPlanFile);
+  const datasets::Plan plan = datasets::ShippedPlan("femoral_neck_osteotomy");
   OsteotomyPlan out;
-  out.constraint = PlanMeshNamed(plan, "constraint");
-  const geometry::TriangleMesh& cad = PlanMeshNamed(plan, "cad");
+  out.constraint = datasets::PlanMeshNamed(plan, "constraint");
+  const geometry::TriangleMesh& cad = datasets::PlanMeshNamed(plan, "cad");
   out.cut_planes = {Disk(cad, true), Disk(cad, false)};
   const PlannedCutPlane& distal = out.cut_planes[0];
   const PlannedCutPlane& proximal = out.cut_planes[1];

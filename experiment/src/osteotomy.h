@@ -34,12 +34,13 @@ struct OsteotomyPlan {
   double section_radius_mm{0};       ///< The larger disk's radius.
 };
 
-/// The shipped plan, parsed and assembled once (thread-safe).
-/// @throws atc::Error when the compiled-in plan does not have the meshes and
-///         the two parallel disks described above.
+/// The shipped plan (datasets::ShippedPlan("femoral_neck_osteotomy")), parsed
+/// and assembled once (thread-safe).
+/// @throws atc::Error when the plan does not have the meshes and the two
+///         parallel disks described above.
 const OsteotomyPlan& GetOsteotomyPlan();
 
-/// Name of the compiled-in plan file, as results.json records it.
+/// Name of the shipped plan file, as results.json records it.
 inline constexpr const char* kOsteotomyPlanFile = "femoral_neck_osteotomy.json";
 
 /// The stock: a dexel box around the slab, x in [-12, 12] (the faces and the
