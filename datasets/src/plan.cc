@@ -232,8 +232,8 @@ std::vector<std::size_t> ReadTargets(const JsonFields& f,
 // appended to its target meshes.
 void ReadPrimitive(const JsonFields& f, const std::map<std::string, std::size_t>& mesh_index,
                    Scope* scope, TriangleBudget* budget, Plan* plan) {
-  const std::string type =
-      f.Choice("type", {"point", "line", "plane", "box", "sphere", "cylinder", "revolution"});
+  const std::string type = f.Choice(
+      "type", {"point", "line", "plane", "box", "sphere", "cylinder", "revolution", "surface"});
   std::string name;
   if (f.Has("name")) {
     name = internal::ReadName(f, "name");
@@ -261,8 +261,15 @@ void ReadPrimitive(const JsonFields& f, const std::map<std::string, std::size_t>
   std::optional<RigidTransform> own;
   if (f.Has("transform")) own = internal::ReadTransform(f, "transform");
   budget->set_copies(targets.size());
+  const std::size_t fits_before = scope->fits.size();
   TriangleMesh mesh = internal::BuildSurface(p, type, name, own, scope, budget);
-  if (own) mesh.Transform(*own);
+  if (own) {
+    mesh.Transform(*own);
+    // The view shows a fit's points where its triangles are.
+    for (std::size_t i = fits_before; i < scope->fits.size(); ++i) {
+      for (auto& q : scope->fits[i].points_mm) q = (*own) * q;
+    }
+  }
   for (std::size_t t : targets) plan->meshes[t].mesh.Append(mesh);
 }
 
@@ -276,11 +283,27 @@ std::string FitTable(const std::vector<PlanFit>& fits) {
   std::ostringstream out;
   out << "## Fitted primitives\n\n"
       << "Least-squares fits to digitized points; rms and max are the points' distances to the "
-         "fitted primitive.\n\n";
+         "fitted primitive.";
+  if (std::any_of(fits.begin(), fits.end(), [](const PlanFit& f) { return f.type == "surface"; })) {
+    out << " A recorded surface interpolates its points (every vertex is one), so its rms and max "
+           "are the distances of the points it left out (the others count 0).";
+  }
+  out << "\n\n";
   out << "| primitive | points file | n | rms (mm) | max (mm) | fitted |\n";
   out << "|---|---|---|---|---|---|\n";
   for (const PlanFit& f : fits) out << "| " << DescribeFit(f) << " |\n";
   return out.str();
+}
+
+// A recorded surface: the patch, and the points it left out.
+std::string SurfaceValues(const PlanFit& fit) {
+  char buf[200];
+  std::snprintf(buf, sizeof(buf),
+                "%zu triangles, area %.1f mm^2, longest edge %s, %zu open edges, %zu point(s) "
+                "off the patch, facing %s",
+                fit.triangles, fit.area_mm2, FormatMm(fit.longest_edge_mm).c_str(),
+                fit.boundary_edges, fit.unused_points, FormatDir(fit.direction).c_str());
+  return buf;
 }
 
 }  // namespace
@@ -300,6 +323,7 @@ std::string DescribeFit(const PlanFit& fit, std::string_view separator) {
     values = "centre " + FormatVector(fit.point_mm) + ", radius " + FormatMm(fit.radius_mm) +
              (fit.radius_fixed ? " (fixed)" : "");
   }
+  if (fit.type == "surface") values = SurfaceValues(fit);
   std::string notes = fit.relations.empty() ? "" : "constrained " + fit.relations;
   if (fit.weighted) notes += (notes.empty() ? "" : "; ") + std::string("weighted by accuracy_mm");
   if (!notes.empty()) values += " (" + notes + ")";
@@ -339,6 +363,11 @@ Plan ParsePlan(std::string_view json_text, const std::string& source_name,
   for (const JsonFields& p : primitives) ReadPrimitive(p, mesh_index, &scope, &budget, &plan);
   plan.fits = std::move(scope.fits);
 
+  if (X_KP) {
+    for (auto& fit : plan.fits) {
+      for (auto& q : fit.points_mm) q = (*X_KP) * q;
+    }
+  }
   for (auto& m : plan.meshes) {
     if (m.mesh.faces.empty()) {
       throw Error(root.Where("meshes." + m.name) + ": no primitive goes into this mesh");

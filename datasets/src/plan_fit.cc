@@ -25,17 +25,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Points closer together than this are the same point: a pointer's accuracy
-// is tenths of a millimetre, so nothing meaningful is lost.
-constexpr double kCoincidentMm = 1e-6;
-// A point set whose spread across a direction is below this fraction of its
-// largest spread is degenerate in that direction (collinear, coplanar).
-constexpr double kFlatRatio = 1e-6;
 // Coordinates beyond this (1 km) are not pointer readings in millimetres.
 constexpr double kMaxCoordinateMm = 1e6;
-// The plane normal's side hint must be at least this far from perpendicular
-// to the fitted normal, otherwise the side of the plane is a guess.
-constexpr double kMinHintAngleDeg = 5.0;
 
 std::string Number(double v) {
   char buf[32];
@@ -221,6 +212,7 @@ FitPoints ReadFitPoints(const PrimitiveFields& p, const std::string& type, const
     fit->weighted = true;
   }
   fit->points = pts.p.size();
+  fit->points_mm = pts.p;
   return pts;
 }
 

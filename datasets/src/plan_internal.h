@@ -108,6 +108,17 @@ Relations ReadRelations(const PrimitiveFields& p, const std::string& type, const
 Eigen::Vector3d SnappedDirection(const PrimitiveFields& p, std::string_view key,
                                  const Relations& relations, const Scope& scope);
 
+/// Points closer together than this are the same point: a pointer's accuracy
+/// is tenths of a millimetre, so nothing meaningful is lost.
+inline constexpr double kCoincidentMm = 1e-6;
+/// A point set whose spread across a direction is below this fraction of its
+/// largest spread is degenerate in that direction (collinear, coplanar).
+inline constexpr double kFlatRatio = 1e-6;
+/// A side hint (the "normal" of a fitted plane or recorded surface) must be at
+/// least this far from perpendicular to the fitted normal, otherwise the side
+/// of the surface is a guess.
+inline constexpr double kMinHintAngleDeg = 5.0;
+
 /// Whether a primitive is fitted to digitized points ("fit" given); then its
 /// geometric fields in `fitted` must be absent ("<key>: ... give either").
 bool HasFit(const JsonFields& f, std::initializer_list<std::string_view> fitted);
@@ -155,6 +166,15 @@ class TriangleBudget {
   double used_{0};
   double copies_{1};
 };
+
+/// A recorded surface patch ("type": "surface"): the points of "fit"
+/// triangulated by CGAL's advancing-front surface reconstruction, oriented
+/// towards "normal" (plan_recorded_surface.cc). Appends its PlanFit (with
+/// the points) to the scope.
+/// @throws atc::Error naming the primitive: too few, collinear points, no
+/// triangles, a non-manifold or non-orientable patch, an ambiguous side.
+geometry::TriangleMesh BuildRecordedSurface(const PrimitiveFields& p, const std::string& name,
+                                            Scope* scope, TriangleBudget* budget);
 
 /// RejectUnknown with the two fields every object of a plan may carry and
 /// that are ignored: "note" and "comment".

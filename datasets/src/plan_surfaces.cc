@@ -380,8 +380,10 @@ TriangleMesh BuildSurface(const PrimitiveFields& p, const std::string& type,
   if (type == "sphere") return BuildSphere(p, name, scope, budget);
   if (type == "cylinder") return BuildCylinder(p, *scope, budget);
   if (type == "revolution") return BuildRevolution(p, scope, own, name, budget);
+  if (type == "surface") return BuildRecordedSurface(p, name, scope, budget);
   // ReadPrimitive has checked the type against this list.
-  p.f.Expected("type", "one of: plane, box, sphere, cylinder, revolution", nlohmann::json(type));
+  p.f.Expected("type", "one of: plane, box, sphere, cylinder, revolution, surface",
+               nlohmann::json(type));
 }
 
 }  // namespace atc::datasets::internal

@@ -31,7 +31,7 @@ struct PlanMesh {
 /// A primitive fitted by least squares to digitized pointer points (the
 /// "fit" field, OrthoCAD-style planning with a pointer, paper Sec. 2.2).
 struct PlanFit {
-  std::string type{};                ///< "point", "line", "plane" or "sphere".
+  std::string type{};                ///< "point", "line", "plane", "sphere" or "surface".
   std::string name{};                ///< The primitive's name (may be empty for a plane or sphere).
   std::string points_csv{};          ///< As written in the plan.
   std::filesystem::path csv_path{};  ///< Resolved against the plan file's directory.
@@ -57,6 +57,18 @@ struct PlanFit {
   /// Whether the points file had an accuracy_mm column: each point then
   /// weighs 1 / accuracy^2 in the fit (the residuals stay plain distances).
   bool weighted{false};
+  /// A recorded surface ("surface", interpolating: its vertices are recorded
+  /// points, so rms_mm and max_mm are the distances of the points left out
+  /// of it, every other point counting 0): its triangles, area, longest
+  /// edge, open edges and the points that are no vertex of it.
+  std::size_t triangles{0};
+  double area_mm2{0};
+  double longest_edge_mm{0};
+  std::size_t boundary_edges{0};
+  std::size_t unused_points{0};
+  /// The recorded points in the frame of the plan's meshes (after the
+  /// primitive's and the plan's transforms), for the plan's 3D view.
+  std::vector<Eigen::Vector3d> points_mm{};
 };
 
 /// A parsed and assembled plan.
