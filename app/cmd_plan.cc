@@ -1,12 +1,17 @@
 // atc plan FILE.json --out DIR: assembles constraint and CAD meshes from a
-// declarative plan (schema: datasets/README.md) and writes them with a README.
+// declarative plan (schema: datasets/README.md) and writes them with a README
+// and, with the reports module, the 3D view plan.html.
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <string>
 
+#include "atc/common/file_io.h"
 #include "atc/datasets/plan.h"
 #include "atc/geometry/triangle_mesh.h"
+#ifdef ATC_HAVE_REPORTS
+#include "atc/reports/plan_view.h"
+#endif
 
 #include "command.h"
 
@@ -20,8 +25,13 @@ struct PlanArgs {
 
 void RunPlan(const PlanArgs& args) {
   const datasets::Plan plan = datasets::LoadPlan(args.file);
-  const auto written =
-      datasets::WritePlan(plan, args.out, std::filesystem::path(args.file).filename().string());
+  const std::string file_name = std::filesystem::path(args.file).filename().string();
+  auto written = datasets::WritePlan(plan, args.out, file_name);
+#ifdef ATC_HAVE_REPORTS
+  const std::filesystem::path view = std::filesystem::path(args.out) / "plan.html";
+  WriteFileAtomically(view, reports::PlanViewHtml(plan, file_name));
+  written.push_back(view);
+#endif
   std::printf("plan %s: %s\n", plan.name.c_str(), plan.title.c_str());
   for (const auto& m : plan.meshes) {
     const geometry::MeshStats s = geometry::AnalyzeMesh(m.mesh);

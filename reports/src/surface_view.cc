@@ -1,11 +1,8 @@
 #include "surface_view.h"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
-#include <cstdint>
 #include <cstdio>
-#include <cstring>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -14,22 +11,12 @@
 #include "atc/common/error.h"
 
 #include "encoding.h"
+#include "webgl_view.h"
 
 namespace atc::reports::internal {
 namespace {
 
 namespace fs = std::filesystem;
-
-// float32 little endian, as JavaScript's Float32Array reads it on every
-// platform browsers run on.
-std::string FloatBytes(const std::vector<float>& v) {
-  std::string bytes(v.size() * 4, '\0');
-  for (std::size_t i = 0; i < v.size(); ++i) {
-    std::uint32_t u = std::bit_cast<std::uint32_t>(v[i]);
-    for (int b = 0; b < 4; ++b) bytes[4 * i + b] = static_cast<char>((u >> (8 * b)) & 0xff);
-  }
-  return bytes;
-}
 
 // 99th percentile of |d| (the maps' colour scale rule), at least 1 um.
 double ColourLimit(const std::vector<const SurfacePoints*>& panels) {
@@ -50,8 +37,8 @@ std::string Fixed(double v, int digits) {
 }
 
 // The viewer: WebGL 1 points, coloured in the vertex shader by d / limit on
-// CloudCompare's blue-green-yellow-red ramp; orthographic, drag to rotate,
-// wheel to zoom.
+// CloudCompare's blue-green-yellow-red ramp; the camera and the mouse are
+// atcWebGl's (webgl_view.h).
 constexpr const char* kViewerScript = R"js(
 (function () {
   var data = JSON.parse(document.getElementById('atc-surfaces').textContent);
@@ -65,18 +52,6 @@ constexpr const char* kViewerScript = R"js(
     ' c = ramp(0.5 + 0.5 * d / lim); }';
   var FS = 'precision mediump float; varying vec3 c;' +
     'void main() { gl_FragColor = vec4(c, 1.0); }';
-  function decode(b64) {
-    var s = atob(b64), u = new Uint8Array(s.length);
-    for (var i = 0; i < s.length; ++i) u[i] = s.charCodeAt(i);
-    return new Float32Array(u.buffer);
-  }
-  function shader(gl, type, src) {
-    var s = gl.createShader(type);
-    gl.shaderSource(s, src);
-    gl.compileShader(s);
-    if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) throw new Error(gl.getShaderInfoLog(s));
-    return s;
-  }
   data.forEach(function (g, gi) {
     var canvas = document.getElementById('atc-surface-' + gi);
     var select = document.getElementById('atc-surface-select-' + gi);
@@ -85,48 +60,21 @@ constexpr const char* kViewerScript = R"js(
       canvas.insertAdjacentHTML('afterend', '<p>This browser has no WebGL.</p>');
       return;
     }
-    var prog = gl.createProgram();
-    gl.attachShader(prog, shader(gl, gl.VERTEX_SHADER, VS));
-    gl.attachShader(prog, shader(gl, gl.FRAGMENT_SHADER, FS));
-    gl.linkProgram(prog);
-    if (!gl.getProgramParameter(prog, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(prog));
+    var prog = atcWebGl.program(gl, VS, FS);
     var locP = gl.getAttribLocation(prog, 'p'), locD = gl.getAttribLocation(prog, 'd');
     var locM = gl.getUniformLocation(prog, 'm'), locL = gl.getUniformLocation(prog, 'lim');
     var view = {az: -0.5, el: -1.0, zoom: 1.0};
     var cache = {};
     function panel(i) {
       if (cache[i]) return cache[i];
-      var v = decode(g.panels[i].points), lo = [1e9, 1e9, 1e9], hi = [-1e9, -1e9, -1e9];
-      for (var k = 0; k < v.length; k += 4) {
-        for (var a = 0; a < 3; ++a) {
-          lo[a] = Math.min(lo[a], v[k + a]);
-          hi[a] = Math.max(hi[a], v[k + a]);
-        }
-      }
+      var v = atcWebGl.decode(g.panels[i].points), b = atcWebGl.bounds(v, 4);
       var buf = gl.createBuffer();
       gl.bindBuffer(gl.ARRAY_BUFFER, buf);
       gl.bufferData(gl.ARRAY_BUFFER, v, gl.STATIC_DRAW);
-      var c = [0, 1, 2].map(function (a) { return 0.5 * (lo[a] + hi[a]); });
-      var r = 0.5 * Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) || 1;
-      return (cache[i] = {buf: buf, n: v.length / 4, c: c, r: r});
+      return (cache[i] = {buf: buf, n: v.length / 4, c: b.c, r: b.r});
     }
     function draw() {
       var P = panel(+select.value);
-      var cz = Math.cos(view.az), sz = Math.sin(view.az);
-      var ce = Math.cos(view.el), se = Math.sin(view.el);
-      var s = 0.95 * view.zoom / P.r, sx = s * canvas.height / canvas.width, k = 0.5 / P.r;
-      var A = [[sx * cz, -sx * sz, 0], [s * ce * sz, s * ce * cz, -s * se],
-               [-k * se * sz, -k * se * cz, -k * ce]];
-      var m = new Float32Array(16);
-      for (var row = 0; row < 3; ++row) {
-        var t = 0;
-        for (var col = 0; col < 3; ++col) {
-          m[col * 4 + row] = A[row][col];
-          t -= A[row][col] * P.c[col];
-        }
-        m[12 + row] = t;
-      }
-      m[15] = 1;
       gl.viewport(0, 0, canvas.width, canvas.height);
       gl.clearColor(1, 1, 1, 1);
       gl.enable(gl.DEPTH_TEST);
@@ -137,26 +85,12 @@ constexpr const char* kViewerScript = R"js(
       gl.vertexAttribPointer(locP, 3, gl.FLOAT, false, 16, 0);
       gl.enableVertexAttribArray(locD);
       gl.vertexAttribPointer(locD, 1, gl.FLOAT, false, 16, 12);
-      gl.uniformMatrix4fv(locM, false, m);
+      gl.uniformMatrix4fv(locM, false, atcWebGl.camera(view, P.c, P.r, canvas).m);
       gl.uniform1f(locL, g.limit);
       gl.drawArrays(gl.POINTS, 0, P.n);
       canvas.setAttribute('data-drawn', String(P.n));
     }
-    var drag = null;
-    canvas.addEventListener('mousedown', function (e) { drag = [e.clientX, e.clientY]; });
-    window.addEventListener('mouseup', function () { drag = null; });
-    canvas.addEventListener('mousemove', function (e) {
-      if (!drag) return;
-      view.az += 0.01 * (e.clientX - drag[0]);
-      view.el = Math.max(-3.1, Math.min(0.0, view.el + 0.01 * (e.clientY - drag[1])));
-      drag = [e.clientX, e.clientY];
-      draw();
-    });
-    canvas.addEventListener('wheel', function (e) {
-      e.preventDefault();
-      view.zoom = Math.max(0.2, Math.min(20, view.zoom * Math.exp(-0.001 * e.deltaY)));
-      draw();
-    }, {passive: false});
+    atcWebGl.interact(canvas, view, draw);
     select.addEventListener('change', draw);
     draw();
   });
@@ -245,14 +179,8 @@ std::string SurfaceViewHtml(const std::vector<SurfacePoints>& surfaces) {
       << " mm (points beyond it in the end colours).</figcaption></figure>\n";
     data.push_back(std::move(g));
   }
-  // A label holding "</script>" would end the element early: "<\/" is the
-  // same JSON string.
-  std::string json = data.dump();
-  for (std::size_t at = json.find("</"); at != std::string::npos; at = json.find("</", at)) {
-    json.replace(at, 2, "<\\/");
-  }
-  h << "<script type=\"application/json\" id=\"atc-surfaces\">" << json << "</script>\n"
-    << "<script>" << kViewerScript << "</script>\n";
+  h << "<script type=\"application/json\" id=\"atc-surfaces\">" << ScriptSafeJson(data.dump())
+    << "</script>\n<script>" << WebGlLibraryScript() << kViewerScript << "</script>\n";
   return h.str();
 }
 

@@ -193,6 +193,39 @@ TEST_F(CliTest, PlanPrintsTheRelationsAndWeightsOfEachFit) {
               HasSubstr("| line 'edge' | `pointer_cut/edge.csv` | 6 |"));
 }
 
+// The shipped recorded-surface example: the surface's line, and plan.html,
+// one self-contained page (nothing loaded from the network) with every
+// mesh's triangles and every fit's points as its data.
+TEST_F(CliTest, PlanWritesTheRecordedSurfaceAndASelfContainedView) {
+  const fs::path out = dir_ / "o";
+  const Result r =
+      Atc({"plan", "datasets/plans/examples/recorded_head.json", "--out", out.string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("fit surface 'head_surface', `recorded_head/head.csv`, 300, "));
+  EXPECT_THAT(r.out, HasSubstr(" triangles, area "));
+  EXPECT_THAT(r.out, HasSubstr("wrote " + (out / "plan.html").string() + "\n"));
+  const std::string html = ReadFileToString(out / "plan.html");
+  EXPECT_THAT(html, ::testing::Not(HasSubstr("http://")));
+  EXPECT_THAT(html, ::testing::Not(HasSubstr("https://")));
+  EXPECT_THAT(html, HasSubstr("<meta http-equiv=\"Content-Security-Policy\" content=\"default-src "
+                              "'none';"));
+  const std::string open = "<script type=\"application/json\" id=\"atc-plan\">";
+  const auto at = html.find(open);
+  ASSERT_NE(at, std::string::npos);
+  const auto data = nlohmann::json::parse(
+      html.substr(at + open.size(), html.find("</script>", at) - at - open.size()));
+  ASSERT_EQ(data["meshes"].size(), 2u);
+  for (const auto& m : data["meshes"]) {
+    const auto mesh = geometry::LoadMesh(out / (m["name"].get<std::string>() + ".ply")).mesh;
+    // Per triangle 3 corners of 6 float32, base64 (4 characters per 3 bytes).
+    const std::size_t bytes = mesh.faces.size() * 3 * 6 * 4;
+    EXPECT_EQ(m["triangles"].get<std::string>().size(), 4 * ((bytes + 2) / 3)) << m["name"];
+  }
+  ASSERT_EQ(data["fits"].size(), 2u);
+  EXPECT_EQ(data["fits"][0]["label"], "surface 'head_surface'");
+  EXPECT_EQ(data["fits"][0]["points"].get<std::string>().size(), 4 * ((300 * 12 + 2) / 3));
+}
+
 TEST_F(CliTest, ReportWritesTheReport) {
   testing::WriteSyntheticRun(dir_, {.seed = 31});
   const Result r = Atc({"report", dir_.string()});

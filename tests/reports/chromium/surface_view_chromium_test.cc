@@ -1,6 +1,8 @@
-// The 3D view of report.html in a real browser: headless Chromium draws every
-// geometry's WebGL view without script errors, and a screenshot of the view
-// alone shows the deviation colour scale (blue, green, yellow and red points).
+// The 3D views in a real browser: headless Chromium draws every geometry's
+// WebGL view of report.html without script errors, and a screenshot of the
+// view alone shows the deviation colour scale (blue, green, yellow and red
+// points); it draws plan.html's meshes and points (the same WebGL helpers)
+// in the meshes' colours.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -12,6 +14,8 @@
 #include <sys/wait.h>
 
 #include "atc/common/file_io.h"
+#include "atc/datasets/plan.h"
+#include "atc/reports/plan_view.h"
 #include "atc/reports/report.h"
 
 #include "synthetic_results.h"
@@ -146,6 +150,57 @@ TEST_F(SurfaceViewChromiumTest, ScreenshotShowsTheDeviationColourMap) {
   EXPECT_GT(c.green, 50);
   EXPECT_GT(c.yellow, 50);
   EXPECT_GT(c.red, 50);
+}
+
+// The shipped recorded-surface example's plan.html, with the probe of the
+// report's test: one canvas drawing every triangle and point, no errors; a
+// screenshot shows the constraint (red) and the cad (blue) mesh.
+TEST(PlanViewChromiumTest, DrawsTheMeshesAndPointsInTheirColours) {
+  if (Shell("chromium --version > /dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "chromium cannot run here (install the Debian package chromium)";
+  }
+  const fs::path dir = testing::MakeTempDir("atc-plan-view-test");
+  const datasets::Plan plan = datasets::LoadPlan("datasets/plans/examples/recorded_head.json");
+  std::size_t expected = 0;
+  for (const auto& m : plan.meshes) expected += m.mesh.faces.size();
+  for (const auto& f : plan.fits) expected += f.points_mm.size();
+  std::string html = PlanViewHtml(plan, "recorded_head.json");
+  const std::string probe = R"(<script>
+window.__e = [];
+window.addEventListener('error', function (e) { window.__e.push(e.message); }, true);
+window.addEventListener('load', function () {
+  var d = document.createElement('div'); d.id = 'probe';
+  var c = document.querySelectorAll('canvas');
+  d.textContent = 'canvases=' + c.length + ' drawn=' + c[0].getAttribute('data-drawn') +
+      ' errors=' + window.__e.length + ' [' + window.__e.join(' | ') + ']';
+  document.body.appendChild(d);
+});
+</script>)";
+  WriteFileAtomically(dir / "probe.html", std::string(html).insert(html.find("<head>") + 6, probe));
+  const auto run = [&](const std::string& page, const std::string& flags) {
+    const std::string command =
+        "timeout 180 chromium --headless --no-sandbox --disable-gpu --disable-quic "
+        "--no-first-run --disable-background-networking --disable-component-update "
+        "--disable-sync --user-data-dir=" +
+        (dir / "profile").string() + " --virtual-time-budget=15000 " + flags + " file://" +
+        (dir / page).string() + " > " + (dir / "out").string() + " 2> " + (dir / "err").string();
+    EXPECT_EQ(Shell(command), 0) << command;
+    return ReadFileToString(dir / "out");
+  };
+  const std::string dom = run("probe.html", "--dump-dom");
+  const auto at = dom.find("<div id=\"probe\">");
+  ASSERT_NE(at, std::string::npos) << dom.substr(0, 2000);
+  const std::string p = dom.substr(at, dom.find("</div>", at) - at);
+  EXPECT_THAT(p, HasSubstr("canvases=1 drawn=" + std::to_string(expected) + " errors=0 ")) << p;
+  // The canvas alone.
+  html.insert(html.find("<head>") + 6,
+              "<style>body > :not(canvas){display:none !important}</style>");
+  WriteFileAtomically(dir / "view.html", html);
+  run("view.html", "--screenshot=" + (dir / "view.png").string() + " --window-size=1000,700");
+  const Colours c = Count(dir / "view.png");
+  EXPECT_GT(c.red, 500);
+  EXPECT_GT(c.blue, 500);
+  fs::remove_all(dir);
 }
 
 }  // namespace
