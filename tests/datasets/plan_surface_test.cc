@@ -149,19 +149,24 @@ TEST_F(PlanSurfaceTest, SphereCapIsCoveredAndFacesTheDeclaredSide) {
 }
 
 TEST_F(PlanSurfaceTest, NoisyPlaneIsCoveredAndFacesTheDeclaredSide) {
+  // CGAL's own orientation of the facets is arbitrary (it varies with the
+  // heap's layout), so both sides are asked for, twice.
   const Points pts = OnRectangle(40, 30, 4, 2.0, 0.05);
-  const Plan plan = Load(pts, R"(, "normal": [0.2, 0.1, 1])");
-  const auto& mesh = plan.meshes[0].mesh;
-  ExpectVerticesArePoints(mesh, pts);
-  double area = 0;
-  for (const auto& f : mesh.faces) {
-    const Eigen::Vector3d n = (mesh.vertices[f[1]] - mesh.vertices[f[0]])
-                                  .cross(mesh.vertices[f[2]] - mesh.vertices[f[0]]);
-    area += 0.5 * n.norm();
-    ASSERT_GT(n.z(), 0);
+  for (double sign : {1.0, -1.0, 1.0, -1.0}) {
+    const Plan plan =
+        Load(pts, sign > 0 ? R"(, "normal": [0.2, 0.1, 1])" : R"(, "normal": [0.2, 0.1, -1])");
+    const auto& mesh = plan.meshes[0].mesh;
+    ExpectVerticesArePoints(mesh, pts);
+    double area = 0;
+    for (const auto& f : mesh.faces) {
+      const Eigen::Vector3d n = (mesh.vertices[f[1]] - mesh.vertices[f[0]])
+                                    .cross(mesh.vertices[f[2]] - mesh.vertices[f[0]]);
+      area += 0.5 * n.norm();
+      ASSERT_GT(sign * n.z(), 0);
+    }
+    EXPECT_NEAR(area, 40.0 * 30.0, 0.03 * 40.0 * 30.0);
+    EXPECT_EQ(plan.fits[0].unused_points, 0u);
   }
-  EXPECT_NEAR(area, 40.0 * 30.0, 0.03 * 40.0 * 30.0);
-  EXPECT_EQ(plan.fits[0].unused_points, 0u);
 }
 
 TEST_F(PlanSurfaceTest, TheTransformMovesThePatchAndItsPoints) {

@@ -112,7 +112,7 @@ TEST(PlanTest, ErrorsNameFilePrimitiveAndField) {
         "min_mm, max_mm, open, cells, normals, note, comment; did you mean 'cells'?)"}},
       {PlanWith(R"({"type": "cone", "x": 1})"),
        {"my.json: field 'primitives[0].type': expected one of: point, line, plane, box, sphere, "
-        "cylinder, revolution, got 'cone'"}},
+        "cylinder, revolution, surface, got 'cone'"}},
       {PlanWith(R"({"type": "plane", "point_mm": "origin", "normal": "+z", "size_mm": [1, 1]},
                    {"type": "point", "name": "origin", "at_mm": [0, 0, 0]})"),
        {"my.json: field 'primitives[0].point_mm': unknown point 'origin' (points must be declared "
