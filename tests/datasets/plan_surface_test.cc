@@ -191,6 +191,22 @@ TEST_F(PlanSurfaceTest, MaxEdgeStopsThePatchAtAGap) {
   EXPECT_NEAR(bounded.fits[0].area_mm2, 200.0, 1e-6);
 }
 
+// The points the patch leaves out (a repeated reading, an outlier beyond
+// max_edge_mm) are no vertex; the residuals are their distances to it.
+TEST_F(PlanSurfaceTest, PointsLeftOutAreCountedAndTheirDistanceReported) {
+  Points pts = OnRectangle(10, 10, 0, 2.0, 0.0);
+  const std::size_t n = pts.size();
+  pts.push_back(pts[7]);             // Read twice.
+  pts.emplace_back(5.0, 5.0, 20.0);  // 20 mm above the patch's middle.
+  const Plan plan = Load(pts, R"(, "normal": "+z", "max_edge_mm": 4)");
+  const PlanFit& fit = plan.fits[0];
+  EXPECT_EQ(plan.meshes[0].mesh.vertices.size(), n);
+  EXPECT_EQ(fit.unused_points, 2u);
+  EXPECT_NEAR(fit.max_mm, 20.0, 1e-9);
+  EXPECT_NEAR(fit.rms_mm, 20.0 / std::sqrt(static_cast<double>(n + 2)), 1e-9);
+  EXPECT_THAT(DescribeFit(fit), HasSubstr("2 point(s) off the patch"));
+}
+
 TEST_F(PlanSurfaceTest, DegenerateInputsNameTheSurfaceAndTheFile) {
   const auto expect = [&](const Points& pts, const std::string& fields, const std::string& what) {
     const std::string e = ErrorOfLoad(pts, fields);

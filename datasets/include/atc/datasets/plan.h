@@ -36,8 +36,8 @@ struct PlanFit {
   std::string points_csv{};          ///< As written in the plan.
   std::filesystem::path csv_path{};  ///< Resolved against the plan file's directory.
   std::size_t points{0};
-  /// Point-to-primitive distances: to the mean point, the line, the plane or
-  /// the sphere's surface.
+  /// Point-to-primitive distances: to the mean point, the line, the plane,
+  /// the sphere's surface or the recorded surface's patch.
   double rms_mm{0};
   double max_mm{0};
   /// The fitted values in the primitive's own frame (before its transform):
@@ -115,7 +115,8 @@ struct PlanOptions {
 ///         relation (parallel_to, perpendicular_to, through, offset_mm), invalid geometry, a mesh
 ///         that receives no triangles, more triangles than options.max_triangles, or a "fit" that
 ///         cannot be made (no options.base_dir, an unreadable, oversized or malformed points file
-///         or accuracy_mm, degenerate points; naming the primitive and the file).
+///         or accuracy_mm, degenerate points, a recorded surface that cannot be triangulated
+///         into one oriented patch; naming the primitive and the file).
 Plan ParsePlan(std::string_view json_text, const std::string& source_name,
                const PlanOptions& options = {});
 
