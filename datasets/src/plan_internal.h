@@ -169,7 +169,7 @@ class TriangleBudget {
 
 /// A recorded surface patch ("type": "surface"): the points of "fit"
 /// triangulated by CGAL's advancing-front surface reconstruction, oriented
-/// towards "normal" (plan_recorded_surface.cc). Appends its PlanFit (with
+/// towards "normal" or away from "away_from" (plan_recorded_surface.cc). Appends its PlanFit (with
 /// the points) to the scope.
 /// @throws atc::Error naming the primitive: too few, collinear points, no
 /// triangles, a non-manifold or non-orientable patch, an ambiguous side.

@@ -58,11 +58,50 @@ struct EdgeBoundPriority {
   throw Error(p.Where("fit") + ": " + fit.csv_path.string() + ": " + why);
 }
 
+// The free side of a recorded surface: along a direction ("normal") or
+// away from a point in the protected material ("away_from").
+struct FreeSide {
+  Eigen::Vector3d v{Eigen::Vector3d::Zero()};
+  bool is_point{false};
+};
+
+// Whether the consistently oriented component `members` faces away from the
+// free side and must be flipped. A direction is compared with the
+// component's area-weighted mean normal, a point with each triangle's
+// direction from it, area-weighted: either within 5 deg of perpendicular is
+// an ambiguous side.
+bool FacesAway(const PrimitiveFields& p, const PlanFit& fit, const std::vector<Eigen::Vector3d>& v,
+               const FreeSide& side, const std::vector<std::array<int, 3>>& faces,
+               const std::vector<int>& members) {
+  Eigen::Vector3d area_vector = Eigen::Vector3d::Zero();
+  double along = 0, area = 0;
+  for (int f : members) {
+    const auto& t = faces[f];
+    const Eigen::Vector3d a = (v[t[1]] - v[t[0]]).cross(v[t[2]] - v[t[0]]);
+    area_vector += a;
+    area += a.norm();
+    const Eigen::Vector3d from = (v[t[0]] + v[t[1]] + v[t[2]]) / 3.0 - side.v;
+    if (from.norm() > 0) along += a.dot(from.normalized());
+  }
+  const double cos_side = side.is_point ? along / area : area_vector.normalized().dot(side.v);
+  const double angle_deg = std::acos(std::min(1.0, std::abs(cos_side))) * 180.0 / M_PI;
+  if (!(angle_deg <= 90.0 - kMinHintAngleDeg)) {
+    Fail(p, fit,
+         std::string(side.is_point ? "the patch's normals (" : "the patch's mean normal (") +
+             std::to_string(members.size()) + " triangles) are on average " + Number(angle_deg) +
+             " deg from " + (side.is_point ? "the direction away from 'away_from'" : "'normal'") +
+             ", within " + Number(kMinHintAngleDeg) +
+             " deg of perpendicular: which side is free is ambiguous (give a 'normal' into the "
+             "free side, or an 'away_from' point in the protected material)");
+  }
+  return cos_side < 0;
+}
+
 // Orients every connected component of `faces` consistently (neighbours
 // traverse their shared edge in opposite directions), then flips each
-// component whose area-weighted mean normal points away from `side`.
+// component that faces away from the free side.
 void Orient(const PrimitiveFields& p, const PlanFit& fit, const std::vector<Eigen::Vector3d>& v,
-            const Eigen::Vector3d& side, std::vector<std::array<int, 3>>* faces) {
+            const FreeSide& side, std::vector<std::array<int, 3>>* faces) {
   std::map<std::pair<int, int>, std::vector<int>> edge_faces;
   for (int f = 0; f < static_cast<int>(faces->size()); ++f) {
     for (int k = 0; k < 3; ++k) {
@@ -92,13 +131,11 @@ void Orient(const PrimitiveFields& p, const PlanFit& fit, const std::vector<Eige
     if (component[seed] >= 0) continue;
     std::vector<int> stack{seed}, members;
     component[seed] = components;
-    Eigen::Vector3d area_vector = Eigen::Vector3d::Zero();
     while (!stack.empty()) {
       const int f = stack.back();
       stack.pop_back();
       members.push_back(f);
       const auto& t = (*faces)[f];
-      area_vector += (v[t[1]] - v[t[0]]).cross(v[t[2]] - v[t[0]]);
       for (int k = 0; k < 3; ++k) {
         const int a = t[k], b = t[(k + 1) % 3];
         for (int g : edge_faces[{std::min(a, b), std::max(a, b)}]) {
@@ -115,16 +152,7 @@ void Orient(const PrimitiveFields& p, const PlanFit& fit, const std::vector<Eige
         }
       }
     }
-    const double cos_side = area_vector.normalized().dot(side);
-    const double angle_deg = std::acos(std::min(1.0, std::abs(cos_side))) * 180.0 / M_PI;
-    if (!(angle_deg <= 90.0 - kMinHintAngleDeg)) {
-      Fail(p, fit,
-           "the patch's mean normal (of " + std::to_string(members.size()) + " triangles) is " +
-               Number(angle_deg) + " deg from 'normal', within " + Number(kMinHintAngleDeg) +
-               " deg of perpendicular: which side is free is ambiguous (give a 'normal' "
-               "pointing into the free side; a closed or strongly folded patch has none)");
-    }
-    if (cos_side < 0) {
+    if (FacesAway(p, fit, v, side, *faces, members)) {
       for (int f : members) std::swap((*faces)[f][1], (*faces)[f][2]);
     }
     ++components;
@@ -164,13 +192,21 @@ void Summarize(const std::vector<Eigen::Vector3d>& pts, const TriangleMesh& mesh
 TriangleMesh BuildRecordedSurface(const PrimitiveFields& p, const std::string& name, Scope* scope,
                                   TriangleBudget* budget) {
   const JsonFields& f = p.f;
-  RejectUnknownOf(
-      f, {"type", "name", "in", "transform", "fit", "normal", "max_edge_mm", "radius_ratio_bound"});
+  RejectUnknownOf(f, {"type", "name", "in", "transform", "fit", "normal", "away_from",
+                      "max_edge_mm", "radius_ratio_bound"});
   if (!f.Has("fit")) {
     throw Error(f.file() + ": missing field '" + f.PathOf("fit") +
                 "' (a surface is recorded: {\"points_csv\": FILE})");
   }
-  const Eigen::Vector3d side = ReadDirection(f, "normal", *scope);
+  if (f.Has("normal") == f.Has("away_from")) {
+    FailAt(p, "",
+           "give exactly one of 'normal' (a direction into the free side) and 'away_from' (a "
+           "position in the protected material)");
+  }
+  FreeSide side;
+  side.is_point = f.Has("away_from");
+  side.v =
+      side.is_point ? ReadPosition(f, "away_from", *scope) : ReadDirection(f, "normal", *scope);
   const double max_edge = f.Has("max_edge_mm") ? f.Number("max_edge_mm", FieldRange::Above(0)) : 0;
   const double ratio = f.Number("radius_ratio_bound", 5.0, FieldRange::Above(0));
   PlanFit fit;
@@ -219,7 +255,16 @@ TriangleMesh BuildRecordedSurface(const PrimitiveFields& p, const std::string& n
   }
   for (const auto& t : faces) mesh.faces.push_back({index[t[0]], index[t[1]], index[t[2]]});
   Summarize(pts.p, mesh, mesh.vertices.size(), &fit);
-  fit.direction = side;
+  // The facing the README shows: the direction, or the mean normal.
+  fit.direction = side.v;
+  if (side.is_point) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < mesh.faces.size(); ++i) {
+      const geometry::Triangle t = mesh.triangle(i);
+      mean += (t.b - t.a).cross(t.c - t.a);
+    }
+    fit.direction = mean.normalized();
+  }
   scope->fits.push_back(std::move(fit));
   return mesh;
 }

@@ -148,6 +148,24 @@ TEST_F(PlanSurfaceTest, SphereCapIsCoveredAndFacesTheDeclaredSide) {
   }
 }
 
+// "away_from": every triangle of the cap faces away from its centre, or,
+// from a point far above the cap, down into it.
+TEST_F(PlanSurfaceTest, AwayFromAPointOrientsEveryTriangle) {
+  const Eigen::Vector3d c(5, -3, 2);
+  const Points pts = OnCap(c, 30, 60, 3.0);
+  for (const auto& [away, sign] : {std::pair{"[5, -3, 2]", 1.0}, std::pair{"[5, -3, 200]", -1.0},
+                                   std::pair{"[5, -3, 2]", 1.0}, std::pair{"[5, -3, 200]", -1.0}}) {
+    const Plan plan = Load(pts, R"(, "away_from": )" + std::string(away));
+    const auto& mesh = plan.meshes[0].mesh;
+    ASSERT_FALSE(mesh.faces.empty());
+    for (std::size_t i = 0; i < mesh.faces.size(); ++i) {
+      const geometry::Triangle t = mesh.triangle(i);
+      ASSERT_GT(sign * (t.b - t.a).cross(t.c - t.a).dot((t.a + t.b + t.c) / 3 - c), 0) << away;
+    }
+    EXPECT_GT(sign * plan.fits[0].direction.z(), 0.99);  // The mean normal.
+  }
+}
+
 TEST_F(PlanSurfaceTest, NoisyPlaneIsCoveredAndFacesTheDeclaredSide) {
   // CGAL's own orientation of the facets is arbitrary (it varies with the
   // heap's layout), so both sides are asked for, twice.
@@ -223,7 +241,10 @@ TEST_F(PlanSurfaceTest, DegenerateInputsNameTheSurfaceAndTheFile) {
   expect(plane, R"(, "normal": "+z", "max_edge_mm": 0.5)",
          "points produced no triangles (too sparse for max_edge_mm = 0.5)");
   expect(plane, R"(, "normal": [1, 0, 0.05])", "which side is free is ambiguous");
-  EXPECT_THAT(ErrorOfLoad(plane, ""), HasSubstr("missing field 'primitives[0].normal'"));
+  expect(plane, "",
+         "give exactly one of 'normal' (a direction into the free side) and 'away_from'");
+  expect(plane, R"(, "normal": "+z", "away_from": [0, 0, -1])", "give exactly one of 'normal'");
+  expect(plane, R"(, "away_from": [5, 5, 0.1])", "which side is free is ambiguous");
   const std::string e = ErrorOf([&] {
     WriteFileAtomically(dir_ / "plan.json", R"({"name": "s", "title": "S", "frame": "K",
         "protected": "-", "meshes": {"c": "c"}, "primitives": [

@@ -45,6 +45,7 @@ struct PlanFit {
   /// one fitted "through" a point) or centre (sphere) ...
   Eigen::Vector3d point_mm{Eigen::Vector3d::Zero()};
   /// ... the unit direction (line) or normal (plane, agreeing with the hint);
+  /// the facing of a surface ("normal", or its mean normal with "away_from");
   /// zero for a point or sphere ...
   Eigen::Vector3d direction{Eigen::Vector3d::Zero()};
   /// ... and the radius (sphere; as given when radius_mm fixes it), else 0.
