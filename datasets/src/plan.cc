@@ -326,8 +326,9 @@ std::string DescribeFit(const PlanFit& fit, std::string_view separator) {
   if (fit.type == "surface") values = SurfaceValues(fit);
   std::string notes = fit.relations.empty() ? "" : "constrained " + fit.relations;
   // A recorded surface interpolates: the accuracies are checked, not used.
-  if (fit.weighted && fit.type != "surface")
+  if (fit.weighted && fit.type != "surface") {
     notes += (notes.empty() ? "" : "; ") + std::string("weighted by accuracy_mm");
+  }
   if (!notes.empty()) values += " (" + notes + ")";
   return fit.type + (fit.name.empty() ? "" : " '" + fit.name + "'") + sep + "`" + fit.points_csv +
          "`" + sep + std::to_string(fit.points) + sep + FormatMm(fit.rms_mm) + sep +

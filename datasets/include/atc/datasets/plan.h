@@ -2,7 +2,8 @@
 /// @file
 /// Declarative planning (OrthoCAD-style, paper Sec. 2.2): a JSON file lists
 /// construction elements (points, lines) and surface primitives (planes with
-/// holes, boxes, spheres and caps, cylinders and cones, surfaces of revolution);
+/// holes, boxes, spheres and caps, cylinders and cones, surfaces of revolution,
+/// surfaces recorded with the pointer);
 /// each surface goes into one or more named output meshes (conventionally the
 /// `constraint` mesh the burr must not cross and the `cad` mesh of the nominal
 /// target surface). The schema is documented in datasets/README.md.
