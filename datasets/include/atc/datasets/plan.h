@@ -2,7 +2,8 @@
 /// @file
 /// Declarative planning (OrthoCAD-style, paper Sec. 2.2): a JSON file lists
 /// construction elements (points, lines) and surface primitives (planes with
-/// holes, boxes, spheres and caps, cylinders and cones, surfaces of revolution);
+/// holes, boxes, spheres and caps, cylinders and cones, surfaces of revolution,
+/// surfaces recorded with the pointer);
 /// each surface goes into one or more named output meshes (conventionally the
 /// `constraint` mesh the burr must not cross and the `cad` mesh of the nominal
 /// target surface). The schema is documented in datasets/README.md.
@@ -31,13 +32,13 @@ struct PlanMesh {
 /// A primitive fitted by least squares to digitized pointer points (the
 /// "fit" field, OrthoCAD-style planning with a pointer, paper Sec. 2.2).
 struct PlanFit {
-  std::string type{};                ///< "point", "line", "plane" or "sphere".
+  std::string type{};                ///< "point", "line", "plane", "sphere" or "surface".
   std::string name{};                ///< The primitive's name (may be empty for a plane or sphere).
   std::string points_csv{};          ///< As written in the plan.
   std::filesystem::path csv_path{};  ///< Resolved against the plan file's directory.
   std::size_t points{0};
-  /// Point-to-primitive distances: to the mean point, the line, the plane or
-  /// the sphere's surface.
+  /// Point-to-primitive distances: to the mean point, the line, the plane,
+  /// the sphere's surface or the recorded surface's patch.
   double rms_mm{0};
   double max_mm{0};
   /// The fitted values in the primitive's own frame (before its transform):
@@ -45,6 +46,7 @@ struct PlanFit {
   /// one fitted "through" a point) or centre (sphere) ...
   Eigen::Vector3d point_mm{Eigen::Vector3d::Zero()};
   /// ... the unit direction (line) or normal (plane, agreeing with the hint);
+  /// the facing of a surface ("normal", or its mean normal with "away_from");
   /// zero for a point or sphere ...
   Eigen::Vector3d direction{Eigen::Vector3d::Zero()};
   /// ... and the radius (sphere; as given when radius_mm fixes it), else 0.
@@ -57,6 +59,18 @@ struct PlanFit {
   /// Whether the points file had an accuracy_mm column: each point then
   /// weighs 1 / accuracy^2 in the fit (the residuals stay plain distances).
   bool weighted{false};
+  /// A recorded surface ("surface", interpolating: its vertices are recorded
+  /// points, so rms_mm and max_mm are the distances of the points left out
+  /// of it, every other point counting 0): its triangles, area, longest
+  /// edge, open edges and the points that are no vertex of it.
+  std::size_t triangles{0};
+  double area_mm2{0};
+  double longest_edge_mm{0};
+  std::size_t boundary_edges{0};
+  std::size_t unused_points{0};
+  /// The recorded points in the frame of the plan's meshes (after the
+  /// primitive's and the plan's transforms), for the plan's 3D view.
+  std::vector<Eigen::Vector3d> points_mm{};
 };
 
 /// A parsed and assembled plan.
@@ -103,7 +117,8 @@ struct PlanOptions {
 ///         relation (parallel_to, perpendicular_to, through, offset_mm), invalid geometry, a mesh
 ///         that receives no triangles, more triangles than options.max_triangles, or a "fit" that
 ///         cannot be made (no options.base_dir, an unreadable, oversized or malformed points file
-///         or accuracy_mm, degenerate points; naming the primitive and the file).
+///         or accuracy_mm, degenerate points, a recorded surface that cannot be triangulated
+///         into one oriented patch; naming the primitive and the file).
 Plan ParsePlan(std::string_view json_text, const std::string& source_name,
                const PlanOptions& options = {});
 
