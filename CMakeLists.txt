@@ -15,6 +15,8 @@ set(ATC_TEST_OPTIMIZE "" CACHE STRING
     "Optimization flag for the test executables' own sources (e.g. -O1); empty: the build type's")
 set(ATC_LIGHT_TEST_OPTIMIZE "" CACHE STRING
     "Optimization flag for the light test executables (atc_optimize_test LIGHT); empty: ATC_TEST_OPTIMIZE")
+set(ATC_SKIP_TEST_LABELS "" CACHE STRING
+    "Semicolon list of test labels whose directories are not built (the asan preset: the labels its test preset excludes)")
 
 option(ATC_USE_LLD "Link with lld when the compiler accepts -fuse-ld=lld" ON)
 if(ATC_USE_LLD)

@@ -66,12 +66,30 @@ function(atc_optimize_test target)
   endif()
 endfunction()
 
+# atc_test_labels_skipped(<out_var> <labels...>)
+# TRUE when one of the labels is in ATC_SKIP_TEST_LABELS: a build whose test
+# preset never runs such tests (the asan preset and `chromium|vcan`) does not
+# compile them either.
+function(atc_test_labels_skipped out_var)
+  set(_skip FALSE)
+  foreach(_label ${ARGN})
+    if(_label IN_LIST ATC_SKIP_TEST_LABELS)
+      set(_skip TRUE)
+    endif()
+  endforeach()
+  set(${out_var} ${_skip} PARENT_SCOPE)
+endfunction()
+
 # atc_add_tests_in_dir(DEPS <targets...> [LABELS <labels...>] [LIGHT])
 # One GoogleTest executable per *_test.cc file of the current directory; each
 # TEST becomes its own CTest test (discovered when ctest runs). LIGHT: see
-# atc_optimize_test.
+# atc_optimize_test. Nothing when a label is skipped (atc_test_labels_skipped).
 function(atc_add_tests_in_dir)
   cmake_parse_arguments(ARG "LIGHT" "" "DEPS;LABELS" ${ARGN})
+  atc_test_labels_skipped(_skipped ${ARG_LABELS})
+  if(_skipped)
+    return()
+  endif()
   set(_light "")
   if(ARG_LIGHT)
     set(_light LIGHT)

@@ -1,4 +1,8 @@
 # The real-kernel SocketCAN test: a QEMU guest runs atc_vcan_guest over vcan0.
+atc_test_labels_skipped(_vcan_skipped vcan)
+if(_vcan_skipped)
+  return()
+endif()
 atc_add_tests_in_dir(DEPS atc::hw LABELS vcan LIGHT)
 
 # The guest binary is linked statically so it runs in a bare initramfs. It is
