@@ -16,24 +16,16 @@
 
 #include "utils/cli_runner.h"
 #include "utils/error_of.h"
+#include "utils/points_csv.h"
 
 namespace atc::datasets {
 namespace {
 
 namespace fs = std::filesystem;
 using ::atc::testing::ErrorOf;
+using ::atc::testing::PointsCsv;
 using ::testing::HasSubstr;
 using Points = std::vector<Eigen::Vector3d>;
-
-std::string Csv(const Points& pts) {
-  std::string s = "x_mm,y_mm,z_mm\n";
-  char buf[128];
-  for (const auto& p : pts) {
-    std::snprintf(buf, sizeof(buf), "%.17g,%.17g,%.17g\n", p.x(), p.y(), p.z());
-    s += buf;
-  }
-  return s;
-}
 
 // Two unit vectors perpendicular to n and to each other.
 std::pair<Eigen::Vector3d, Eigen::Vector3d> Basis(const Eigen::Vector3d& n) {
@@ -81,7 +73,7 @@ class PlanFitTest : public ::testing::Test {
 
   // Writes pts/<name>.csv and returns its path relative to the plan.
   std::string Write(const std::string& name, const Points& pts) {
-    WriteFileAtomically(dir_ / "pts" / (name + ".csv"), Csv(pts));
+    WriteFileAtomically(dir_ / "pts" / (name + ".csv"), PointsCsv(pts));
     return "pts/" + name + ".csv";
   }
 

@@ -16,24 +16,16 @@
 
 #include "utils/cli_runner.h"
 #include "utils/error_of.h"
+#include "utils/points_csv.h"
 
 namespace atc::datasets {
 namespace {
 
 namespace fs = std::filesystem;
 using ::atc::testing::ErrorOf;
+using ::atc::testing::PointsCsv;
 using ::testing::HasSubstr;
 using Points = std::vector<Eigen::Vector3d>;
-
-std::string Csv(const Points& pts) {
-  std::string s = "x_mm,y_mm,z_mm\n";
-  char buf[128];
-  for (const auto& p : pts) {
-    std::snprintf(buf, sizeof(buf), "%.17g,%.17g,%.17g\n", p.x(), p.y(), p.z());
-    s += buf;
-  }
-  return s;
-}
 
 // Rings of points on the cap of the sphere (centre c, radius r) about +z up
 // to polar angle `polar_deg`, the last ring on the rim, about `spacing_mm`
@@ -87,7 +79,7 @@ class PlanSurfaceTest : public ::testing::Test {
 
   // A plan of one surface (extra JSON fields `fields`) fitted to `pts`.
   Plan Load(const Points& pts, const std::string& fields) {
-    WriteFileAtomically(dir_ / "pts" / "patch.csv", Csv(pts));
+    WriteFileAtomically(dir_ / "pts" / "patch.csv", PointsCsv(pts));
     WriteFileAtomically(dir_ / "plan.json",
                         R"({"name": "s", "title": "S", "frame": "K", "protected": "-",
           "meshes": {"constraint": "c"}, "primitives": [

@@ -13,6 +13,8 @@
 #include "atc/common/file_io.h"
 #include "atc/experiment/experiment.h"
 
+#include "utils/cli_runner.h"
+
 namespace atc::experiment {
 namespace {
 
@@ -20,13 +22,7 @@ namespace fs = std::filesystem;
 
 class OsteotomyTrialTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("atc_osteotomy_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-            "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
+  void SetUp() override { dir_ = ::atc::testing::MakeTestScratchDir("atc_osteotomy"); }
   void TearDown() override { fs::remove_all(dir_); }
   fs::path dir_;
 };
