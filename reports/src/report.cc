@@ -1,6 +1,7 @@
 #include "atc/reports/report.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -95,6 +96,33 @@ std::string Label(const TrialResult& t) {
 std::string Pretty(std::string_view geometry) {
   std::string out(geometry);
   std::replace(out.begin(), out.end(), '_', ' ');
+  return out;
+}
+
+// What the run holds, for the page's first line: the paper's foam block
+// tests (Sec. 2.8.1), the femoral neck osteotomy (Sec. 2.8.2), other geometries
+// by name; in the order of the run's trials.
+std::string RunScopeHtml(const RunResults& run) {
+  std::vector<std::string> parts;
+  const auto add = [&](const std::string& part) {
+    if (std::find(parts.begin(), parts.end(), part) == parts.end()) parts.push_back(part);
+  };
+  for (const TrialResult& t : run.trials) {
+    if (!PaperTableName(t.geometry).empty()) {
+      add("Foam block tests of the paper (Sec. 2.8.1, Tables 1 and 2, Figs. 11 to 13)");
+    } else if (t.geometry == "osteotomy") {
+      add("the femoral neck osteotomy (Sec. 2.8.2: the cut planes against the plan)");
+    } else {
+      add("the " + Pretty(t.geometry) + " trials");
+    }
+  }
+  if (parts.empty()) return "No trials";
+  std::string out;
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    out += i == 0 ? "" : (i + 1 == parts.size() ? " and " : ", ");
+    out += parts[i];
+  }
+  out[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(out[0])));
   return out;
 }
 
@@ -665,9 +693,8 @@ std::string ReportHtml(const LoadedRun& loaded, const std::vector<ComparisonTabl
        "style-src 'unsafe-inline'; script-src 'unsafe-inline'\">\n"
     << "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
     << "<title>ATC accuracy report</title>\n<style>" << kCss << "</style></head>\n<body>\n";
-  h << "<h1>ATC accuracy report</h1>\n<p class=\"note\">Foam block tests of the paper (Sec. 2.8.1, "
-       "Tables 1 and 2, Figs. 11 to 13) as measured in this run. Self-contained page: every "
-       "figure is inline.</p>\n";
+  h << "<h1>ATC accuracy report</h1>\n<p class=\"note\">" << RunScopeHtml(loaded.run)
+    << " as measured in this run. Self-contained page: every figure is inline.</p>\n";
   h << MetaHtml(loaded, tables);
   h << "<h2 id=\"warnings\">Missing or inconsistent inputs</h2>\n";
   if (warnings.empty()) {

@@ -308,6 +308,28 @@ TEST_F(ReportTest, VolumesAreTabulatedPerTrialAndMode) {
 
 // The osteotomy's cut planes: a section with a row per trial and plane and
 // the mean per mode, a CSV beside the tables; a run without them has neither.
+// The page's first line says what the run holds, not always the foam blocks.
+TEST_F(ReportTest, FirstLineNamesWhatTheRunHolds) {
+  const auto first_line = [&](std::vector<std::string> geometries) {
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    testing::WriteSyntheticRun(dir_, {.seed = 4, .geometries = std::move(geometries), .trials = 1});
+    GenerateReport(dir_);
+    const std::string html = Read("report.html");
+    const std::size_t at = html.find("<p class=\"note\">", html.find("<h1>"));
+    return html.substr(at, html.find("</p>", at) - at);
+  };
+  EXPECT_THAT(first_line({"cuboid", "half_sphere"}),
+              HasSubstr(">Foam block tests of the paper (Sec. 2.8.1, Tables 1 and 2, Figs. 11 to "
+                        "13) as measured in this run."));
+  EXPECT_THAT(first_line({"osteotomy"}),
+              HasSubstr(">The femoral neck osteotomy (Sec. 2.8.2: the cut planes against the "
+                        "plan) as measured in this run."));
+  EXPECT_THAT(first_line({"cuboid", "osteotomy"}),
+              HasSubstr(">Foam block tests of the paper (Sec. 2.8.1, Tables 1 and 2, Figs. 11 to "
+                        "13) and the femoral neck osteotomy"));
+}
+
 TEST_F(ReportTest, CutPlanesAreTabulatedOnlyWhenTheRunHasThem) {
   testing::WriteSyntheticRun(dir_, {.seed = 4, .geometries = {"cuboid"}, .trials = 2});
   GenerateReport(dir_);
