@@ -120,6 +120,14 @@ std::unique_ptr<eval::NominalSurface> MakeNominal(const TrialGeometry& geometry,
   ATC_THROW_UNLESS(false, "experiment: no nominal surface for geometry '" << geometry.name << "'");
 }
 
+CloudEvaluation EvaluateTrialCloud(const TrialGeometry& geometry,
+                                   const Eigen::Ref<const Eigen::Matrix3Xd>& points_K) {
+  if (geometry.task == eval::TaskGeometry::kOsteotomySlab) {
+    return EvaluateCutPlanes(GetOsteotomyPlan().cut_planes, points_K);
+  }
+  return EvaluateCloud(geometry.name, points_K);
+}
+
 eval::DexelBlockOptions StockOptions(const TrialGeometry& geometry, const TrialSetup& setup) {
   if (geometry.task != eval::TaskGeometry::kOsteotomySlab) return setup.block;
   return OsteotomyStockOptions(GetOsteotomyPlan(), setup.block);
@@ -271,7 +279,8 @@ void SimulateMilling(const ExperimentConfig& config, const internal::TrialGeomet
 
 // Digitizes the milled surface (drawing from `rng`), fits the geometry's
 // reference and fills the statistics of `res`.
-CloudEvaluation DigitizeAndFit(const eval::DexelBlock& block, const eval::NominalSurface& nominal,
+CloudEvaluation DigitizeAndFit(const internal::TrialGeometry& geometry,
+                               const eval::DexelBlock& block, const eval::NominalSurface& nominal,
                                const internal::TrialSetup& setup, std::mt19937_64& rng,
                                Eigen::Matrix3Xd* pts, TrialResult* res) {
   const eval::DigitizedCloud cloud = eval::Digitize(block, nominal, setup.digitizer, rng);
@@ -280,10 +289,7 @@ CloudEvaluation DigitizeAndFit(const eval::DexelBlock& block, const eval::Nomina
   pts->resize(3, static_cast<Eigen::Index>(cloud.points_K.size()));
   for (std::size_t i = 0; i < cloud.points_K.size(); ++i)
     pts->col(static_cast<Eigen::Index>(i)) = cloud.points_K[i];
-  CloudEvaluation evaluation =
-      res->geometry == "osteotomy"
-          ? EvaluateCutPlanes(internal::GetOsteotomyPlan().cut_planes, *pts)
-          : EvaluateCloud(res->geometry, *pts);
+  CloudEvaluation evaluation = internal::EvaluateTrialCloud(geometry, *pts);
   res->cut_planes = evaluation.cut_planes;
   const eval::DeviationStats& stats = evaluation.stats;
   res->pv_minzone_mm = evaluation.pv_minzone_mm;
@@ -336,7 +342,8 @@ TrialResult RunTrial(const ExperimentConfig& config, const std::string& geometry
   SimulateMilling(config, geometry, setup, rng, &block, &res);
   const std::unique_ptr<eval::NominalSurface> nominal = internal::MakeNominal(geometry, setup);
   Eigen::Matrix3Xd pts;
-  const CloudEvaluation evaluation = DigitizeAndFit(block, *nominal, setup, rng, &pts, &res);
+  const CloudEvaluation evaluation =
+      DigitizeAndFit(geometry, block, *nominal, setup, rng, &pts, &res);
   WriteTrialFiles(block, *nominal, pts, evaluation.d_mm, out_dir, res);
   // The osteotomy's stock is a box, not the bone: volumes against the plan
   // would count the box's corners; they stay null (results.json).

@@ -42,6 +42,12 @@ geometry::TriangleMesh ConstraintMesh(const TrialGeometry& geometry);
 std::unique_ptr<eval::NominalSurface> MakeNominal(const TrialGeometry& geometry,
                                                   const TrialSetup& setup);
 
+/// The fit and statistics of a trial's digitized cloud: EvaluateCloud for the
+/// paper's geometries, EvaluateCutPlanes against the plan's cut planes for the
+/// osteotomy.
+CloudEvaluation EvaluateTrialCloud(const TrialGeometry& geometry,
+                                   const Eigen::Ref<const Eigen::Matrix3Xd>& points_K);
+
 /// The dexel block of a trial: setup.block for the paper's geometries, the
 /// box around the slab for the osteotomy (OsteotomyStockOptions).
 eval::DexelBlockOptions StockOptions(const TrialGeometry& geometry, const TrialSetup& setup);
