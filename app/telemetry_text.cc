@@ -24,7 +24,7 @@ std::string Line(const char* fmt, auto... values) {
 }  // namespace
 
 std::string ModeName(unsigned code) {
-  if (code > static_cast<unsigned>(control::Mode::kSm)) return Unknown(code);
+  if (code > static_cast<unsigned>(control::Mode::kSam)) return Unknown(code);
   return std::string(control::ToString(static_cast<control::Mode>(code)));
 }
 

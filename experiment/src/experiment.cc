@@ -97,6 +97,9 @@ const NumberField kNumberFields[] = {
      FieldRange::AboveUpTo(0, 90)},
     {"floor_margin_mm", &ExperimentConfig::floor_margin_mm, FieldRange::Closed(0, 10)},
     {"settle_s", &ExperimentConfig::settle_s, FieldRange::Closed(0, 3600)},
+    {"sam_step_mm", &ExperimentConfig::sam_step_mm, FieldRange::AboveUpTo(0, 10)},
+    {"sam_feed_mm_per_s", &ExperimentConfig::sam_feed_mm_per_s, FieldRange::AboveUpTo(0, 500)},
+    {"sam_max_time_s", &ExperimentConfig::sam_max_time_s, FieldRange::AboveUpTo(0, 86400)},
 };
 
 // "operators": profile names, JSON objects or profile files (relative to the
@@ -164,6 +167,17 @@ void ExperimentConfig::Validate() const {
   } catch (const std::exception& e) {
     ATC_THROW_UNLESS(false, "experiment: fields 'sm_amplitude_mm'/'sm_frequency_hz': " << e.what());
   }
+  // SAM's step against the burr (the rest of its options are the pipeline's).
+  pipeline::SemiAutomaticOptions sam;
+  sam.region_max_K = Eigen::Vector3d::Ones();
+  sam.step_mm = sam_step_mm;
+  sam.overshoot_mm = std::max(sam.overshoot_mm, sam_step_mm);
+  sam.feed_mm_per_s = sam_feed_mm_per_s;
+  try {
+    sam.Validate(burr_radius_mm);
+  } catch (const std::exception& e) {
+    ATC_THROW_UNLESS(false, "experiment: fields 'sam_step_mm'/'sam_feed_mm_per_s': " << e.what());
+  }
   ATC_THROW_UNLESS(min_points >= 10 && max_points >= min_points && max_points <= 10000000,
                    "experiment: fields 'min_points'/'max_points' must satisfy 10 <= min <= max "
                    "<= 1e7");
@@ -212,7 +226,7 @@ ExperimentConfig ParseExperimentConfig(std::string_view text, const std::string&
       try {
         c.modes.push_back(control::ParseMode(modes[i]));
       } catch (const std::exception&) {
-        f.Expected("modes[" + std::to_string(i) + "]", "PCM, EM or SM", json(modes[i]));
+        f.Expected("modes[" + std::to_string(i) + "]", "PCM, EM, SM or SAM", json(modes[i]));
       }
     }
   }
@@ -272,6 +286,9 @@ std::string ExperimentConfigToJson(const ExperimentConfig& c) {
   j["dead_time_s"] = c.dead_time_s;
   j["sm_amplitude_mm"] = c.sm_amplitude_mm;
   j["sm_frequency_hz"] = c.sm_frequency_hz;
+  j["sam_step_mm"] = c.sam_step_mm;
+  j["sam_feed_mm_per_s"] = c.sam_feed_mm_per_s;
+  j["sam_max_time_s"] = c.sam_max_time_s;
   j["stage_time_constant_s"] = c.stage_time_constant_s;
   j["stage_max_accel_mm_per_s2"] = c.stage_max_accel_mm_per_s2;
   j["resolution_mm"] = c.resolution_mm;
@@ -409,6 +426,15 @@ json TrialJson(const TrialResult& t) {
     j["cut_planes"] = json::array();
     for (const CutPlaneEvaluation& c : t.cut_planes) j["cut_planes"].push_back(CutPlaneJson(c));
   }
+  // Only SAM trials have the record.
+  if (t.sam) {
+    j["sam"] = {{"stations", t.sam->stations},
+                {"stations_held", t.sam->stations_held},
+                {"cells", t.sam->cells},
+                {"done_cells", t.sam->done_cells},
+                {"skipped_cells", t.sam->skipped_cells},
+                {"finished", t.sam->finished}};
+  }
   return j;
 }
 
@@ -489,6 +515,17 @@ bool ReadFinishedTrial(const JsonFields& t, const ExperimentConfig& config, Tria
   if (!ReadFitAndDigitizer(t, &r)) return false;
   if (t.HasValue("cut_planes")) {
     for (const JsonFields& c : t.Objects("cut_planes")) r.cut_planes.push_back(ReadCutPlane(c));
+  }
+  if (t.HasValue("sam")) {
+    const JsonFields m = t.Object("sam");
+    TrialResult::Sam sam;
+    ReadInteger(m, "stations", &sam.stations);
+    ReadInteger(m, "stations_held", &sam.stations_held);
+    ReadInteger(m, "cells", &sam.cells);
+    ReadInteger(m, "done_cells", &sam.done_cells);
+    ReadInteger(m, "skipped_cells", &sam.skipped_cells);
+    sam.finished = m.Bool("finished");
+    r.sam = sam;
   }
   r.dir = "trials/" + r.geometry + "_" + r.mode + "_" + std::to_string(r.trial);
   *out = std::move(r);

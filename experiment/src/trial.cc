@@ -23,7 +23,9 @@
 #include "atc/kinematics/xyz_stage.h"
 #include "atc/pipeline/atc_pipeline.h"
 
+#include "milling_rig.h"
 #include "osteotomy.h"
+#include "sam_trial.h"
 #include "trial_device.h"
 #include "trial_geometry.h"
 #include "trial_setup.h"
@@ -150,52 +152,6 @@ namespace {
 
 using Eigen::Vector3d;
 
-// Pose history of the hand for the camera (which asks for past acquisition
-// times): one pose per tick, linear interpolation in between.
-class HandHistory {
- public:
-  explicit HandHistory(double dt) : dt_(dt) {}
-  void Push(const geometry::RigidTransform& X_KD) { poses_.push_back(X_KD); }
-  std::optional<geometry::RigidTransform> At(double t) const {
-    if (poses_.empty() || !std::isfinite(t)) return std::nullopt;
-    const double u = std::max(0.0, t / dt_);
-    const std::size_t i = std::min(poses_.size() - 1, static_cast<std::size_t>(u));
-    if (i + 1 >= poses_.size()) return poses_.back();
-    const double f = u - static_cast<double>(i);
-    const auto& a = poses_[i];
-    const auto& b = poses_[i + 1];
-    // Orientation changes slowly (< 1 deg per tick): nearest is enough for R.
-    return geometry::RigidTransform(f < 0.5 ? a.rotation() : b.rotation(),
-                                    (1 - f) * a.translation() + f * b.translation());
-  }
-
- private:
-  double dt_;
-  std::vector<geometry::RigidTransform> poses_;
-};
-
-// Whether the sphere at p touches uncut material, and the direction out of it.
-bool TouchesMaterial(const eval::DexelBlock& block, const Vector3d& p, double r, Vector3d* normal) {
-  static const std::vector<Vector3d> dirs = [] {
-    std::vector<Vector3d> d;
-    for (int x = -1; x <= 1; ++x)
-      for (int y = -1; y <= 1; ++y)
-        for (int z = -1; z <= 1; ++z)
-          if (x != 0 || y != 0 || z != 0) d.push_back(Vector3d(x, y, z).normalized());
-    return d;
-  }();
-  Vector3d sum = Vector3d::Zero();
-  bool hit = false;
-  for (const auto& u : dirs) {
-    if (block.IsMaterial(p + 0.98 * r * u)) {
-      sum -= u;
-      hit = true;
-    }
-  }
-  if (hit) *normal = sum.norm() > 1e-9 ? Vector3d(sum.normalized()) : Vector3d::UnitZ();
-  return hit;
-}
-
 // The trial's identity: geometry, mode, trial number, operator and seed.
 TrialResult NewTrialResult(const ExperimentConfig& config, const internal::TrialGeometry& geometry,
                            control::Mode mode, int trial) {
@@ -218,60 +174,16 @@ void SimulateMilling(const ExperimentConfig& config, const internal::TrialGeomet
                      eval::DexelBlock* block, TrialResult* res) {
   const eval::OperatorProfile& profile =
       config.operators[static_cast<std::size_t>(res->trial - 1) % config.operators.size()];
-  const double r = config.burr_radius_mm;
   const double dt = 1.0 / config.rate_hz;
-
-  // Operator.
   const eval::MillingTaskOptions task = internal::TaskOptions(geometry, setup);
   eval::Operator op(eval::PlanMillingPath(task, profile), profile, rng);
-
-  // Constraints, kinematics (device frame D = stage frame C; the home position
-  // is the origin of D, the shaft its z axis), stage, camera, pipeline.
-  const geometry::CollisionWorld world(internal::ConstraintMesh(geometry));
-  const internal::TrialDevice device = internal::MakeTrialDevice(setup);
-  const kinematics::KinematicModel& model = *device.model;
-  pipeline::MotorBus& stage = *device.bus;
-  HandHistory history(dt);
-  hw::SimulatedCameraOptions camera_options = setup.camera;
-  camera_options.seed = res->seed ^ 0x5eedull;
-  hw::SimulatedCamera camera(
-      camera_options,
-      [&](pipeline::TrackedBody body, double t) -> std::optional<geometry::RigidTransform> {
-        if (body == pipeline::TrackedBody::kBone) return geometry::RigidTransform();
-        return history.At(t);
-      });
-  camera.Start();
-  pipeline::PipelineCalibration calibration;  // X_CD = identity, p_DH_D = 0.
-  pipeline::AtcPipeline atc(&world, &model, &stage, &camera, calibration, setup.pipeline);
-  eval::BurrSpindle spindle(setup.spindle);
-  spindle.Reset(0.0);
-
+  internal::MillingRig rig(config, geometry, setup, setup.pipeline, res->seed);
   const std::int64_t steps =
       op.NumSteps(config.rate_hz) + static_cast<std::int64_t>(config.settle_s * config.rate_hz);
   eval::HandFeedback feedback;
-  Vector3d prev_burr = op.pose().home_K();
-  pipeline::JointState js;
   for (std::int64_t k = 0; k <= steps; ++k) {
-    const double t = static_cast<double>(k) * dt;
     const eval::HandPose& hand = k == 0 ? op.pose() : op.Step(dt, feedback);
-    history.Push(hand.X_KD);
-    const pipeline::TickResult& tick = atc.Tick(t);
-    stage.Read(t, &js);
-    const Vector3d burr = hand.X_KD * model.Forward(js.position);
-    const bool cutting = spindle.Step(dt, tick.spindle_rpm);
-    block->Cut(prev_burr, burr, r, cutting);
-    prev_burr = burr;
-    feedback.blocked = false;
-    if (!cutting) {
-      Vector3d n;
-      if (TouchesMaterial(*block, burr, r, &n)) {
-        feedback.blocked = true;
-        feedback.normal_K = n;
-      }
-    }
-    ++res->ticks;
-    res->powered_ticks += tick.powered;
-    res->safe_ticks += tick.safe_cause != pipeline::SafeCause::kNone;
+    rig.Tick(k, hand, block, &feedback, res);
   }
   res->milling_time_s = static_cast<double>(steps) * dt;
   res->overflows = block->stats().overflows;
@@ -339,7 +251,11 @@ TrialResult RunTrial(const ExperimentConfig& config, const std::string& geometry
   std::mt19937_64 rng(res.seed);
   const internal::TrialSetup setup = internal::MakeTrialSetup(config, mode);
   eval::DexelBlock block(internal::StockOptions(geometry, setup));
-  SimulateMilling(config, geometry, setup, rng, &block, &res);
+  if (mode == control::Mode::kSam) {
+    internal::SimulateSamMilling(config, geometry, setup, rng, &block, &res);
+  } else {
+    SimulateMilling(config, geometry, setup, rng, &block, &res);
+  }
   const std::unique_ptr<eval::NominalSurface> nominal = internal::MakeNominal(geometry, setup);
   Eigen::Matrix3Xd pts;
   const CloudEvaluation evaluation =

@@ -1,5 +1,6 @@
 #include "trial_setup.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "atc/pipeline/pose_predictor_json.h"
@@ -55,7 +56,18 @@ json PipelineJson(const pipeline::PipelineOptions& p) {
         {"cache_margin_mm", pc.cache_margin_mm},
         {"cache_capacity", pc.cache_capacity},
         {"sweep", SweepJson(pc.sweep)}}},
-      {"prediction", pipeline::PosePredictorOptionsJson(p.prediction)}};
+      {"prediction", pipeline::PosePredictorOptionsJson(p.prediction)},
+      // The region is each SAM trial's stock (trial.cc), not an option.
+      {"sam",
+       {{"step_mm", p.sam.step_mm},
+        {"feed_mm_per_s", p.sam.feed_mm_per_s},
+        {"overshoot_mm", p.sam.overshoot_mm},
+        {"still_radius_mm", p.sam.still_radius_mm},
+        {"still_time_s", p.sam.still_time_s},
+        {"hold_margin_mm", p.sam.hold_margin_mm},
+        {"waypoint_timeout_s", p.sam.waypoint_timeout_s},
+        {"cells_per_tick", p.sam.cells_per_tick},
+        {"max_passes", p.sam.max_passes}}}};
 }
 
 json HardwareJson(const TrialSetup& s) {
@@ -134,6 +146,10 @@ TrialSetup MakeTrialSetup(const ExperimentConfig& config, control::Mode mode) {
   s.pipeline.pcm.release_band_mm = config.pcm_release_band_mm;
   s.pipeline.smoothing.amplitude_mm = config.sm_amplitude_mm;
   s.pipeline.smoothing.frequency_hz = config.sm_frequency_hz;
+  // SAM's region is the trial's stock (trial.cc); its push must reach a step.
+  s.pipeline.sam.step_mm = config.sam_step_mm;
+  s.pipeline.sam.overshoot_mm = std::max(s.pipeline.sam.overshoot_mm, config.sam_step_mm);
+  s.pipeline.sam.feed_mm_per_s = config.sam_feed_mm_per_s;
   s.task.burr_radius_mm = config.burr_radius_mm;
   s.task.finishing_passes = config.finishing_passes;
   s.spindle.spin_up_s = config.spin_up_s;

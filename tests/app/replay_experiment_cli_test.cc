@@ -1,6 +1,7 @@
 // Runs the built `atc replay` and `atc experiment` end to end: output columns,
 // validity of every target against the constraint, error messages naming the
 // line, exit codes, results.json fields and --resume.
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -16,6 +17,7 @@
 #include "atc/common/file_io.h"
 #include "atc/geometry/collision_world.h"
 #include "atc/geometry/triangle_mesh.h"
+#include "atc/pipeline/telemetry.h"
 
 #include "utils/cli_runner.h"
 #include <unistd.h>
@@ -181,7 +183,10 @@ TEST_F(CliTest, RunSimulatedStageWritesCompleteTelemetry) {
       if (eol == std::string::npos) eol = text.size();
       const std::string line = text.substr(pos, eol - pos);
       std::size_t cut = 0;
-      for (int k = 0; k < 30; ++k) cut = line.find(',', cut) + 1;
+      // The format's columns and t_run_s: the names follow.
+      const std::string fields = pipeline::TelemetryFieldList();
+      const auto numeric_columns = std::count(fields.begin(), fields.end(), ',') + 2;
+      for (std::ptrdiff_t k = 0; k < numeric_columns; ++k) cut = line.find(',', cut) + 1;
       numeric += line.substr(0, cut - 1) + "\n";
       pos = eol + 1;
     }
@@ -195,7 +200,8 @@ TEST_F(CliTest, RunSimulatedStageWritesCompleteTelemetry) {
   const std::string text = ReadFileToString(dir_ / "t.csv");
   EXPECT_THAT(
       text.substr(0, text.find('\n')),
-      ::testing::EndsWith(",powered,spindle_on,t_run_s,mode_name,bc_status_name,safe_cause_name"));
+      ::testing::EndsWith(
+          ",powered,spindle_on,sam_state,t_run_s,mode_name,bc_status_name,safe_cause_name"));
   // The simulated stage's output follows its command, a tick later.
   const std::size_t powered = *table.FindColumn("powered"), on = *table.FindColumn("spindle_on");
   std::size_t on_ticks = 0;

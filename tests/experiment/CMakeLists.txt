@@ -12,3 +12,5 @@ if(ATC_PYTHON3)
 endif()
 # The device choice is internal to the experiment (experiment/src/trial_device.h).
 target_include_directories(experiment_trial_device_test PRIVATE ${PROJECT_SOURCE_DIR}/experiment/src)
+# The SAM user's stations and repositioning are internal too (experiment/src/sam_operator.h).
+target_include_directories(experiment_sam_trial_test PRIVATE ${PROJECT_SOURCE_DIR}/experiment/src)

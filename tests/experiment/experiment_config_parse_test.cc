@@ -57,7 +57,7 @@ TEST(ExperimentConfig, TypesAndJsonErrorsNameTheFile) {
       ThrowsMessage<Error>(HasSubstr("c.json: unknown field 'trails' (expected one of: name, ")));
   EXPECT_THAT([] { ParseExperimentConfig(R"({"modes": ["XM"]})", "c.json"); },
               ThrowsMessage<Error>(
-                  HasSubstr("c.json: field 'modes[0]': expected PCM, EM or SM, got 'XM'")));
+                  HasSubstr("c.json: field 'modes[0]': expected PCM, EM, SM or SAM, got 'XM'")));
   // nlohmann's out_of_range for 1e400 escaped as a foreign exception.
   EXPECT_THAT([] { ParseExperimentConfig(R"({"rate_hz": 1e400})", "c.json"); },
               ThrowsMessage<Error>(HasSubstr("c.json: invalid JSON")));

@@ -81,8 +81,9 @@ Mode ParseMode(std::string_view text) {
   if (word == "pcm") return Mode::kPcm;
   if (word == "em") return Mode::kEm;
   if (word == "sm") return Mode::kSm;
-  ATC_THROW_UNLESS(false,
-                   "unknown control mode '" << std::string(text) << "' (expected PCM, EM or SM)");
+  if (word == "sam") return Mode::kSam;
+  ATC_THROW_UNLESS(
+      false, "unknown control mode '" << std::string(text) << "' (expected PCM, EM, SM or SAM)");
   return Mode::kPcm;
 }
 
@@ -94,6 +95,8 @@ std::string_view ToString(Mode mode) noexcept {
       return "EM";
     case Mode::kSm:
       return "SM";
+    case Mode::kSam:
+      return "SAM";
   }
   return "unknown";
 }

@@ -96,6 +96,7 @@ void PipelineOptions::Validate() const {
   smoothing.Validate();
   prediction.Validate();
   controller.Validate();  // With the burr radius, whose home it is.
+  if (mode == control::Mode::kSam || sam.enabled()) sam.Validate(controller.radius_mm);
 }
 
 AtcPipeline::AtcPipeline(const geometry::CollisionWorld* world,
@@ -117,6 +118,16 @@ AtcPipeline::AtcPipeline(const geometry::CollisionWorld* world,
                    "pipeline: model, motors and tracker are required");
   ATC_THROW_UNLESS(calibration_.X_CD.IsRigid(1e-6), "pipeline: calibration X_CD is not rigid");
   ATC_THROW_UNLESS(calibration_.p_DH_D.allFinite(), "pipeline: calibration p_DH_D is not finite");
+  if (options_.sam.enabled()) {
+    sam_ = std::make_unique<SemiAutomaticMode>(world_, model_, options_.controller.radius_mm,
+                                               options_.sam);
+  }
+}
+
+bool AtcPipeline::set_mode(control::Mode mode) noexcept {
+  if (mode == control::Mode::kSam && sam_ == nullptr) return false;
+  options_.mode = mode;
+  return true;
 }
 
 void AtcPipeline::Latch(SafeCause cause, double t_s) noexcept {
@@ -330,6 +341,10 @@ void AtcPipeline::Control(double t_s, const TrackedPose& device, const TrackedPo
   } else {
     sm_start_s_ = -1.0;
   }
+  if (options_.mode == control::Mode::kSam) {
+    const Eigen::Vector3d shaft_K = X_KC.rotation() * model_->ShaftAxis(model_->home_joints());
+    p_KH = sam_->Step(t_s, p_KH, X_CK, p_K_meas, shaft_K);
+  }
   Store(p_KH, rec.home_K);
 
   const Eigen::Vector3d target_K = BehaviourTarget(p_KH, p_K_meas, s);
@@ -396,8 +411,9 @@ const TickResult& AtcPipeline::Tick(double t_s) noexcept {
   TickState s;
   s.was_safe = cause_ != SafeCause::kNone;
   // While in the safe state the joints do not follow the targets: restart the
-  // BC from where the burr really is.
+  // BC from where the burr really is, and SAM from a hand held still again.
   if (s.was_safe) need_reseed_ = true;
+  if (sam_ != nullptr && (s.was_safe || options_.mode != control::Mode::kSam)) sam_->Pause();
 
   TakeAcknowledge(t_s);
   ReadJointFeedback(t_s, &s);
@@ -410,6 +426,9 @@ const TickResult& AtcPipeline::Tick(double t_s) noexcept {
   if (poses_ok && s.joints_finite) Control(t_s, device, bone, &s);
   UpdateSafeState(s.detected, t_s);
   CommandMotors(t_s, &s);
+  result_.sam_state = options_.mode == control::Mode::kSam && sam_ != nullptr ? sam_->status().state
+                                                                              : SamState::kInactive;
+  rec.sam_state = static_cast<std::uint8_t>(result_.sam_state);
   rec.exec_us = 1e6 * (MonotonicNow() - wall_start);
   if (telemetry_ != nullptr) telemetry_->Push(rec);
   return result_;

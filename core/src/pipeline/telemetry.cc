@@ -20,7 +20,7 @@ namespace atc::pipeline {
 namespace {
 
 constexpr char kMagic[8] = {'A', 'T', 'C', 'T', 'L', 'M', '0', '1'};
-constexpr std::uint32_t kVersion = 2;
+constexpr std::uint32_t kVersion = 3;
 
 bool WriteAll(int fd, const void* data, std::size_t n) {
   const char* p = static_cast<const char*>(data);
@@ -47,9 +47,14 @@ const char* TelemetryFieldListV1() {
          "phases,contacts,powered";
 }
 
-// Version 2 appends the fields that took pad bytes of version 1.
-const char* TelemetryFieldList() {
+// Versions 2 and 3 append the fields that took pad bytes of version 1.
+const char* TelemetryFieldListV2() {
   static const std::string fields = std::string(TelemetryFieldListV1()) + ",spindle_on";
+  return fields.c_str();
+}
+
+const char* TelemetryFieldList() {
+  static const std::string fields = std::string(TelemetryFieldListV2()) + ",sam_state";
   return fields.c_str();
 }
 
@@ -154,21 +159,23 @@ std::vector<TelemetryRecord> ReadTelemetry(const std::filesystem::path& path) {
                    name << ": not an ATC telemetry file (bad magic)");
   std::uint32_t header[3];
   std::memcpy(header, data.data() + 8, sizeof(header));
-  ATC_THROW_UNLESS(header[0] == kVersion || header[0] == 1,
-                   name << ": unsupported telemetry version " << header[0] << " (expected 1 or "
+  ATC_THROW_UNLESS(header[0] >= 1 && header[0] <= kVersion,
+                   name << ": unsupported telemetry version " << header[0] << " (expected 1 to "
                         << kVersion << ")");
   const bool v1 = header[0] == 1;
+  const char* fields = v1 ? TelemetryFieldListV1()
+                          : (header[0] == 2 ? TelemetryFieldListV2() : TelemetryFieldList());
   ATC_THROW_UNLESS(header[1] == sizeof(TelemetryRecord),
                    name << ": record size " << header[1] << " != " << sizeof(TelemetryRecord));
   const std::size_t fields_end = 20 + static_cast<std::size_t>(header[2]);
   ATC_THROW_UNLESS(fields_end <= data.size(), name << ": truncated header");
-  ATC_THROW_UNLESS(
-      data.compare(20, header[2], v1 ? TelemetryFieldListV1() : TelemetryFieldList()) == 0,
-      name << ": field list does not match version " << header[0] << " of the format");
+  ATC_THROW_UNLESS(header[2] == std::strlen(fields) && data.compare(20, header[2], fields) == 0,
+                   name << ": field list does not match version " << header[0] << " of the format");
   const std::size_t n = (data.size() - fields_end) / sizeof(TelemetryRecord);
   std::vector<TelemetryRecord> records(n);
   if (n > 0) std::memcpy(records.data(), data.data() + fields_end, n * sizeof(TelemetryRecord));
-  // Version 1 did not record the actual state: its pad byte 0 is no evidence of "off".
+  // Version 1 did not record the actual state: its pad byte 0 is no evidence of
+  // "off". Versions 1 and 2 had no SAM: their pad byte 0 is sam_state inactive.
   if (v1) {
     for (TelemetryRecord& r : records) r.spindle_on = kSpindleStateNotRecorded;
   }
@@ -192,7 +199,8 @@ void AppendTelemetryRow(const TelemetryRecord& r, std::string* out) {
   *out += std::to_string(r.faults) + ',' + std::to_string(r.mode) + ',' +
           std::to_string(r.bc_status) + ',' + std::to_string(r.safe_cause) + ',' +
           std::to_string(r.phases) + ',' + std::to_string(r.contacts) + ',' +
-          std::to_string(r.powered) + ',' + SpindleStateText(r.spindle_on);
+          std::to_string(r.powered) + ',' + SpindleStateText(r.spindle_on) + ',' +
+          std::to_string(r.sam_state);
 }
 
 void WriteTelemetryCsv(const std::vector<TelemetryRecord>& records,

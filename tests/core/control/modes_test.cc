@@ -26,15 +26,19 @@ TEST(Mode, ParseIsCaseInsensitiveAndRoundTrips) {
   EXPECT_EQ(ParseMode("pcm"), Mode::kPcm);
   EXPECT_EQ(ParseMode(" Em "), Mode::kEm);
   EXPECT_EQ(ParseMode("sM"), Mode::kSm);
-  for (Mode m : {Mode::kPcm, Mode::kEm, Mode::kSm}) EXPECT_EQ(ParseMode(ToString(m)), m);
+  EXPECT_EQ(ParseMode(" sam"), Mode::kSam);
+  for (Mode m : {Mode::kPcm, Mode::kEm, Mode::kSm, Mode::kSam}) {
+    EXPECT_EQ(ParseMode(ToString(m)), m);
+  }
   EXPECT_EQ(ToString(Mode::kSm), "SM");
+  EXPECT_EQ(ToString(Mode::kSam), "SAM");
 }
 
 TEST(Mode, UnknownTextNamesTheAcceptedValues) {
   for (const char* bad : {"", "XM", "evasive", "PCM2"}) {
     const std::string e = ErrorOf([&] { ParseMode(bad); });
     EXPECT_THAT(e, HasSubstr("'" + std::string(bad) + "'"));
-    EXPECT_THAT(e, HasSubstr("expected PCM, EM or SM"));
+    EXPECT_THAT(e, HasSubstr("expected PCM, EM, SM or SAM"));
   }
 }
 

@@ -109,12 +109,29 @@ TEST(Telemetry, SpindleStateRoundTripAndVersion1FilesStillRead) {
   for (int i = 0; i < 4; ++i) EXPECT_EQ(records[static_cast<std::size_t>(i)].spindle_on, i % 2);
   WriteTelemetryCsv(records, dir / "run.csv");
   const std::string csv = ReadFileToString(dir / "run.csv");
-  EXPECT_EQ(csv.substr(0, csv.find('\n')), std::string(TelemetryFieldListV1()) + ",spindle_on");
-  EXPECT_NE(csv.find(",1,0\n"), std::string::npos);  // powered 1, spindle_on 0.
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            std::string(TelemetryFieldListV1()) + ",spindle_on,sam_state");
+  EXPECT_NE(csv.find(",1,0,0\n"), std::string::npos);  // powered 1, spindle_on 0, SAM inactive.
   // A version 1 file: the same records under the old header (version 1, old field list).
   const std::string v2 = ReadFileToString(path);
   const std::string fields1 = TelemetryFieldListV1();
   const std::string fields2 = TelemetryFieldList();
+  // A version 2 file: no sam_state (its pad byte, 0), read as inactive.
+  {
+    const std::string fields_v2 = TelemetryFieldListV2();
+    const std::uint32_t header2[3] = {2, static_cast<std::uint32_t>(sizeof(TelemetryRecord)),
+                                      static_cast<std::uint32_t>(fields_v2.size())};
+    WriteFileAtomically(dir / "v2.atctlm",
+                        v2.substr(0, 8) +
+                            std::string(reinterpret_cast<const char*>(header2), sizeof(header2)) +
+                            fields_v2 + v2.substr(20 + fields2.size()));
+    const auto from_v2 = ReadTelemetry(dir / "v2.atctlm");
+    ASSERT_EQ(from_v2.size(), 4u);
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_EQ(from_v2[static_cast<std::size_t>(i)].spindle_on, i % 2);
+      EXPECT_EQ(from_v2[static_cast<std::size_t>(i)].sam_state, 0);
+    }
+  }
   std::string v1 = v2.substr(0, 8);
   const std::uint32_t header[3] = {1, static_cast<std::uint32_t>(sizeof(TelemetryRecord)),
                                    static_cast<std::uint32_t>(fields1.size())};
@@ -131,16 +148,16 @@ TEST(Telemetry, SpindleStateRoundTripAndVersion1FilesStillRead) {
   for (const TelemetryRecord& r : old) EXPECT_EQ(r.spindle_on, kSpindleStateNotRecorded);
   EXPECT_DOUBLE_EQ(old[3].t_s, 3e-3);
   WriteTelemetryCsv(old, dir / "v1.csv");
-  EXPECT_NE(ReadFileToString(dir / "v1.csv").find(",1,\n"), std::string::npos);  // Empty cell.
+  EXPECT_NE(ReadFileToString(dir / "v1.csv").find(",1,,0\n"), std::string::npos);  // Empty cell.
   // Any other version is refused, naming the file and the versions read.
-  const std::uint32_t header3[3] = {3, header[1], static_cast<std::uint32_t>(fields2.size())};
-  WriteFileAtomically(dir / "v3.atctlm",
+  const std::uint32_t header4[3] = {4, header[1], static_cast<std::uint32_t>(fields2.size())};
+  WriteFileAtomically(dir / "v4.atctlm",
                       v2.substr(0, 8) +
-                          std::string(reinterpret_cast<const char*>(header3), sizeof(header3)) +
+                          std::string(reinterpret_cast<const char*>(header4), sizeof(header4)) +
                           v2.substr(20));
-  EXPECT_THAT(ErrorOf([&] { ReadTelemetry(dir / "v3.atctlm"); }),
-              ::testing::HasSubstr("v3.atctlm: unsupported telemetry version 3 "
-                                   "(expected 1 or 2)"));
+  EXPECT_THAT(ErrorOf([&] { ReadTelemetry(dir / "v4.atctlm"); }),
+              ::testing::HasSubstr("v4.atctlm: unsupported telemetry version 4 "
+                                   "(expected 1 to 3)"));
   fs::remove_all(dir);
 }
 
@@ -207,6 +224,7 @@ TEST(Telemetry, RowCellsMatchTheFieldList) {
   r.contacts = 6;
   r.powered = 1;
   r.spindle_on = 0;
+  r.sam_state = 3;
   const auto split = [](const std::string& line) {
     std::vector<std::string> cells(1);
     for (char c : line) {
@@ -248,10 +266,11 @@ TEST(Telemetry, RowCellsMatchTheFieldList) {
   EXPECT_EQ(cell("contacts"), "6");
   EXPECT_EQ(cell("powered"), "1");
   EXPECT_EQ(cell("spindle_on"), "0");
+  EXPECT_EQ(cell("sam_state"), "3");
   r.spindle_on = kSpindleStateNotRecorded;
   row.clear();
   AppendTelemetryRow(r, &row);
-  EXPECT_EQ(row.substr(row.size() - 3), ",1,");  // powered 1, spindle_on empty.
+  EXPECT_EQ(row.substr(row.size() - 5), ",1,,3");  // powered 1, spindle_on empty, SAM milling.
 }
 
 struct SmallStackRun {

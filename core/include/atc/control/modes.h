@@ -1,7 +1,8 @@
 #pragma once
 /// @file
-/// The three control modes compared in the paper's accuracy tests (Sec. 2.8.1)
-/// and the oscillation of the smoothing mode.
+/// The three control modes compared in the paper's accuracy tests (Sec. 2.8.1),
+/// the semi-automatic mode of its future work (Sec. 4) and the oscillation of
+/// the smoothing mode.
 
 #include <cstdint>
 #include <numbers>
@@ -22,13 +23,18 @@ enum class Mode : std::uint8_t {
   /// Smoothing mode: evasive mode while the home position oscillates about the
   /// shaft (SmoothingOscillator).
   kSm = 2,
+  /// Semi-automatic mode: while the hand is held still the controller moves
+  /// the burr itself through the reachable material of the plan
+  /// (pipeline/semi_automatic.h), through the position controller of EM.
+  kSam = 3,
 };
 
-/// Parses "PCM", "EM" or "SM" (case-insensitive, surrounding blanks ignored).
+/// Parses "PCM", "EM", "SM" or "SAM" (case-insensitive, surrounding blanks
+/// ignored).
 /// @throws atc::Error naming the text and the accepted values.
 Mode ParseMode(std::string_view text);
 
-/// "PCM", "EM" or "SM".
+/// "PCM", "EM", "SM" or "SAM".
 std::string_view ToString(Mode mode) noexcept;
 
 /// Parameters of PcmPowerGate (mm).

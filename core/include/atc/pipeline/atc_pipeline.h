@@ -19,8 +19,10 @@
 ///     latency compensation on (options.prediction, pose_predictor.h) X_KD
 ///     predicted to the loop time; in SM the oscillation offset is added in
 ///     the plane normal to the shaft;
+///     in SAM the semi-automatic mode replaces the home while the hand is held
+///     still (semi_automatic.h);
 ///  3. BC: PCM powers off while the burr at home touches a constraint (target =
-///     home, no deflection); EM/SM run the position controller;
+///     home, no deflection); EM/SM/SAM run the position controller;
 ///  4. target into C, IK and the reachability margin; unreachable -> safe state;
 ///  5. speed law on the margin; 6. motors: Write(q, rpm); 7. Read feedback,
 ///     FK, following error over the limit -> safe state.
@@ -51,6 +53,7 @@
 #include "atc/kinematics/kinematic_model.h"
 #include "atc/pipeline/hardware.h"
 #include "atc/pipeline/pose_predictor.h"
+#include "atc/pipeline/semi_automatic.h"
 #include "atc/pipeline/telemetry.h"
 
 namespace atc::pipeline {
@@ -112,6 +115,9 @@ struct PipelineOptions {
   control::PositionControllerOptions controller{};
   /// Latency compensation: X_KD predicted to the loop time (off by default).
   PosePredictorOptions prediction{};
+  /// The semi-automatic mode's plan volume and path (semi_automatic.h);
+  /// required (a region) for mode SAM, unused otherwise.
+  SemiAutomaticOptions sam{};
   /// @throws atc::Error naming the field.
   void Validate() const;
 };
@@ -136,6 +142,7 @@ struct TickResult {
   bool powered{false};
   bool awaiting_acknowledge{false};  ///< A fault latched: power needs AcknowledgeFaults().
   double spindle_rpm{0.0};
+  SamState sam_state{SamState::kInactive};  ///< What SAM is doing (kInactive outside SAM).
   TelemetryRecord record{};
 };
 
@@ -165,8 +172,9 @@ class AtcPipeline {
 
   /// Streams every tick into `writer` (optional; nullptr to stop).
   void set_telemetry(TelemetryWriter* writer) { telemetry_ = writer; }
-  /// Switches mode (takes effect at the next tick).
-  void set_mode(control::Mode mode) noexcept { options_.mode = mode; }
+  /// Switches mode (takes effect at the next tick). SAM needs the region of
+  /// options.sam: without one the mode is left unchanged and false returned.
+  bool set_mode(control::Mode mode) noexcept;
 
   const SafeStats& safe_stats() const { return safe_stats_; }
   const TickResult& last() const { return result_; }
@@ -174,6 +182,8 @@ class AtcPipeline {
   const control::PositionController& controller() const { return controller_; }
   /// The latency compensation's predictor (idle unless options.prediction.enabled).
   const PosePredictor& predictor() const { return predictor_; }
+  /// The semi-automatic mode, or nullptr without a region in options.sam.
+  const SemiAutomaticMode* semi_automatic() const { return sam_.get(); }
 
  private:
   void Latch(SafeCause cause, double t_s) noexcept;
@@ -224,6 +234,7 @@ class AtcPipeline {
   control::SmoothingOscillator oscillator_;
   control::PcmPowerGate pcm_gate_;
   PosePredictor predictor_;
+  std::unique_ptr<SemiAutomaticMode> sam_;
   TelemetryWriter* telemetry_{nullptr};
 
   TickResult result_{};

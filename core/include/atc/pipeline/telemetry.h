@@ -4,12 +4,14 @@
 /// single-producer/single-consumer ring; a non-real-time thread drains it to a
 /// telemetry file.
 ///
-/// File format "ATCTLM" version 2 (little-endian):
-///   magic "ATCTLM01" (8 bytes), u32 version = 2, u32 record_size,
+/// File format "ATCTLM" version 3 (little-endian):
+///   magic "ATCTLM01" (8 bytes), u32 version = 3, u32 record_size,
 ///   u32 field_list_length, field_list (comma-separated names, ASCII),
 ///   then records of record_size bytes (TelemetryRecord, packed as declared).
 /// Version 1 had the same record size without `spindle_on` (a pad byte, 0);
 /// ReadTelemetry still reads it, with spindle_on = kSpindleStateNotRecorded.
+/// Version 2 had the last pad byte (0) where version 3 has `sam_state`: read
+/// as 0, inactive, which it was (no SAM before version 3).
 /// The writer streams to "<path>.partial" and renames it to <path> when
 /// stopped, so a complete file is never half written; after a crash the
 /// .partial file is still readable (a trailing partial record is ignored).
@@ -51,7 +53,7 @@ struct TelemetryRecord {
   /// (JointState::spindle_on: the state after the previous ticks' commands),
   /// 1 = on, 0 = off, kSpindleStateNotRecorded in files of version 1.
   std::uint8_t spindle_on{0};
-  std::uint8_t pad[1]{};
+  std::uint8_t sam_state{0};  ///< SamState (semi_automatic.h); 0 outside SAM.
 };
 inline constexpr std::uint8_t kSpindleStateNotRecorded = 255;
 static_assert(sizeof(TelemetryRecord) == 21 * 8 + 16, "TelemetryRecord layout changed");
@@ -60,6 +62,8 @@ static_assert(sizeof(TelemetryRecord) == 21 * 8 + 16, "TelemetryRecord layout ch
 const char* TelemetryFieldList();
 /// The field list of version 1 files (without spindle_on).
 const char* TelemetryFieldListV1();
+/// The field list of version 2 files (without sam_state).
+const char* TelemetryFieldListV2();
 
 /// Appends the CSV cells of one record in the order of TelemetryFieldList(),
 /// comma-separated, with no leading or trailing comma and no newline. Every

@@ -34,6 +34,7 @@
 #include "atc/eval/operator/operator_profile.h"
 #include "atc/experiment/trial_evaluation.h"
 #include "atc/pipeline/pose_predictor.h"
+#include "atc/pipeline/semi_automatic.h"
 
 namespace atc::experiment {
 
@@ -89,6 +90,12 @@ struct ExperimentConfig {
   int finishing_passes{1};
   /// "prediction": the pipeline's latency compensation (pose_predictor_json.h); off by default.
   pipeline::PosePredictorOptions prediction{};
+  /// The semi-automatic mode (pipeline/semi_automatic.h): the lattice step
+  /// and the feed of its path (the pipeline's defaults), and the limit of a
+  /// SAM trial's simulated time.
+  double sam_step_mm{pipeline::SemiAutomaticOptions{}.step_mm};
+  double sam_feed_mm_per_s{pipeline::SemiAutomaticOptions{}.feed_mm_per_s};
+  double sam_max_time_s{3600.0};
   /// "device": the kinematics in the operator's hand, "stage" (the paper's
   /// xyz table, Sec. 2.7) or "handheld_2r1p" (Fig. 1's device; trial_device.h).
   std::string device{"stage"};
@@ -135,6 +142,15 @@ struct TrialResult {
   /// The osteotomy's cut faces against the plan (EvaluateCutPlanes), distal
   /// first; empty for the paper's geometries (results.json has no record then).
   std::vector<CutPlaneEvaluation> cut_planes{};
+  /// What the semi-automatic mode did (SAM trials only; results.json "sam").
+  struct Sam {
+    int stations{0};                               ///< Stations laid out for the simulated user.
+    int stations_held{0};                          ///< Stations the hand reached and held.
+    std::int64_t cells{0};                         ///< Lattice cells of the plan's free volume.
+    std::int64_t done_cells{0}, skipped_cells{0};  ///< pipeline::SamStatus.
+    bool finished{false};  ///< Done at the last station within sam_max_time_s.
+  };
+  std::optional<Sam> sam{};
 };
 
 /// Runs one trial and writes its files under out_dir/trials/...
