@@ -34,6 +34,7 @@
 
 #include "cli_checks.h"
 #ifdef ATC_HAVE_REPORTS
+#include "atc/reports/modes.h"
 #include "atc/reports/results.h"
 #endif
 #include "cmd_eval_mesh.h"
@@ -570,9 +571,14 @@ void AddCommonOptions(CLI::App* cmd, const std::shared_ptr<EvalArgs>& a) {
 #else
   (void)geometry;
 #endif
-  cmd->add_option("--mode", a->mode, "Mode of the trials in results.json")
-      ->check(CLI::IsMember({"PCM", "EM", "SM"}))
-      ->capture_default_str();
+  CLI::Option* mode = cmd->add_option("--mode", a->mode, "Mode of the trials in results.json")
+                          ->capture_default_str();
+#ifdef ATC_HAVE_REPORTS
+  // The modes atc report reads (the paper's three and SAM), from their one home.
+  mode->check(CLI::IsMember(reports::ReportModeNames()));
+#else
+  mode->check(CLI::IsMember({"PCM", "EM", "SM"}));
+#endif
 }
 
 void Setup(CLI::App& root) {

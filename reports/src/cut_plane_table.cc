@@ -6,6 +6,8 @@
 #include <sstream>
 #include <utility>
 
+#include "atc/reports/modes.h"
+
 #include "encoding.h"
 
 namespace atc::reports::internal {
@@ -44,7 +46,8 @@ std::string ModeMeans(const ComparisonTable& t) {
     << ")</caption><thead><tr><th>Mode</th><th>plane</th><th>trials</th><th>rms [mm]</th>"
     << "<th>PV [mm]</th><th>position error [mm]</th><th>angle error [&deg;]</th></tr></thead>"
     << "<tbody>\n";
-  for (const char* mode : {"PCM", "EM", "SM"}) {
+  for (const ReportMode& m : kReportModes) {
+    const char* mode = m.name;
     for (const std::string& plane : planes) {
       const auto it = acc.find({mode, plane});
       if (it == acc.end()) continue;

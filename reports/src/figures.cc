@@ -8,21 +8,10 @@
 #include <sstream>
 
 #include "atc/common/csv.h"
+#include "atc/reports/modes.h"
 
 namespace atc::reports::internal {
 namespace {
-
-const char* ModeColour(const std::string& mode) {
-  if (mode == "PCM") return "#d95f02";
-  if (mode == "EM") return "#1b9e77";
-  return "#7570b3";
-}
-
-int ModeOrder(const std::string& mode) {
-  if (mode == "PCM") return 0;
-  if (mode == "EM") return 1;
-  return 2;
-}
 
 std::string Quote(const std::string& s) {
   std::string out = "\"";
@@ -70,15 +59,15 @@ FigureJob BoxplotFigure(const std::string& stem, const std::string& title,
   FigureJob job;
   job.stem = stem;
   // x positions: trials in groups of their modes, one empty slot between groups.
-  std::map<int, std::set<int>> modes_of_trial;
-  for (const auto& b : boxes) modes_of_trial[b.trial].insert(ModeOrder(b.mode));
-  std::map<std::pair<int, int>, double> x_of;
+  std::map<int, std::set<std::size_t>> modes_of_trial;
+  for (const auto& b : boxes) modes_of_trial[b.trial].insert(ReportModeOrder(b.mode));
+  std::map<std::pair<int, std::size_t>, double> x_of;
   std::map<int, std::pair<double, double>> trial_span;
   double x = 0;
   for (const auto& [trial, modes] : modes_of_trial) {
     x += 1;
     const double first = x;
-    for (int m : modes) {
+    for (std::size_t m : modes) {
       x_of[{trial, m}] = x;
       x += 1;
     }
@@ -100,7 +89,7 @@ FigureJob BoxplotFigure(const std::string& stem, const std::string& title,
   bool first_tic = true;
   for (const auto& b : boxes) {
     body << (first_tic ? "" : ", ") << Quote(b.mode) << " "
-         << Num(x_of[{b.trial, ModeOrder(b.mode)}]);
+         << Num(x_of[{b.trial, ReportModeOrder(b.mode)}]);
     first_tic = false;
   }
   body << ")\n";
@@ -112,7 +101,7 @@ FigureJob BoxplotFigure(const std::string& stem, const std::string& title,
   std::vector<std::string> plots;
   std::set<std::string> titled;
   for (const auto& b : boxes) {
-    const double bx = x_of[{b.trial, ModeOrder(b.mode)}];
+    const double bx = x_of[{b.trial, ReportModeOrder(b.mode)}];
     if (b.paper_min_mm && b.paper_max_mm) {
       paper_data += Num(bx) + " " + Num(*b.paper_min_mm) + " " + Num(*b.paper_max_mm) + "\n";
     }
@@ -127,8 +116,9 @@ FigureJob BoxplotFigure(const std::string& stem, const std::string& title,
     for (double d : b.d_mm) data += Num(d) + "\n";
     job.data.emplace_back(file, std::move(data));
     const bool title_it = titled.insert(b.mode).second;
-    plots.push_back(Quote(file) + " using (" + Num(bx) + "):1 lc rgb \"" + ModeColour(b.mode) +
-                    "\" lw 1.3 ps 0.5 " + (title_it ? "title " + Quote(b.mode) : "notitle"));
+    plots.push_back(Quote(file) + " using (" + Num(bx) + "):1 lc rgb \"" +
+                    ReportModeColour(b.mode) + "\" lw 1.3 ps 0.5 " +
+                    (title_it ? "title " + Quote(b.mode) : "notitle"));
   }
   if (!paper_data.empty()) {
     const std::string file = stem + "_paper.dat";
@@ -168,14 +158,15 @@ FigureJob MapFigure(const std::string& stem, const std::string& title,
   FigureJob job;
   job.stem = stem;
   std::set<int> trials;
-  std::set<int> modes;
+  std::set<std::size_t> modes;
   for (const auto& p : panels) {
     trials.insert(p.trial);
-    modes.insert(ModeOrder(p.mode));
+    modes.insert(ReportModeOrder(p.mode));
   }
-  std::map<int, int> row_of, col_of;
+  std::map<int, int> row_of;
+  std::map<std::size_t, int> col_of;
   for (int t : trials) row_of[t] = static_cast<int>(row_of.size());
-  for (int m : modes) col_of[m] = static_cast<int>(col_of.size());
+  for (std::size_t m : modes) col_of[m] = static_cast<int>(col_of.size());
   const int rows = std::max<int>(1, row_of.size());
   const int cols = std::max<int>(1, col_of.size());
   const int width = 1200;
@@ -197,7 +188,7 @@ FigureJob MapFigure(const std::string& stem, const std::string& title,
   bool colourbox_done = false;
   int file_index = 0;
   for (const auto& p : panels) {
-    const int r = row_of[p.trial], c = col_of[ModeOrder(p.mode)];
+    const int r = row_of[p.trial], c = col_of[ReportModeOrder(p.mode)];
     body << "set origin " << Num(c * pw) << "," << Num(top - (r + 1) * ph) << "\n";
     body << "set size ratio -1 " << Num(pw) << "," << Num(ph) << "\n";
     body << "set title " << Quote("Trial " + std::to_string(p.trial) + ", " + p.mode) << "\n";

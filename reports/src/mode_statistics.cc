@@ -7,13 +7,13 @@
 #include <sstream>
 
 #include "atc/common/file_io.h"
+#include "atc/reports/modes.h"
 
 #include "encoding.h"
 
 namespace atc::reports {
 namespace {
 
-constexpr const char* kModes[] = {"PCM", "EM", "SM"};
 constexpr const char* kMetrics[] = {"rms_mm", "min_mm", "max_mm"};
 
 double Metric(const TrialResult& t, const std::string& metric) {
@@ -75,17 +75,20 @@ ModeStatistics ComputeModeStatistics(const RunResults& run) {
     std::map<std::string, std::map<int, const TrialResult*>> by_mode;
     for (const TrialResult* t : run.Trials(g)) by_mode[t->mode][t->trial] = t;
     for (const std::string metric : kMetrics) {
-      for (const std::string mode : kModes) {
+      for (const ReportMode& m : kReportModes) {
+        const std::string mode = m.name;
         const auto it = by_mode.find(mode);
         if (it == by_mode.end()) continue;
         std::vector<double> v;
         for (const auto& [trial, t] : it->second) v.push_back(Metric(*t, metric));
         out.summaries.push_back({g, metric, mode, eval::Summarize(v)});
       }
-      for (int a = 0; a < 3; ++a) {
-        for (int b = a + 1; b < 3; ++b) {
-          const auto ia = by_mode.find(kModes[a]);
-          const auto ib = by_mode.find(kModes[b]);
+      // Every pair A - B with A before B in kReportModes: the paper's PCM-EM,
+      // PCM-SM, EM-SM and, in a run with SAM trials, PCM-SAM, EM-SAM, SM-SAM.
+      for (std::size_t a = 0; a < kReportModes.size(); ++a) {
+        for (std::size_t b = a + 1; b < kReportModes.size(); ++b) {
+          const auto ia = by_mode.find(kReportModes[a].name);
+          const auto ib = by_mode.find(kReportModes[b].name);
           if (ia == by_mode.end() || ib == by_mode.end()) continue;
           std::vector<double> va;
           std::vector<double> vb;
@@ -96,7 +99,8 @@ ModeStatistics ComputeModeStatistics(const RunResults& run) {
             vb.push_back(Metric(*j->second, metric));
           }
           if (va.empty()) continue;
-          out.pairs.push_back({g, metric, kModes[a], kModes[b], eval::ComparePaired(va, vb)});
+          out.pairs.push_back(
+              {g, metric, kReportModes[a].name, kReportModes[b].name, eval::ComparePaired(va, vb)});
         }
       }
     }

@@ -21,6 +21,7 @@
 #include "atc/reports/gnuplot.h"
 #include "atc/reports/map_consistency.h"
 #include "atc/reports/mode_statistics.h"
+#include "atc/reports/modes.h"
 #include "atc/reports/results.h"
 #include "atc/reports/tables.h"
 
@@ -411,7 +412,8 @@ std::string ModeSummaryHtml(const ComparisonTable& t) {
     << "<th>mean &delta;<sub>min</sub></th><th>mean &delta;<sub>max</sub></th>"
     << "<th>paper trials</th><th>paper mean &delta;<sub>rms</sub></th><th>paper mean "
        "&delta;<sub>min</sub></th><th>paper mean &delta;<sub>max</sub></th></tr></thead><tbody>\n";
-  for (const char* mode : {"PCM", "EM", "SM"}) {
+  for (const ReportMode& m : kReportModes) {
+    const char* mode = m.name;
     const auto it = by_mode.find(mode);
     if (it == by_mode.end()) continue;
     const auto& [run, paper] = it->second;
@@ -422,8 +424,12 @@ std::string ModeSummaryHtml(const ComparisonTable& t) {
              "</td><td>" + Fixed(a.min / a.count, d) + "</td><td>" + Fixed(a.max / a.count, d) +
              "</td>";
     };
-    h << "<tr><td class=\"mode " << mode << "\">" << mode << "</td>" << cells(run, 3)
-      << cells(paper, 2) << "</tr>\n";
+    // The paper never milled in the mode of its outlook (SAM): no count, not 0.
+    const std::string paper_cells =
+        m.in_paper ? cells(paper, 2)
+                   : "<td>&ndash;</td><td>&ndash;</td><td>&ndash;</td><td>&ndash;</td>";
+    h << "<tr><td class=\"mode " << mode << "\">" << mode << "</td>" << cells(run, 3) << paper_cells
+      << "</tr>\n";
   }
   h << "</tbody></table>\n";
   return h.str();
@@ -466,7 +472,7 @@ std::string TrialsHtml(const std::vector<TrialData>& data) {
   return h.str();
 }
 
-constexpr const char* kCss = R"css(
+constexpr const char* kCssHead = R"css(
 body{font-family:"DejaVu Sans",Arial,sans-serif;margin:24px auto;max-width:1180px;color:#222;
 line-height:1.4;padding:0 12px}
 h1{font-size:1.6em;margin-bottom:.2em}h2{border-bottom:2px solid #ccc;padding-bottom:.2em;margin-top:1.6em}
@@ -474,8 +480,11 @@ table{border-collapse:collapse;margin:.8em 0;font-size:.86em}
 th,td{border:1px solid #ccc;padding:3px 7px;text-align:right;vertical-align:top}
 th{background:#f2f2f2}caption{text-align:left;font-weight:bold;padding:4px 0}
 th.run{background:#e3eef8;text-align:center}th.paper{text-align:center}th.paper,td.p{background:#f7f3e8}td.none{color:#aaa;text-align:center}
-td.mode{font-weight:bold;text-align:left}td.PCM{color:#d95f02}td.EM{color:#1b9e77}td.SM{color:#7570b3}
-table.trials td{text-align:left}table.trials code{font-size:.9em;word-break:break-all}
+)css";
+
+// After ModeCss, which writes the line "td.mode{...}td.PCM{color:...}...".
+constexpr const char* kCssTail =
+    R"css(table.trials td{text-align:left}table.trials code{font-size:.9em;word-break:break-all}
 ul.files{margin:0;padding-left:1.1em}li.ok{color:#1a7f37}li.warn,td.warn{color:#b35900}li.na{color:#888}
 td.ok{color:#1a7f37}figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ddd;cursor:zoom-in}
 figure img.zoom{max-width:none;cursor:zoom-out}figcaption{font-size:.9em;color:#444}
@@ -484,6 +493,18 @@ font-size:.85em;max-height:480px}ul.warnings li{color:#b35900}dl.meta{display:gr
 grid-template-columns:max-content auto;gap:2px 14px}dl.meta dt{font-weight:bold}dl.meta dd{margin:0}
 p.note{font-size:.9em;color:#444}
 )css";
+
+// The colours of the modes' table cells: the paper's always (the page of a
+// run without SAM is as before SAM was known), SAM's when the run has it.
+std::string ModeCss(const RunResults& run) {
+  std::string css = "td.mode{font-weight:bold;text-align:left}";
+  for (const ReportMode& m : kReportModes) {
+    const bool in_run = std::any_of(run.trials.begin(), run.trials.end(),
+                                    [&](const TrialResult& t) { return t.mode == m.name; });
+    if (m.in_paper || in_run) css += "td." + std::string(m.name) + "{color:" + m.colour + "}";
+  }
+  return css + "\n";
+}
 
 constexpr const char* kScript = R"js(
 document.querySelectorAll('figure img').forEach(function (img) {
@@ -692,7 +713,8 @@ std::string ReportHtml(const LoadedRun& loaded, const std::vector<ComparisonTabl
     << "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data:; "
        "style-src 'unsafe-inline'; script-src 'unsafe-inline'\">\n"
     << "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
-    << "<title>ATC accuracy report</title>\n<style>" << kCss << "</style></head>\n<body>\n";
+    << "<title>ATC accuracy report</title>\n<style>" << kCssHead << ModeCss(loaded.run) << kCssTail
+    << "</style></head>\n<body>\n";
   h << "<h1>ATC accuracy report</h1>\n<p class=\"note\">" << RunScopeHtml(loaded.run)
     << " as measured in this run. Self-contained page: every figure is inline.</p>\n";
   h << MetaHtml(loaded, tables);
@@ -710,6 +732,13 @@ std::string ReportHtml(const LoadedRun& loaded, const std::vector<ComparisonTabl
        "&delta;<sub>max</sub> column holds the negative values); they are shown here by what they "
        "are. &delta;<sub>var</sub> is the population variance (/n). Paper values have two "
        "decimals as printed. Also in tables.md, tables.csv and tables.tex.</p>\n";
+  if (std::any_of(loaded.run.trials.begin(), loaded.run.trials.end(), [](const TrialResult& t) {
+        const ReportMode* m = FindReportMode(t.mode);
+        return m != nullptr && !m->in_paper;
+      })) {
+    h << "<p class=\"note\">SAM is the semi-automatic mode of the paper's outlook (Sec. 4), "
+         "which the paper did not measure: its paper cells are empty (&ndash;).</p>\n";
+  }
   for (const auto& t : tables) h << ComparisonHtml(t) << ModeSummaryHtml(t);
   h << "<h2 id=\"boxplots\">Figs. 12 and 13: deviations per trial and mode</h2>\n";
   bool any_box = false;

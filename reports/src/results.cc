@@ -11,6 +11,7 @@
 #include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
 #include "atc/common/json_fields.h"
+#include "atc/reports/modes.h"
 
 namespace atc::reports {
 namespace {
@@ -57,13 +58,22 @@ TrialCutPlane ParseCutPlane(const JsonFields& c) {
   return p;
 }
 
+// One of kReportModes ("expected one of: PCM, EM, SM, SAM, got 'XM'").
+std::string ParseMode(const JsonFields& t) {
+  const json& v = t.Value("mode");
+  if (!v.is_string() || FindReportMode(v.get_ref<const std::string&>()) == nullptr) {
+    t.Expected("mode", "one of: " + ReportModeList(), v);
+  }
+  return v.get<std::string>();
+}
+
 TrialResult ParseTrial(const JsonFields& t, std::size_t index) {
   TrialResult r;
   r.index = index;
   r.geometry = t.String("geometry");
   if (!IsGeometryName(r.geometry)) t.Expected("geometry", kGeometryNameRule, t.Value("geometry"));
   r.trial = static_cast<int>(t.Integer("trial", 1, 1000000));
-  r.mode = t.Choice("mode", {"PCM", "EM", "SM"});
+  r.mode = ParseMode(t);
   r.operator_name = t.String("operator");
   r.seed = t.Unsigned("seed");
   r.n = t.Integer("n", 0, kNoUpperBound);

@@ -18,6 +18,7 @@
 #include "atc/common/external_json.h"
 #include "atc/common/file_io.h"
 #include "atc/common/json_fields.h"
+#include "atc/reports/modes.h"
 
 #include "encoding.h"
 
@@ -27,13 +28,6 @@ namespace {
 namespace fs = std::filesystem;
 using internal::HtmlEscape;
 using nlohmann::json;
-
-// Colours of the modes as in the experiment report's figures.
-const char* ModeColour(const std::string& mode) {
-  if (mode == "PCM") return "#d95f02";
-  if (mode == "EM") return "#1b9e77";
-  return "#7570b3";
-}
 
 // One interval of the plot: a mean and its 95 % interval (null: not drawn).
 struct Interval {
@@ -148,7 +142,8 @@ std::string ForestSvg(const std::vector<Cell>& cells) {
         const double y = top + row * row_h + 8;
         s << "<text x=\"14\" y=\"" << y + 4 << "\">" << HtmlEscape(c.mode) << " "
           << (which == 0 ? "study" : "paper") << "</text>\n";
-        const char* colour = which == 0 ? ModeColour(c.mode) : "#555";
+        // Ours in the mode's colour of the experiment report, the paper's grey.
+        const char* colour = which == 0 ? ReportModeColour(c.mode) : "#555";
         if (iv.low && iv.high && std::isfinite(*iv.low) && std::isfinite(*iv.high)) {
           s << "<line x1=\"" << X(*iv.low) << "\" y1=\"" << y << "\" x2=\"" << X(*iv.high)
             << "\" y2=\"" << y << "\" stroke=\"" << colour << "\" stroke-width=\"2\"/>\n";

@@ -7,15 +7,10 @@
 #include <utility>
 
 #include "atc/common/error.h"
+#include "atc/reports/modes.h"
 
 namespace atc::reports {
 namespace {
-
-int ModeOrder(const std::string& mode) {
-  if (mode == "PCM") return 0;
-  if (mode == "EM") return 1;
-  return 2;
-}
 
 std::string Fixed(double v, int digits) {
   char buf[64];
@@ -95,15 +90,15 @@ ComparisonTable BuildComparison(const RunResults& run, std::string_view geometry
   } else {
     table.caption = std::string(geometry) + ": deviations of this run's trials (no paper table)";
   }
-  std::map<std::pair<int, int>, ComparisonRow> rows;
+  std::map<std::pair<int, std::size_t>, ComparisonRow> rows;
   for (const TrialResult* t : run.Trials(geometry)) {
-    auto& row = rows[{t->trial, ModeOrder(t->mode)}];
+    auto& row = rows[{t->trial, ReportModeOrder(t->mode)}];
     row.trial = t->trial;
     row.mode = t->mode;
     row.run = *t;
   }
   for (const auto& p : reference.rows) {
-    auto& row = rows[{p.trial, ModeOrder(p.mode)}];
+    auto& row = rows[{p.trial, ReportModeOrder(p.mode)}];
     row.trial = p.trial;
     row.mode = p.mode;
     row.paper = p;

@@ -6,6 +6,8 @@
 #include <optional>
 #include <sstream>
 
+#include "atc/reports/modes.h"
+
 #include "encoding.h"
 
 namespace atc::reports::internal {
@@ -45,7 +47,8 @@ std::string ModeMeans(const ComparisonTable& t) {
   h << "<table class=\"summary\"><caption>Mean volumes per mode (" << HtmlEscape(t.geometry)
     << ")</caption><thead><tr><th>Mode</th><th>trials</th><th>mean overcut [mm&sup3;]</th>"
     << "<th>mean undercut [mm&sup3;]</th></tr></thead><tbody>\n";
-  for (const char* mode : {"PCM", "EM", "SM"}) {
+  for (const ReportMode& m : kReportModes) {
+    const char* mode = m.name;
     const auto it = by_mode.find(mode);
     if (it == by_mode.end()) continue;
     const Acc& a = it->second;

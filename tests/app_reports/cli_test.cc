@@ -263,7 +263,8 @@ TEST_F(CliTest, ReportErrorsAndExitCodes) {
   EXPECT_EQ(bad.code, 1);
   EXPECT_THAT(
       bad.err,
-      HasSubstr("results.json: field 'trials[0].mode': expected one of: PCM, EM, SM, got 'FAST'"));
+      HasSubstr(
+          "results.json: field 'trials[0].mode': expected one of: PCM, EM, SM, SAM, got 'FAST'"));
 
   // No gnuplot on PATH: a clear error naming the Debian package, nothing written.
   const Result no_gnuplot = Atc({"report", dir_.string()}, {"PATH=/nonexistent"});

@@ -45,7 +45,9 @@ struct ModeStatistics {
 };
 
 /// Summaries of every (geometry, metric, mode) with trials and comparisons of
-/// every pair of modes (PCM-EM, PCM-SM, EM-SM) with at least one common trial.
+/// every pair of modes with at least one common trial, both in kReportModes
+/// order (PCM-EM, PCM-SM, EM-SM; with SAM trials also PCM-SAM, EM-SAM, SM-SAM,
+/// each after its first mode's other pairs).
 ModeStatistics ComputeModeStatistics(const RunResults& run);
 
 /// GitHub Markdown: a summary table and a comparison table per geometry.

@@ -47,7 +47,7 @@ struct TrialResult {
   std::size_t index{0};    ///< Position in results.json's "trials" array.
   std::string geometry{};  ///< IsGeometryName; the paper's are "cuboid" and "half_sphere".
   int trial{0};            ///< >= 1.
-  std::string mode{};      ///< "PCM", "EM" or "SM".
+  std::string mode{};      ///< One of kReportModes (modes.h): "PCM", "EM", "SM" or "SAM".
   std::string operator_name{};
   std::uint64_t seed{0};
   std::int64_t n{0};  ///< Points used for the statistics.
@@ -94,8 +94,8 @@ bool IsGeometryName(std::string_view name);
 /// Parses results.json text.
 /// @throws atc::Error in the JsonFields wording (e.g. "results.json: field
 ///         'trials[3].rms_mm': expected a number >= 0, got 'x'") on malformed JSON,
-///         a missing or mistyped field, a geometry that is not IsGeometryName, an
-///         unknown mode, trial < 1,
+///         a missing or mistyped field, a geometry that is not IsGeometryName, a
+///         mode not in kReportModes, trial < 1,
 ///         n < 0, negative rms or variance, min > max, mean outside [min, max],
 ///         or a duplicate (geometry, trial, mode).
 RunResults ParseRunResults(std::string_view json_text, const std::string& source_name);

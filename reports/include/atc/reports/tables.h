@@ -37,7 +37,8 @@ std::string PaperTableName(std::string_view geometry);
 std::string PaperColumnsHeading(std::string_view geometry);
 
 /// Rows for every (trial, mode) in the run or the reference, ordered by trial,
-/// then PCM, EM, SM.
+/// then mode as kReportModes (PCM, EM, SM, SAM). The reference has no SAM: a
+/// SAM row has the run's values only (its paper cells are "-").
 ComparisonTable BuildComparison(const RunResults& run, std::string_view geometry,
                                 const datasets::ReferenceTable& reference);
 
