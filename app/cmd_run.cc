@@ -379,9 +379,13 @@ void Run(const RunArgs& args) {
   pipeline::LoopRunner runner(lo);
   const std::unique_ptr<hw::IgtlLiveView> live_view = StartLiveView(args, mesh);
   pipeline::TelemetryWriter telemetry(telemetry_path);
+  // Before the drives supervise the master's heartbeat: locking the pages
+  // takes a while, and the heartbeat comes from the bus calls only.
+  runner.LockMemory();
   motors.bus->Configure();
   motors.bus->Activate();
-  HomeBeforeRun(*motors.bus, cfg.motors == MotorBackend::kSim, cal.homing, model.home_joints());
+  HomeBeforeRun(*motors.bus, cfg.motors == MotorBackend::kSim, cal.homing, model.home_joints(),
+                cfg.period_s);
   tracker.source->Start();
   atc.set_telemetry(&telemetry);
   LiveCounters live;

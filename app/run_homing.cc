@@ -153,12 +153,13 @@ void CheckHomingRecord(bool simulated, const HomingRecord& record) {
 
 calibration::HomingResult HomeBeforeRun(pipeline::MotorBus& bus, bool simulated,
                                         const HomingRecord& record,
-                                        const Eigen::Vector3d& home_joints_mm) {
+                                        const Eigen::Vector3d& home_joints_mm, double period_s) {
   if (!simulated && !record.calibration) {
     bus.Deactivate();
     CheckHomingRecord(simulated, record);
   }
-  const calibration::HomingOptions options;
+  calibration::HomingOptions options;
+  options.period_s = period_s;
   // Simulated: an hour before the loop clock's present (homing takes seconds).
   SimulatedClock sim_clock(pipeline::MonotonicSeconds() - 3600.0);
   LoopClock loop_clock;

@@ -57,12 +57,15 @@ void CheckHomingRecord(bool simulated, const HomingRecord& record);
 
 /// Homes the activated `bus` and brings it back to `home_joints_mm` (steps
 /// 1-3 of the file comment). `simulated` selects the simulated clock.
+/// `period_s` is the run's control period: every homing command is one
+/// Write/Read, i.e. one SYNC of the CAN stage, so homing keeps the SYNC period
+/// the drives interpolate over (0x60C2) and the bus-load budget assumes.
 /// Prints one line on stderr with the offsets found.
 /// @throws atc::Error naming the calibration file, the axis, the offset found
 ///         and the recorded one; or when a real stage has no calibration; or
 ///         any error of HomeAxes. The bus is deactivated before each throw.
 calibration::HomingResult HomeBeforeRun(pipeline::MotorBus& bus, bool simulated,
                                         const HomingRecord& record,
-                                        const Eigen::Vector3d& home_joints_mm);
+                                        const Eigen::Vector3d& home_joints_mm, double period_s);
 
 }  // namespace atc::app

@@ -58,17 +58,21 @@ double LoopStats::LatencyPercentileUs(double q) const {
 
 LoopRunner::LoopRunner(const LoopOptions& options) : options_(options) { options_.Validate(); }
 
+void LoopRunner::LockMemory() {
+  if (!options_.realtime || lock_tried_) return;
+  lock_tried_ = true;
+  memory_locked_ = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
+  if (!memory_locked_) lock_notice_ = std::string("mlockall failed (") + std::strerror(errno) + ")";
+}
+
 const LoopStats& LoopRunner::Run(const std::function<bool(double t_s)>& tick,
                                  const std::function<void(double t_s)>& on_safe_state) {
   stats_ = LoopStats{};
   stop_.store(false);
   if (options_.realtime) {
-    std::string notice;
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
-      stats_.memory_locked = true;
-    } else {
-      notice += std::string("mlockall failed (") + std::strerror(errno) + ")";
-    }
+    LockMemory();
+    stats_.memory_locked = memory_locked_;
+    std::string notice = lock_notice_;
     sched_param sp{};
     sp.sched_priority = options_.fifo_priority;
     if (sched_setscheduler(0, SCHED_FIFO, &sp) == 0) {

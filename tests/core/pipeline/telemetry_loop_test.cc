@@ -4,12 +4,14 @@
 #include <cstddef>
 #include <filesystem>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <sys/mman.h>
 
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
@@ -17,6 +19,7 @@
 #include "atc/pipeline/telemetry.h"
 
 #include "utils/alloc_counter.h"
+#include "utils/cli_runner.h"  // ATC_TEST_SANITIZED
 #include "utils/error_of.h"
 #include <pthread.h>
 
@@ -350,6 +353,43 @@ TEST(LoopRunner, DeadlinePolicyCallsSafeStateAndStopWorks) {
   EXPECT_EQ(ticks, 10);
   EXPECT_GE(runner.stats().deadline_misses, 9u);
   EXPECT_GE(safe_calls, 8);
+}
+
+// Locked memory of this process in kB, from the kernel's own count.
+long LockedKb() {
+  std::istringstream status(ReadFileToString("/proc/self/status"));
+  for (std::string line; std::getline(status, line);) {
+    if (line.rfind("VmLck:", 0) == 0) return std::stol(line.substr(6));
+  }
+  return -1;
+}
+
+// LockMemory locks at once (the kernel's VmLck says so), before Run, and Run
+// reports that outcome; without realtime it locks nothing.
+TEST(LoopRunner, LockMemoryLocksBeforeRunAndRunReportsIt) {
+#if defined(ATC_TEST_SANITIZED)
+  GTEST_SKIP() << "mlockall would try to lock ASan's shadow memory";
+#else
+  LoopOptions off;
+  off.realtime = false;
+  LoopRunner plain(off);
+  plain.LockMemory();
+  EXPECT_EQ(LockedKb(), 0);
+
+  LoopOptions o;
+  o.period_s = 1e-3;
+  o.duration_s = 0.003;
+  LoopRunner runner(o);
+  runner.LockMemory();
+  const long locked_kb = LockedKb();
+  runner.LockMemory();  // Idempotent.
+  const LoopStats& stats = runner.Run([](double) { return true; });
+  munlockall();  // Leave the test process as it was.
+  EXPECT_EQ(stats.memory_locked, locked_kb > 0) << locked_kb << " kB locked";
+  if (!stats.memory_locked) {
+    EXPECT_THAT(stats.notice, ::testing::HasSubstr("mlockall failed"));
+  }
+#endif
 }
 
 TEST(LoopRunner, RejectsBadOptions) {

@@ -1,7 +1,8 @@
 // The program that runs inside the QEMU guest of vcan_test.cc (statically
 // linked, started by the initramfs' /init after vcan0 is up). It drives the
 // CANopen master and TechnosoftStage against simulated drives over vcan0
-// through the real SocketCAN transport, and prints one line per scenario:
+// through the real SocketCAN transport (and, in case atc_run_killed, the real
+// `atc run`: vcan_guest_atc_run.cc), and prints one line per scenario:
 //   ATC_VCAN_CASE <name> PASS|FAIL <detail>
 // then a result line the host test parses:
 //   ATC_VCAN_RESULT passed=<n> failed=<m> elapsed_s=<t>
@@ -29,6 +30,7 @@
 #include "atc/hw/socketcan_transport.h"
 #include "atc/hw/technosoft_stage.h"
 
+#include "vcan_guest.h"
 #include <net/if.h>
 #include <poll.h>
 #include <signal.h>
@@ -36,12 +38,35 @@
 #include <unistd.h>
 
 namespace atc::hw {
+
+namespace vcan {
+
+std::unique_ptr<CanTransport> Open(std::vector<CanFilter> filters, bool errors) {
+  SocketCanOptions o;
+  o.interface = kIface;
+  o.filters = std::move(filters);
+  o.receive_error_frames = errors;
+  o.send_timeout_s = 0.002;
+  return std::make_unique<SocketCanTransport>(o);
+}
+
+std::vector<CanFilter> NodeFilters(std::uint8_t node) {
+  return {CanFilter{node, 0x07F | kCanFilterExtended}, CanFilter{0x000, 0x7FF | kCanFilterExtended},
+          CanFilter{0x080, 0x7FF | kCanFilterExtended},
+          CanFilter{0x77F, 0x7FF | kCanFilterExtended}};
+}
+
+}  // namespace vcan
+
 namespace {
+
+using vcan::kIface;
+using vcan::NodeFilters;
+using vcan::Open;
 
 using pipeline::HwStatus;
 using pipeline::JointState;
 
-constexpr const char* kIface = "vcan0";
 const Eigen::Vector3d kStart(1.0, -2.0, 3.5);
 
 std::atomic<int> g_passed{0};
@@ -74,23 +99,6 @@ void Case(const std::string& name, const std::function<std::string()>& body) {
   } catch (const std::exception& e) {
     Report(name, false, std::string("exception: ") + e.what());
   }
-}
-
-std::unique_ptr<CanTransport> Open(std::vector<CanFilter> filters = {}, bool errors = true) {
-  SocketCanOptions o;
-  o.interface = kIface;
-  o.filters = std::move(filters);
-  o.receive_error_frames = errors;
-  o.send_timeout_s = 0.002;
-  return std::make_unique<SocketCanTransport>(o);
-}
-
-/// Filters of a drive: its own COB-IDs (yarp-devices style mask), NMT and SYNC.
-/// The master's heartbeat too: the drives supervise it (0x1016).
-std::vector<CanFilter> NodeFilters(std::uint8_t node) {
-  return {CanFilter{node, 0x07F | kCanFilterExtended}, CanFilter{0x000, 0x7FF | kCanFilterExtended},
-          CanFilter{0x080, 0x7FF | kCanFilterExtended},
-          CanFilter{0x77F, 0x7FF | kCanFilterExtended}};
 }
 
 /// Counts frames on the bus from its own thread (the "candump" of the tests).
@@ -413,7 +421,10 @@ void Run() {
 
   rig.stage.reset();
   for (auto& n : rig.nodes) n->Stop();
+  rig.nodes.clear();
   monitor.reset();
+  // Last, with drives of its own on the bus (the rig's are gone).
+  Case("atc_run_killed", [] { return vcan::AtcRunKilled(); });
 }
 
 constexpr std::uint32_t kSpindleBit = 1u << 16;
@@ -538,7 +549,7 @@ int main(int argc, char** argv) {
   }
   // Watchdog: never hang the VM (the host kills QEMU later anyway).
   std::thread([] {
-    std::this_thread::sleep_for(std::chrono::seconds(100));
+    std::this_thread::sleep_for(std::chrono::seconds(130));
     std::printf("ATC_VCAN_RESULT passed=%d failed=%d elapsed_s=%.2f watchdog\n",
                 atc::hw::g_passed.load(), atc::hw::g_failed.load() + 1, atc::hw::Elapsed());
     std::fflush(stdout);

@@ -52,8 +52,12 @@ struct HomingOptions {
   double max_following_error_mm{5.0};
   /// Consecutive cycles without feedback (kNoData) tolerated before failing.
   int max_missed_reads{50};
-  /// Fault-reset attempts (one period apart) after the switch.
-  int reset_attempts{5};
+  /// Fault-reset attempts (one period apart) after the switch. A CANopen
+  /// drive needs several SYNCs to come back (the fault-reset edge, then
+  /// Shutdown, Switch On and Enable Operation, each confirmed by its next
+  /// statusword; 5 were too few over SocketCAN in the QEMU test): 100 ms at
+  /// the 1 ms period.
+  int reset_attempts{100};
   /// Axes in the order they are homed (each of 0, 1, 2 exactly once).
   std::array<int, 3> axis_order{0, 1, 2};
 

@@ -54,6 +54,14 @@ class LoopRunner {
   /// Blocks. `on_safe_state` (optional) is called by the deadline policy.
   const LoopStats& Run(const std::function<bool(double t_s)>& tick,
                        const std::function<void(double t_s)>& on_safe_state = {});
+  /// Locks the process's memory now (mlockall, when options.realtime) rather
+  /// than at the start of Run(), which then only sets the scheduling. Locking
+  /// faults in every mapped page (atc maps about 100 MB of libraries) while
+  /// nothing polls the bus: in the QEMU test that gap outlasted the drives'
+  /// 80 ms consumer heartbeat. A caller whose drives supervise its heartbeat
+  /// locks before it enables them. Idempotent; the outcome shows in Run()'s
+  /// stats.
+  void LockMemory();
   /// Thread- and signal-safe.
   void Stop() noexcept { stop_.store(true, std::memory_order_relaxed); }
   const LoopStats& stats() const { return stats_; }
@@ -62,6 +70,9 @@ class LoopRunner {
   LoopOptions options_;
   LoopStats stats_;
   std::atomic<bool> stop_{false};
+  bool lock_tried_{false};
+  bool memory_locked_{false};
+  std::string lock_notice_;  ///< Why mlockall failed (empty when it did not).
 };
 
 /// Seconds on CLOCK_MONOTONIC (the loop clock).
