@@ -265,12 +265,19 @@ StudySummary SummarizeStudy(const ExperimentConfig& config,
                    "study: " << replicates.size() << " replicates; a summary needs at least 2");
   StudySummary out;
   out.replicates = static_cast<int>(replicates.size());
+  // The ordering is the paper's claim about its three modes; SAM (its outlook,
+  // no paper values) gets its cells and trials after them, outside the chain.
   const std::vector<std::string> modes = ModesInPaperOrder(config);
+  std::vector<std::string> cell_modes = modes;
+  if (std::find(config.modes.begin(), config.modes.end(), control::Mode::kSam) !=
+      config.modes.end()) {
+    cell_modes.emplace_back(control::ToString(control::Mode::kSam));
+  }
   for (const auto& g : config.geometries) {
     const auto it = paper.find(g);
     const datasets::ReferenceTable* table = it == paper.end() ? nullptr : &it->second;
-    for (const auto& m : modes) out.cells.push_back(MakeCell(config, replicates, g, m, table));
-    for (const auto& m : modes) {
+    for (const auto& m : cell_modes) out.cells.push_back(MakeCell(config, replicates, g, m, table));
+    for (const auto& m : cell_modes) {
       for (int t = 1; t <= config.trials; ++t)
         out.trials.push_back(MakeSpread(replicates, g, m, t, table));
     }

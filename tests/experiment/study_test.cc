@@ -175,6 +175,35 @@ TEST(StudyTest, NoPaperTableLeavesThePaperFieldsEmpty) {
   EXPECT_FALSE(s.trials[0].paper_rms_mm.has_value());
 }
 
+// SAM (no paper values) gets its cell and trials after the paper's modes;
+// the ordering stays the paper's chain of its three modes.
+TEST(StudyTest, SamGetsACellOutsideThePapersOrdering) {
+  ExperimentConfig c = CuboidConfig();
+  c.modes.push_back(control::Mode::kSam);
+  std::vector<std::vector<TrialResult>> reps = Replicates();
+  const std::vector<double> sam = {0.16, 0.17, 0.15};
+  for (int k = 0; k < 3; ++k) {
+    for (int t = 1; t <= 2; ++t) {
+      TrialResult r;
+      r.geometry = "cuboid";
+      r.mode = "SAM";
+      r.trial = t;
+      r.rms_mm = sam[static_cast<std::size_t>(k)] + (t == 1 ? -0.01 : 0.01);
+      r.fit.converged = true;
+      reps[static_cast<std::size_t>(k)].push_back(r);
+    }
+  }
+  const StudySummary s = SummarizeStudy(c, reps, LoadPaperTables({"cuboid"}, ""));
+  ASSERT_EQ(s.cells.size(), 4u);
+  EXPECT_EQ(s.cells[3].mode, "SAM");
+  EXPECT_EQ(s.cells[3].replicate_means_mm, sam);
+  EXPECT_FALSE(s.cells[3].paper_mean_mm.has_value());
+  EXPECT_FALSE(s.cells[3].within_0_05_fraction.has_value());
+  ASSERT_EQ(s.orderings.size(), 1u);
+  EXPECT_EQ(s.orderings[0].order, "PCM > EM > SM");
+  EXPECT_EQ(s.trials.size(), 4u * 2u);
+}
+
 TEST(StudyTest, ReplicateSeedsDifferPerReplicateAndConfigSeed) {
   std::set<std::uint64_t> seeds;
   for (int k = 1; k <= 1000; ++k) seeds.insert(ReplicateSeed(1, k));
