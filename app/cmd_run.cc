@@ -251,6 +251,7 @@ struct LiveCounters {
   std::atomic<long> powered{0};
   std::atomic<int> cause{0};
   std::atomic<bool> awaiting_ack{false};
+  std::atomic<int> sam_state{0};  ///< pipeline::SamState (0 outside SAM).
   std::atomic<double> worst_latency_us{0};
   std::atomic<bool> done{false};
 };
@@ -283,6 +284,7 @@ std::thread StartLoop(pipeline::LoopRunner& runner, pipeline::AtcPipeline& atc, 
           live.powered.fetch_add(r.powered ? 1 : 0);
           live.cause.store(static_cast<int>(r.safe_cause));
           live.awaiting_ack.store(r.awaiting_acknowledge);
+          live.sam_state.store(static_cast<int>(r.sam_state));
           return true;
         },
         [&](double t) { atc.EnterSafeState(pipeline::SafeCause::kDeadlineMiss, t); });
@@ -306,10 +308,12 @@ void ShowStatusUntilDone(pipeline::AtcPipeline& atc, const LiveCounters& live,
     const double dt = std::chrono::duration<double>(now - last).count();
     const long n = live.ticks.load();
     const auto c = static_cast<pipeline::SafeCause>(live.cause.load());
+    const auto sam = static_cast<pipeline::SamState>(live.sam_state.load());
     std::fprintf(stderr, "\r%s   ",
                  FormatStatusLine({n, (n - last_ticks) / dt, live.worst_latency_us.load(), bus_load,
                                    c == pipeline::SafeCause::kNone, pipeline::ToString(c),
-                                   telemetry.written(), live.awaiting_ack.load()})
+                                   telemetry.written(), live.awaiting_ack.load(),
+                                   sam == pipeline::SamState::kInactive ? "" : ToString(sam)})
                      .c_str());
     last_ticks = n;
     last = now;
@@ -338,6 +342,12 @@ void PrintRunSummary(const pipeline::LoopRunner& runner, const pipeline::AtcPipe
                   pipeline::ToString(static_cast<pipeline::SafeCause>(i)),
                   static_cast<unsigned long long>(safe.count[i]), safe.first_time_s[i] - t0);
     }
+  }
+  if (const pipeline::SemiAutomaticMode* sam = atc.semi_automatic()) {
+    const pipeline::SamStatus& s = sam->status();
+    std::printf("  SAM: %d stations, %lld cells milled, %lld skipped, last state %s\n", s.stations,
+                static_cast<long long>(s.done_cells), static_cast<long long>(s.skipped_cells),
+                pipeline::ToString(s.state));
   }
 }
 
@@ -368,6 +378,7 @@ void Run(const RunArgs& args) {
   po.controller.radius_mm = cal.radius_mm;
   ApplyChecks(cfg.checks, &po);
   po.prediction = cfg.prediction;
+  po.sam = cfg.sam;
   pipeline::LoopOptions lo;
   lo.period_s = cfg.period_s;
   lo.duration_s = args.duration_s;

@@ -13,6 +13,7 @@
 #include "atc/common/file_io.h"
 #include "atc/common/json_fields.h"
 #include "atc/pipeline/pose_predictor_json.h"
+#include "atc/pipeline/semi_automatic_json.h"
 
 namespace atc::app {
 namespace {
@@ -22,9 +23,9 @@ using nlohmann::json;
 // Keys of the top level and of the nested objects, in the order
 // FormatRunConfig writes them.
 const std::initializer_list<std::string_view> kTopKeys = {
-    "comment",     "constraints",  "mode",      "radius_mm", "calibration",
-    "motors",      "stage_config", "tracker",   "hand",      "camera",
-    "igtl_bodies", "period_s",     "telemetry", "checks",    "prediction"};
+    "comment",      "constraints", "mode",       "radius_mm", "calibration", "motors",
+    "stage_config", "tracker",     "hand",       "camera",    "igtl_bodies", "period_s",
+    "telemetry",    "checks",      "prediction", "sam"};
 const std::initializer_list<std::string_view> kCameraKeys = {"rate_hz", "latency_s", "noise_mm"};
 const std::initializer_list<std::string_view> kBodyKeys = {"device", "bone"};
 const std::initializer_list<std::string_view> kCheckKeys = {
@@ -182,7 +183,7 @@ RunConfig ParseRunConfig(std::string_view text, const std::string& source) {
     try {
       c.mode = control::ParseMode(TextField(f, "mode", ""));
     } catch (const atc::Error&) {
-      f.Expected("mode", "PCM, EM or SM", f.Value("mode"));
+      f.Expected("mode", "PCM, EM, SM or SAM", f.Value("mode"));
     }
   }
   // The ranges are those of the options the values end up in (PipelineOptions,
@@ -215,6 +216,11 @@ RunConfig ParseRunConfig(std::string_view text, const std::string& source) {
   c.telemetry = TextField(f, "telemetry", c.telemetry);
   ParseChecks(f, &c);
   c.prediction = pipeline::ReadPosePredictorOptions(f, "prediction");
+  c.sam = pipeline::ReadSemiAutomaticOptions(f, "sam", c.radius_mm);
+  ATC_THROW_UNLESS(c.mode != control::Mode::kSam || c.sam.enabled(),
+                   source << ": field 'sam.region_min_K': required for mode SAM (with "
+                             "'sam.region_max_K': the plan's volume, a box in the constraint "
+                             "frame K)");
   return c;
 }
 
@@ -276,6 +282,7 @@ std::string FormatRunConfig(const RunConfig& c) {
                  {"enable_timeout_s", k.enable_timeout_s},
                  {"following_error_limit_mm", k.following_error_limit_mm}};
   j["prediction"] = pipeline::PosePredictorOptionsJson(c.prediction);
+  if (c.sam.enabled()) j["sam"] = pipeline::SemiAutomaticOptionsJson(c.sam, true);
   return j.dump(2) + "\n";
 }
 

@@ -9,7 +9,7 @@
 ///   {
 ///     "comment": "free text, ignored",
 ///     "constraints": ["pocket.obj"],        // mesh files, at least one
-///     "mode": "EM",                          // PCM | EM | SM (any case)
+///     "mode": "EM",                          // PCM | EM | SM | SAM (any case)
 ///     "radius_mm": 2.5,                      // (0, 10]; must agree with a calibration's
 ///     "calibration": "cal.json",             // X_CA, r_A, burr radius (optional)
 ///     "motors": "sim",                       // sim | socketcan:IFACE
@@ -27,7 +27,10 @@
 ///       "joint_feedback_timeout_s": 0.02, "enable_timeout_s": 0.5,
 ///       "following_error_limit_mm": 3.0},
 ///     "prediction": {"enabled": false, "theta": 0.5, "lead_s": 0.0,   // latency compensation
-///       "max_horizon_s": 0.1, "max_frame_gap_s": 0.1}  // (pipeline/pose_predictor_json.h)
+///       "max_horizon_s": 0.1, "max_frame_gap_s": 0.1},  // (pipeline/pose_predictor_json.h)
+///     "sam": {"region_min_K": [-15, -15, -15], "region_max_K": [15, 15, 0],  // mode SAM:
+///       "step_mm": 1.0, "feed_mm_per_s": 20}  // the plan's volume
+///       (pipeline/semi_automatic_json.h)
 ///   }
 ///
 /// Keys that the chosen backends do not use (e.g. `camera` with an igtl
@@ -114,6 +117,9 @@ struct RunConfig {
   std::string telemetry{"run.atctlm"};  ///< "telemetry": output file (`--telemetry` overrides).
   RunChecksConfig checks{};             ///< "checks".
   pipeline::PosePredictorOptions prediction{};  ///< "prediction" (off by default).
+  /// "sam": the semi-automatic mode's plan volume (a box in K) and path;
+  /// required (with a region) for mode SAM.
+  pipeline::SemiAutomaticOptions sam{};
 
   bool operator==(const RunConfig&) const = default;
 };

@@ -12,7 +12,11 @@ std::string FormatStatusLine(const StatusLineValues& v) {
                 v.ticks, v.rate_hz, v.worst_latency_us, v.bus_load.c_str(),
                 v.bus_load.empty() ? "" : " | ", v.powered ? "on" : "off", v.cause.c_str(),
                 v.telemetry_records, v.awaiting_acknowledge ? " | acknowledge: a + Enter" : "");
-  return buf;
+  std::string line = buf;
+  if (!v.sam.empty()) {
+    line += " | SAM " + (v.sam == "done" ? std::string("done: move on") : v.sam);
+  }
+  return line;
 }
 
 }  // namespace atc::app

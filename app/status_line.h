@@ -17,11 +17,14 @@ struct StatusLineValues {
   std::string cause{};     ///< pipeline::ToString(SafeCause).
   std::size_t telemetry_records{0};
   bool awaiting_acknowledge{false};  ///< A latched fault waits for the operator (a + Enter).
+  std::string sam{};                 ///< pipeline::ToString(SamState) in mode SAM, empty otherwise.
 };
 
 /// "ticks 1234 | rate 1000.0 Hz | worst latency 12.3 us | bus 3.1 % | power on |
 /// safe state none | telemetry 1234 records", fixed widths so it redraws in
-/// place; a latched fault adds " | acknowledge: a + Enter".
+/// place; a latched fault adds " | acknowledge: a + Enter"; in mode SAM
+/// " | SAM milling" (or following, planning), and " | SAM done: move on" once
+/// nothing reachable is left where the device is held.
 std::string FormatStatusLine(const StatusLineValues& v);
 
 }  // namespace atc::app

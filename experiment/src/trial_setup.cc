@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "atc/pipeline/pose_predictor_json.h"
+#include "atc/pipeline/semi_automatic_json.h"
 
 #include "trial_device.h"
 
@@ -57,17 +58,8 @@ json PipelineJson(const pipeline::PipelineOptions& p) {
         {"cache_capacity", pc.cache_capacity},
         {"sweep", SweepJson(pc.sweep)}}},
       {"prediction", pipeline::PosePredictorOptionsJson(p.prediction)},
-      // The region is each SAM trial's stock (trial.cc), not an option.
-      {"sam",
-       {{"step_mm", p.sam.step_mm},
-        {"feed_mm_per_s", p.sam.feed_mm_per_s},
-        {"overshoot_mm", p.sam.overshoot_mm},
-        {"still_radius_mm", p.sam.still_radius_mm},
-        {"still_time_s", p.sam.still_time_s},
-        {"hold_margin_mm", p.sam.hold_margin_mm},
-        {"waypoint_timeout_s", p.sam.waypoint_timeout_s},
-        {"cells_per_tick", p.sam.cells_per_tick},
-        {"max_passes", p.sam.max_passes}}}};
+      // The region is each SAM trial's stock (sam_trial.h), not an option.
+      {"sam", pipeline::SemiAutomaticOptionsJson(p.sam, false)}};
 }
 
 json HardwareJson(const TrialSetup& s) {

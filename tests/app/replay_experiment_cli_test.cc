@@ -5,7 +5,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -260,6 +262,67 @@ TEST_F(CliTest, RunRefusesARadiusThatDisagreesWithTheCalibration) {
   const auto left_out = Run("run --config " + (dir_ / "left_out.json").string() +
                             " --duration-s 0.1 --telemetry " + tlm.string());
   EXPECT_EQ(left_out.code, 0) << left_out.err;
+}
+
+// atc run in the semi-automatic mode, the hand held still over the pocket:
+// the burr mills the configured plan volume by itself, never leaves it, and
+// says when nothing reachable is left (status line, telemetry, summary).
+TEST_F(CliTest, RunSemiAutomaticMillsThePlanVolumeAndSaysDone) {
+  WriteFileAtomically(dir_ / "hand.csv", "t_s,x_mm,y_mm,z_mm\n0,0,0,0\n100,0,0,0\n");
+  const std::string mesh = fs::absolute("datasets/replay/cuboid_pocket.obj").string();
+  const std::string config =
+      R"({"constraints": [")" + mesh + R"("], "mode": "SAM", "hand": "hand.csv",
+          "sam": {"region_min_K": [-4, -4, -6], "region_max_K": [4, 4, 0], "step_mm": 2,
+                  "overshoot_mm": 2, "feed_mm_per_s": 100, "cells_per_tick": 64}})";
+  WriteFileAtomically(dir_ / "sam.json", config);
+  const fs::path tlm = dir_ / "sam.atctlm";
+  const auto r = Run("run --config " + (dir_ / "sam.json").string() +
+                     " --duration-s 4 --telemetry " + tlm.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("| SAM done: move on"));
+  // 5 x 5 x 4 lattice cells at 2 mm in the box, all free (the walls are at 15 mm).
+  EXPECT_THAT(r.out, HasSubstr("SAM: 1 stations, 100 cells milled, 0 skipped, last state done"));
+  ASSERT_EQ(Run("telemetry csv " + tlm.string() + " --out " + (dir_ / "sam.csv").string()).code, 0);
+  std::istringstream csv(ReadFileToString(dir_ / "sam.csv"));
+  std::string line;
+  std::getline(csv, line);
+  const auto split = [](const std::string& l) {
+    std::vector<std::string> cells(1);
+    for (char c : l) {
+      if (c == ',') {
+        cells.emplace_back();
+      } else {
+        cells.back().push_back(c);
+      }
+    }
+    return cells;
+  };
+  const std::vector<std::string> names = split(line);
+  const auto column = [&](const std::string& n) {
+    return static_cast<std::size_t>(std::find(names.begin(), names.end(), n) - names.begin());
+  };
+  const std::size_t state = column("sam_state"), x = column("target_x_mm"),
+                    z = column("target_z_mm");
+  ASSERT_LT(state, names.size());
+  int milling = 0, done = 0;
+  while (std::getline(csv, line)) {
+    const std::vector<std::string> c = split(line);
+    if (c[state] == "3") {
+      ++milling;
+      EXPECT_LE(std::abs(std::stod(c[x])), 4.0 + 1e-9) << line;
+      EXPECT_GE(std::stod(c[z]), -6.0 - 1e-9) << line;
+      EXPECT_LE(std::stod(c[z]), 1e-9) << line;
+    }
+    done += c[state] == "4";
+  }
+  EXPECT_GT(milling, 1000);  // 100 cells, 2 mm apart, at 100 mm/s: 2 s and more.
+  EXPECT_GT(done, 0);
+  // Mode SAM without the plan's volume is refused, naming the field.
+  WriteFileAtomically(dir_ / "no_region.json",
+                      R"({"constraints": [")" + mesh + R"("], "mode": "SAM", "hand": "hand.csv"})");
+  const auto bad = Run("run --config " + (dir_ / "no_region.json").string() + " --duration-s 0.1");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_THAT(bad.err, HasSubstr("field 'sam.region_min_K': required for mode SAM"));
 }
 
 }  // namespace

@@ -229,7 +229,7 @@ TEST(RunConfig, EachErrorNamesTheFileAndTheField) {
       {R"(, "moters": "sim")",
        "unknown field 'moters' (expected one of: comment, constraints, mode, radius_mm, "
        "calibration, motors, stage_config, tracker, hand, camera, igtl_bodies, period_s, "
-       "telemetry, checks, prediction; did you mean 'motors'?)"},
+       "telemetry, checks, prediction, sam; did you mean 'motors'?)"},
       {R"(, "camera": {"rate": 60})",
        "unknown field 'camera.rate' (expected one of: rate_hz, latency_s, noise_mm; did you mean "
        "'rate_hz'?)"},
@@ -252,9 +252,9 @@ TEST(RunConfig, EachErrorNamesTheFileAndTheField) {
        "field 'constraints[0]': expected a string without NUL characters, got a string of 3 "
        "bytes"},
       // mode.
-      {R"(, "mode": "XM")", "field 'mode': expected PCM, EM or SM, got 'XM'"},
-      {R"(, "mode": 1)", "field 'mode': expected PCM, EM or SM, got 1"},
-      {R"(, "mode": "")", "field 'mode': expected PCM, EM or SM, got ''"},
+      {R"(, "mode": "XM")", "field 'mode': expected PCM, EM, SM or SAM, got 'XM'"},
+      {R"(, "mode": 1)", "field 'mode': expected PCM, EM, SM or SAM, got 1"},
+      {R"(, "mode": "")", "field 'mode': expected PCM, EM, SM or SAM, got ''"},
       // radius_mm: the burr radius range of common/burr.h, (0, 10] (was (0, 50]).
       {R"(, "radius_mm": "2.5")", "field 'radius_mm': expected a number in (0, 10], got '2.5'"},
       {R"(, "radius_mm": true)", "field 'radius_mm': expected a number in (0, 10], got true"},
@@ -499,6 +499,43 @@ TEST(RunConfig, PredictionIsReadCheckedAndRoundTrips) {
               HasSubstr("cfg.json: field 'prediction.lead_s'"));
   EXPECT_THAT(ErrorOf(With(R"(, "prediction": {"horizon_s": 0.05})")),
               HasSubstr("prediction.horizon_s"));
+}
+
+TEST(RunConfig, SamIsReadCheckedAndRoundTrips) {
+  EXPECT_FALSE(ParseRunConfig(With(""), "cfg.json").sam.enabled());
+  const RunConfig c = ParseRunConfig(
+      With(R"(, "mode": "sam", "sam": {"region_min_K": [-15, -15, -15], "region_max_K": [15, 15, 0],
+             "step_mm": 0.5, "feed_mm_per_s": 30, "hold_margin_mm": 4, "max_passes": 2})"),
+      "cfg.json");
+  EXPECT_EQ(c.mode, control::Mode::kSam);
+  EXPECT_EQ(c.sam.region_min_K, Eigen::Vector3d(-15, -15, -15));
+  EXPECT_EQ(c.sam.region_max_K, Eigen::Vector3d(15, 15, 0));
+  EXPECT_EQ(c.sam.step_mm, 0.5);
+  EXPECT_EQ(c.sam.feed_mm_per_s, 30.0);
+  EXPECT_EQ(c.sam.hold_margin_mm, 4.0);
+  EXPECT_EQ(c.sam.max_passes, 2);
+  EXPECT_EQ(c.sam.overshoot_mm, pipeline::SemiAutomaticOptions{}.overshoot_mm);
+  EXPECT_EQ(ParseRunConfig(FormatRunConfig(c), c.source), c);
+  pipeline::PipelineOptions po;
+  po.mode = c.mode;
+  po.sam = c.sam;
+  EXPECT_NO_THROW(po.Validate());
+  EXPECT_THAT(ErrorOf(With(R"(, "mode": "SAM")")),
+              HasSubstr("cfg.json: field 'sam.region_min_K': required for mode SAM"));
+  EXPECT_THAT(ErrorOf(With(R"(, "sam": {"region_min_K": [0, 0, 0]})")),
+              HasSubstr("cfg.json: field 'sam.region_max_K': is required with the other corner"));
+  EXPECT_THAT(ErrorOf(With(R"(, "sam": {"region_min_K": [0, 0, 0], "region_max_K": [1, 0, 1]})")),
+              HasSubstr("cfg.json: field 'sam.region_max_K': must exceed region_min_K"));
+  EXPECT_THAT(ErrorOf(With(R"(, "sam": {"region_min_K": [0, 0], "region_max_K": [1, 1, 1]})")),
+              HasSubstr("cfg.json: field 'sam.region_min_K'"));
+  EXPECT_THAT(
+      ErrorOf(With(R"(, "sam": {"region_min_K": [0, 0, 0], "region_max_K": [9, 9, 9],
+                     "step_mm": 3})")),
+      HasSubstr("cfg.json: field 'sam': pipeline: sam: field 'step_mm' = 3 must be > 0 and below "
+                "the burr radius 2.5 mm"));
+  EXPECT_THAT(ErrorOf(With(R"(, "sam": {"feed_mm_per_s": 0})")),
+              HasSubstr("cfg.json: field 'sam.feed_mm_per_s'"));
+  EXPECT_THAT(ErrorOf(With(R"(, "sam": {"step": 1})")), HasSubstr("sam.step"));
 }
 
 }  // namespace

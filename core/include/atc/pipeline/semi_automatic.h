@@ -118,6 +118,7 @@ struct SemiAutomaticOptions {
 
   /// True when a region is given.
   bool enabled() const { return (region_max_K - region_min_K).minCoeff() > 0.0; }
+  bool operator==(const SemiAutomaticOptions&) const = default;
   /// @throws atc::Error naming the field, its value and the rule it breaks
   ///         (step_mm must also be below radius_mm).
   void Validate(double radius_mm) const;
