@@ -15,6 +15,7 @@
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
 #include "atc/common/version.h"
+#include "atc/control/modes.h"
 #include "atc/datasets/plan.h"
 #include "atc/eval/cloud_io.h"
 #include "atc/eval/fit/library_versions.h"
@@ -55,20 +56,17 @@ std::vector<std::string> SplitCommas(const std::string& line) {
   return out;
 }
 
-std::string Upper(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  return s;
-}
-
 ScanStudyRow ParseRow(const std::vector<std::string>& f, const std::vector<int>& col,
                       const fs::path& base, const std::string& where, int line) {
   ScanStudyRow r;
   r.line = line;
   r.user = f[col[0]];
   ATC_THROW_UNLESS(!r.user.empty(), where << ": user is empty");
-  r.mode = Upper(f[col[1]]);
-  ATC_THROW_UNLESS(r.mode == "PCM" || r.mode == "EM" || r.mode == "SM",
-                   where << ": mode '" << f[col[1]] << "' (expected PCM, EM or SM)");
+  try {
+    r.mode = std::string(control::ToString(control::ParseMode(f[col[1]])));
+  } catch (const atc::Error&) {
+    ATC_THROW_UNLESS(false, where << ": mode '" << f[col[1]] << "' (expected PCM, EM, SM or SAM)");
+  }
   r.geometry = f[col[2]];
   ATC_THROW_UNLESS(r.geometry == "cuboid" || r.geometry == "half_sphere",
                    where << ": geometry '" << r.geometry << "' (expected cuboid or half_sphere)");

@@ -14,9 +14,11 @@
 ///
 /// What is milled (frames as in atc_pipeline.h: K constraint frame, C joint
 /// frame). The plan's volume is given as a box in K (`region_min_K`,
-/// `region_max_K`) that the constraints cut to shape. A lattice of burr-centre
-/// cells of `step_mm` covers the box. A station, once the hand is still, mills
-/// the cells that are
+/// `region_max_K`) that the constraints cut to shape. The box bounds the
+/// burr's centre: where no constraint stops it, the cut reaches a radius
+/// beyond the box. A lattice of burr-centre cells of `step_mm` covers the box
+/// (one byte per cell, cleared at the start of each pass). A station, once the
+/// hand is still, mills the cells that are
 ///  - free: the burr at the cell's centre touches no constraint;
 ///  - connected to the burr through free cells (6-neighbours): with step_mm
 ///    below the burr radius two free neighbours cannot have a constraint
