@@ -82,7 +82,7 @@ void SimulateSamMilling(const ExperimentConfig& config, const TrialGeometry& geo
   TrialResult::Sam out;
   out.stations = static_cast<int>(stations.size());
   out.stations_held = op.stations_reached();
-  out.cells = mode.FindFreeVolume(start).cells;
+  out.cells = volume.cells;  // The world is immutable: the volume is the one laid out.
   out.done_cells = status.done_cells;
   out.skipped_cells = status.skipped_cells;
   out.finished = op.finished();
