@@ -374,6 +374,7 @@ TEST(LoopRunner, DeadlinePolicyCallsSafeStateAndStopWorks) {
   EXPECT_GE(safe_calls, 8);
 }
 
+#if !defined(ATC_TEST_SANITIZED)
 // Locked memory of this process in kB, from the kernel's own count.
 long LockedKb() {
   std::istringstream status(ReadFileToString("/proc/self/status"));
@@ -382,6 +383,7 @@ long LockedKb() {
   }
   return -1;
 }
+#endif
 
 // LockMemory locks at once (the kernel's VmLck says so), before Run, and Run
 // reports that outcome; without realtime it locks nothing.
