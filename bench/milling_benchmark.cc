@@ -71,6 +71,8 @@ void BM_MillTrial(benchmark::State& state) {
   state.counters["max_intervals_used"] = static_cast<double>(stats.max_intervals_used);
   state.counters["columns_per_capsule"] =
       static_cast<double>(stats.column_evaluations) / std::max(1.0, steps);
+  state.counters["skipped_columns_per_capsule"] =
+      static_cast<double>(stats.skipped_columns) / std::max(1.0, steps);
   state.counters["block_MiB"] = static_cast<double>(bytes) / (1024.0 * 1024.0);
   state.counters["peak_rss_MiB"] = PeakRssMiB();
   state.counters["removed_mm3"] = removed;

@@ -423,9 +423,15 @@ CutStatus DexelBlock::Cut(const Eigen::Vector3d& p_from_K, const Eigen::Vector3d
     // scalar remainder loop otherwise costs ~20% of the row.
     const int n = std::min(nx_, (i1 - i0 + 1 + kRowPad - 1) / kRowPad * kRowPad);
     i0 = std::min(i0, nx_ - n);
+    const std::size_t first = static_cast<std::size_t>(j) * nx_ + i0;
+    // Material wholly below the capsule in this row's plane (the burr over
+    // what it has milled already): the kernel would touch no column.
+    if (internal::RowMaxTop(&top_hi_[first], n) <= internal::RowFloor(a, b, radius, y)) {
+      stats_.skipped_columns += n;
+      continue;
+    }
     const float qx0 = static_cast<float>((i0 + 0.5) * h_ - a.x());
     const float qy = static_cast<float>(qy_a);
-    const std::size_t first = static_cast<std::size_t>(j) * nx_ + i0;
     const int num_general =
         internal::CutRow(kernel, qx0, hf, qy, az, n, &top_lo_[first], &top_hi_[first],
                          row_lo_.data(), row_hi_.data(), row_general_.data());

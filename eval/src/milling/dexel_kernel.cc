@@ -270,6 +270,52 @@ bool HasAvx2() {
 #endif
 }
 
+// Every point of the capsule lies within r of a point q of the segment, so in
+// the plane y = const its z is at least q_z - sqrt(r^2 - (y - q_y)^2) >=
+// min(a_z, b_z) - sqrt(r^2 - dy^2), dy the plane's distance from the segment's
+// y range. The kernel computes its chords in single precision relative to A:
+// an error of a few ulp of (r + |b - a|)^2 under a square root near the rim
+// moves a chord end by up to about (r + |b - a|) sqrt(8 eps_f), 1e-3 of it;
+// the margin is twenty times that, plus the rounding of the absolute z.
+double RowFloor(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r, double y) {
+  const double y_lo = std::min(a.y(), b.y());
+  const double y_hi = std::max(a.y(), b.y());
+  const double dy = y < y_lo ? y_lo - y : (y > y_hi ? y - y_hi : 0.0);
+  const double chord = std::sqrt(std::max(r * r - dy * dy, 0.0));
+  constexpr double kEpsF = std::numeric_limits<float>::epsilon();
+  const double margin =
+      0.02 * (r + (b - a).norm()) + 16.0 * kEpsF * (std::abs(a.z()) + std::abs(b.z()));
+  return std::min(a.z(), b.z()) - chord - margin;
+}
+
+namespace {
+
+float RowMaxTopScalar(const float* top_hi, int c, int n, float m) {
+  for (; c < n; ++c) m = top_hi[c] > m ? top_hi[c] : m;
+  return m;
+}
+
+#ifdef ATC_DEXEL_HAVE_AVX2
+// MAXPS(x, m) returns m when either is NaN, as the scalar form does.
+__attribute__((target("avx2"))) float RowMaxTopAvx2(const float* top_hi, int n) {
+  __m256 m = _mm256_set1_ps(-kInfF);
+  int c = 0;
+  for (; c + 8 <= n; c += 8) m = _mm256_max_ps(_mm256_loadu_ps(top_hi + c), m);
+  alignas(32) float lanes[8];
+  _mm256_store_ps(lanes, m);
+  return RowMaxTopScalar(top_hi, c, n, RowMaxTopScalar(lanes, 0, 8, -kInfF));
+}
+#endif
+
+}  // namespace
+
+float RowMaxTop(const float* top_hi, int n) {
+#ifdef ATC_DEXEL_HAVE_AVX2
+  if (HasAvx2()) return RowMaxTopAvx2(top_hi, n);
+#endif
+  return RowMaxTopScalar(top_hi, 0, n, -kInfF);
+}
+
 int CutRow(const ColumnKernel& k, float qx0, float h, float qy, float az, int n,
            const float* __restrict top_lo, float* __restrict top_hi, float* __restrict lo_out,
            float* __restrict hi_out, std::int32_t* __restrict general) {

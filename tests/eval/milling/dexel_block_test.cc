@@ -240,8 +240,15 @@ TEST(DexelBlockTest, OrderIndependentSoChainedCullingIsExact) {
   std::shuffle(order.begin(), order.end(), rng);
   DexelBlock shuffled(SmallBlock(0.05));
   for (std::size_t k : order) shuffled.Cut(path[k - 1], path[k], 2.0, true);
-  EXPECT_LT(in_order.stats().column_evaluations, shuffled.stats().column_evaluations * 0.8)
+  // The columns the chained culling leaves are evaluated or, in rows whose
+  // material lies below the capsule, skipped; both count here.
+  const auto considered = [](const DexelBlock& b) {
+    return b.stats().column_evaluations + b.stats().skipped_columns;
+  };
+  EXPECT_LT(considered(in_order), considered(shuffled) * 0.8)
       << "chained culling must skip work in order";
+  // Shuffled, most capsules fall where earlier ones milled: the row skip fires.
+  EXPECT_GT(shuffled.stats().skipped_columns, shuffled.stats().column_evaluations / 10);
   double worst = 0.0;
   int differing_counts = 0;
   for (int j = 0; j < in_order.ny(); ++j) {

@@ -127,5 +127,69 @@ TEST(DexelKernel, CutRowMatchesScalarRow) {
   EXPECT_GT(lowered, 50);  // the burr's bottom (z 2.5) reaches below the tops at 4
 }
 
+// The row skip of DexelBlock::Cut is exact only if RowFloor is at or below
+// the interval bottom the kernel computes for every column of the row. Checked
+// on the capsules of RandomStep and on the ones hardest for single precision:
+// nearly vertical axes (|u_xy| down to 1e-7, where the cylinder's chord is
+// scaled by 1 / |u_xy|), long jumps, small and large radii, far from z = 0;
+// every column of each row through the shadow, at 0.01 mm spacing.
+TEST(DexelKernel, RowFloorIsBelowEveryColumnOfTheRow) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int columns = 0;
+  double tightest = std::numeric_limits<double>::infinity();
+  for (int capsule = 0; capsule < 600; ++capsule) {
+    const double z0 = capsule % 3 == 0 ? 480.0 : 20.0;
+    const Eigen::Vector3d a{25.0 + u(rng), 25.0 + u(rng), z0 + u(rng)};
+    Eigen::Vector3d w = RandomStep(capsule, rng);
+    if (capsule % 7 == 5) {
+      const double tilt = std::pow(10.0, -7.0 + 5.0 * (0.5 + 0.5 * u(rng)));
+      w = Eigen::Vector3d(tilt * u(rng), tilt * u(rng), 0.05 * (u(rng) < 0 ? -1 : 1));
+    }
+    if (capsule % 11 == 3) w = Eigen::Vector3d(4.0 * u(rng), 4.0 * u(rng), 2.0 * u(rng));
+    const Eigen::Vector3d b = a + w;
+    const double r = capsule % 5 == 0 ? 0.5 : capsule % 5 == 1 ? 5.0 : 2.5;
+    const ColumnKernel k = MakeColumnKernel(a, b, r);
+    const float az = static_cast<float>(a.z());
+    const double reach = r + std::abs(w.x()) + std::abs(w.y());
+    const int n = static_cast<int>(2.0 * reach / 0.01) + 2;
+    std::vector<float> lo(n), hi(n);
+    for (int row = 0; row < 40; ++row) {
+      const double qy = reach * u(rng);
+      const float qx0 = static_cast<float>(-reach);
+      ColumnIntervalsRow(k, qx0, 0.01f, static_cast<float>(qy), n, lo.data(), hi.data());
+      const double floor = RowFloor(a, b, r, a.y() + qy);
+      for (int c = 0; c < n; ++c) {
+        if (!(lo[c] <= hi[c])) continue;
+        const float z = lo[c] + az;  // as CutRow adds it
+        ASSERT_GE(double{z}, floor) << "capsule " << capsule << " row " << row << " column " << c;
+        tightest = std::min(tightest, double{z} - floor);
+        ++columns;
+      }
+    }
+  }
+  EXPECT_GT(columns, 100000);
+  // Not vacuous: somewhere the bound comes within its margin of the bottom.
+  EXPECT_LT(tightest, 0.2);
+}
+
+// RowMaxTop against a plain loop, with empty columns, NaNs and every length.
+TEST(DexelKernel, RowMaxTopIsTheHighestTop) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<float> u(-5.0f, 5.0f);
+  for (int n = 0; n < 40; ++n) {
+    std::vector<float> top(n);
+    for (float& t : top) {
+      const int what = static_cast<int>(rng() % 5);
+      t = what == 0 ? -kInfF : what == 1 ? std::numeric_limits<float>::quiet_NaN() : u(rng);
+    }
+    float expected = -kInfF;
+    for (float t : top) expected = t > expected ? t : expected;
+    EXPECT_EQ(std::bit_cast<std::uint32_t>(RowMaxTop(top.data(), n)),
+              std::bit_cast<std::uint32_t>(expected))
+        << "n " << n;
+  }
+}
+
 }  // namespace
 }  // namespace atc::eval::internal

@@ -122,6 +122,9 @@ struct DexelBlockStats {
   std::int64_t steps{0};               ///< Cut calls.
   std::int64_t cutting_steps{0};       ///< Calls that subtracted a capsule (kCut).
   std::int64_t column_evaluations{0};  ///< Column/capsule interval evaluations.
+  /// Columns of rows left out because the material there lies wholly below
+  /// the capsule (not in column_evaluations).
+  std::int64_t skipped_columns{0};
   /// Column updates that needed the general interval subtraction (splits,
   /// lower intervals, whole intervals removed); all others only lowered the
   /// top of the highest interval.
