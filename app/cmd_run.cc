@@ -3,12 +3,16 @@
 // "socketcan:IFACE" motors and "igtl:HOST:PORT" tracking when named -- with a
 // live status line and telemetry written as it goes. Ctrl-C stops with the
 // power off and the telemetry file complete. A fault latches the safe state
-// until the operator types `a` (or `ack`) and Enter on stdin.
+// until the operator types `a` (or `ack`) and Enter on stdin; the status line,
+// a message on stderr and the summary say what latched, in words (the
+// MotorFault names and the backend's reason). --sim-fault NAME raises one on
+// the simulated stage.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -55,7 +59,22 @@ struct RunArgs {
   std::string telemetry;
   int slicer_port = -1;  // -1: no live view.
   std::string slicer_bind = "127.0.0.1";
+  std::string sim_fault;  // A MotorFault name; empty: none.
+  double sim_fault_at_s = 0.5;
 };
+
+// The MotorFault bit that pipeline::MotorFaultNames() calls `name`.
+std::uint32_t MotorFaultNamed(const std::string& name) {
+  std::string names;
+  for (int i = 0; i < 32; ++i) {
+    const std::uint32_t bit = 1u << i;
+    const std::string n = pipeline::MotorFaultNames(bit);
+    if (n.rfind("bits 0x", 0) == 0) continue;  // No fault of that bit.
+    if (n == name) return bit;
+    names += (names.empty() ? "'" : ", '") + n + "'";
+  }
+  throw Error("--sim-fault '" + name + "': not a motor fault (one of " + names + ")");
+}
 
 // A scripted hand: home positions (t_s,x_mm,y_mm,z_mm, constraint frame),
 // repeated after its last row, linearly interpolated.
@@ -174,11 +193,11 @@ struct RunMotors {
 };
 
 RunMotors MakeRunMotors(const RunConfig& cfg, const fs::path& base,
-                        const kinematics::XyzStage& model) {
+                        const kinematics::XyzStage& model, const SimulatedFault& sim_fault) {
   RunMotors out;
   switch (cfg.motors) {
     case MotorBackend::kSim:
-      out.bus = MakeSimulatedStage(model.home_joints());
+      out.bus = MakeSimulatedStage(model.home_joints(), sim_fault);
       break;
     case MotorBackend::kSocketCan: {
       const StageConfig stage =
@@ -253,6 +272,9 @@ struct LiveCounters {
   std::atomic<bool> awaiting_ack{false};
   std::atomic<int> sam_state{0};  ///< pipeline::SamState (0 outside SAM).
   std::atomic<double> worst_latency_us{0};
+  /// What latched (TickResult::latched_faults and fault_reason, a static string).
+  std::atomic<std::uint32_t> latched_faults{pipeline::kFaultNone};
+  std::atomic<const char*> fault_reason{""};
   std::atomic<bool> done{false};
 };
 
@@ -284,6 +306,8 @@ std::thread StartLoop(pipeline::LoopRunner& runner, pipeline::AtcPipeline& atc, 
           live.powered.fetch_add(r.powered ? 1 : 0);
           live.cause.store(static_cast<int>(r.safe_cause));
           live.awaiting_ack.store(r.awaiting_acknowledge);
+          live.latched_faults.store(r.latched_faults);
+          live.fault_reason.store(r.fault_reason);
           live.sam_state.store(static_cast<int>(r.sam_state));
           return true;
         },
@@ -293,28 +317,44 @@ std::thread StartLoop(pipeline::LoopRunner& runner, pipeline::AtcPipeline& atc, 
 }
 
 // The live status line and the operator's acknowledge, from this thread, until
-// the loop ends.
+// the loop ends. A fault that latches is also said once on a line of its own,
+// with what latched and what the operator has to do.
 void ShowStatusUntilDone(pipeline::AtcPipeline& atc, const LiveCounters& live,
                          const std::string& bus_load, const pipeline::TelemetryWriter& telemetry) {
   AckInput ack_input;
   long last_ticks = 0;
+  std::size_t last_width = 0;
+  bool was_awaiting = false;
   auto last = std::chrono::steady_clock::now();
   while (!live.done.load()) {
     if (ack_input.Poll(200) > 0) {
       atc.AcknowledgeFaults();  // Thread-safe; the loop resets the drives at its next tick.
       std::fprintf(stderr, "\natc run: acknowledged by the operator\n");
+      was_awaiting = false;  // A fault still present latches again and is said again.
     }
     const auto now = std::chrono::steady_clock::now();
     const double dt = std::chrono::duration<double>(now - last).count();
     const long n = live.ticks.load();
     const auto c = static_cast<pipeline::SafeCause>(live.cause.load());
     const auto sam = static_cast<pipeline::SamState>(live.sam_state.load());
-    std::fprintf(stderr, "\r%s   ",
-                 FormatStatusLine({n, (n - last_ticks) / dt, live.worst_latency_us.load(), bus_load,
-                                   c == pipeline::SafeCause::kNone, pipeline::ToString(c),
-                                   telemetry.written(), live.awaiting_ack.load(),
-                                   sam == pipeline::SamState::kInactive ? "" : ToString(sam)})
-                     .c_str());
+    const bool awaiting = live.awaiting_ack.load();
+    const std::string fault =
+        awaiting ? DescribeMotorFault(live.latched_faults.load(), live.fault_reason.load()) : "";
+    if (awaiting && !was_awaiting) {
+      std::fprintf(stderr,
+                   "\natc run: safe state %s latched%s%s; the power stays off until you type a + "
+                   "Enter here\n",
+                   pipeline::ToString(c), fault.empty() ? "" : " by ", fault.c_str());
+    }
+    was_awaiting = awaiting;
+    const std::string line = FormatStatusLine(
+        {n, (n - last_ticks) / dt, live.worst_latency_us.load(), bus_load,
+         c == pipeline::SafeCause::kNone, pipeline::ToString(c), telemetry.written(), awaiting,
+         sam == pipeline::SamState::kInactive ? "" : ToString(sam), fault});
+    // Blanks over what a longer previous line left (the fault and acknowledge parts).
+    const int pad = static_cast<int>(last_width > line.size() ? last_width - line.size() : 0);
+    std::fprintf(stderr, "\r%s%*s   ", line.c_str(), pad, "");
+    last_width = line.size();
     last_ticks = n;
     last = now;
   }
@@ -338,9 +378,14 @@ void PrintRunSummary(const pipeline::LoopRunner& runner, const pipeline::AtcPipe
   const auto& safe = atc.safe_stats();
   for (int i = 1; i < pipeline::kNumSafeCauses; ++i) {
     if (safe.count[i] > 0) {
-      std::printf("  safe state %-16s %llu times, first at %.3f s\n",
-                  pipeline::ToString(static_cast<pipeline::SafeCause>(i)),
-                  static_cast<unsigned long long>(safe.count[i]), safe.first_time_s[i] - t0);
+      const auto cause = static_cast<pipeline::SafeCause>(i);
+      // A motor fault in words: every fault bit of the run, the first reason.
+      const std::string what = cause == pipeline::SafeCause::kMotorFault
+                                   ? DescribeMotorFault(safe.motor_faults, safe.first_fault_reason)
+                                   : "";
+      std::printf("  safe state %-16s %llu times, first at %.3f s%s%s\n", pipeline::ToString(cause),
+                  static_cast<unsigned long long>(safe.count[i]), safe.first_time_s[i] - t0,
+                  what.empty() ? "" : ": ", what.c_str());
     }
   }
   if (const pipeline::SemiAutomaticMode* sam = atc.semi_automatic()) {
@@ -356,6 +401,11 @@ void Run(const RunArgs& args) {
   // other file is read or any hardware is opened.
   const RunConfig cfg = ReadRunConfig(args.config);
   const fs::path base = fs::path(args.config).parent_path();
+  ATC_THROW_UNLESS(args.sim_fault.empty() || cfg.motors == MotorBackend::kSim,
+                   "--sim-fault needs \"motors\": \"sim\"; "
+                       << args.config << " names socketcan:" << cfg.can_interface);
+  SimulatedFault sim_fault;
+  if (!args.sim_fault.empty()) sim_fault.faults = MotorFaultNamed(args.sim_fault);
 
   geometry::TriangleMesh mesh;
   for (const std::string& c : cfg.constraints) {
@@ -369,8 +419,9 @@ void Run(const RunArgs& args) {
   stage_kin.p_CH_C = cal.frames.X_CD * cal.frames.p_DH_D;
   const kinematics::XyzStage model(stage_kin);
 
-  RunMotors motors = MakeRunMotors(cfg, base, model);
   const double t0 = pipeline::MonotonicSeconds();
+  sim_fault.at_s = t0 + args.sim_fault_at_s;
+  RunMotors motors = MakeRunMotors(cfg, base, model, sim_fault);
   RunTracker tracker = MakeRunTracker(cfg, base, cal.frames, t0);
 
   pipeline::PipelineOptions po;
@@ -435,6 +486,13 @@ void Setup(CLI::App& root) {
       ->check(CLI::Range(0, 65535));
   cmd->add_option("--slicer-bind", args->slicer_bind,
                   "Address the live view listens on (0.0.0.0 for another machine)")
+      ->capture_default_str();
+  cmd->add_option("--sim-fault", args->sim_fault,
+                  "Simulated stage only: raise this motor fault once (a name as the status "
+                  "line shows it, e.g. over-current, \"limit switch\"), to see and acknowledge it");
+  cmd->add_option("--sim-fault-at-s", args->sim_fault_at_s,
+                  "Seconds after the start when --sim-fault is raised")
+      ->check(CLI::Range(0.0, 1e7))
       ->capture_default_str();
   cmd->callback([args] { Run(*args); });
 }

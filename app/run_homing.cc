@@ -25,10 +25,12 @@ constexpr int kSettleCycles = 1000;
 
 // The simulated stage with negative limit switches: reaching a switch while
 // moving down latches kFaultLimitSwitch (edge-triggered, like a drive's
-// EMCY), so the stage brakes and disables as it does for any fault.
+// EMCY), so the stage brakes and disables as it does for any fault. The
+// simulated fault of --sim-fault is raised the same way, once.
 class SimulatedStageWithSwitches final : public pipeline::MotorBus {
  public:
-  explicit SimulatedStageWithSwitches(const hw::SimulatedStageOptions& o) : stage_(o) {
+  SimulatedStageWithSwitches(const hw::SimulatedStageOptions& o, const SimulatedFault& fault)
+      : stage_(o), fault_(fault) {
     for (int i = 0; i < 3; ++i) above_[i] = o.initial_position_mm[i] > kSimLimitSwitchMm;
   }
   std::string Describe() const override {
@@ -47,9 +49,16 @@ class SimulatedStageWithSwitches final : public pipeline::MotorBus {
       hit = hit || (above_[i] && !above);
       above_[i] = above;
     }
-    if (hit) {
-      stage_.InjectFault(pipeline::kFaultLimitSwitch);
-      state->faults |= pipeline::kFaultLimitSwitch;
+    std::uint32_t raised = hit ? pipeline::kFaultLimitSwitch : pipeline::kFaultNone;
+    if (hit) reason_ = "negative limit switch reached";
+    if (fault_.faults != pipeline::kFaultNone && t_s >= fault_.at_s) {
+      raised |= fault_.faults;
+      reason_ = kSimulatedFaultReason;
+      fault_.faults = pipeline::kFaultNone;  // Once.
+    }
+    if (raised != pipeline::kFaultNone) {
+      stage_.InjectFault(raised);
+      state->faults |= raised;
       state->enabled = false;
       status = HwStatus::kError;
     }
@@ -58,10 +67,17 @@ class SimulatedStageWithSwitches final : public pipeline::MotorBus {
   HwStatus Write(double t_s, const Eigen::Vector3d& q, double rpm) noexcept override {
     return stage_.Write(t_s, q, rpm);
   }
-  bool ResetFaults() noexcept override { return stage_.ResetFaults(); }
+  bool ResetFaults() noexcept override {
+    const bool cleared = stage_.ResetFaults();
+    if (cleared) reason_ = "";
+    return cleared;
+  }
+  const char* fault_reason() const noexcept override { return reason_; }
 
  private:
   hw::SimulatedStage stage_;
+  SimulatedFault fault_;
+  const char* reason_{""};
   bool above_[3]{true, true, true};
 };
 
@@ -110,12 +126,10 @@ void MoveHome(pipeline::MotorBus& bus, calibration::HomingClock& clock,
     clock.SleepUntil(t);
     const HwStatus s = bus.Read(t, &state);
     if (s == HwStatus::kError) {
-      Refuse(
-          bus, "fault while returning to the home joints (faults 0x" + [&] {
-            std::ostringstream os;
-            os << std::hex << state.faults;
-            return os.str();
-          }() + ")");
+      const char* reason = bus.fault_reason();
+      Refuse(bus, "fault while returning to the home joints (" +
+                      pipeline::MotorFaultNames(state.faults) +
+                      (*reason != '\0' ? std::string("; ") + reason : std::string()) + ")");
     }
     missed = s == HwStatus::kNoData ? missed + 1 : 0;
     if (missed > o.max_missed_reads) Refuse(bus, "no joint feedback while returning home");
@@ -136,12 +150,13 @@ void MoveHome(pipeline::MotorBus& bus, calibration::HomingClock& clock,
 
 }  // namespace
 
-std::unique_ptr<pipeline::MotorBus> MakeSimulatedStage(const Eigen::Vector3d& start_mm) {
+std::unique_ptr<pipeline::MotorBus> MakeSimulatedStage(const Eigen::Vector3d& start_mm,
+                                                       const SimulatedFault& fault) {
   hw::SimulatedStageOptions o;
   o.initial_position_mm = start_mm;
   o.joint_min_mm = Eigen::Vector3d::Constant(-kSimRailMm);
   o.joint_max_mm = Eigen::Vector3d::Constant(kSimRailMm);
-  return std::make_unique<SimulatedStageWithSwitches>(o);
+  return std::make_unique<SimulatedStageWithSwitches>(o, fault);
 }
 
 void CheckHomingRecord(bool simulated, const HomingRecord& record) {

@@ -18,6 +18,7 @@
 /// cube, and the procedure runs on a simulated clock (the stage's dynamics
 /// advance with the time passed to Read), so it takes no wall time.
 
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -39,11 +40,23 @@ inline constexpr double kHomingToleranceMm = 0.5;
 /// (1.5 mm outside the 25 mm software cube around joint zero).
 inline constexpr double kSimLimitSwitchMm = -14.0;
 
+/// A motor fault the simulated stage raises once (`atc run --sim-fault`):
+/// what the operator sees when a fault latches, without a drive to break.
+struct SimulatedFault {
+  std::uint32_t faults{pipeline::kFaultNone};  ///< MotorFault bits; kFaultNone: no fault.
+  double at_s{0.0};                            ///< Loop time (pipeline::MonotonicSeconds()).
+};
+/// The reason the simulated stage gives for a SimulatedFault (MotorBus::fault_reason()).
+inline constexpr const char* kSimulatedFaultReason = "injected by --sim-fault";
+
 /// The simulated stage of `atc run`: an hw::SimulatedStage with joint range
 /// [-16, 16] mm (rails longer than the software cube) starting at
 /// `start_mm`, with negative limit switches at kSimLimitSwitchMm that raise
-/// kFaultLimitSwitch when an axis reaches them moving down.
-std::unique_ptr<pipeline::MotorBus> MakeSimulatedStage(const Eigen::Vector3d& start_mm);
+/// kFaultLimitSwitch when an axis reaches them moving down, and `fault`
+/// raised (not persistent: the acknowledge resets it) at the first Read at or
+/// after its time.
+std::unique_ptr<pipeline::MotorBus> MakeSimulatedStage(const Eigen::Vector3d& start_mm,
+                                                       const SimulatedFault& fault = {});
 
 /// Where the homing record comes from.
 struct HomingRecord {

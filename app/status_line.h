@@ -3,6 +3,7 @@
 // columns read without the README.
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 
 namespace atc::app {
@@ -18,13 +19,23 @@ struct StatusLineValues {
   std::size_t telemetry_records{0};
   bool awaiting_acknowledge{false};  ///< A latched fault waits for the operator (a + Enter).
   std::string sam{};                 ///< pipeline::ToString(SamState) in mode SAM, empty otherwise.
+  /// What latched, in words (DescribeMotorFault); shown while awaiting the
+  /// acknowledge, empty when the cause says it all (e.g. deadline_miss).
+  std::string fault{};
 };
 
 /// "ticks 1234 | rate 1000.0 Hz | worst latency 12.3 us | bus 3.1 % | power on |
 /// safe state none | telemetry 1234 records", fixed widths so it redraws in
-/// place; a latched fault adds " | acknowledge: a + Enter"; in mode SAM
+/// place; a latched fault adds " | fault: over-current (drive EMCY)" (when
+/// `fault` is given) and " | acknowledge: a + Enter"; in mode SAM
 /// " | SAM milling" (or following, planning), and " | SAM done: move on" once
 /// nothing reachable is left where the device is held.
 std::string FormatStatusLine(const StatusLineValues& v);
+
+/// A motor fault in words: the names of its MotorFault bits
+/// (pipeline::MotorFaultNames) and the backend's reason in parentheses,
+/// "over-current (drive EMCY)"; either part alone when the other is missing,
+/// "" when both are (kFaultNone and a null or empty reason).
+std::string DescribeMotorFault(std::uint32_t faults, const char* reason);
 
 }  // namespace atc::app

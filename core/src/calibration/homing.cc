@@ -18,39 +18,6 @@ using pipeline::JointState;
 
 constexpr char kAxisName[3] = {'x', 'y', 'z'};
 
-std::string FaultNames(std::uint32_t faults) {
-  static constexpr std::pair<std::uint32_t, const char*> kNames[] = {
-      {pipeline::kFaultOverCurrent, "over-current"},
-      {pipeline::kFaultVoltage, "voltage"},
-      {pipeline::kFaultTemperature, "temperature"},
-      {pipeline::kFaultLimitSwitch, "limit switch"},
-      {pipeline::kFaultFollowingError, "following error"},
-      {pipeline::kFaultI2t, "I2t"},
-      {pipeline::kFaultCommunication, "communication"},
-      {pipeline::kFaultHeartbeatLost, "heartbeat lost"},
-      {pipeline::kFaultBusOff, "bus off"},
-      {pipeline::kFaultDriveState, "drive state"},
-      {pipeline::kFaultSoftwareLimit, "software limit"},
-      {pipeline::kFaultSpindle, "spindle output"},
-      {pipeline::kFaultOther, "other"},
-  };
-  std::string out;
-  std::uint32_t known = 0;
-  for (const auto& [bit, name] : kNames) {
-    known |= bit;
-    if ((faults & bit) == 0) continue;
-    if (!out.empty()) out += ", ";
-    out += name;
-  }
-  if ((faults & ~known) != 0) {
-    if (!out.empty()) out += ", ";
-    std::ostringstream os;
-    os << "bits 0x" << std::hex << (faults & ~known);
-    out += os.str();
-  }
-  return out;
-}
-
 // Runs the cyclic command/feedback exchange of the procedure; every failure
 // deactivates the bus before throwing.
 class Homing {
@@ -69,12 +36,12 @@ class Homing {
     setpoint_ = state_.position;
     if (state_.faults != pipeline::kFaultNone) {
       if (!bus_.ResetFaults()) {
-        Fail("faults present before homing (" + FaultNames(state_.faults) +
+        Fail("faults present before homing (" + pipeline::MotorFaultNames(state_.faults) +
              ") could not be reset; move the axes off their limit switches");
       }
       Cycle("after the initial fault reset");
       if (state_.faults != pipeline::kFaultNone) {
-        Fail("faults present before homing (" + FaultNames(state_.faults) +
+        Fail("faults present before homing (" + pipeline::MotorFaultNames(state_.faults) +
              ") persist after a reset; move the axes off their limit switches");
       }
     }
@@ -145,7 +112,8 @@ class Homing {
       Cycle("while seeking the limit switch");
       const std::uint32_t other =
           state_.faults & ~static_cast<std::uint32_t>(pipeline::kFaultLimitSwitch);
-      if (other != 0) FailAxis(axis, "fault while seeking the limit switch: " + FaultNames(other));
+      if (other != 0)
+        FailAxis(axis, "fault while seeking the limit switch: " + pipeline::MotorFaultNames(other));
       if ((state_.faults & pipeline::kFaultLimitSwitch) != 0) break;
       CheckFollowing(axis);
     }
@@ -162,7 +130,8 @@ class Homing {
       Cycle("while backing off");
       const std::uint32_t other =
           state_.faults & ~static_cast<std::uint32_t>(pipeline::kFaultLimitSwitch);
-      if (other != 0) FailAxis(axis, "fault while backing off: " + FaultNames(other));
+      if (other != 0)
+        FailAxis(axis, "fault while backing off: " + pipeline::MotorFaultNames(other));
       CheckFollowing(axis);
     }
     if ((state_.faults & pipeline::kFaultLimitSwitch) != 0) {

@@ -142,6 +142,15 @@ void AtcPipeline::Latch(SafeCause cause, double t_s) noexcept {
   if (IsLatching(cause)) latched_ = true;
 }
 
+void AtcPipeline::NoteMotorFault() noexcept {
+  result_.latched_faults |= joints_.faults;
+  safe_stats_.motor_faults |= joints_.faults;
+  const char* reason = motors_->fault_reason();
+  if (reason == nullptr || *reason == '\0') return;
+  result_.fault_reason = reason;
+  if (*safe_stats_.first_fault_reason == '\0') safe_stats_.first_fault_reason = reason;
+}
+
 // Joint feedback: faults first, then values and age, then the drives' state.
 // A NaN position fails every comparison, so each test is written to fail
 // towards the safe state.
@@ -221,6 +230,8 @@ void AtcPipeline::TakeAcknowledge(double t_s) noexcept {
     ++acknowledges_;
     motors_->ResetFaults();
     latched_ = false;
+    result_.latched_faults = kFaultNone;
+    result_.fault_reason = "";
     ack_at_s_ = t_s;
   }
 }
@@ -234,6 +245,7 @@ void AtcPipeline::ReadJointFeedback(double t_s, TickState* s) noexcept {
   rec.spindle_on = joints_.spindle_on ? 1 : 0;  // The actual state, next to the command.
   Store(joints_.position, rec.q_meas);
   const SafeCause joint_cause = CheckJoints(t_s, read_status);
+  if (joint_cause == SafeCause::kMotorFault) NoteMotorFault();
   if (joint_cause == SafeCause::kDriveDisabled && t_s - ack_at_s_ < options_.enable_timeout_s) {
     // The drives re-enable after the acknowledge: off, but not a new fault yet.
     s->Detect(SafeCause::kNotStarted);
@@ -387,6 +399,7 @@ void AtcPipeline::CommandMotors(double t_s, TickState* s) noexcept {
   const HwStatus write_status = motors_->Write(t_s, s->q_cmd, s->rpm);
   if (write_status == HwStatus::kError) {
     Latch(SafeCause::kMotorFault, t_s);
+    NoteMotorFault();
     s->rpm = 0.0;
   } else {
     q_hold_ = s->q_cmd;

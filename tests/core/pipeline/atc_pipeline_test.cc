@@ -330,6 +330,48 @@ TEST(AtcPipeline, FaultsAndStoLatchUntilAcknowledged) {
   EXPECT_TRUE(RunUntil(p, &t, 3.1).powered);
 }
 
+// What latched, for the operator: the fault bits of the motor fault gathered
+// until the acknowledge, the bus's reason, and the run's record of both.
+TEST(AtcPipeline, ALatchedMotorFaultKeepsItsBitsAndReasonUntilTheAcknowledge) {
+  Rig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });
+  rig.options().recover_hold_s = 0.02;
+  AtcPipeline& p = rig.pipeline();
+  double t = 0;
+  TickResult r = RunUntil(p, &t, 0.1);
+  ASSERT_TRUE(r.powered);
+  EXPECT_EQ(r.latched_faults, kFaultNone);
+  EXPECT_STREQ(r.fault_reason, "");
+
+  rig.motors().InjectFaults(kFaultOverCurrent | kFaultTemperature);
+  rig.motors().set_fault_reason("drive EMCY");
+  RunUntil(p, &t, 0.2);
+  rig.motors().InjectFaults(kFaultLimitSwitch);  // A second fault while latched.
+  RunUntil(p, &t, 0.3);
+  rig.motors().InjectFaults(kFaultNone);  // Gone without a reset: still latched.
+  r = RunUntil(p, &t, 0.4);
+  EXPECT_EQ(r.safe_cause, SafeCause::kMotorFault);
+  EXPECT_TRUE(r.awaiting_acknowledge);
+  EXPECT_EQ(r.latched_faults, kFaultOverCurrent | kFaultTemperature | kFaultLimitSwitch);
+  EXPECT_STREQ(r.fault_reason, "drive EMCY");
+
+  p.AcknowledgeFaults();
+  r = RunUntil(p, &t, 0.5);
+  EXPECT_TRUE(r.powered);
+  EXPECT_EQ(r.latched_faults, kFaultNone);
+  EXPECT_STREQ(r.fault_reason, "");
+
+  // A read error without bits: the cause and the bus's reason say it all.
+  rig.motors().set_read_error(true);
+  rig.motors().set_fault_reason("CAN bus-off");
+  r = RunUntil(p, &t, 0.6);
+  EXPECT_EQ(r.safe_cause, SafeCause::kMotorFault);
+  EXPECT_EQ(r.latched_faults, kFaultNone);
+  EXPECT_STREQ(r.fault_reason, "CAN bus-off");
+  // The run's record: every bit, and the first reason given.
+  EXPECT_EQ(p.safe_stats().motor_faults, kFaultOverCurrent | kFaultTemperature | kFaultLimitSwitch);
+  EXPECT_STREQ(p.safe_stats().first_fault_reason, "drive EMCY");
+}
+
 // After an acknowledge the drives get enable_timeout_s to report Operation
 // Enabled; if they do not, "drive disabled" latches again.
 TEST(AtcPipeline, DrivesDisabledLatchesAndGetTheirEnableTime) {

@@ -338,6 +338,9 @@ TEST_F(TechnosoftStageTest, BusOffStopsSetpointsFlushesTxAndRequiresExplicitReEn
   EXPECT_EQ(stage_->sync_count(), syncs_before);
   EXPECT_NE(js.faults & pipeline::kFaultBusOff, 0u);
   EXPECT_STREQ(stage_->fault_reason(), "CAN bus-off");
+  // The same through the seam the pipeline reads it from.
+  const pipeline::MotorBus& seam = *stage_;
+  EXPECT_STREQ(seam.fault_reason(), "CAN bus-off");
   EXPECT_DOUBLE_EQ(stage_->spindle_rpm(), 0.0);
   const CanTransportStats stats = stage_->master().transport().stats();
   EXPECT_GE(stats.tx_flushed, 3u);  // The 3 RPDOs were dropped (the SYNC is sent by Read).

@@ -134,6 +134,11 @@ struct SafeStats {
   std::array<std::uint64_t, kNumSafeCauses> count{};  ///< Entries into each cause.
   std::array<double, kNumSafeCauses> first_time_s{};  ///< Loop time of the first entry.
   std::array<double, kNumSafeCauses> last_time_s{};
+  /// Every MotorFault bit that latched the motor-fault cause during the run.
+  std::uint32_t motor_faults{kFaultNone};
+  /// The motor bus's reason (MotorBus::fault_reason()) of the first motor
+  /// fault that gave one; "" when none did.
+  const char* first_fault_reason{""};
 };
 
 /// Outcome of a tick.
@@ -141,6 +146,13 @@ struct TickResult {
   SafeCause safe_cause{SafeCause::kNotStarted};
   bool powered{false};
   bool awaiting_acknowledge{false};  ///< A fault latched: power needs AcknowledgeFaults().
+  /// MotorFault bits of the motor fault that latched, gathered until the
+  /// acknowledge (kFaultNone for the other latching causes, or a Read/Write
+  /// error without bits). MotorFaultNames() turns them into words.
+  std::uint32_t latched_faults{kFaultNone};
+  /// The motor bus's reason for that fault (MotorBus::fault_reason(), a
+  /// static string), "" when it gave none; cleared by the acknowledge.
+  const char* fault_reason{""};
   double spindle_rpm{0.0};
   SamState sam_state{SamState::kInactive};  ///< What SAM is doing (kInactive outside SAM).
   TelemetryRecord record{};
@@ -187,6 +199,9 @@ class AtcPipeline {
 
  private:
   void Latch(SafeCause cause, double t_s) noexcept;
+  /// Records what the motor bus reports for a motor fault (bits and reason)
+  /// in the tick's result and the run's stats.
+  void NoteMotorFault() noexcept;
   SafeCause CheckJoints(double t_s, HwStatus read_status) noexcept;
   SafeCause CheckPoses(double t_s, const TrackedPose& device, const TrackedPose& bone) noexcept;
 

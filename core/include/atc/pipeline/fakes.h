@@ -52,10 +52,14 @@ class FakeMotorBus final : public MotorBus {
   bool ResetFaults() noexcept override {
     ++resets_;
     injected_faults_ = kFaultNone;
+    fault_reason_ = "";
     return true;
   }
+  const char* fault_reason() const noexcept override { return fault_reason_; }
 
   void InjectFaults(std::uint32_t faults) { injected_faults_ = faults; }
+  /// The backend's reason for its fault (a static string), until ResetFaults.
+  void set_fault_reason(const char* reason) { fault_reason_ = reason; }
   void set_read_error(bool error) { read_error_ = error; }
   /// Feedback stamps stop advancing (a drive that stops its feedback PDO).
   void set_feedback_frozen(bool frozen) { feedback_frozen_ = frozen; }
@@ -84,6 +88,7 @@ class FakeMotorBus final : public MotorBus {
   Eigen::Vector3d position_error_{Eigen::Vector3d::Zero()};
   double rpm_{0.0};
   std::uint32_t injected_faults_{kFaultNone};
+  const char* fault_reason_{""};
   bool read_error_{false};
   bool feedback_frozen_{false};
   bool drive_disabled_{false};

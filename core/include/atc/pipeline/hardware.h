@@ -42,6 +42,12 @@ enum MotorFault : std::uint32_t {
   kFaultOther = 1u << 31,
 };
 
+/// The names of the MotorFault bits set in `faults`, in bit order and
+/// comma-separated ("over-current, limit switch"); bits without a name are
+/// shown in hex ("bits 0x1000"), kFaultNone as "none". For messages and the
+/// status line of `atc run`; it allocates, so real-time calls never use it.
+std::string MotorFaultNames(std::uint32_t faults);
+
 /// Joint feedback of the three axes. Units per joint as the kinematic model
 /// defines them: millimetres for linear joints, radians for rotational ones.
 struct JointState {
@@ -76,6 +82,12 @@ class MotorBus {
                          double spindle_rpm) noexcept = 0;
   /// Attempts a fault reset (real-time safe); returns true when cleared.
   virtual bool ResetFaults() noexcept = 0;
+  /// The backend's own short reason for its latest latched fault ("CAN
+  /// bus-off", "drive EMCY"), "" when it gives none (the default, so fakes
+  /// and simulated stages need nothing). Real-time safe: the pointer is to
+  /// static storage (a string literal), so it stays valid after later calls
+  /// and may be handed to another thread.
+  virtual const char* fault_reason() const noexcept { return ""; }
 };
 
 /// Which tracked rigid body a pose belongs to.

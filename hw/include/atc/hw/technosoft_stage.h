@@ -204,7 +204,7 @@ class TechnosoftStage final : public pipeline::MotorBus {
   Eigen::Vector3d commanded_mm() const noexcept { return commanded_mm_; }
   std::uint32_t latched_faults() const noexcept { return faults_; }
   /// A short static reason for the latest latched fault ("" when none).
-  const char* fault_reason() const noexcept { return fault_reason_; }
+  const char* fault_reason() const noexcept override { return fault_reason_; }
   std::uint64_t sync_count() const noexcept { return sync_count_; }
   /// Number of the SYNC (1 = the first since construction) the last feedback
   /// of `axis` answers; 0 before any.
