@@ -27,6 +27,7 @@
 #include "atc/common/error.h"
 #include "atc/common/file_io.h"
 #include "atc/common/version.h"
+#include "atc/control/modes.h"
 #include "atc/eval/cloud_io.h"
 #include "atc/eval/fit/plane_fit.h"
 #include "atc/eval/fit/sphere_fit.h"
@@ -34,7 +35,6 @@
 
 #include "cli_checks.h"
 #ifdef ATC_HAVE_REPORTS
-#include "atc/reports/modes.h"
 #include "atc/reports/results.h"
 #endif
 #include "cmd_eval_mesh.h"
@@ -573,12 +573,9 @@ void AddCommonOptions(CLI::App* cmd, const std::shared_ptr<EvalArgs>& a) {
 #endif
   CLI::Option* mode = cmd->add_option("--mode", a->mode, "Mode of the trials in results.json")
                           ->capture_default_str();
-#ifdef ATC_HAVE_REPORTS
-  // The modes atc report reads (the paper's three and SAM), from their one home.
-  mode->check(CLI::IsMember(reports::ReportModeNames()));
-#else
-  mode->check(CLI::IsMember({"PCM", "EM", "SM"}));
-#endif
+  // Every control mode (the paper's three and SAM), from their one home; atc
+  // report reads the same (reports/modes.h is checked against it).
+  mode->check(CLI::IsMember(control::ModeNames()));
 }
 
 void Setup(CLI::App& root) {

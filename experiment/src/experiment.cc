@@ -170,8 +170,7 @@ void ExperimentConfig::Validate() const {
   // SAM's step against the burr (the rest of its options are the pipeline's).
   pipeline::SemiAutomaticOptions sam;
   sam.region_max_K = Eigen::Vector3d::Ones();
-  sam.step_mm = sam_step_mm;
-  sam.overshoot_mm = std::max(sam.overshoot_mm, sam_step_mm);
+  sam.SetStep(sam_step_mm);
   sam.feed_mm_per_s = sam_feed_mm_per_s;
   try {
     sam.Validate(burr_radius_mm);

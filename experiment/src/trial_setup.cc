@@ -1,6 +1,5 @@
 #include "trial_setup.h"
 
-#include <algorithm>
 #include <cmath>
 
 #include "atc/pipeline/pose_predictor_json.h"
@@ -139,8 +138,7 @@ TrialSetup MakeTrialSetup(const ExperimentConfig& config, control::Mode mode) {
   s.pipeline.smoothing.amplitude_mm = config.sm_amplitude_mm;
   s.pipeline.smoothing.frequency_hz = config.sm_frequency_hz;
   // SAM's region is the trial's stock (trial.cc); its push must reach a step.
-  s.pipeline.sam.step_mm = config.sam_step_mm;
-  s.pipeline.sam.overshoot_mm = std::max(s.pipeline.sam.overshoot_mm, config.sam_step_mm);
+  s.pipeline.sam.SetStep(config.sam_step_mm);
   s.pipeline.sam.feed_mm_per_s = config.sam_feed_mm_per_s;
   s.task.burr_radius_mm = config.burr_radius_mm;
   s.task.finishing_passes = config.finishing_passes;

@@ -1,6 +1,22 @@
 #include "atc/reports/modes.h"
 
+#include "atc/control/modes.h"
+
 namespace atc::reports {
+namespace {
+
+// The reports know every control mode, by its name, in its order.
+constexpr bool SameAsTheControlModes() {
+  if (kReportModes.size() != control::kModeNames.size()) return false;
+  for (std::size_t i = 0; i < kReportModes.size(); ++i) {
+    if (std::string_view(kReportModes[i].name) != control::kModeNames[i]) return false;
+  }
+  return true;
+}
+static_assert(SameAsTheControlModes(),
+              "kReportModes must list control::kModeNames (core/control/modes.h), in order");
+
+}  // namespace
 
 const ReportMode* FindReportMode(std::string_view name) {
   for (const ReportMode& m : kReportModes) {

@@ -541,6 +541,18 @@ TEST_F(EvalCliTest, EvalOutFeedsReport) {
   EXPECT_TRUE(fs::is_regular_file(dir_ / "run" / "report.html"));
 }
 
+// --mode takes every control mode (SAM too) and nothing else.
+TEST_F(EvalCliTest, ModeTakesEveryControlMode) {
+  eval::WriteCloudCsv(dir_ / "t1.csv", PlanePoints(200, 0.15, 36));
+  const RunResult r = Run("eval plane " + Path("t1.csv") + " --mode SAM --out " + Path("run"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json doc = json::parse(ReadFileToString(dir_ / "run" / "results.json"));
+  EXPECT_EQ(doc["trials"][0]["mode"], "SAM");
+  const RunResult bad = Run("eval plane " + Path("t1.csv") + " --mode XM --out " + Path("bad"));
+  EXPECT_NE(bad.code, 0);
+  EXPECT_THAT(bad.err, HasSubstr("--mode"));
+}
+
 // A geometry of the user's own (not the paper's cuboid or half sphere): the
 // report lays it out with its own table and generic figure names, next to the
 // paper's two tables (which then have paper columns only).

@@ -538,5 +538,22 @@ TEST(RunConfig, SamIsReadCheckedAndRoundTrips) {
   EXPECT_THAT(ErrorOf(With(R"(, "sam": {"step": 1})")), HasSubstr("sam.step"));
 }
 
+// A step given alone takes the push with it (SemiAutomaticOptions::SetStep);
+// a push given below the step is an error naming it.
+TEST(RunConfig, SamPushReachesAStep) {
+  const std::string region =
+      R"(, "sam": {"region_min_K": [-9, -9, -9], "region_max_K": [9, 9, 0], )";
+  EXPECT_EQ(ParseRunConfig(With(region + R"("step_mm": 2})"), "c").sam.overshoot_mm, 2.0);
+  EXPECT_EQ(
+      ParseRunConfig(With(region + R"("step_mm": 2, "overshoot_mm": 2.2})"), "c").sam.overshoot_mm,
+      2.2);
+  EXPECT_EQ(
+      ParseRunConfig(With(region + R"("overshoot_mm": 2.2, "step_mm": 2})"), "c").sam.overshoot_mm,
+      2.2);
+  EXPECT_THAT(ErrorOf(With(region + R"("step_mm": 2, "overshoot_mm": 1.5})")),
+              HasSubstr("field 'sam': pipeline: sam: field 'overshoot_mm' = 1.5 must be in "
+                        "[step_mm = 2"));
+}
+
 }  // namespace
 }  // namespace atc::app

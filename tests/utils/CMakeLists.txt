@@ -1,5 +1,5 @@
 add_library(atc_test_utils STATIC alloc_counter.cc test_meshes.cc brute_force.cc cli_runner.cc
-                                    background_process.cc tiny_experiment.cc)
+                                    background_process.cc tiny_experiment.cc pipeline_rig.cc)
 target_include_directories(atc_test_utils PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(atc_test_utils PUBLIC atc::core GTest::gtest)
 atc_target_warnings(atc_test_utils)

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -76,29 +77,30 @@ double PeakSpeed(const SmoothingOscillatorOptions& o) {
 
 }  // namespace
 
+std::vector<std::string> ModeNames() {
+  return std::vector<std::string>(kModeNames.begin(), kModeNames.end());
+}
+
+// kModeNames is indexed by the modes' values.
+static_assert(static_cast<std::size_t>(Mode::kPcm) == 0 &&
+              static_cast<std::size_t>(Mode::kSam) + 1 == kNumModes);
+
 Mode ParseMode(std::string_view text) {
   const std::string word = NormalisedWord(text);
-  if (word == "pcm") return Mode::kPcm;
-  if (word == "em") return Mode::kEm;
-  if (word == "sm") return Mode::kSm;
-  if (word == "sam") return Mode::kSam;
+  std::string accepted;  // "PCM, EM, SM or SAM".
+  for (std::size_t i = 0; i < kNumModes; ++i) {
+    if (word == NormalisedWord(kModeNames[i])) return static_cast<Mode>(i);
+    accepted += i == 0 ? "" : i + 1 == kNumModes ? " or " : ", ";
+    accepted += kModeNames[i];
+  }
   ATC_THROW_UNLESS(
-      false, "unknown control mode '" << std::string(text) << "' (expected PCM, EM, SM or SAM)");
+      false, "unknown control mode '" << std::string(text) << "' (expected " << accepted << ")");
   return Mode::kPcm;
 }
 
 std::string_view ToString(Mode mode) noexcept {
-  switch (mode) {
-    case Mode::kPcm:
-      return "PCM";
-    case Mode::kEm:
-      return "EM";
-    case Mode::kSm:
-      return "SM";
-    case Mode::kSam:
-      return "SAM";
-  }
-  return "unknown";
+  const auto i = static_cast<std::size_t>(mode);
+  return i < kNumModes ? kModeNames[i] : "unknown";
 }
 
 void PcmPowerOptions::Validate() const {

@@ -44,6 +44,11 @@ const char* ToString(SamState state) noexcept {
   return "unknown";
 }
 
+void SemiAutomaticOptions::SetStep(double step) {
+  step_mm = step;
+  overshoot_mm = std::max(overshoot_mm, step);
+}
+
 void SemiAutomaticOptions::Validate(double radius_mm) const {
   const char* p = "pipeline: sam: field '";
   ATC_THROW_UNLESS(region_min_K.allFinite() && region_max_K.allFinite() && enabled(),

@@ -29,7 +29,8 @@ SemiAutomaticOptions ReadSemiAutomaticOptions(const JsonFields& fields, std::str
       f.Fail("region_max_K", "must exceed region_min_K on every axis");
     }
   }
-  o.step_mm = f.Number("step_mm", o.step_mm, FieldRange::AboveUpTo(0, 10));
+  // Without "overshoot_mm" the push follows the step (SetStep).
+  o.SetStep(f.Number("step_mm", o.step_mm, FieldRange::AboveUpTo(0, 10)));
   o.feed_mm_per_s = f.Number("feed_mm_per_s", o.feed_mm_per_s, FieldRange::AboveUpTo(0, 500));
   o.overshoot_mm = f.Number("overshoot_mm", o.overshoot_mm, FieldRange::AboveUpTo(0, 10));
   o.still_radius_mm = f.Number("still_radius_mm", o.still_radius_mm, FieldRange::AboveUpTo(0, 50));

@@ -1,8 +1,11 @@
 #include "atc/control/modes.h"
 
 #include <cmath>
+#include <cstddef>
 #include <numbers>
 #include <random>
+#include <string>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -32,6 +35,16 @@ TEST(Mode, ParseIsCaseInsensitiveAndRoundTrips) {
   }
   EXPECT_EQ(ToString(Mode::kSm), "SM");
   EXPECT_EQ(ToString(Mode::kSam), "SAM");
+}
+
+// The one list of the names: every mode once, indexed by its value.
+TEST(Mode, NamesListEveryModeByItsValue) {
+  EXPECT_EQ(ModeNames(), (std::vector<std::string>{"PCM", "EM", "SM", "SAM"}));
+  for (std::size_t i = 0; i < kNumModes; ++i) {
+    const Mode m = static_cast<Mode>(i);
+    EXPECT_EQ(ToString(m), kModeNames[i]);
+    EXPECT_EQ(ParseMode(kModeNames[i]), m);
+  }
 }
 
 TEST(Mode, UnknownTextNamesTheAcceptedValues) {

@@ -2,7 +2,6 @@
 #include "atc/pipeline/atc_pipeline.h"
 
 #include <cmath>
-#include <memory>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -12,87 +11,22 @@
 
 #include "atc/common/error.h"
 #include "atc/geometry/primitives.h"
-#include "atc/kinematics/xyz_stage.h"
 #include "atc/pipeline/fakes.h"
 
 #include "utils/alloc_counter.h"
 #include "utils/brute_force.h"
 #include "utils/error_of.h"
+#include "utils/pipeline_rig.h"
 #include "utils/test_meshes.h"
 
 namespace atc::pipeline {
 namespace {
 
+using ::atc::testing::PipelineRig;
 using Eigen::Vector3d;
 using geometry::RigidTransform;
-constexpr double kR = 2.5;
+constexpr double kR = PipelineRig::kRadiusMm;
 constexpr double kDt = 1e-3;
-
-// A rig: constraints in K, bone marker at a fixed non-trivial pose, a device
-// whose home position follows `path(t)` in K, a calibrated xyz stage.
-class Rig {
- public:
-  Rig(geometry::TriangleMesh mesh, std::function<Vector3d(double)> path,
-      control::Mode mode = control::Mode::kEm)
-      : mesh_(std::move(mesh)),
-        world_(mesh_),
-        brute_(mesh_),
-        path_(std::move(path)),
-        X_WK_(Eigen::AngleAxisd(0.3, Vector3d(1, 2, 3).normalized()).toRotationMatrix(),
-              Vector3d(100, -50, 900)),
-        R_KD_(Eigen::AngleAxisd(0.2, Vector3d(0, 1, 0)).toRotationMatrix()),
-        tracker_([this](TrackedBody b, double t) { return Pose(b, t); }) {
-    calibration_.X_CD = RigidTransform(
-        Eigen::AngleAxisd(-0.5, Vector3d(0, 0, 1)).toRotationMatrix(), Vector3d(5, 6, 7));
-    calibration_.p_DH_D = Vector3d(10, 20, -150);
-    kinematics::XyzStageOptions stage;
-    stage.p_CH_C = calibration_.X_CD * calibration_.p_DH_D;
-    stage.shaft_axis_C = calibration_.X_CD.rotation() * (R_KD_.transpose() * Vector3d(0, 0, 1));
-    model_ = std::make_unique<kinematics::XyzStage>(stage);
-    motors_.set_position(model_->home_joints());
-    options_.mode = mode;
-    options_.controller.radius_mm = kR;
-  }
-  RigidTransform Pose(TrackedBody body, double t) const {
-    if (body == TrackedBody::kBone) {
-      // A real camera's noise: no two frames of the bone marker are equal.
-      if (!bone_wobble_) return X_WK_;
-      return RigidTransform(X_WK_.rotation(),
-                            X_WK_.translation() + Vector3d(1e-3 * std::sin(40 * t), 0, 0));
-    }
-    const Vector3d home = path_(t);
-    const RigidTransform X_KD(R_KD_, home - R_KD_ * calibration_.p_DH_D);
-    return X_WK_ * X_KD;
-  }
-  AtcPipeline& pipeline() {
-    if (!pipeline_) {
-      pipeline_ = std::make_unique<AtcPipeline>(&world_, model_.get(), &motors_, &tracker_,
-                                                calibration_, options_);
-    }
-    return *pipeline_;
-  }
-  PipelineOptions& options() { return options_; }
-  void set_bone_wobble(bool wobble) { bone_wobble_ = wobble; }
-  FakeMotorBus& motors() { return motors_; }
-  FakeTracker& tracker() { return tracker_; }
-  const atc::testing::BruteForce& brute() const { return brute_; }
-  const kinematics::XyzStage& model() const { return *model_; }
-
- private:
-  geometry::TriangleMesh mesh_;
-  geometry::CollisionWorld world_;
-  atc::testing::BruteForce brute_;
-  std::function<Vector3d(double)> path_;
-  RigidTransform X_WK_;
-  bool bone_wobble_{false};
-  Eigen::Matrix3d R_KD_;
-  FakeTracker tracker_;
-  FakeMotorBus motors_;
-  PipelineCalibration calibration_;
-  std::unique_ptr<kinematics::XyzStage> model_;
-  PipelineOptions options_;
-  std::unique_ptr<AtcPipeline> pipeline_;
-};
 
 Vector3d V(const double* p) { return Vector3d(p[0], p[1], p[2]); }
 
@@ -109,7 +43,7 @@ Vector3d SweepPath(double t) {
 }
 
 TEST(AtcPipeline, EmNeverPenetratesAndDeflects) {
-  Rig rig(Floor(), SweepPath);
+  PipelineRig rig(Floor(), SweepPath);
   Vector3d prev_target(NAN, NAN, NAN);
   double max_deflection = 0;
   for (int i = 0; i < 2000; ++i) {
@@ -136,7 +70,8 @@ TEST(AtcPipeline, EmNeverPenetratesAndDeflects) {
 
 TEST(AtcPipeline, SpeedLawFollowsTheDeflection) {
   // Pressing 10 mm into the floor: margin 12.5 - 10 = 2.5 mm -> 56250 rpm.
-  Rig rig(Floor(), [](double t) { return Vector3d(0, 0, std::max(kR - 10.0, 5.0 - 20 * t)); });
+  PipelineRig rig(Floor(),
+                  [](double t) { return Vector3d(0, 0, std::max(kR - 10.0, 5.0 - 20 * t)); });
   for (int i = 0; i < 1000; ++i) rig.pipeline().Tick(i * kDt);
   const auto& r = rig.pipeline().Tick(1.0);
   ASSERT_EQ(r.safe_cause, SafeCause::kNone);
@@ -151,7 +86,7 @@ TEST(AtcPipeline, SpeedLawFollowsTheDeflection) {
 }
 
 TEST(AtcPipeline, PcmStaysAtHomeAndPowersOffOnContact) {
-  Rig rig(Floor(), SweepPath, control::Mode::kPcm);
+  PipelineRig rig(Floor(), SweepPath, {.mode = control::Mode::kPcm});
   // The power follows the brute-force clearance of the burr at home with the
   // hysteresis band of PcmPowerOptions: off at contact, on again only beyond
   // contact + band, as an independent state machine over the same ticks.
@@ -180,8 +115,7 @@ TEST(AtcPipeline, PcmStaysAtHomeAndPowersOffOnContact) {
 }
 
 TEST(AtcPipeline, SmOscillatesAroundTheShaft) {
-  Rig rig(
-      Floor(), [](double) { return Vector3d(0, 0, 20); }, control::Mode::kSm);
+  PipelineRig rig(Floor(), [](double) { return Vector3d(0, 0, 20); }, {.mode = control::Mode::kSm});
   Vector3d centre = Vector3d::Zero();
   std::vector<Vector3d> homes;
   for (int i = 0; i < 1000; ++i) {
@@ -200,7 +134,7 @@ TEST(AtcPipeline, ConcaveCornerAndPocketNeverPenetrate) {
   // The cuboid pocket (floor + walls, open top) with a hand circling the
   // corners 1.5 mm beyond the walls and floor.
   auto mesh = geometry::MakeBox({-15, -15, -15}, {15, 15, 0}, 4, /*open_top=*/true);
-  Rig rig(mesh, [](double t) {
+  PipelineRig rig(mesh, [](double t) {
     const double a = 2 * M_PI * t / 2.0;
     const double radius = std::min(14.0, 20 * t);  // 1.5 mm beyond the walls on the axes.
     return Vector3d(radius * std::cos(a), radius * std::sin(a), std::max(-16.5, 5.0 - 40 * t));
@@ -214,7 +148,7 @@ TEST(AtcPipeline, ConcaveCornerAndPocketNeverPenetrate) {
 }
 
 TEST(AtcPipeline, EverySafeStateCauseTriggersAndRecovers) {
-  Rig rig(Floor(), [](double t) {
+  PipelineRig rig(Floor(), [](double t) {
     // Starts inside the floor (penetrating start), rises at t = 0.1 s, and
     // dives 20 mm below the floor between 1.0 and 1.2 s (unreachable).
     if (t < 0.1) return Vector3d(0, 0, 1.0);
@@ -291,7 +225,7 @@ TickResult RunUntil(AtcPipeline& p, double* t, double until) {
 // keep the power off after they are gone until the operator acknowledges;
 // the drives' faults are reset by the acknowledge only.
 TEST(AtcPipeline, FaultsAndStoLatchUntilAcknowledged) {
-  Rig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });
+  PipelineRig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });
   rig.options().recover_hold_s = 0.02;
   AtcPipeline& p = rig.pipeline();
   double t = 0;
@@ -333,7 +267,7 @@ TEST(AtcPipeline, FaultsAndStoLatchUntilAcknowledged) {
 // After an acknowledge the drives get enable_timeout_s to report Operation
 // Enabled; if they do not, "drive disabled" latches again.
 TEST(AtcPipeline, DrivesDisabledLatchesAndGetTheirEnableTime) {
-  Rig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });
+  PipelineRig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });
   rig.options().recover_hold_s = 0.02;
   rig.options().enable_timeout_s = 0.2;
   AtcPipeline& p = rig.pipeline();
@@ -366,7 +300,7 @@ TEST(AtcPipeline, DrivesDisabledLatchesAndGetTheirEnableTime) {
 // NaN joint feedback (which passed `err > limit`) and stale feedback trip
 // the joint-feedback check, latch, and the joints are held at a finite setpoint.
 TEST(AtcPipeline, NanAndStaleJointFeedbackTrip) {
-  Rig rig(Floor(), [](double t) { return Vector3d(t, 0, 10.0); });
+  PipelineRig rig(Floor(), [](double t) { return Vector3d(t, 0, 10.0); });
   rig.options().recover_hold_s = 0.02;
   rig.options().joint_feedback_timeout_s = 0.02;
   AtcPipeline& p = rig.pipeline();
@@ -399,8 +333,8 @@ TEST(AtcPipeline, NanAndStaleJointFeedbackTrip) {
 // Tracker poses stamped in the future, poses of different camera frames, a
 // pose re-sent unchanged and a jump between frames, each at its threshold.
 TEST(AtcPipeline, TrackerPoseChecksAtTheirThresholds) {
-  Rig rig(Floor(), [](double t) { return Vector3d(5 * std::sin(t), 0, 10.0); });
-  rig.set_bone_wobble(true);
+  PipelineRig rig(Floor(), [](double t) { return Vector3d(5 * std::sin(t), 0, 10.0); },
+                  {.bone_wobble = true});
   rig.options().recover_hold_s = 0.02;
   rig.options().future_stamp_tolerance_s = 1e-3;
   rig.options().max_pose_skew_s = 5e-3;
@@ -454,7 +388,7 @@ TEST(AtcPipeline, TrackerPoseChecksAtTheirThresholds) {
 
 // A NaN in a tracked pose (translation or rotation) is refused as invalid.
 TEST(AtcPipeline, NanTrackerPoseIsInvalid) {
-  Rig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });
+  PipelineRig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });
   rig.options().recover_hold_s = 0.02;
   AtcPipeline& p = rig.pipeline();
   double t = 0;
@@ -474,7 +408,8 @@ TEST(AtcPipeline, NanTrackerPoseIsInvalid) {
 
 // With the frozen and jump checks at 0 (their defaults) neither trips.
 TEST(AtcPipeline, FrozenAndJumpChecksOffAtZero) {
-  Rig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });  // Static: identical poses.
+  PipelineRig rig(Floor(),
+                  [](double) { return Vector3d(0, 0, 10.0); });  // Static: identical poses.
   rig.options().recover_hold_s = 0.02;
   AtcPipeline& p = rig.pipeline();
   double t = 0;
@@ -484,7 +419,7 @@ TEST(AtcPipeline, FrozenAndJumpChecksOffAtZero) {
 }
 
 TEST(AtcPipeline, SafeStateHoldsPositionWithPowerOff) {
-  Rig rig(Floor(), [](double t) { return Vector3d(t, 0, 10.0); });
+  PipelineRig rig(Floor(), [](double t) { return Vector3d(t, 0, 10.0); });
   AtcPipeline& p = rig.pipeline();
   for (int i = 0; i < 100; ++i) p.Tick(i * kDt);
   const Vector3d held = rig.motors().setpoint();
@@ -500,7 +435,7 @@ TEST(AtcPipeline, SafeStateHoldsPositionWithPowerOff) {
 // actual state as the motor bus reports it (spindle_on, one tick later): a
 // drive whose output does not switch shows as powered ticks with the output off.
 TEST(AtcPipeline, TelemetryRecordsTheCommandedAndTheActualSpindleState) {
-  Rig rig(Floor(), [](double t) { return Vector3d(t, 0, 10.0); });
+  PipelineRig rig(Floor(), [](double t) { return Vector3d(t, 0, 10.0); });
   AtcPipeline& p = rig.pipeline();
   double t = 0;
   ASSERT_TRUE(RunUntil(p, &t, 0.1).powered);
@@ -529,7 +464,7 @@ TEST(AtcPipeline, TelemetryRecordsTheCommandedAndTheActualSpindleState) {
 }
 
 TEST(AtcPipeline, TickNoAlloc) {
-  Rig rig(Floor(), SweepPath, control::Mode::kSm);
+  PipelineRig rig(Floor(), SweepPath, {.mode = control::Mode::kSm});
   AtcPipeline& p = rig.pipeline();
   p.Tick(0);
   atc::testing::AllocationCounter counter;
@@ -538,7 +473,7 @@ TEST(AtcPipeline, TickNoAlloc) {
 }
 
 TEST(AtcPipeline, RejectsBadOptions) {
-  Rig rig(Floor(), SweepPath);
+  PipelineRig rig(Floor(), SweepPath);
   rig.options().tracker_timeout_s = 0;
   EXPECT_THROW(rig.pipeline(), std::exception);
   const auto error_of = [](const PipelineOptions& o) {

@@ -5,8 +5,6 @@
 
 #include <cmath>
 #include <deque>
-#include <functional>
-#include <memory>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -16,17 +14,19 @@
 #include "atc/geometry/primitives.h"
 #include "atc/kinematics/xyz_stage.h"
 #include "atc/pipeline/atc_pipeline.h"
-#include "atc/pipeline/fakes.h"
 
 #include "utils/brute_force.h"
 #include "utils/error_of.h"
+#include "utils/pipeline_rig.h"
 
 namespace atc::pipeline {
 namespace {
 
+using ::atc::testing::PipelineRig;
+using ::atc::testing::PipelineRigOptions;
 using Eigen::Vector3d;
 using geometry::RigidTransform;
-constexpr double kR = 2.5;
+constexpr double kR = PipelineRig::kRadiusMm;
 constexpr double kDt = 1e-3;
 
 // An open-topped pocket [-a, a]^2 x [-depth, 0] in K with the block top
@@ -42,67 +42,14 @@ geometry::TriangleMesh Pocket(double a, double depth) {
   return m;
 }
 
-class SamRig {
- public:
-  SamRig(geometry::TriangleMesh mesh, const SemiAutomaticOptions& sam,
-         std::function<Vector3d(double)> hand)
-      : mesh_(std::move(mesh)),
-        world_(mesh_),
-        brute_(mesh_),
-        hand_(std::move(hand)),
-        X_WK_(Eigen::AngleAxisd(0.3, Vector3d(1, 2, 3).normalized()).toRotationMatrix(),
-              Vector3d(100, -50, 900)),
-        R_KD_(Eigen::AngleAxisd(0.1, Vector3d(0, 1, 0)).toRotationMatrix()),
-        tracker_([this](TrackedBody b, double t) { return Pose(b, t); }) {
-    calibration_.X_CD = RigidTransform(
-        Eigen::AngleAxisd(-0.5, Vector3d(0, 0, 1)).toRotationMatrix(), Vector3d(5, 6, 7));
-    calibration_.p_DH_D = Vector3d(10, 20, -150);
-    kinematics::XyzStageOptions stage;
-    stage.p_CH_C = calibration_.X_CD * calibration_.p_DH_D;
-    stage.shaft_axis_C = calibration_.X_CD.rotation() * (R_KD_.transpose() * Vector3d(0, 0, 1));
-    model_ = std::make_unique<kinematics::XyzStage>(stage);
-    motors_.set_position(model_->home_joints());
-    options_.mode = control::Mode::kSam;
-    options_.controller.radius_mm = kR;
-    options_.sam = sam;
-  }
-  RigidTransform Pose(TrackedBody body, double t) const {
-    if (body == TrackedBody::kBone) return X_WK_;
-    return X_WK_ * X_KD(t);
-  }
-  RigidTransform X_KD(double t) const {
-    return RigidTransform(R_KD_, hand_(t) - R_KD_ * calibration_.p_DH_D);
-  }
-  /// X_CK at time t (what the pipeline computes from the poses).
-  RigidTransform X_CK(double t) const { return calibration_.X_CD * X_KD(t).inverse(); }
-  AtcPipeline& pipeline() {
-    if (!pipeline_) {
-      pipeline_ = std::make_unique<AtcPipeline>(&world_, model_.get(), &motors_, &tracker_,
-                                                calibration_, options_);
-    }
-    return *pipeline_;
-  }
-  const atc::testing::BruteForce& brute() const { return brute_; }
-  const kinematics::XyzStage& model() const { return *model_; }
-
- private:
-  geometry::TriangleMesh mesh_;
-  geometry::CollisionWorld world_;
-  atc::testing::BruteForce brute_;
-  std::function<Vector3d(double)> hand_;
-  RigidTransform X_WK_;
-  Eigen::Matrix3d R_KD_;
-  FakeTracker tracker_;
-  FakeMotorBus motors_;
-  PipelineCalibration calibration_;
-  std::unique_ptr<kinematics::XyzStage> model_;
-  PipelineOptions options_;
-  std::unique_ptr<AtcPipeline> pipeline_;
-};
+// The SAM rig: the device tilted 0.1 rad about K's y.
+PipelineRigOptions SamRigOptions(const SemiAutomaticOptions& sam) {
+  return {.device_tilt_rad = 0.1, .mode = control::Mode::kSam, .sam = sam};
+}
 
 // The oracle: the lattice cells free by brute-force distance, inside the
 // joints' limits with the station's margin, 6-connected to `seed_K`'s cell.
-std::vector<Vector3d> ReachableCells(const SamRig& rig, const SemiAutomaticOptions& o,
+std::vector<Vector3d> ReachableCells(const PipelineRig& rig, const SemiAutomaticOptions& o,
                                      const RigidTransform& X_CK, const Vector3d& seed_K) {
   Eigen::Vector3i n;
   for (int a = 0; a < 3; ++a) {
@@ -170,7 +117,7 @@ struct RunLog {
   bool unpowered_milling{false};
 };
 
-RunLog RunUntilDone(SamRig& rig, double t_end) {
+RunLog RunUntilDone(PipelineRig& rig, double t_end) {
   RunLog log;
   AtcPipeline& atc = rig.pipeline();
   for (double t = 0.0; t < t_end; t += kDt) {
@@ -198,7 +145,8 @@ TEST(SemiAutomatic, ClearsAPocketAndFinishesItsWallsAndFloor) {
   const double a = 5.0, depth = 6.0;
   const SemiAutomaticOptions o = FastOptions({-a, -a, -depth}, {a, a, 0.0});
   const Vector3d station(0.0, 0.0, -1.0);
-  SamRig rig(Pocket(a, depth), o, [&](double) { return station; });
+  PipelineRig rig(
+      Pocket(a, depth), [&](double) { return station; }, SamRigOptions(o));
   const RunLog log = RunUntilDone(rig, 120.0);
   ASSERT_GT(log.done_at_s, 0.0) << "SAM never said it was done";
   const SemiAutomaticMode& sam = *rig.pipeline().semi_automatic();
@@ -231,11 +179,14 @@ TEST(SemiAutomatic, AStationClearsOnlyItsReachAndTheNextGoesOn) {
   const SemiAutomaticOptions o = FastOptions({-a, -a, -depth}, {a, a, 0.0});
   const Vector3d first(-6.0, 0.0, 0.0), second(6.0, 0.0, 0.0);
   double moved_at = 1e9;
-  SamRig rig(Pocket(a, depth), o, [&](double t) {
-    if (t < moved_at) return first;
-    const double u = std::min(1.0, (t - moved_at) / 0.8);  // 15 mm/s.
-    return Vector3d((1 - u) * first + u * second);
-  });
+  PipelineRig rig(
+      Pocket(a, depth),
+      [&](double t) {
+        if (t < moved_at) return first;
+        const double u = std::min(1.0, (t - moved_at) / 0.8);  // 15 mm/s.
+        return Vector3d((1 - u) * first + u * second);
+      },
+      SamRigOptions(o));
   const RunLog log1 = RunUntilDone(rig, 200.0);
   ASSERT_GT(log1.done_at_s, 0.0);
   const SemiAutomaticMode& sam = *rig.pipeline().semi_automatic();
@@ -279,9 +230,10 @@ TEST(SemiAutomatic, AHandLeavingTheStationTakesTheBurrBack) {
   const SemiAutomaticOptions o = FastOptions({-a, -a, -depth}, {a, a, 0.0});
   double leave_at = 1e9;
   const Vector3d station(0.0, 0.0, -1.0);
-  SamRig rig(Pocket(a, depth), o, [&](double t) {
-    return t < leave_at ? station : Vector3d(station + Vector3d(0, 0, 4.0));
-  });
+  PipelineRig rig(
+      Pocket(a, depth),
+      [&](double t) { return t < leave_at ? station : Vector3d(station + Vector3d(0, 0, 4.0)); },
+      SamRigOptions(o));
   AtcPipeline& atc = rig.pipeline();
   double t = 0.0;
   for (; t < 5.0 && atc.last().sam_state != SamState::kMilling; t += kDt) atc.Tick(t);
@@ -312,7 +264,8 @@ TEST(SemiAutomatic, AHandLeavingTheStationTakesTheBurrBack) {
 // although the region box also holds free cells behind its walls.
 TEST(SemiAutomatic, TheFreeVolumeStopsAtTheConstraints) {
   const SemiAutomaticOptions o = FastOptions({-10, -10, -8}, {10, 10, 0});
-  SamRig rig(Pocket(5.0, 6.0), o, [](double) { return Vector3d(0, 0, -1); });
+  PipelineRig rig(
+      Pocket(5.0, 6.0), [](double) { return Vector3d(0, 0, -1); }, SamRigOptions(o));
   const SemiAutomaticMode& sam = *rig.pipeline().semi_automatic();
   const SemiAutomaticMode::FreeVolume v = sam.FindFreeVolume(Vector3d(0.2, -0.1, -1.0));
   // Free centres: more than r from the walls at +-5 and the floor at -6, on
@@ -325,6 +278,21 @@ TEST(SemiAutomatic, TheFreeVolumeStopsAtTheConstraints) {
   const SemiAutomaticMode::FreeVolume none = sam.FindFreeVolume(Vector3d(8, 0, 0));  // Block top.
   EXPECT_EQ(none.cells, 0);
   EXPECT_TRUE(std::isnan(none.min_K.x()) && std::isnan(none.max_K.x()));
+}
+
+// The push must reach a lattice step: SetStep raises a shorter one to the
+// step and keeps a longer one.
+TEST(SemiAutomatic, SetStepRaisesThePushToAStep) {
+  SemiAutomaticOptions o;
+  o.region_max_K = Vector3d::Ones();
+  const double push = o.overshoot_mm;
+  o.SetStep(0.5 * push);
+  EXPECT_EQ(o.step_mm, 0.5 * push);
+  EXPECT_EQ(o.overshoot_mm, push);
+  o.SetStep(2.0);
+  EXPECT_EQ(o.step_mm, 2.0);
+  EXPECT_EQ(o.overshoot_mm, 2.0);
+  EXPECT_NO_THROW(o.Validate(kR));
 }
 
 TEST(SemiAutomatic, OptionsNameTheField) {

@@ -4,9 +4,13 @@
 /// the semi-automatic mode of its future work (Sec. 4) and the oscillation of
 /// the smoothing mode.
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <numbers>
+#include <string>
 #include <string_view>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -28,6 +32,17 @@ enum class Mode : std::uint8_t {
   /// (pipeline/semi_automatic.h), through the position controller of EM.
   kSam = 3,
 };
+
+/// The number of modes (PCM, EM, SM, SAM).
+inline constexpr std::size_t kNumModes = 4;
+/// Every mode's name, indexed by its value: the paper's three in its order
+/// (Sec. 2.8.1), then SAM. The one list of the names: ParseMode, ToString and
+/// the command line's choices read it, and the reports' modes
+/// (reports/modes.h) are checked against it at compile time.
+inline constexpr std::array<std::string_view, kNumModes> kModeNames{"PCM", "EM", "SM", "SAM"};
+
+/// kModeNames as strings, e.g. for a command-line choice.
+std::vector<std::string> ModeNames();
 
 /// Parses "PCM", "EM", "SM" or "SAM" (case-insensitive, surrounding blanks
 /// ignored).

@@ -120,6 +120,15 @@ struct SemiAutomaticOptions {
 
   /// True when a region is given.
   bool enabled() const { return (region_max_K - region_min_K).minCoeff() > 0.0; }
+  /// Sets step_mm and raises overshoot_mm to it when shorter: the push of a
+  /// waypoint toward a constraint must reach at least one lattice step. The
+  /// burr touches the constraint up to a step beyond a cell next to it, so a
+  /// shorter push can leave the home short of the constraint and the wall a
+  /// step short (see overshoot_mm). The one place that rule is applied, for
+  /// every caller that chooses the step without the push (the experiment's
+  /// `sam_step_mm`, a "sam" object without "overshoot_mm"); an overshoot_mm
+  /// set below step_mm explicitly is rejected by Validate instead.
+  void SetStep(double step);
   bool operator==(const SemiAutomaticOptions&) const = default;
   /// @throws atc::Error naming the field, its value and the rule it breaks
   ///         (step_mm must also be below radius_mm).

@@ -8,8 +8,9 @@
 ///           "handback_speed_mm_per_s": 50, "waypoint_timeout_s": 0.3,
 ///           "cells_per_tick": 256, "max_passes": 3}
 /// Every key is optional (absent: the default of SemiAutomaticOptions, whose
-/// region is empty: no SAM); unknown keys and values out of range are errors
-/// naming "sam.<key>".
+/// region is empty: no SAM; an absent "overshoot_mm" is raised to "step_mm",
+/// SemiAutomaticOptions::SetStep); unknown keys and values out of range are
+/// errors naming "sam.<key>".
 
 #include <string_view>
 

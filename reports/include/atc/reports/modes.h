@@ -5,7 +5,8 @@
 /// colours. First the paper's three in its order (Sec. 2.8.1, Tables 1 and 2),
 /// then the semi-automatic mode of its outlook (Sec. 4), which the paper never
 /// measured: it has no paper values, and a run without it reports exactly as
-/// before it was known.
+/// before it was known. The names and their order are control::kModeNames'
+/// (control/modes.h), checked at compile time in modes.cc.
 
 #include <array>
 #include <cstddef>
