@@ -267,7 +267,7 @@ TEST(AtcPipeline, FaultsAndStoLatchUntilAcknowledged) {
 // What latched, for the operator: the fault bits of the motor fault gathered
 // until the acknowledge, the bus's reason, and the run's record of both.
 TEST(AtcPipeline, ALatchedMotorFaultKeepsItsBitsAndReasonUntilTheAcknowledge) {
-  Rig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });
+  PipelineRig rig(Floor(), [](double) { return Vector3d(0, 0, 10.0); });
   rig.options().recover_hold_s = 0.02;
   AtcPipeline& p = rig.pipeline();
   double t = 0;
