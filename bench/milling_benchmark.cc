@@ -1,7 +1,9 @@
-// Material removal benchmarks. BM_MillTrial mills one full trial:
+// Material removal benchmarks. BM_MillTrial mills one full trial as the
+// experiment cuts it (steps merged within the experiment's cut_tolerance_mm):
 // the default pocket raster (99.4 s of motion at 1 kHz, 15 mm/s, 7 layers,
 // tremor and drift, fixed seed) into the default 50 x 50 x 30 mm block at
-// 0.05 mm. Goal: under 2 s per trial on one thread.
+// 0.05 mm. BM_MillTrial_StepByStep cuts every 1 kHz step, the baseline in
+// the same run.
 #include <chrono>
 #include <cstdint>
 #include <memory>
@@ -12,8 +14,10 @@
 
 #include "atc/eval/digitize/digitizer.h"
 #include "atc/eval/milling/dexel_block.h"
+#include "atc/eval/milling/merged_cut.h"
 #include "atc/eval/milling/surface_mesh.h"
 #include "atc/eval/milling/test_trajectories.h"
+#include "atc/experiment/experiment.h"
 
 #ifdef ATC_HAVE_OPENVDB
 #include <openvdb/openvdb.h>
@@ -40,7 +44,18 @@ double PeakRssMiB() {
   return static_cast<double>(usage.ru_maxrss) / 1024.0;  // ru_maxrss is in KiB on Linux
 }
 
-void BM_MillTrial(benchmark::State& state) {
+// Mills the trajectory through a MergedCut of tolerance `tolerance_mm` (0:
+// every step as it is).
+void MillMerged(const BurrTrajectory& trajectory, double tolerance_mm, DexelBlock* block) {
+  MergedCut cut(block, {.tolerance_mm = tolerance_mm});
+  for (std::size_t k = 1; k < trajectory.p_KT.size(); ++k) {
+    cut.Step(trajectory.p_KT[k - 1], trajectory.p_KT[k], trajectory.burr_radius,
+             trajectory.cutting[k] != 0);
+  }
+  cut.Flush();
+}
+
+void MillTrialBenchmark(benchmark::State& state, double tolerance_mm) {
   const BurrTrajectory& trajectory = PocketTrial();
   DexelBlockOptions options;
   options.resolution = 0.05;
@@ -53,7 +68,7 @@ void BM_MillTrial(benchmark::State& state) {
     state.PauseTiming();
     auto block = std::make_unique<DexelBlock>(options);
     state.ResumeTiming();
-    MillTrajectory(trajectory, block.get());
+    MillMerged(trajectory, tolerance_mm, block.get());
     benchmark::DoNotOptimize(block->RemovedVolume());
     state.PauseTiming();
     stats = block->stats();
@@ -64,6 +79,7 @@ void BM_MillTrial(benchmark::State& state) {
   }
   const double steps = static_cast<double>(trajectory.p_KT.size() - 1);
   state.counters["capsules"] = steps;
+  state.counters["cut_capsules"] = static_cast<double>(stats.cutting_steps);
   state.counters["capsules_per_s"] =
       benchmark::Counter(steps, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["motion_s"] = trajectory.duration();
@@ -77,7 +93,13 @@ void BM_MillTrial(benchmark::State& state) {
   state.counters["peak_rss_MiB"] = PeakRssMiB();
   state.counters["removed_mm3"] = removed;
 }
+void BM_MillTrial(benchmark::State& state) {
+  MillTrialBenchmark(state, experiment::ExperimentConfig{}.cut_tolerance_mm);
+}
 BENCHMARK(BM_MillTrial)->Arg(12)->Arg(8)->Arg(4)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+void BM_MillTrial_StepByStep(benchmark::State& state) { MillTrialBenchmark(state, 0.0); }
+BENCHMARK(BM_MillTrial_StepByStep)->Arg(12)->Unit(benchmark::kMillisecond)->Iterations(2);
 
 // Blocks milled once with the default pocket raster and half-sphere milling.
 const DexelBlock& MilledBlock(int which) {

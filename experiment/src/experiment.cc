@@ -92,6 +92,7 @@ const NumberField kNumberFields[] = {
     {"stage_max_accel_mm_per_s2", &ExperimentConfig::stage_max_accel_mm_per_s2,
      FieldRange::AboveUpTo(0, 1e9)},
     {"resolution_mm", &ExperimentConfig::resolution_mm, FieldRange::Closed(0.005, 5)},
+    {"cut_tolerance_mm", &ExperimentConfig::cut_tolerance_mm, FieldRange::Closed(0, 0.01)},
     {"pointer_sigma_mm", &ExperimentConfig::pointer_sigma_mm, FieldRange::AboveUpTo(0, 10)},
     {"half_sphere_max_polar_deg", &ExperimentConfig::half_sphere_max_polar_deg,
      FieldRange::AboveUpTo(0, 90)},
@@ -291,6 +292,7 @@ std::string ExperimentConfigToJson(const ExperimentConfig& c) {
   j["stage_time_constant_s"] = c.stage_time_constant_s;
   j["stage_max_accel_mm_per_s2"] = c.stage_max_accel_mm_per_s2;
   j["resolution_mm"] = c.resolution_mm;
+  j["cut_tolerance_mm"] = c.cut_tolerance_mm;
   j["min_points"] = c.min_points;
   j["max_points"] = c.max_points;
   j["pointer_sigma_mm"] = c.pointer_sigma_mm;

@@ -55,7 +55,7 @@ std::optional<geometry::RigidTransform> HandHistory::At(double t) const {
 // of D, the shaft its z axis (X_CD = identity, p_DH_D = 0).
 MillingRig::MillingRig(const ExperimentConfig& config, const TrialGeometry& geometry,
                        const TrialSetup& setup, const pipeline::PipelineOptions& pipeline,
-                       std::uint64_t seed)
+                       std::uint64_t seed, eval::DexelBlock* block)
     : dt_(1.0 / config.rate_hz),
       radius_mm_(config.burr_radius_mm),
       world_(ConstraintMesh(geometry)),
@@ -69,14 +69,15 @@ MillingRig::MillingRig(const ExperimentConfig& config, const TrialGeometry& geom
           }),
       atc_(&world_, device_.model.get(), device_.bus.get(), &camera_,
            pipeline::PipelineCalibration{}, pipeline),
-      spindle_(setup.spindle) {
+      spindle_(setup.spindle),
+      block_(block),
+      cut_(block, setup.cut) {
   camera_.Start();
   spindle_.Reset(0.0);
 }
 
 const pipeline::TickResult& MillingRig::Tick(std::int64_t k, const eval::HandPose& hand,
-                                             eval::DexelBlock* block, eval::HandFeedback* feedback,
-                                             TrialResult* res) {
+                                             eval::HandFeedback* feedback, TrialResult* res) {
   const double t = static_cast<double>(k) * dt_;
   if (k == 0) prev_burr_K_ = hand.home_K();
   history_.Push(hand.X_KD);
@@ -84,13 +85,15 @@ const pipeline::TickResult& MillingRig::Tick(std::int64_t k, const eval::HandPos
   device_.bus->Read(t, &joints_);
   const Vector3d burr = hand.X_KD * device_.model->Forward(joints_.position);
   const bool cutting = spindle_.Step(dt_, tick.spindle_rpm);
-  block->Cut(prev_burr_K_, burr, radius_mm_, cutting);
+  // A step that does not cut flushes the merged cut, so the block is current
+  // where the hand feels the material.
+  cut_.Step(prev_burr_K_, burr, radius_mm_, cutting);
   prev_burr_K_ = burr;
   if (feedback != nullptr) {
     feedback->blocked = false;
     if (!cutting) {
       Vector3d n;
-      if (TouchesMaterial(*block, burr, radius_mm_, &n)) {
+      if (TouchesMaterial(*block_, burr, radius_mm_, &n)) {
         feedback->blocked = true;
         feedback->normal_K = n;
       }

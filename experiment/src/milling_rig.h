@@ -12,6 +12,7 @@
 #include <Eigen/Core>
 
 #include "atc/eval/milling/dexel_block.h"
+#include "atc/eval/milling/merged_cut.h"
 #include "atc/eval/operator/burr_spindle.h"
 #include "atc/eval/operator/operator.h"
 #include "atc/experiment/experiment.h"
@@ -41,19 +42,24 @@ class HandHistory {
 class MillingRig {
  public:
   /// `pipeline`: the trial's pipeline options (setup.pipeline, with SAM's
-  /// region for SAM trials). The camera's noise is seeded from `seed`.
+  /// region for SAM trials). The camera's noise is seeded from `seed`. The
+  /// burr cuts `block`, which must outlive the rig, through setup.cut.
   MillingRig(const ExperimentConfig& config, const TrialGeometry& geometry, const TrialSetup& setup,
-             const pipeline::PipelineOptions& pipeline, std::uint64_t seed);
+             const pipeline::PipelineOptions& pipeline, std::uint64_t seed,
+             eval::DexelBlock* block);
   MillingRig(const MillingRig&) = delete;
   MillingRig& operator=(const MillingRig&) = delete;
 
   /// Tick k with the hand at `hand`: the pipeline, the stage, the spindle and
-  /// the cut of `block` from the burr's last position to its new one; counts
+  /// the cut of the block from the burr's last position to its new one; counts
   /// the tick in `res`. With `feedback` it receives what the material does to
   /// the hand (eval::HandFeedback, the PCM hold-back).
   const pipeline::TickResult& Tick(std::int64_t k, const eval::HandPose& hand,
-                                   eval::DexelBlock* block, eval::HandFeedback* feedback,
-                                   TrialResult* res);
+                                   eval::HandFeedback* feedback, TrialResult* res);
+
+  /// Cuts what the merged cut still holds (setup.cut): call before reading
+  /// the block after the last tick.
+  void FinishCut() { cut_.Flush(); }
 
   const geometry::CollisionWorld& world() const { return world_; }
   const kinematics::KinematicModel& model() const { return *device_.model; }
@@ -68,6 +74,8 @@ class MillingRig {
   hw::SimulatedCamera camera_;
   pipeline::AtcPipeline atc_;
   eval::BurrSpindle spindle_;
+  eval::DexelBlock* block_;
+  eval::MergedCut cut_;
   Eigen::Vector3d prev_burr_K_{Eigen::Vector3d::Constant(NAN)};
   pipeline::JointState joints_{};
 };

@@ -46,7 +46,7 @@ void SimulateSamMilling(const ExperimentConfig& config, const TrialGeometry& geo
   // above its centre): the stations cover the burr centres that fill it,
   // within the device's reach less SAM's drift margin and push.
   const pipeline::SemiAutomaticOptions& sam = options.sam;
-  MillingRig rig(config, geometry, setup, options, res->seed);
+  MillingRig rig(config, geometry, setup, options, res->seed, block);
   const Vector3d start(0.5 * (sam.region_min_K.x() + sam.region_max_K.x()),
                        0.5 * (sam.region_min_K.y() + sam.region_max_K.y()),
                        sam.region_max_K.z() - config.burr_radius_mm - sam.step_mm);
@@ -72,10 +72,11 @@ void SimulateSamMilling(const ExperimentConfig& config, const TrialGeometry& geo
   std::int64_t k = 0, finished_at = -1;
   for (;; ++k) {
     const eval::HandPose& hand = k == 0 ? op.pose() : op.Step(dt, told);
-    told = rig.Tick(k, hand, block, nullptr, res).sam_state;
+    told = rig.Tick(k, hand, nullptr, res).sam_state;
     if (op.finished() && finished_at < 0) finished_at = k;
     if ((finished_at >= 0 && k >= finished_at + settle) || k >= cap) break;
   }
+  rig.FinishCut();
   res->milling_time_s = static_cast<double>(k) * dt;
   res->overflows = block->stats().overflows;
   const pipeline::SamStatus& status = mode.status();

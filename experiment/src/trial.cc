@@ -177,14 +177,15 @@ void SimulateMilling(const ExperimentConfig& config, const internal::TrialGeomet
   const double dt = 1.0 / config.rate_hz;
   const eval::MillingTaskOptions task = internal::TaskOptions(geometry, setup);
   eval::Operator op(eval::PlanMillingPath(task, profile), profile, rng);
-  internal::MillingRig rig(config, geometry, setup, setup.pipeline, res->seed);
+  internal::MillingRig rig(config, geometry, setup, setup.pipeline, res->seed, block);
   const std::int64_t steps =
       op.NumSteps(config.rate_hz) + static_cast<std::int64_t>(config.settle_s * config.rate_hz);
   eval::HandFeedback feedback;
   for (std::int64_t k = 0; k <= steps; ++k) {
     const eval::HandPose& hand = k == 0 ? op.pose() : op.Step(dt, feedback);
-    rig.Tick(k, hand, block, &feedback, res);
+    rig.Tick(k, hand, &feedback, res);
   }
+  rig.FinishCut();
   res->milling_time_s = static_cast<double>(steps) * dt;
   res->overflows = block->stats().overflows;
 }

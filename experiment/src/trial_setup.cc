@@ -99,6 +99,7 @@ json MeasurementJson(const TrialSetup& s) {
             {"keep_capsules", b.keep_capsules},
             {"index_cell_size_mm", b.index_cell_size},
             {"probe_subsample_stride", b.probe_subsample_stride}}},
+          {"merged_cut", {{"tolerance_mm", s.cut.tolerance_mm}, {"max_steps", s.cut.max_steps}}},
           {"digitizer",
            {{"min_points", g.min_points},
             {"max_points", g.max_points},
@@ -146,6 +147,7 @@ TrialSetup MakeTrialSetup(const ExperimentConfig& config, control::Mode mode) {
   s.spindle.spin_down_s = config.spin_down_s;
   s.spindle.dead_time_s = config.dead_time_s;
   s.block.resolution = config.resolution_mm;
+  s.cut.tolerance_mm = config.cut_tolerance_mm;
   s.digitizer.min_points = config.min_points;
   s.digitizer.max_points = config.max_points;
   s.digitizer.noise_sigma = config.pointer_sigma_mm;

@@ -6,6 +6,7 @@
 
 #include "atc/eval/digitize/digitizer.h"
 #include "atc/eval/milling/dexel_block.h"
+#include "atc/eval/milling/merged_cut.h"
 #include "atc/eval/milling/nominal_surface.h"
 #include "atc/eval/operator/burr_spindle.h"
 #include "atc/eval/operator/milling_path.h"
@@ -24,6 +25,7 @@ struct TrialSetup {
   eval::BurrSpindleOptions spindle{};
   eval::MillingTaskOptions task{};  ///< geometry: set per trial by RunTrial.
   eval::DexelBlockOptions block{};
+  eval::MergedCutOptions cut{};  ///< The burr's steps merged before the cut.
   eval::DigitizerOptions digitizer{};
   eval::PocketFloorOptions floor{};
   eval::HemisphereOptions hemisphere{};

@@ -49,19 +49,42 @@ ExperimentConfig ShortConfig() {
   return c;
 }
 
+// The default cut merges the burr's steps within cut_tolerance_mm (1 um) of
+// the path: the statistics move in the fifth digit against the step-by-step
+// cut below, the tick counts not at all (EM: the material does not act on
+// the hand while the burr cuts).
 TEST_F(TrialGoldenTest, HalfSphereEmTrialOne) {
 #if !(defined(__GLIBCXX__) && defined(__GLIBC__) && defined(__x86_64__))
   GTEST_SKIP() << "golden values are of the reference toolchain (libstdc++, glibc, x86-64)";
 #endif
   const TrialResult r = RunTrial(ShortConfig(), "half_sphere", control::Mode::kEm, 1, dir_);
   EXPECT_TRUE(r.fit.converged) << r.fit.message;
-  // Values of the controller's exact projection (docs/controller.md) and of
-  // the hand model's own sine (multisine_sin.h, last bits against libm's); a
-  // change of the controller, the sampler or the fit moves them on purpose.
-  EXPECT_EQ(r.fit.iterations, 15);
+  EXPECT_EQ(r.fit.iterations, 8);
   EXPECT_EQ(r.seed, 1000003ull + 101ull + 7ull);
   EXPECT_EQ(r.digitizer.requested, 321);
   EXPECT_EQ(r.digitizer.attempts, 321);
+  EXPECT_EQ(r.n, 321u);
+  EXPECT_EQ(r.ticks, 83939);
+  EXPECT_EQ(r.powered_ticks, 83889);
+  EXPECT_EQ(Hex(r.rms_mm), "0x1.824aea5ebab1p-2");
+  EXPECT_EQ(Hex(r.min_mm), "-0x1.15d7a6f36492p+0");
+  EXPECT_EQ(Hex(r.max_mm), "0x1.288281de68428p+0");
+  EXPECT_EQ(Hex(r.mean_mm), "-0x1.a06b2de537ceep-5");
+}
+
+// Every step cut as it is (cut_tolerance_mm 0): the values of the exact
+// projection (docs/controller.md) and of the hand model's own sine
+// (multisine_sin.h, last bits against libm's); a change of the controller,
+// the sampler, the cut or the fit moves them on purpose.
+TEST_F(TrialGoldenTest, HalfSphereEmTrialOneCutStepByStep) {
+#if !(defined(__GLIBCXX__) && defined(__GLIBC__) && defined(__x86_64__))
+  GTEST_SKIP() << "golden values are of the reference toolchain (libstdc++, glibc, x86-64)";
+#endif
+  ExperimentConfig c = ShortConfig();
+  c.cut_tolerance_mm = 0.0;
+  const TrialResult r = RunTrial(c, "half_sphere", control::Mode::kEm, 1, dir_);
+  EXPECT_TRUE(r.fit.converged) << r.fit.message;
+  EXPECT_EQ(r.fit.iterations, 15);
   EXPECT_EQ(r.n, 321u);
   EXPECT_EQ(r.ticks, 83939);
   EXPECT_EQ(r.powered_ticks, 83889);

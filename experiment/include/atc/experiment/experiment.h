@@ -78,6 +78,10 @@ struct ExperimentConfig {
   double stage_max_accel_mm_per_s2{2.0e4};
   // Material and digitizer.
   double resolution_mm{0.05};
+  /// The burr's 1 kHz steps are merged into one capsule for the cut while the
+  /// path stays within this distance of it (eval::MergedCutOptions, mm): the
+  /// milled surface moves by at most this much. 0 cuts every step as it is.
+  double cut_tolerance_mm{0.001};
   int min_points{1200};
   int max_points{3500};
   double pointer_sigma_mm{0.15};
