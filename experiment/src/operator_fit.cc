@@ -22,8 +22,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr const char* kPaperOrder[] = {"PCM", "EM", "SM"};
-
 const eval::OperatorProfileNumericField* FindNumericField(std::string_view key) {
   static const std::vector<eval::OperatorProfileNumericField> fields =
       eval::OperatorProfileNumericFields();
@@ -131,19 +129,6 @@ FitParameter ParseOne(const ExperimentConfig& config, const std::string& spec) {
                    where << ": the config's value " << p.start << " is outside the bounds ["
                          << p.lower << ", " << p.upper << "]");
   return p;
-}
-
-std::vector<std::string> ModesInPaperOrder(const ExperimentConfig& config) {
-  std::vector<std::string> out;
-  for (const char* m : kPaperOrder) {
-    for (const auto mode : config.modes) {
-      if (std::string(control::ToString(mode)) == m) {
-        out.emplace_back(m);
-        break;
-      }
-    }
-  }
-  return out;
 }
 
 // The config of fit replicate k (0-based) restricted to `geometries`.

@@ -24,21 +24,6 @@ using nlohmann::json;
 // band README.md and docs/experiment.md judge the shipped seed by).
 constexpr double kPaperBandMm = 0.05;
 
-// The paper's order of the modes, worst first (Tables 1 and 2).
-constexpr const char* kPaperOrder[] = {"PCM", "EM", "SM"};
-
-// The configured modes in the paper's order.
-std::vector<std::string> ModesInPaperOrder(const ExperimentConfig& config) {
-  std::vector<std::string> out;
-  for (const char* m : kPaperOrder) {
-    const bool configured = std::any_of(config.modes.begin(), config.modes.end(), [&](auto mode) {
-      return std::string(control::ToString(mode)) == m;
-    });
-    if (configured) out.emplace_back(m);
-  }
-  return out;
-}
-
 // rms of (geometry, mode, trial) in one replicate. @throws when absent.
 const TrialResult& FindTrial(const std::vector<TrialResult>& trials, const std::string& geometry,
                              const std::string& mode, int trial, int replicate) {
@@ -223,6 +208,19 @@ void StudyOptions::Validate() const {
                    "study: replicates = " << replicates << " out of [2, " << kMaxReplicates
                                           << "] (a sample SD needs two)");
   runner.Validate();
+}
+
+std::vector<std::string> ModesInPaperOrder(const ExperimentConfig& config) {
+  // Tables 1 and 2 list the modes worst first.
+  constexpr control::Mode kPaperOrder[] = {control::Mode::kPcm, control::Mode::kEm,
+                                           control::Mode::kSm};
+  std::vector<std::string> out;
+  for (const control::Mode m : kPaperOrder) {
+    if (std::find(config.modes.begin(), config.modes.end(), m) != config.modes.end()) {
+      out.emplace_back(control::ToString(m));
+    }
+  }
+  return out;
 }
 
 std::uint64_t ReplicateSeed(std::uint64_t config_seed, int replicate) {

@@ -58,6 +58,11 @@ ExperimentConfig ReplicateConfig(const ExperimentConfig& config, int replicate);
 /// DIR/replicate-<k>.
 std::filesystem::path ReplicateDir(const std::filesystem::path& study_dir, int replicate);
 
+/// The config's modes that the paper's tables have, in the tables' order,
+/// worst first (PCM, EM, SM); SAM, outside the paper's ordering, is left out.
+/// The order the study's orderings and the operator fit's cells follow.
+std::vector<std::string> ModesInPaperOrder(const ExperimentConfig& config);
+
 /// A paired comparison of two modes over the replicates (higher - lower).
 struct OrderingStep {
   std::string higher, lower;  ///< Modes, e.g. "PCM" and "EM".
