@@ -27,6 +27,8 @@ struct FitArgs {
   int replicates = 1;
   int max_evaluations = 40;
   double initial_step = 0.1;
+  double x_tolerance = experiment::OperatorFitOptions{}.x_tolerance;
+  double f_tolerance = experiment::OperatorFitOptions{}.f_tolerance;
   int jobs = 0;  ///< 0: the number of cores.
   bool no_prediction = false;
   std::string reference_dir;
@@ -55,6 +57,8 @@ void RunFitCommand(const FitArgs& args) {
   options.replicates = args.replicates;
   options.max_evaluations = args.max_evaluations;
   options.initial_step = args.initial_step;
+  options.x_tolerance = args.x_tolerance;
+  options.f_tolerance = args.f_tolerance;
   options.jobs = args.jobs;
   options.predict = !args.no_prediction;
   options.reference_dir = args.reference_dir;
@@ -127,6 +131,15 @@ void Setup(CLI::App& root) {
   cmd->add_option("--initial-step", args->initial_step,
                   "Initial simplex step as a fraction of each start value; default 0.1")
       ->check(CLI::Range(1e-6, 1.0));
+  cmd->add_option("--x-tolerance", args->x_tolerance,
+                  "Converged when every simplex vertex is within this fraction of each field's "
+                  "box of the best one ...")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  cmd->add_option("--f-tolerance", args->f_tolerance,
+                  "... and within this much (mm^2) of its objective")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   cmd->add_option("--jobs", args->jobs,
                   "Trials run at once (threads); default: the number of cores. Results do not "
                   "depend on it")

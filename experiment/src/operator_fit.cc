@@ -294,6 +294,12 @@ void OperatorFitOptions::Validate() const {
       std::isfinite(initial_step) && initial_step > 0.0 && initial_step <= 1.0,
       "fit-operators: field 'initial_step': expected a number in (0, 1], got " << initial_step);
   ATC_THROW_UNLESS(
+      std::isfinite(x_tolerance) && x_tolerance >= 0.0 && x_tolerance <= 1.0,
+      "fit-operators: field 'x_tolerance': expected a number in [0, 1], got " << x_tolerance);
+  ATC_THROW_UNLESS(std::isfinite(f_tolerance) && f_tolerance >= 0.0,
+                   "fit-operators: field 'f_tolerance': expected a finite number >= 0 (mm^2), got "
+                       << f_tolerance);
+  ATC_THROW_UNLESS(
       jobs >= 0 && jobs <= RunnerOptions::kMaxJobs,
       "fit-operators: field 'jobs': expected 0.." << RunnerOptions::kMaxJobs << ", got " << jobs);
 }
@@ -361,6 +367,8 @@ OperatorFitResult RunOperatorFit(const ExperimentConfig& config, const OperatorF
   };
   NelderMeadOptions nm;
   nm.max_evaluations = options.max_evaluations;
+  nm.x_tolerance = options.x_tolerance;
+  nm.f_tolerance = options.f_tolerance;
   const NelderMeadResult r = MinimizeNelderMead(
       objective, start, lower, upper, InitialSteps(result.parameters, options.initial_step), nm);
   RemoveAll(work);

@@ -75,6 +75,8 @@ void WriteFitJson(const ExperimentConfig& config, const OperatorFitOptions& opti
   j["seeds"] = r.seeds;
   j["max_evaluations"] = options.max_evaluations;
   j["initial_step"] = options.initial_step;
+  j["x_tolerance"] = options.x_tolerance;
+  j["f_tolerance_mm2"] = options.f_tolerance;
   j["objective"] = "sum over cells of (simulated_mean_mm - paper_mean_mm)^2";
   j["fields"] = FieldsJson(r);
   j["evaluations"] = r.evaluations.size();

@@ -80,6 +80,23 @@ void ExpectConsistentPoint(const json& point, const std::string& geometry) {
   }
 }
 
+// --x-tolerance and --f-tolerance reach the simplex: tolerances that every
+// simplex meets stop the fit as converged after its first simplex.
+TEST_F(FitOperatorsCliTest, ToleranceFlagsDecideConvergence) {
+  const fs::path out = dir_ / "fit";
+  const auto r = Run("fit-operators " + Config() +
+                     " --fields experienced.push_mm --table 1 --out " + out.string() +
+                     " --max-evaluations 10 --x-tolerance 1 --f-tolerance 100 --jobs 2"
+                     " --no-prediction");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json fit = ReadJson(out / "fit.json");
+  EXPECT_EQ(fit.at("stop_reason"), "converged");
+  EXPECT_EQ(fit.at("converged"), true);
+  EXPECT_LT(fit.at("evaluations").get<int>(), 10);
+  EXPECT_EQ(fit.at("x_tolerance"), 1.0);
+  EXPECT_EQ(fit.at("f_tolerance_mm2"), 100.0);
+}
+
 TEST_F(FitOperatorsCliTest, FitsTable1AndItsFittedConfigRerunsToTheRecordedMeans) {
   const fs::path out = dir_ / "fit";
   const auto r = Run("fit-operators " + Config() +

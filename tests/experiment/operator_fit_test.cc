@@ -4,6 +4,7 @@
 // common-random-number seeds and the objective.
 #include "atc/experiment/operator_fit.h"
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -138,6 +139,10 @@ TEST(OperatorFit, OptionsRefuseBadValuesNamingThem) {
   EXPECT_THAT(error(bad), HasSubstr("'max_evaluations'"));
   bad = o, bad.initial_step = 0.0;
   EXPECT_THAT(error(bad), HasSubstr("'initial_step'"));
+  bad = o, bad.x_tolerance = -0.1;
+  EXPECT_THAT(error(bad), HasSubstr("'x_tolerance'"));
+  bad = o, bad.f_tolerance = NAN;
+  EXPECT_THAT(error(bad), HasSubstr("'f_tolerance'"));
   bad = o, bad.jobs = -1;
   EXPECT_THAT(error(bad), HasSubstr("'jobs'"));
 }

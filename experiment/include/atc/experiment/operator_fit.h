@@ -84,6 +84,11 @@ struct OperatorFitOptions {
   /// Initial simplex step of each parameter as a fraction of its start value
   /// (of the box width when the start is 0), at most half the box.
   double initial_step{0.1};
+  /// Converged when every vertex of the simplex is within x_tolerance of
+  /// each field's box width of the best vertex, and within f_tolerance (mm^2)
+  /// of its objective (NelderMeadOptions; the defaults are its own).
+  double x_tolerance{NelderMeadOptions{}.x_tolerance};
+  double f_tolerance{NelderMeadOptions{}.f_tolerance};
   bool predict{true};         ///< Run the held-out table (table "1" or "2" only).
   std::string reference_dir;  ///< Reference tables (LoadPaperTables); empty: the paper's.
   int jobs{0};                ///< Trials at once (RunnerOptions::jobs).
