@@ -31,6 +31,7 @@
 #include "atc/eval/operator/burr_spindle.h"
 #include "atc/eval/operator/operator.h"
 #include "atc/eval/operator/operator_profile.h"
+#include "atc/eval/results_file.h"
 #include "atc/experiment/trial_evaluation.h"
 #include "atc/geometry/primitives.h"
 #include "atc/hw/simulated_stage.h"
@@ -48,18 +49,6 @@ namespace {
 
 using Eigen::Vector3d;
 using nlohmann::json;
-
-// Integers of the trial records of a run being resumed, in their type's
-// range: a whole number stored as an integer or not (3 and 3.0 alike, as
-// results.json has always been read); absent, *out keeps its value.
-void ReadInteger(const JsonFields& f, std::string_view key, int* out) {
-  *out = static_cast<int>(
-      f.WholeNumber(key, *out, std::numeric_limits<int>::min(), std::numeric_limits<int>::max()));
-}
-void ReadInteger(const JsonFields& f, std::string_view key, std::int64_t* out) {
-  *out = f.WholeNumber(key, *out, std::numeric_limits<std::int64_t>::min(),
-                       std::numeric_limits<std::int64_t>::max());
-}
 
 // The number fields of a config and the interval each accepts: far outside
 // any real run but inside what RunTrial can compute (settle_s * rate_hz and
@@ -313,26 +302,6 @@ json LibraryVersionsJson() {
           {"pcl", v.pcl},     {"compiler", v.compiler}, {"standard_library", v.standard_library}};
 }
 
-// The "fit" and "digitizer" records of a trial of an earlier results.json;
-// false when there is no "fit" record. @throws json::exception on wrong types.
-bool ReadFitAndDigitizer(const JsonFields& t, TrialResult* r) {
-  if (!t.HasValue("fit") || !t.Value("fit").is_object()) return false;
-  const JsonFields f = t.Object("fit");
-  r->fit.converged = f.Bool("converged");
-  r->fit.termination = f.String("termination");
-  ReadInteger(f, "iterations", &r->fit.iterations);
-  r->fit.message = f.String("message", "");
-  if (t.HasValue("digitizer") && t.Value("digitizer").is_object()) {
-    const JsonFields d = t.Object("digitizer");
-    ReadInteger(d, "requested", &r->digitizer.requested);
-    ReadInteger(d, "attempts", &r->digitizer.attempts);
-    ReadInteger(d, "misses", &r->digitizer.misses);
-    ReadInteger(d, "started_inside", &r->digitizer.started_inside);
-    ReadInteger(d, "points", &r->digitizer.points);
-  }
-  return true;
-}
-
 // A value that may be absent (a trial resumed from an older results.json): null.
 json OptionalJson(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 
@@ -352,29 +321,6 @@ json CutPlaneJson(const CutPlaneEvaluation& c) {
             {"termination", c.fit.termination},
             {"iterations", c.fit.iterations},
             {"message", c.fit.message}}}};
-}
-
-// A "cut_planes" record of an earlier results.json. @throws atc::Error naming the field.
-CutPlaneEvaluation ReadCutPlane(const JsonFields& c) {
-  const FieldRange any = FieldRange::Any();
-  CutPlaneEvaluation e;
-  e.name = c.String("name");
-  e.n = static_cast<std::size_t>(c.WholeNumber("n", 0, std::numeric_limits<std::int64_t>::max()));
-  e.rms_mm = c.Number("rms_mm", any);
-  e.pv_mm = c.Number("pv_mm", any);
-  e.position_error_mm = c.Number("position_error_mm", any);
-  e.angle_error_deg = c.Number("angle_error_deg", any);
-  e.planned_min_mm = c.Number("planned_min_mm", any);
-  e.planned_max_mm = c.Number("planned_max_mm", any);
-  const std::vector<double> n = c.Numbers("normal", 3, any);
-  e.normal_K = Eigen::Vector3d(n[0], n[1], n[2]);
-  e.offset_mm = c.Number("offset_mm", any);
-  const JsonFields f = c.Object("fit");
-  e.fit.converged = f.Bool("converged");
-  e.fit.termination = f.String("termination");
-  ReadInteger(f, "iterations", &e.fit.iterations);
-  e.fit.message = f.String("message", "");
-  return e;
 }
 
 json TrialCoreJson(const TrialResult& t) {
@@ -463,74 +409,83 @@ void WriteResults(const ExperimentConfig& config, const std::vector<TrialResult>
 namespace {
 
 // Trials of another configuration must not be mixed into this one.
-void CheckSameConfig(const JsonFields& root, const ExperimentConfig& config) {
-  if (!root.HasValue("config") || !root.Value("config").is_object()) return;
+void CheckSameConfig(const eval::ResultsFile& file, const ExperimentConfig& config) {
+  if (file.config_json.empty()) return;
+  const json then = json::parse(file.config_json);
+  if (!then.is_object()) return;
   const json now = json::parse(ExperimentConfigToJson(config));
-  const json& then = root.Value("config");
   for (const auto& [key, value] : now.items()) {
     ATC_THROW_UNLESS(then.contains(key) && then.at(key) == value,
-                     root.file() << ": cannot resume, it was written with another config (field '"
+                     file.source << ": cannot resume, it was written with another config (field '"
                                  << key << "' differs); use another --out or drop --resume");
   }
 }
 
-// One record of "trials"; false for a trial this config would not run the
-// same way (another geometry or seed) or that predates the fit record.
-bool ReadFinishedTrial(const JsonFields& t, const ExperimentConfig& config, TrialResult* out) {
+// FitQuality counts in an int; the reader allows any count >= 0.
+FitQuality ToFitQuality(const eval::ResultsFitRecord& f, const std::string& where) {
+  ATC_THROW_UNLESS(f.iterations <= std::numeric_limits<int>::max(),
+                   where << ".iterations': expected an integer in [0, "
+                         << std::numeric_limits<int>::max() << "], got " << f.iterations);
+  return {f.converged, f.termination, static_cast<int>(f.iterations), f.message};
+}
+
+CutPlaneEvaluation ToCutPlane(const eval::ResultsCutPlaneRecord& c, const std::string& where) {
+  CutPlaneEvaluation e;
+  e.name = c.name;
+  e.n = static_cast<std::size_t>(c.n);
+  e.rms_mm = c.rms_mm;
+  e.pv_mm = c.pv_mm;
+  e.position_error_mm = c.position_error_mm;
+  e.angle_error_deg = c.angle_error_deg;
+  e.planned_min_mm = c.planned_min_mm;
+  e.planned_max_mm = c.planned_max_mm;
+  e.normal_K = Eigen::Vector3d(c.normal[0], c.normal[1], c.normal[2]);
+  e.offset_mm = c.offset_mm;
+  e.fit = ToFitQuality(c.fit, where + ".fit");
+  return e;
+}
+
+// A kept record as the trial it records.
+TrialResult ToTrialResult(const eval::ResultsTrialRecord& t, const std::string& source) {
+  const std::string where = source + ": field 'trials[" + std::to_string(t.index) + "]";
   TrialResult r;
-  r.geometry = t.String("geometry");
-  r.mode = t.String("mode");
-  r.trial = static_cast<int>(
-      t.WholeNumber("trial", std::numeric_limits<int>::min(), std::numeric_limits<int>::max()));
-  r.seed = t.Unsigned("seed");
-  r.n = static_cast<std::size_t>(t.WholeNumber("n", 0, std::numeric_limits<std::int64_t>::max()));
-  const internal::TrialGeometry* geometry = internal::FindTrialGeometry(r.geometry);
-  if (geometry == nullptr || r.seed != internal::TrialSeed(config, *geometry, r.trial)) {
-    return false;  // Other config.
+  r.geometry = t.key.geometry;
+  r.mode = t.key.mode;
+  r.trial = t.key.trial;
+  r.seed = t.key.seed;
+  r.operator_name = t.operator_name;
+  r.n = static_cast<std::size_t>(t.n);
+  r.rms_mm = t.rms_mm;
+  r.var_mm2 = t.var_mm2;
+  r.min_mm = t.min_mm;
+  r.max_mm = t.max_mm;
+  r.mean_mm = t.mean_mm;
+  r.pv_mm = t.pv_mm.value_or(0.0);
+  r.pv_minzone_mm = t.pv_minzone_mm.value_or(0.0);
+  r.model_json = t.model_json;
+  r.milling_time_s = t.milling_time_s.value_or(0.0);
+  r.wall_time_s = t.wall_time_s.value_or(0.0);
+  r.ticks = t.ticks;
+  r.powered_ticks = t.powered_ticks;
+  r.safe_ticks = t.safe_ticks;
+  r.overflows = t.interval_overflows;
+  r.overcut_volume_mm3 = t.overcut_volume_mm3;
+  r.undercut_volume_mm3 = t.undercut_volume_mm3;
+  r.fit = ToFitQuality(*t.fit, where + ".fit");
+  if (t.digitizer) {
+    r.digitizer = {t.digitizer->requested, t.digitizer->attempts, t.digitizer->misses,
+                   t.digitizer->started_inside, t.digitizer->points};
   }
-  const FieldRange any = FieldRange::Any();
-  r.operator_name = t.String("operator", "");
-  r.rms_mm = t.Number("rms_mm", any);
-  r.var_mm2 = t.Number("var_mm2", any);
-  r.min_mm = t.Number("min_mm", any);
-  r.max_mm = t.Number("max_mm", any);
-  r.mean_mm = t.Number("mean_mm", 0.0, any);
-  r.pv_mm = t.Number("pv_mm", 0.0, any);
-  r.pv_minzone_mm = t.Number("pv_minzone_mm", 0.0, any);
-  r.model_json = t.Value("model").dump();
-  r.milling_time_s = t.Number("milling_time_s", 0.0, any);
-  r.wall_time_s = t.Number("wall_time_s", 0.0, any);
-  ReadInteger(t, "ticks", &r.ticks);
-  ReadInteger(t, "powered_ticks", &r.powered_ticks);
-  ReadInteger(t, "safe_ticks", &r.safe_ticks);
-  ReadInteger(t, "interval_overflows", &r.overflows);
-  // Optional: results written before the volumes against the plan existed.
-  const FieldRange volume = FieldRange::AtLeast(0.0);
-  if (t.HasValue("overcut_volume_mm3"))
-    r.overcut_volume_mm3 = t.Number("overcut_volume_mm3", volume);
-  if (t.HasValue("undercut_volume_mm3")) {
-    r.undercut_volume_mm3 = t.Number("undercut_volume_mm3", volume);
+  for (std::size_t i = 0; i < t.cut_planes.size(); ++i) {
+    r.cut_planes.push_back(
+        ToCutPlane(t.cut_planes[i], where + ".cut_planes[" + std::to_string(i) + "]"));
   }
-  // A trial without a fit record predates the half-sphere sign of the
-  // contract: it is run again rather than mixed into this run.
-  if (!ReadFitAndDigitizer(t, &r)) return false;
-  if (t.HasValue("cut_planes")) {
-    for (const JsonFields& c : t.Objects("cut_planes")) r.cut_planes.push_back(ReadCutPlane(c));
-  }
-  if (t.HasValue("sam")) {
-    const JsonFields m = t.Object("sam");
-    TrialResult::Sam sam;
-    ReadInteger(m, "stations", &sam.stations);
-    ReadInteger(m, "stations_held", &sam.stations_held);
-    ReadInteger(m, "cells", &sam.cells);
-    ReadInteger(m, "done_cells", &sam.done_cells);
-    ReadInteger(m, "skipped_cells", &sam.skipped_cells);
-    sam.finished = m.Bool("finished");
-    r.sam = sam;
+  if (t.sam) {
+    r.sam = TrialResult::Sam{t.sam->stations,   t.sam->stations_held, t.sam->cells,
+                             t.sam->done_cells, t.sam->skipped_cells, t.sam->finished};
   }
   r.dir = "trials/" + r.geometry + "_" + r.mode + "_" + std::to_string(r.trial);
-  *out = std::move(r);
-  return true;
+  return r;
 }
 
 }  // namespace
@@ -540,30 +495,29 @@ std::vector<TrialResult> ReadFinishedTrials(const ExperimentConfig& config,
   std::vector<TrialResult> done;
   const std::filesystem::path path = out_dir / "results.json";
   if (!std::filesystem::exists(path)) return done;
-  const std::string src = path.string();
-  const json old = ParseExternalJson<json>(ReadFileToString(path), src, "cannot resume");
+  // A record this config would not run the same way (another geometry or
+  // seed) is skipped unread: another config's trial, not an error.
+  eval::ResultsFileOptions options;
+  options.check = eval::ResultsCheck::kResume;
+  options.keep = [&](const eval::ResultsTrialKey& k) {
+    const internal::TrialGeometry* geometry = internal::FindTrialGeometry(k.geometry);
+    return geometry != nullptr && k.seed == internal::TrialSeed(config, *geometry, k.trial);
+  };
   // A results.json that is not what WriteResults writes (edited, or from
   // another version) is refused in the wording of every reader, naming the
   // record's field: "<file>: field 'trials[3].seed': expected ..., got ...".
-  const auto refused = [](const Error& e) {
-    return Error(std::string(e.what()) + " (cannot resume; use another --out or drop --resume)");
-  };
-  const JsonFields root = [&] {
-    try {
-      return JsonFields(old, src);
-    } catch (const Error& e) {
-      throw refused(e);
-    }
-  }();
-  CheckSameConfig(root, config);
+  eval::ResultsFile file;
   try {
-    for (const JsonFields& t : root.Objects("trials")) {
-      TrialResult r;
-      if (ReadFinishedTrial(t, config, &r)) done.push_back(std::move(r));
+    file = eval::LoadResultsFile(path, options);
+    for (const eval::ResultsTrialRecord& t : file.trials) {
+      // A trial without a fit record predates the half-sphere sign of the
+      // contract: it is run again rather than mixed into this run.
+      if (t.fit) done.push_back(ToTrialResult(t, file.source));
     }
   } catch (const Error& e) {
-    throw refused(e);
+    throw Error(std::string(e.what()) + " (cannot resume; use another --out or drop --resume)");
   }
+  CheckSameConfig(file, config);
   return done;
 }
 

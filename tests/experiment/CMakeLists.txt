@@ -14,3 +14,6 @@ endif()
 target_include_directories(experiment_trial_device_test PRIVATE ${PROJECT_SOURCE_DIR}/experiment/src)
 # The SAM user's stations and repositioning are internal too (experiment/src/sam_operator.h).
 target_include_directories(experiment_sam_trial_test PRIVATE ${PROJECT_SOURCE_DIR}/experiment/src)
+# The trial seeds a resume keeps are internal too (experiment/src/trial_geometry.h).
+target_include_directories(experiment_results_file_round_trip_test
+                           PRIVATE ${PROJECT_SOURCE_DIR}/experiment/src)

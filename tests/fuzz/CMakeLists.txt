@@ -66,7 +66,7 @@ atc_add_fuzz_target(reference_table atc::datasets)
 # The config files of the `atc` command line (app/CMakeLists.txt: atc_app_config).
 atc_add_fuzz_target(stage_config atc_app_config)
 atc_add_fuzz_target(run_config atc_app_config)
-atc_add_fuzz_target(run_results atc::reports)
+atc_add_fuzz_target(run_results atc::eval)
 atc_add_fuzz_target(igtl atc::hw)
 
 if(ATC_BUILD_FUZZERS)

@@ -1,31 +1,44 @@
-// atc::reports::ParseRunResults (reports/include/atc/reports/results.h): the
-// results.json that `atc report` reads. What parses holds trials of geometry
-// names fit for file names, known modes and ordered statistics.
+// atc::eval::ParseResultsFile (eval/include/atc/eval/results_file.h), the one
+// reader of results.json, with both of its checks: what `atc report` reads
+// and what a resume reads back. What parses holds trials of geometry names
+// fit for file names, known modes and ordered statistics.
 #include <cstddef>
 #include <cstdint>
+#include <string_view>
 
 #include "atc/common/error.h"
-#include "atc/reports/results.h"
+#include "atc/control/modes.h"
+#include "atc/eval/results_file.h"
 
 #include "fuzz_util.h"
 
-extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  atc::reports::RunResults run;
+namespace {
+
+void CheckParsed(std::string_view text, atc::eval::ResultsCheck check) {
+  atc::eval::ResultsFileOptions options;
+  options.check = check;
+  atc::eval::ResultsFile file;
   try {
-    run = atc::reports::ParseRunResults(atc::fuzz::AsText(data, size), "results.json");
+    file = atc::eval::ParseResultsFile(text, "results.json", options);
   } catch (const atc::Error&) {
-    return 0;
+    return;
   }
-  FUZZ_CHECK(!run.trials.empty());
-  std::size_t by_geometry = 0;
-  for (const auto& g : run.Geometries()) {
-    FUZZ_CHECK(atc::reports::IsGeometryName(g));
-    by_geometry += run.Trials(g).size();
+  FUZZ_CHECK(check == atc::eval::ResultsCheck::kResume || !file.trials.empty());
+  for (const auto& t : file.trials) {
+    FUZZ_CHECK(atc::eval::IsGeometryName(t.key.geometry));
+    FUZZ_CHECK(check == atc::eval::ResultsCheck::kResume || t.key.trial >= 1);
+    FUZZ_CHECK(t.n >= 0 && t.rms_mm >= 0 && t.var_mm2 >= 0 && t.min_mm <= t.max_mm);
+    bool known_mode = false;
+    for (const std::string_view m : atc::control::kModeNames) known_mode |= t.key.mode == m;
+    FUZZ_CHECK(known_mode);
   }
-  FUZZ_CHECK(by_geometry == run.trials.size());
-  for (const auto& t : run.trials) {
-    FUZZ_CHECK(t.trial >= 1 && t.n >= 0 && t.rms_mm >= 0 && t.min_mm <= t.max_mm);
-    FUZZ_CHECK(t.mode == "PCM" || t.mode == "EM" || t.mode == "SM");
-  }
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const std::string_view text = atc::fuzz::AsText(data, size);
+  CheckParsed(text, atc::eval::ResultsCheck::kReport);
+  CheckParsed(text, atc::eval::ResultsCheck::kResume);
   return 0;
 }

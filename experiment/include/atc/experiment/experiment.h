@@ -177,8 +177,11 @@ std::vector<TrialResult> RunExperiment(const ExperimentConfig& config,
 
 /// The trials of out_dir/results.json that this config would run the same way
 /// (same geometry, mode, trial and seed); none when there is no results.json.
-/// @throws atc::Error naming the file when it is corrupt or was written with
-/// another config.
+/// Read by the file's one reader, eval::LoadResultsFile with
+/// eval::ResultsCheck::kResume (eval/results_file.h); a record without "fit"
+/// is left out, to be run again.
+/// @throws atc::Error naming the file and the field when it is corrupt, or
+/// the file when it was written with another config.
 std::vector<TrialResult> ReadFinishedTrials(const ExperimentConfig& config,
                                             const std::filesystem::path& out_dir);
 

@@ -1,7 +1,8 @@
 #pragma once
 /// @file
 /// The experiment runner's output, results.json (contract: reports/README.md),
-/// read and validated.
+/// as the reports use it: read and validated by the one reader of the file,
+/// eval::ParseResultsFile (eval/results_file.h), with its report check.
 
 #include <cstddef>
 #include <cstdint>
@@ -10,6 +11,8 @@
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "atc/eval/results_file.h"
 
 namespace atc::reports {
 
@@ -83,15 +86,11 @@ struct RunResults {
   std::vector<std::string> Geometries() const;
 };
 
-/// What a geometry name must be, as the error says it.
-inline constexpr const char* kGeometryNameRule =
-    "a geometry name (a letter, then up to 63 letters, digits, '_' or '-')";
+/// What a geometry name must be, and the test of one (eval/results_file.h).
+using eval::IsGeometryName;
+using eval::kGeometryNameRule;
 
-/// True for a name usable in file names, table labels and LaTeX: a letter,
-/// then letters, digits, '_' or '-', at most 64 characters.
-bool IsGeometryName(std::string_view name);
-
-/// Parses results.json text.
+/// Parses results.json text (eval::ParseResultsFile, ResultsCheck::kReport).
 /// @throws atc::Error in the JsonFields wording (e.g. "results.json: field
 ///         'trials[3].rms_mm': expected a number >= 0, got 'x'") on malformed JSON,
 ///         a missing or mistyped field, a geometry that is not IsGeometryName, a
