@@ -27,6 +27,7 @@
 #include "atc/eval/fit/deviation_stats.h"
 #include "atc/eval/fit/library_versions.h"
 #include "atc/eval/milling/dexel_block.h"
+#include "atc/eval/milling/merged_cut.h"
 #include "atc/eval/milling/nominal_surface.h"
 #include "atc/eval/operator/burr_spindle.h"
 #include "atc/eval/operator/operator.h"
@@ -81,7 +82,8 @@ const NumberField kNumberFields[] = {
     {"stage_max_accel_mm_per_s2", &ExperimentConfig::stage_max_accel_mm_per_s2,
      FieldRange::AboveUpTo(0, 1e9)},
     {"resolution_mm", &ExperimentConfig::resolution_mm, FieldRange::Closed(0.005, 5)},
-    {"cut_tolerance_mm", &ExperimentConfig::cut_tolerance_mm, FieldRange::Closed(0, 0.01)},
+    {"cut_tolerance_mm", &ExperimentConfig::cut_tolerance_mm,
+     FieldRange::Closed(0, eval::MergedCutOptions::kMaxToleranceMm)},
     {"pointer_sigma_mm", &ExperimentConfig::pointer_sigma_mm, FieldRange::AboveUpTo(0, 10)},
     {"half_sphere_max_polar_deg", &ExperimentConfig::half_sphere_max_polar_deg,
      FieldRange::AboveUpTo(0, 90)},

@@ -404,6 +404,7 @@ CutStatus DexelBlock::Cut(const Eigen::Vector3d& p_from_K, const Eigen::Vector3d
   const int j1 = std::min(ny_ - 1, FloorToInt(hi.y() * inv_h - 0.5));
   const float hf = static_cast<float>(h_);
   const float az = static_cast<float>(a.z());
+  const internal::RowFloor row_floor(a, b, radius);
   for (int j = j0; j <= j1; ++j) {
     const double y = (j + 0.5) * h_;
     const double qy_a = y - a.y();
@@ -426,7 +427,7 @@ CutStatus DexelBlock::Cut(const Eigen::Vector3d& p_from_K, const Eigen::Vector3d
     const std::size_t first = static_cast<std::size_t>(j) * nx_ + i0;
     // Material wholly below the capsule in this row's plane (the burr over
     // what it has milled already): the kernel would touch no column.
-    if (internal::RowMaxTop(&top_hi_[first], n) <= internal::RowFloor(a, b, radius, y)) {
+    if (internal::RowMaxTop(&top_hi_[first], n) <= row_floor.At(y)) {
       stats_.skipped_columns += n;
       continue;
     }

@@ -277,15 +277,18 @@ bool HasAvx2() {
 // an error of a few ulp of (r + |b - a|)^2 under a square root near the rim
 // moves a chord end by up to about (r + |b - a|) sqrt(8 eps_f), 1e-3 of it;
 // the margin is twenty times that, plus the rounding of the absolute z.
-double RowFloor(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r, double y) {
-  const double y_lo = std::min(a.y(), b.y());
-  const double y_hi = std::max(a.y(), b.y());
-  const double dy = y < y_lo ? y_lo - y : (y > y_hi ? y - y_hi : 0.0);
-  const double chord = std::sqrt(std::max(r * r - dy * dy, 0.0));
-  constexpr double kEpsF = std::numeric_limits<float>::epsilon();
-  const double margin =
-      0.02 * (r + (b - a).norm()) + 16.0 * kEpsF * (std::abs(a.z()) + std::abs(b.z()));
-  return std::min(a.z(), b.z()) - chord - margin;
+RowFloor::RowFloor(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r)
+    : y_lo_(std::min(a.y(), b.y())),
+      y_hi_(std::max(a.y(), b.y())),
+      r2_(r * r),
+      z_min_(std::min(a.z(), b.z())),
+      margin_(0.02 * (r + (b - a).norm()) +
+              16.0 * std::numeric_limits<float>::epsilon() * (std::abs(a.z()) + std::abs(b.z()))) {}
+
+double RowFloor::At(double y) const {
+  const double dy = y < y_lo_ ? y_lo_ - y : (y > y_hi_ ? y - y_hi_ : 0.0);
+  const double chord = std::sqrt(std::max(r2_ - dy * dy, 0.0));
+  return z_min_ - chord - margin_;
 }
 
 namespace {

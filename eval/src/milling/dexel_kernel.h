@@ -63,10 +63,19 @@ int CutRowAvx2(const ColumnKernel& k, float qx0, float h, float qy, float az, in
 bool HasAvx2();
 
 /// A lower bound, in absolute z of the block frame, of the capsule interval
-/// bottom that CutRow computes for any column of the row y (block frame) of the
+/// bottom that CutRow computes for any column of a row (block frame) of the
 /// capsule from a to b, radius r. A row whose material tops (RowMaxTop) lie at
-/// or below it is left unchanged by CutRow, so the caller may skip it.
-double RowFloor(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r, double y);
+/// or below it is left unchanged by CutRow, so the caller may skip it. Made
+/// once per capsule; At() is the row's part.
+class RowFloor {
+ public:
+  RowFloor(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double r);
+  /// The bound for the row y.
+  double At(double y) const;
+
+ private:
+  double y_lo_, y_hi_, r2_, z_min_, margin_;
+};
 
 /// The highest of top_hi[0..n) (-inf when n = 0 or every column is empty).
 /// NaN entries are ignored, as CutRow's touch test ignores them.

@@ -21,8 +21,9 @@ double SquaredDistanceToSegment(const Eigen::Vector3d& p, const Eigen::Vector3d&
 
 void MergedCutOptions::Validate() const {
   ATC_THROW_UNLESS(
-      std::isfinite(tolerance_mm) && tolerance_mm >= 0.0 && tolerance_mm <= 0.01,
-      "merged cut: field 'tolerance_mm': expected a number in [0, 0.01] mm, got " << tolerance_mm);
+      std::isfinite(tolerance_mm) && tolerance_mm >= 0.0 && tolerance_mm <= kMaxToleranceMm,
+      "merged cut: field 'tolerance_mm': expected a number in [0, "
+          << kMaxToleranceMm << "] mm, got " << tolerance_mm);
   ATC_THROW_UNLESS(
       max_steps >= 1 && max_steps <= 4096,
       "merged cut: field 'max_steps': expected an integer in [1, 4096], got " << max_steps);

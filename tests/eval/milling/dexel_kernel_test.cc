@@ -150,6 +150,7 @@ TEST(DexelKernel, RowFloorIsBelowEveryColumnOfTheRow) {
     const Eigen::Vector3d b = a + w;
     const double r = capsule % 5 == 0 ? 0.5 : capsule % 5 == 1 ? 5.0 : 2.5;
     const ColumnKernel k = MakeColumnKernel(a, b, r);
+    const RowFloor row_floor(a, b, r);
     const float az = static_cast<float>(a.z());
     const double reach = r + std::abs(w.x()) + std::abs(w.y());
     const int n = static_cast<int>(2.0 * reach / 0.01) + 2;
@@ -158,7 +159,7 @@ TEST(DexelKernel, RowFloorIsBelowEveryColumnOfTheRow) {
       const double qy = reach * u(rng);
       const float qx0 = static_cast<float>(-reach);
       ColumnIntervalsRow(k, qx0, 0.01f, static_cast<float>(qy), n, lo.data(), hi.data());
-      const double floor = RowFloor(a, b, r, a.y() + qy);
+      const double floor = row_floor.At(a.y() + qy);
       for (int c = 0; c < n; ++c) {
         if (!(lo[c] <= hi[c])) continue;
         const float z = lo[c] + az;  // as CutRow adds it

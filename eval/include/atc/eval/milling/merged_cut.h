@@ -26,9 +26,12 @@ struct MergedCutOptions {
   /// Steps merged into one capsule at most (bounds the work per step).
   int max_steps{64};
 
-  /// @throws atc::Error naming the field: tolerance_mm in [0, 0.01] (a fifth
-  ///         of the finest dexel spacing the experiment uses), max_steps in
-  ///         [1, 4096].
+  /// The largest tolerance_mm accepted: a fifth of the paper experiment's
+  /// dexel spacing (0.05 mm).
+  static constexpr double kMaxToleranceMm = 0.01;
+
+  /// @throws atc::Error naming the field: tolerance_mm in [0, kMaxToleranceMm],
+  ///         max_steps in [1, 4096].
   void Validate() const;
 };
 
